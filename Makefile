@@ -11,10 +11,12 @@ all: build
 deps:
 	@tools/bootstrap.sh
 
-$(HOST)/build.ninja: firmware/CMakeLists.txt
-	@cmake -S firmware -B $(HOST) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+LCM_INC = $(shell .venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include')" 2>/dev/null)
 
-build: deps $(HOST)/build.ninja lcm-types
+$(HOST)/build.ninja: firmware/CMakeLists.txt host/CMakeLists.txt | deps
+	@cmake -S host -B $(HOST) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLCM_INCLUDE_DIR=$(LCM_INC) >/dev/null
+
+build: deps lcm-types $(HOST)/build.ninja
 	@cmake --build $(HOST)
 
 # LCM types: lcm-gen (from the pinned PyPI wheel) writes C (no pub/sub, so only

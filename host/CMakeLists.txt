@@ -1,0 +1,44 @@
+# Host build: the firmware library (float and double), the plant simulator
+# and the in-process lockstep loop. `make build` configures this into build/host.
+cmake_minimum_required(VERSION 3.16)
+project(dualarm_host C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+enable_testing()
+add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../firmware firmware)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+set(DP_WARN -Wall -Wextra -Werror -Wshadow -Wno-unused-parameter)
+set(LCM_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/lcm CACHE PATH "lcm-gen output (make lcm-types)")
+set(LCM_INCLUDE_DIR "" CACHE PATH "directory holding lcm/lcm_coretypes.h (the lcm wheel's include/)")
+
+# The plant: C++17/Eigen, C API in plant/dp_plant.h.
+add_library(dp_plant_obj OBJECT plant/arm_dynamics.cpp plant/plant.cpp plant/dp_plant_capi.cpp)
+target_include_directories(dp_plant_obj PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/plant)
+target_link_libraries(dp_plant_obj PUBLIC Eigen3::Eigen)
+target_compile_options(dp_plant_obj PRIVATE ${DP_WARN} -O2)
+add_library(dp_plant SHARED $<TARGET_OBJECTS:dp_plant_obj>)
+target_link_libraries(dp_plant PUBLIC Eigen3::Eigen)
+
+# The in-process lockstep loop, once per controller scalar. The controller
+# library is linked in statically and its symbols are kept private
+# (--exclude-libs), so both variants can be loaded into one process.
+if(NOT LCM_INCLUDE_DIR)
+  message(FATAL_ERROR "set LCM_INCLUDE_DIR to the directory holding lcm/lcm_coretypes.h")
+endif()
+foreach(variant f d)
+  add_library(dp_sim_${variant} SHARED sim/dp_sim.cpp sim/lcm_log.cpp)
+  target_include_directories(dp_sim_${variant} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/sim ${LCM_GEN_DIR}/cpp)
+  target_include_directories(dp_sim_${variant} SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
+  target_link_libraries(dp_sim_${variant} PRIVATE dp_plant_obj vdc_${variant})
+  target_compile_options(dp_sim_${variant} PRIVATE ${DP_WARN} -O2)
+  target_link_options(dp_sim_${variant} PRIVATE -Wl,--exclude-libs,ALL)
+endforeach()

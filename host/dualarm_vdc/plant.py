@@ -1,0 +1,109 @@
+"""cffi (ABI mode) binding of the C++ plant (host/plant/dp_plant.h).
+
+As for the controller, the declarations come from the header itself, run
+through the preprocessor, so the Python side cannot drift from the C++ side.
+"""
+from __future__ import annotations
+
+import functools
+import subprocess
+
+import cffi
+import numpy as np
+
+from .arm import ArmModel
+from .lib import ROOT, build_dir
+
+HEADER = ROOT / "host" / "plant" / "dp_plant.h"
+MAX_DOF = 7
+
+
+class PlantLib:
+    def __init__(self):
+        cdef = subprocess.run(["cc", "-E", "-P", str(HEADER)], check=True, capture_output=True, text=True).stdout
+        cdef = "\n".join(line for line in cdef.splitlines() if not line.startswith("typedef") or "int" not in line
+                         or "{" in line or "struct" in line or "enum" in line)
+        self.ffi = cffi.FFI()
+        self.ffi.cdef(_strip_stdint(cdef))
+        path = build_dir() / "libdp_plant.so"
+        if not path.exists():
+            raise FileNotFoundError(f"{path} not built: run `make build`")
+        self.lib = self.ffi.dlopen(str(path))
+
+    def new(self, ctype: str):
+        return self.ffi.new(ctype + " *")
+
+    def arr(self, field, shape=None) -> np.ndarray:
+        """A numpy view on a fixed-size double array field."""
+        a = np.frombuffer(self.ffi.buffer(field), dtype=np.float64)
+        return a.reshape(shape) if shape is not None else a
+
+    def status_str(self, st: int) -> str:
+        return self.ffi.string(self.lib.dp_status_str(st)).decode()
+
+
+def _strip_stdint(cdef: str) -> str:
+    # the preprocessed header holds glibc's stdint typedefs, which cffi knows already
+    out = []
+    for line in cdef.splitlines():
+        s = line.strip()
+        if s.startswith("typedef") and s.endswith(";") and any(
+                t in s for t in ("int8_t", "int16_t", "int32_t", "int64_t", "intptr_t", "intmax_t", "__")):
+            continue
+        out.append(line)
+    return "\n".join(out)
+
+
+@functools.lru_cache(maxsize=None)
+def load() -> PlantLib:
+    return PlantLib()
+
+
+def write_arm(pl: PlantLib, arm: ArmModel, a) -> None:
+    """Fill a dp_arm_t from an ArmModel (the same table the firmware reads)."""
+    n = arm.n
+    a.n_dof = n
+    pl.arr(a.base_p)[:] = arm.base_p
+    pl.arr(a.base_R)[:] = np.asarray(arm.base_R).ravel()
+    pl.arr(a.tool_p)[:] = arm.tool_p
+    pl.arr(a.tool_R)[:] = np.asarray(arm.tool_R).ravel()
+    pl.arr(a.joint_p, (MAX_DOF, 3))[:n] = arm.joint_p
+    pl.arr(a.joint_R, (MAX_DOF, 9))[:n] = np.asarray(arm.joint_R).reshape(n, 9)
+    pl.arr(a.mass)[:n] = arm.mass
+    pl.arr(a.com, (MAX_DOF, 3))[:n] = arm.com
+    pl.arr(a.inertia_c, (MAX_DOF, 9))[:n] = np.asarray(arm.inertia_c).reshape(n, 9)
+
+
+class ArmDyn:
+    """One arm's dynamics from the plant library (no closed chain)."""
+
+    def __init__(self, arm: ArmModel, gravity=(0.0, -9.8, 0.0)):
+        self.pl = load()
+        self.n = arm.n
+        self.a = self.pl.new("dp_arm_t")
+        write_arm(self.pl, arm, self.a)
+        self.g = self.pl.ffi.new("double[3]", list(gravity))
+
+    def _buf(self, v=None):
+        b = self.pl.ffi.new(f"double[{MAX_DOF}]")
+        if v is not None:
+            self.pl.arr(b)[: self.n] = v
+        return b
+
+    def forward(self, q, qd, tau) -> np.ndarray:
+        out = self._buf()
+        st = self.pl.lib.dp_arm_forward_dynamics(self.a, self.g, self._buf(q), self._buf(qd), self._buf(tau), out)
+        assert st == 0, self.pl.status_str(st)
+        return self.pl.arr(out)[: self.n].copy()
+
+    def inverse(self, q, qd, qdd) -> np.ndarray:
+        out = self._buf()
+        st = self.pl.lib.dp_arm_inverse_dynamics(self.a, self.g, self._buf(q), self._buf(qd), self._buf(qdd), out)
+        assert st == 0, self.pl.status_str(st)
+        return self.pl.arr(out)[: self.n].copy()
+
+    def mass_matrix(self, q) -> np.ndarray:
+        out = self.pl.ffi.new(f"double[{MAX_DOF * MAX_DOF}]")
+        st = self.pl.lib.dp_arm_mass_matrix(self.a, self._buf(q), out)
+        assert st == 0
+        return self.pl.arr(out)[: self.n * self.n].reshape(self.n, self.n).copy()

@@ -1,0 +1,243 @@
+// The in-process lockstep loop (dp_sim.h).
+#include "dp_sim.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "dualarm/command_t.hpp"
+#include "dualarm/diagnostics_t.hpp"
+#include "dualarm/ground_truth_t.hpp"
+#include "dualarm/plant_state_t.hpp"
+#include "dualarm/setpoint_t.hpp"
+#include "lcm_log.hpp"
+extern "C" {
+#include "vdc/vdc.h"
+}
+
+namespace {
+int64_t now_ns() {
+    timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+int64_t median(std::vector<int64_t> v) {
+    if (v.empty()) return 0;
+    const size_t m = v.size() / 2;
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(m), v.end());
+    return v[m];
+}
+template <class A, class B>
+void copy_n(A *dst, const B *src, int n) {
+    for (int i = 0; i < n; ++i) dst[i] = static_cast<A>(src[i]);
+}
+}  // namespace
+
+struct dp_sim {
+    dp_plant_t *plant = nullptr;
+    vdc_ctrl_params_t p;
+    vdc_ctrl_t c;
+    double dt = 1e-3;
+    int64_t k = 0;
+    std::string prefix = "DUALARM_";
+    dp::LcmLogWriter log;
+    std::vector<int64_t> cycle_ns, plant_ns;
+    dp_sim_stats_t st{};
+    double tau[DP_NARMS][DP_MAX_DOF] = {};
+};
+
+extern "C" {
+
+uint32_t dp_sim_ctrl_params_size(void) { return sizeof(vdc_ctrl_params_t); }
+uint32_t dp_sim_real_size(void) { return sizeof(vdc_real); }
+
+int32_t dp_sim_create(const dp_plant_params_t *plant, const void *ctrl_params, uint32_t ctrl_params_size,
+                      const dp_sim_opts_t *opts, dp_sim_t **out) {
+    if (!plant || !ctrl_params || !opts || !out) return DP_ERR_NULL;
+    *out = nullptr;
+    if (ctrl_params_size != sizeof(vdc_ctrl_params_t)) return DP_ERR_NULL;
+    if (!(opts->dt > 0.0 && opts->dt <= 0.01)) return DP_ERR_DT;
+    auto *s = new (std::nothrow) dp_sim;
+    if (!s) return DP_ERR_NULL;
+    std::memcpy(&s->p, ctrl_params, sizeof s->p);
+    s->dt = opts->dt;
+    if (opts->channel_prefix) s->prefix = opts->channel_prefix;
+    int32_t st = dp_plant_create(plant, &s->plant);
+    if (st != DP_OK) {
+        delete s;
+        return st;
+    }
+    const vdc_status_t cs = vdc_ctrl_init(&s->p, &s->c, nullptr);
+    if (cs != VDC_OK) {
+        dp_plant_destroy(s->plant);
+        delete s;
+        return -1000 + static_cast<int32_t>(cs);
+    }
+    if (opts->log_path && !s->log.open(opts->log_path)) {
+        dp_plant_destroy(s->plant);
+        delete s;
+        return DP_ERR_NULL;
+    }
+    *out = s;
+    return DP_OK;
+}
+
+int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
+    if (!s) return 0;
+    const int nd[2] = {s->p.arm[0].n_dof, s->p.arm[1].n_dof};
+    int64_t done = 0;
+    for (; done < n; ++done) {
+        const int64_t k = s->k;
+        const int64_t utime = std::llround(static_cast<double>(k) * s->dt * 1e6);
+        dp_meas_t pm;
+        dp_plant_measure(s->plant, &pm);
+        dp_truth_t gt;
+        dp_plant_truth(s->plant, &gt);
+        vdc_meas_t m;
+        std::memset(&m, 0, sizeof m);
+        for (int a = 0; a < 2; ++a) {
+            copy_n(m.q[a], pm.q[a], nd[a]);
+            copy_n(m.qd[a], pm.qd[a], nd[a]);
+            copy_n(m.wrench[a], pm.wrench[a], 6);
+        }
+        m.f_contact = static_cast<vdc_real>(pm.f_contact);
+        vdc_output_t out;
+        vdc_diag_t dg;
+        std::memset(&dg, 0, sizeof dg);
+        const int64_t t0 = now_ns();
+        const vdc_status_t cst = vdc_ctrl_step(&s->p, &s->c, &m, nullptr, static_cast<vdc_real>(s->dt), &out, &dg);
+        const int64_t t1 = now_ns();
+        s->cycle_ns.push_back(t1 - t0);
+        if (cst != VDC_OK) ++s->st.faults;
+        s->st.last_status = cst;
+        for (int a = 0; a < 2; ++a)
+            for (int i = 0; i < DP_MAX_DOF; ++i) {
+                s->tau[a][i] = i < nd[a] ? static_cast<double>(out.tau[a][i]) : 0.0;
+                s->st.max_abs_tau = std::max(s->st.max_abs_tau, std::fabs(s->tau[a][i]));
+            }
+        s->st.max_violation_pos = std::max(s->st.max_violation_pos, gt.violation_pos);
+
+        if (s->log.is_open()) {
+            dualarm::plant_state_t ps{};
+            ps.utime = utime;
+            ps.cycle = k;
+            ps.n_dof = static_cast<int8_t>(nd[0]);
+            for (int a = 0; a < 2; ++a) {
+                copy_n(ps.q[a], pm.q[a], DP_MAX_DOF);
+                copy_n(ps.qd[a], pm.qd[a], DP_MAX_DOF);
+                copy_n(ps.wrench[a], pm.wrench[a], 6);
+            }
+            ps.f_contact = static_cast<float>(pm.f_contact);
+            dualarm::command_t cm{};
+            cm.utime = utime;
+            cm.cycle = k;
+            for (int a = 0; a < 2; ++a) copy_n(cm.tau[a], out.tau[a], DP_MAX_DOF);
+            cm.status = out.status;
+            cm.flags = static_cast<int32_t>(out.flags);
+            cm.bad_index = out.bad_index;
+            vdc_setpoint_t sp;
+            vdc_ctrl_internal_setpoint(&s->p, dg.t, &sp);
+            dualarm::setpoint_t sm{};
+            sm.utime = utime;
+            sm.cycle = k;
+            copy_n(sm.p, sp.p, 3);
+            copy_n(sm.v, sp.v, 3);
+            copy_n(sm.a, sp.a, 3);
+            copy_n(sm.R, sp.R, 9);
+            copy_n(sm.w, sp.w, 3);
+            copy_n(sm.wd, sp.wd, 3);
+            sm.f_env_d = static_cast<float>(sp.f_env_d);
+            for (int a = 0; a < 2; ++a) copy_n(sm.f_int_d[a], sp.f_int_d[a], 6);
+            dualarm::diagnostics_t d{};
+            d.utime = utime;
+            d.cycle = k;
+            d.t = static_cast<float>(dg.t);
+            copy_n(d.x_obj, dg.x_obj, 3);
+            copy_n(d.x_obj_d, dg.x_obj_d, 3);
+            copy_n(d.x_obj_r, dg.x_obj_r, 3);
+            for (int a = 0; a < 2; ++a) {
+                copy_n(d.f_int[a], dg.f_int[a], 6);
+                copy_n(d.f_ext[a], dg.f_ext[a], 6);
+                copy_n(d.f_int_d[a], dg.f_int_d[a], 6);
+                copy_n(d.inner_e[a], dg.inner_e[a], 6);
+                copy_n(d.x_err[a], dg.x_err[a], 6);
+                copy_n(d.qd_r[a], dg.qd_r[a], 7);
+                copy_n(d.qdd_r[a], dg.qdd_r[a], 7);
+                copy_n(d.tau_link[a], dg.tau_link[a], 7);
+                copy_n(d.tau_joint[a], dg.tau_joint[a], 7);
+                copy_n(d.tau_f[a], dg.tau_f[a], 7);
+                for (int i = 0; i < 7; ++i) {
+                    copy_n(d.theta_link[a][i], dg.theta_link[a][i], 10);
+                    copy_n(d.theta_joint[a][i], dg.theta_joint[a][i], 4);
+                }
+                d.manipulability[a] = static_cast<float>(dg.manipulability[a]);
+            }
+            d.f_env = static_cast<float>(dg.f_env);
+            d.f_env_d = static_cast<float>(dg.f_env_d);
+            d.psi = static_cast<float>(dg.psi);
+            d.d = static_cast<float>(dg.d);
+            d.D_o = static_cast<float>(dg.D_o);
+            d.dx_o = static_cast<float>(dg.dx_o);
+            d.cycle_ns = t1 - t0;
+            dualarm::ground_truth_t g{};
+            g.utime = utime;
+            g.cycle = k;
+            g.t = gt.t;
+            for (int a = 0; a < 2; ++a) {
+                copy_n(g.q[a], gt.q[a], 7);
+                copy_n(g.qd[a], gt.qd[a], 7);
+                copy_n(g.wrench[a], gt.wrench[a], 6);
+                copy_n(g.tau_applied[a], s->tau[a], 7);   // held over [t_k, t_k + dt)
+                copy_n(g.tau_disturbance[a], gt.tau_disturbance[a], 7);
+            }
+            copy_n(g.obj_p, gt.obj_p, 3);
+            copy_n(g.obj_R, gt.obj_R, 9);
+            copy_n(g.obj_v, gt.obj_v, 3);
+            copy_n(g.obj_w, gt.obj_w, 3);
+            g.f_contact = gt.f_contact;
+            copy_n(g.f_disturbance, gt.f_disturbance, 3);
+            g.constraint_violation = gt.violation_pos;
+            s->log.write(s->prefix + "STATE", utime, ps);
+            s->log.write(s->prefix + "COMMAND", utime, cm);
+            s->log.write(s->prefix + "SETPOINT", utime, sm);
+            s->log.write(s->prefix + "DIAG", utime, d);
+            s->log.write(s->prefix + "TRUTH", utime, g);
+        }
+        const int64_t t2 = now_ns();
+        const int32_t ps = dp_plant_step(s->plant, s->tau, s->dt);
+        s->plant_ns.push_back(now_ns() - t2);
+        s->st.plant_status = ps;
+        ++s->k;
+        if (ps != DP_OK) {
+            ++done;
+            break;
+        }
+    }
+    s->st.cycles = s->k;
+    return done;
+}
+
+void dp_sim_stats(const dp_sim_t *s, dp_sim_stats_t *st) {
+    if (!s || !st) return;
+    *st = s->st;
+    st->cycle_ns_median = median(s->cycle_ns);
+    st->cycle_ns_max = s->cycle_ns.empty() ? 0 : *std::max_element(s->cycle_ns.begin(), s->cycle_ns.end());
+    st->plant_ns_median = median(s->plant_ns);
+    st->plant_ns_max = s->plant_ns.empty() ? 0 : *std::max_element(s->plant_ns.begin(), s->plant_ns.end());
+    st->log_events = s->log.events();
+    st->log_bytes = s->log.bytes();
+    st->log_errors = s->log.errors();
+}
+
+void dp_sim_destroy(dp_sim_t *s) {
+    if (!s) return;
+    s->log.close();
+    dp_plant_destroy(s->plant);
+    delete s;
+}
+
+}  // extern "C"
