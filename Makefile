@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: all deps lcm-types build test test-c test-py firmware-check clean run
+.PHONY: all deps lcm-types build test test-c test-py firmware-check clean run bench
 
 all: build
 
@@ -42,8 +42,10 @@ firmware-check: deps
 
 test: build firmware-check test-c test-py
 
+# The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
+# Extra arguments: make run ARGS="--set environment.stiffness=20000"
 run: build
-	@echo "make run: the closed-loop scenario needs the plant simulator (issue #3), which is not built yet." >&2; exit 2
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
 
 clean:
 	rm -rf $(BUILD)

@@ -33,14 +33,16 @@ vdc_status_t vdc_outer_init(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     s->initialised = 0u;
     if (!vdc_isfinite(p->H) || !vdc_isfinite(p->K) || !vdc_isfinite(p->alpha) || !vdc_isfinite(p->beta) ||
         !vdc_isfinite(p->d0) || !vdc_isfinite(p->dt_nominal) || !vdc_isfinite(p->env_stiffness_max) ||
-        !vdc_isfinite(p->e_max) || !vdc_isfinite(p->psi_max)) {
+        !vdc_isfinite(p->e_max) || !vdc_isfinite(p->psi_max) || !vdc_isfinite(p->release_rate) ||
+        !vdc_isfinite(p->free_threshold)) {
         return VDC_ERR_PARAM_NONFINITE;
     }
     if (!(p->H > VDC_R(0.0)) || !(p->K > VDC_R(0.0)) || !(p->dt_nominal > VDC_R(0.0)) || !(p->e_max > VDC_R(0.0)) ||
         !(p->psi_max > VDC_R(0.0))) {
         return VDC_ERR_GAIN_NONPOSITIVE;
     }
-    if (p->beta < VDC_R(0.0) || p->env_stiffness_max < VDC_R(0.0) || p->d0 < VDC_R(1.0)) {
+    if (p->beta < VDC_R(0.0) || p->env_stiffness_max < VDC_R(0.0) || p->d0 < VDC_R(1.0) ||
+        p->release_rate < VDC_R(0.0) || p->free_threshold < VDC_R(0.0)) {
         return VDC_ERR_GAIN_NEGATIVE;
     }
     b = vdc_outer_alpha_bound(p);
@@ -81,6 +83,13 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
         if (psi > p->psi_max || psi < -p->psi_max) {
             psi = vdc_clamp(psi, -p->psi_max, p->psi_max);
             clamped = 1u;
+        }
+        /* Release (ours, docs/conventions.md): in free motion (no force wanted,
+         * none sensed) psi relaxes to 0, so the offset learnt in contact does
+         * not shift the free-motion path. */
+        if (p->release_rate > VDC_R(0.0) && F_d <= VDC_R(0.0) && F < p->free_threshold) {
+            const vdc_real k = VDC_R(1.0) - p->release_rate * dt;
+            psi *= (k > VDC_R(0.0)) ? k : VDC_R(0.0);
         }
         s->psi = psi;
     } else {

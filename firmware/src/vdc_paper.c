@@ -143,6 +143,8 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->outer.env_stiffness_max = VDC_R(8000.0);
     p->outer.e_max = VDC_R(0.1);
     p->outer.psi_max = VDC_R(0.1);
+    p->outer.release_rate = VDC_R(5.0);   /* [1/s] ours: psi relaxes in free motion (tau = 0.2 s) */
+    p->outer.free_threshold = VDC_R(1.0); /* [N] */
     p->outer.adapt_psi = 1u;
     p->outer.dyn_damping = 1u;
     p->kf.n_ch = 7u;

@@ -60,8 +60,10 @@ class Ifc:
 class Outer:
     """(30)-(33) with the (31) update from the previous sample."""
 
-    def __init__(self, H, K, alpha, beta, d0, adapt_psi=True, dyn_damping=True, e_max=np.inf, psi_max=np.inf):
+    def __init__(self, H, K, alpha, beta, d0, adapt_psi=True, dyn_damping=True, e_max=np.inf, psi_max=np.inf,
+                 release_rate=0.0, free_threshold=0.0):
         self.H, self.K, self.alpha, self.beta, self.d0 = H, K, alpha, beta, d0
+        self.release_rate, self.free_threshold = release_rate, free_threshold
         self.adapt_psi, self.dyn_damping = adapt_psi, dyn_damping
         self.e_max, self.psi_max = e_max, psi_max
         self.e = self.ed = self.edd = self.psi = 0.0
@@ -74,6 +76,8 @@ class Outer:
         Fp, Fdp = self.prev
         self.psi = float(np.clip(self.psi + self.alpha * (Fdp - Fp) / self.K, -self.psi_max, self.psi_max)) \
             if self.adapt_psi else 0.0
+        if self.adapt_psi and self.release_rate > 0 and Fd <= 0 and F < self.free_threshold:
+            self.psi *= max(0.0, 1.0 - self.release_rate * dt)
         self.d = self.d0 - (self.d0 - 1.0) * np.exp(-self.beta * abs(F - Fp)) if self.dyn_damping else 1.0
         D = 2.0 * self.d * np.sqrt(self.K * self.H)
         self.edd = (F - Fd - D * self.ed - self.K * (self.e + self.psi)) / self.H

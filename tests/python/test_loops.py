@@ -104,6 +104,38 @@ def test_outer_step_response_matches_numpy(variant, adapt_psi, dyn_damping, requ
         assert abs(s.d - r.d) <= (1e-9 if variant == "d" else 1e-3)
 
 
+@pytest.mark.parametrize("variant", ["d", "f"])
+def test_outer_release_in_free_motion(variant, request):
+    """Our release of psi (docs/conventions.md): after a contact stage, with no
+    force wanted and none sensed, psi and e decay to zero (tau = 0.2 s); while
+    a force is wanted or sensed, the release is off and the C code matches
+    the reference step for step."""
+    vdc = request.getfixturevalue("vd" if variant == "d" else "vf")
+    p, s, st, _ = make_outer(vdc)
+    p.release_rate, p.free_threshold = 5.0, 1.0
+    assert vdc.lib.vdc_outer_init(p, s, vdc.ffi.NULL) == 0
+    r = ref.Outer(3.0, 300.0, 0.01, 20.0, 10.0, True, True, 0.1, 0.1, release_rate=5.0, free_threshold=1.0)
+    tol = 1e-9 if variant == "d" else 2e-4
+    for k in range(4000):
+        Fd, F = (10.0, 4.0) if k < 1500 else (0.0, 0.0)
+        assert vdc.lib.vdc_outer_step(p, s, F, Fd, DT) == 0
+        r.step(F, Fd, DT)
+        assert abs(s.psi - r.psi) <= tol * max(1e-3, abs(r.psi)) + (0 if variant == "d" else 1e-7)
+        if k == 1499:
+            psi_contact = float(s.psi)
+    assert psi_contact > 0.01                    # learnt in contact (F below F_d: advance)
+    assert abs(s.psi) < 1e-4 * psi_contact       # 2.5 s = 12 time constants later
+    assert abs(s.e) < 1e-3 * psi_contact
+
+
+def test_outer_release_rejects_negative(vd):
+    p, s, st, _ = make_outer(vd)
+    p.release_rate = -1.0
+    assert vd.lib.vdc_outer_init(p, s, vd.ffi.NULL) == vd.lib.VDC_ERR_GAIN_NEGATIVE
+    p.release_rate, p.free_threshold = 1.0, float("nan")
+    assert vd.lib.vdc_outer_init(p, s, vd.ffi.NULL) == vd.lib.VDC_ERR_PARAM_NONFINITE
+
+
 def spring_loop(vdc, K_env, x_wall, F_d=10.0, x_d=1.1, T=4.0, **kw):
     """Ideal position tracking: the object sits at x_d - e; F = K_env * penetration."""
     p, s, st, _ = make_outer(vdc, **kw)

@@ -1,0 +1,64 @@
+"""Read an LCM log file of a run (in-process or host-in-the-loop) back into
+numpy arrays: one dict of stacked fields per channel."""
+from __future__ import annotations
+
+import importlib
+import sys
+
+import numpy as np
+
+from .lib import ROOT
+
+LCM_PY = ROOT / "build" / "lcm" / "python"
+
+CHANNELS = {  # suffix -> type
+    "STATE": "plant_state_t",
+    "COMMAND": "command_t",
+    "SETPOINT": "setpoint_t",
+    "DIAG": "diagnostics_t",
+    "TRUTH": "ground_truth_t",
+}
+
+
+def types():
+    if str(LCM_PY) not in sys.path:
+        sys.path.insert(0, str(LCM_PY))
+    return {k: getattr(importlib.import_module(f"dualarm.{v}"), v) for k, v in CHANNELS.items()}
+
+
+class LogError(RuntimeError):
+    pass
+
+
+def read(path, prefix: str = "DUALARM_", channels=None) -> dict:
+    """{suffix: {field: ndarray}} plus {suffix: {'_log_utime': ...}}. Every event
+    of a known channel must decode (fingerprint and length) or LogError is raised."""
+    import lcm
+    ty = types()
+    want = set(channels or CHANNELS)
+    rows: dict[str, list] = {k: [] for k in want}
+    stamps: dict[str, list] = {k: [] for k in want}
+    log = lcm.EventLog(str(path), "r")
+    try:
+        for ev in log:
+            if not ev.channel.startswith(prefix):
+                continue
+            suffix = ev.channel[len(prefix):]
+            if suffix not in want:
+                continue
+            try:
+                rows[suffix].append(ty[suffix].decode(ev.data))
+            except ValueError as e:
+                raise LogError(f"{path}: event {ev.eventnum} on {ev.channel}: {e}") from e
+            stamps[suffix].append(ev.timestamp)
+    finally:
+        log.close()
+    out = {}
+    for k, msgs in rows.items():
+        if not msgs:
+            out[k] = {}
+            continue
+        fields = msgs[0].__slots__
+        out[k] = {f: np.array([getattr(m, f) for m in msgs]) for f in fields}
+        out[k]["_log_utime"] = np.array(stamps[k], dtype=np.int64)
+    return out

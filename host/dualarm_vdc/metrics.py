@@ -1,0 +1,102 @@
+"""Metrics of a run, computed from its log (ground truth, setpoints,
+diagnostics, commands), so any logged run gets them the same way."""
+from __future__ import annotations
+
+import numpy as np
+
+CONTACT = (2.0, 8.0)             # contact stage of (76)-(77) [s]
+FREE = ((0.5, 2.0), (8.0, 10.0))  # free-motion stages [s]
+INTERNAL = (1.0, 10.0)           # after the first second
+RIPPLE_WINDOW = 0.05             # [s]
+PLATEAU_TAIL = 0.5               # [s]
+
+
+def _mask(t, a, b):
+    return (t >= a) & (t <= b)
+
+
+def moving_average(x: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over n samples (edges use the samples available)."""
+    k = np.ones(n)
+    num = np.convolve(x, k, mode="same")
+    den = np.convolve(np.ones_like(x), k, mode="same")
+    return num / den
+
+
+def series(L: dict) -> dict:
+    """The time series the metrics and figures use, aligned on the cycle counter."""
+    g, sp, d, c = L["TRUTH"], L["SETPOINT"], L["DIAG"], L["COMMAND"]
+    n = min(len(g["cycle"]), len(sp["cycle"]), len(d["cycle"]), len(c["cycle"]))
+    for name, ch in (("SETPOINT", sp), ("DIAG", d), ("COMMAND", c)):
+        if not np.array_equal(ch["cycle"][:n], g["cycle"][:n]):
+            raise ValueError(f"{name} and TRUTH cycle counters differ: the log is not one lockstep run")
+    nd = 3
+    return {
+        "t": g["t"][:n],
+        "f": g["f_contact"][:n],
+        "f_d": sp["f_env_d"][:n].astype(float),
+        "p": g["obj_p"][:n, :2],
+        "p_d": sp["p"][:n, :2].astype(float),
+        "f_int": d["f_int"][:n].astype(float),
+        "f_int_d": d["f_int_d"][:n].astype(float),
+        "tau": c["tau"][:n, :, :nd].astype(float),
+        "tau_dis": g["tau_disturbance"][:n, :, :nd],
+        "status": c["status"][:n],
+        "cycle_ns": d["cycle_ns"][:n],
+        "violation": g["constraint_violation"][:n],
+        "psi": d["psi"][:n].astype(float),
+        "d": d["d"][:n].astype(float),
+    }
+
+
+def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
+    """(start, end, value) of each constant stretch of F_d > 0 inside [lo, hi]."""
+    out = []
+    m = _mask(t, lo, hi)
+    idx = np.nonzero(m)[0]
+    if len(idx) == 0:
+        return out
+    start = idx[0]
+    for k in list(idx[1:]) + [None]:
+        if k is None or f_d[k] != f_d[start] or k != idx[np.searchsorted(idx, k) - 1] + 1:
+            end = (k - 1) if k is not None else idx[-1]
+            if f_d[start] > 0:
+                out.append((float(t[start]), float(t[end]), float(f_d[start])))
+            start = k
+    return out
+
+
+def compute(L: dict, dt: float = 1e-3) -> dict:
+    s = series(L)
+    t, f, fd = s["t"], s["f"], s["f_d"]
+    mc = _mask(t, *CONTACT)
+    err = f - fd
+    ripple = f - moving_average(f, max(1, int(round(RIPPLE_WINDOW / dt))))
+    steady = []
+    for a, b, v in plateaus(t, fd):
+        m = _mask(t, max(a, b - PLATEAU_TAIL), b)
+        steady.append({"t": [a, b], "f_d": v, "mean_abs_error_N": float(np.mean(np.abs(err[m]))),
+                       "mean_error_N": float(np.mean(err[m])), "std_N": float(np.std(f[m]))})
+    mi = _mask(t, *INTERNAL)
+    fi_err = np.abs(s["f_int"][:, :, :2] - s["f_int_d"][:, :, :2])   # force rows (x, y) of both arms [N]
+    mf = np.zeros_like(t, dtype=bool)
+    for a, b in FREE:
+        mf |= _mask(t, a, b)
+    pe = np.linalg.norm(s["p"] - s["p_d"], axis=1)
+    ye = s["p"][:, 1] - s["p_d"][:, 1]
+    return {
+        "contact_force_rmse_N": float(np.sqrt(np.mean(err[mc] ** 2))),
+        "contact_force_ripple_N": float(np.sqrt(np.mean(ripple[mc] ** 2))),
+        "contact_force_steady_error_N": float(np.mean([p["mean_abs_error_N"] for p in steady])) if steady else None,
+        "contact_force_plateaus": steady,
+        "contact_force_steady_bias_N": float(np.mean([p["mean_error_N"] for p in steady])) if steady else None,
+        "contact_force_plateau_std_N": float(np.mean([p["std_N"] for p in steady])) if steady else None,
+        "internal_force_max_error_N": float(fi_err[mi].max()),
+        "object_position_rmse_m_free": float(np.sqrt(np.mean(pe[mf] ** 2))),
+        "object_y_deviation_contact_m": float(np.mean(ye[mc])),
+        "max_abs_joint_torque_Nm": float(np.abs(s["tau"]).max()),
+        "controller_cycle_ns_median": int(np.median(s["cycle_ns"])),
+        "constraint_violation_max_m": float(s["violation"].max()),
+        "controller_faults": int(np.count_nonzero(s["status"])),
+        "cycles": int(len(t)),
+    }

@@ -1,0 +1,230 @@
+"""The scenario file (TOML): loading, `--set key=value` overrides, and the
+parameter structs of the plant and of the controller built from it."""
+from __future__ import annotations
+
+import copy
+import pathlib
+import tomllib
+
+import numpy as np
+
+from .arm import ArmModel, planar_arm, rotz
+from .lib import ROOT
+
+PAPER = ROOT / "host" / "scenarios" / "paper.toml"
+
+
+class ScenarioError(ValueError):
+    pass
+
+
+def parse_value(text: str):
+    """A TOML value ('20000', '[1, 2]', 'true', '"double"'); a bare word is a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def apply_set(sc: dict, assignment: str) -> None:
+    """Apply 'a.b.c=value' in place. The key must exist (typos are errors)."""
+    if "=" not in assignment:
+        raise ScenarioError(f"--set needs key=value, got {assignment!r}")
+    key, text = assignment.split("=", 1)
+    parts = key.strip().split(".")
+    node = sc
+    for i, p in enumerate(parts[:-1]):
+        if not isinstance(node.get(p), dict):
+            raise ScenarioError(f"--set {key}: no section {'.'.join(parts[:i + 1])!r} in the scenario")
+        node = node[p]
+    leaf = parts[-1]
+    if leaf not in node:
+        known = ", ".join(sorted(k for k in node if not isinstance(node[k], dict)))
+        raise ScenarioError(f"--set {key}: unknown key {leaf!r} (known here: {known})")
+    value = parse_value(text.strip())
+    old = node[leaf]
+    if isinstance(old, float) and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if type(old) is not type(value) and not (isinstance(old, list) and isinstance(value, list)):
+        raise ScenarioError(f"--set {key}: expected {type(old).__name__}, got {text!r}")
+    node[leaf] = value
+
+
+def load(path=None, sets=()) -> dict:
+    path = pathlib.Path(path) if path else PAPER
+    try:
+        sc = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as e:
+        raise ScenarioError(f"{path}: {e}") from e
+    sc = copy.deepcopy(sc)
+    for s in sets:
+        apply_set(sc, s)
+    check(sc)
+    sc["_path"] = str(path)
+    sc["_sets"] = list(sets)
+    return sc
+
+
+def check(sc: dict) -> None:
+    """The checks the C sides cannot make (shapes, names); ranges are checked by the plant and controller inits."""
+    r = sc["run"]
+    if not (r["duration"] > 0 and 0 < r["dt"] <= 0.01):
+        raise ScenarioError("run.duration must be > 0 and run.dt in (0, 0.01] s")
+    if not r["algorithms"] or any(a not in (1, 2, 3, 4) for a in r["algorithms"]):
+        raise ScenarioError(f"run.algorithms must be a list of 1..4, got {r['algorithms']}")
+    if r["controller_scalar"] not in ("float", "double"):
+        raise ScenarioError("run.controller_scalar must be 'float' or 'double'")
+    n = len(sc["arms"]["lengths"])
+    if len(sc["arms"]["masses"]) != n or n < 1 or n > 7:
+        raise ScenarioError("arms.lengths and arms.masses must have the same length (1..7)")
+    for k in ("a", "b"):
+        if len(sc["arms"][k]["q0"]) != n:
+            raise ScenarioError(f"arms.{k}.q0 must have {n} entries")
+    if sc["sensors"]["velocity"] not in ("encoder", "true"):
+        raise ScenarioError("sensors.velocity must be 'encoder' or 'true'")
+    ref = sc["reference"]
+    if len(ref["f_env_t"]) != len(ref["f_env"]) or len(ref["waypoints"]) != len(ref["periods"]) + 1:
+        raise ScenarioError("reference: f_env_t/f_env lengths differ, or waypoints != periods + 1")
+
+
+# ------------------------------------------------------------------ geometry
+def arms(sc: dict) -> tuple[ArmModel, ArmModel]:
+    A = sc["arms"]
+    out = []
+    for k in ("a", "b"):
+        out.append(planar_arm(A["lengths"], A["masses"], base_p=A[k]["base"], base_angle=A[k]["base_angle"],
+                              radius=A["rod_radius"]))
+    return out[0], out[1]
+
+
+def fk(arm: ArmModel, q) -> tuple[np.ndarray, np.ndarray]:
+    p, R = np.array(arm.base_p, float), np.array(arm.base_R, float)
+    for i in range(arm.n):
+        p = p + R @ arm.joint_p[i]
+        R = R @ arm.joint_R[i] @ rotz(q[i])
+    return p + R @ arm.tool_p, R @ arm.tool_R
+
+
+def grasp(sc: dict):
+    """The grasp from the initial end-effector poses: centre midway, x axis from wrist a to wrist b.
+    Returns (obj_p, obj_R, grasp_r[2], grasp_R[2])."""
+    a, b = arms(sc)
+    pa, Ra = fk(a, sc["arms"]["a"]["q0"])
+    pb, Rb = fk(b, sc["arms"]["b"]["q0"])
+    c = 0.5 * (pa + pb)
+    ab = pb - pa
+    Ro = rotz(np.arctan2(ab[1], ab[0]))
+    r = [Ro.T @ (pa - c), Ro.T @ (pb - c)]
+    Rg = [Ro.T @ Ra, Ro.T @ Rb]
+    return c, Ro, r, Rg
+
+
+# ------------------------------------------------------------------ plant
+def plant_params(pl, sc: dict):
+    from .plant import write_arm
+    p = pl.new("dp_plant_params_t")
+    a, b = arms(sc)
+    for k, arm in enumerate((a, b)):
+        write_arm(pl, arm, p.arm[k])
+    pp = sc["plant"]
+    pl.arr(p.gravity)[:] = [*pp["gravity"], 0.0]
+    o = sc["object"]
+    p.obj_mass = o["mass"]
+    p.obj_izz = o["izz"]
+    _, _, r, Rg = grasp(sc)
+    for k in range(2):
+        pl.arr(p.grasp_r[k])[:] = r[k]
+        pl.arr(p.grasp_R[k])[:] = Rg[k].ravel()
+        pl.arr(p.q0[k])[: a.n] = sc["arms"]["ab"[k]]["q0"]
+    pl.arr(p.contact_point)[:] = [*o["contact_point"], 0.0]
+    e = sc["environment"]
+    p.env_enabled = 1
+    p.env_stiffness = e["stiffness"]
+    p.env_damping = e["damping"]
+    pl.arr(p.env_point)[:] = [0.0, e["surface_y"], 0.0]
+    pl.arr(p.env_normal)[:] = [*e["normal"], 0.0]
+    p.env_x_min, p.env_x_max = e["x_min"], e["x_max"]
+    d = sc["disturbance"]
+    pl.arr(p.fric_coulomb, (2, 7))[:, : a.n] = d["coulomb"]
+    pl.arr(p.fric_viscous, (2, 7))[:, : a.n] = d["viscous"]
+    p.fric_eps = d["sign_width"]
+    pl.arr(p.dis_amp)[:] = d["torque_amp"]
+    pl.arr(p.dis_omega)[:] = d["torque_omega"]
+    pl.arr(p.dis_joint_mask, (2, 7))[:, : a.n] = np.asarray(d["torque_joints"], float)
+    pl.arr(p.f_dis)[:] = [*d["object_force"], 0.0]
+    p.f_dis_t0, p.f_dis_t1 = d["object_force_t"]
+    s = sc["sensors"]
+    p.noise_force, p.noise_moment, p.noise_contact = s["force_noise"], s["moment_noise"], s["contact_noise"]
+    p.seed = int(sc["run"]["seed"])
+    p.encoder_counts_per_rev = s["encoder_counts_per_rev"]
+    p.velocity_from_encoder = 1 if s["velocity"] == "encoder" else 0
+    p.substeps = pp["substeps"]
+    p.baumgarte_omega = pp["baumgarte_omega"]
+    return p
+
+
+# ------------------------------------------------------------------ controller
+def ctrl_params(vdc, sc: dict, algorithm: int):
+    """vdc_ctrl_params_t: the paper defaults of the firmware, then every value of the scenario."""
+    p = vdc.new("vdc_ctrl_params_t")
+    vdc.lib.vdc_paper_defaults(p)
+    c = sc["controller"]
+    p.algorithm = algorithm
+    p.reference_source = 1  # VDC_REF_INTERNAL
+    p.tip_wrench_ff = int(c["tip_wrench_ff"])
+    a, b = arms(sc)
+    _, _, r, Rg = grasp(sc)
+    for k, arm in enumerate((a, b)):
+        arm.write_c(vdc, p.arm[k])
+        p.arm[k].w_min = 0.05
+        p.arm[k].lambda_max = 0.1
+        vdc.arr(p.grasp_r[k])[:] = r[k]
+        vdc.arr(p.grasp_R[k])[:] = Rg[k].ravel()
+        lp, jp = p.link[k], p.joint[k]
+        vdc.arr(lp.gravity)[:] = [*sc["plant"]["gravity"], 0.0]
+        th = arm.theta_planar()
+        KD, P = vdc.arr(lp.KD, (7, 6)), vdc.arr(lp.P, (7, 10))
+        t0, tmin, tmax = vdc.arr(lp.theta0, (7, 10)), vdc.arr(lp.theta_min, (7, 10)), vdc.arr(lp.theta_max, (7, 10))
+        KD[:] = c["K_D"]
+        P[:] = c["P"]
+        t0[:] = tmin[:] = tmax[:] = 0.0
+        span = 0.5 * np.abs(th) + 0.01
+        t0[: arm.n, :4] = c["theta_init_factor"] * th
+        tmin[: arm.n, :4] = th - span
+        tmax[: arm.n, :4] = th + span
+        jp.n_dof = arm.n
+        vdc.arr(jp.kd)[:] = c["joint_kd"]
+        vdc.arr(jp.P, (7, 4))[:] = np.asarray(c["joint_P"], float)
+        vdc.arr(p.tau_max, (2, 7))[k] = c["tau_max"]
+    vdc.arr(p.wrench_max)[:] = [c["wrench_max_force"]] * 3 + [c["wrench_max_moment"]] * 3
+    vdc.arr(getattr(p, "lambda"))[:] = c["Lambda"]   # `lambda` is a Python keyword
+    p.inner.m = p.ifc.m = 3
+    for f, key in ((p.inner.H, "H_d"), (p.inner.D, "D_d"), (p.inner.K, "K_d"), (p.ifc.Kp, "K_Ip"), (p.ifc.Ki, "K_Ii")):
+        vdc.arr(f)[:] = c[key]
+    o = p.outer
+    o.H, o.K, o.alpha, o.beta, o.d0 = c["H_o"], c["K_o"], c["alpha"], c["beta"], c["d0"]
+    o.dt_nominal = sc["run"]["dt"]
+    o.env_stiffness_max = c["env_stiffness_max"]
+    o.release_rate, o.free_threshold = c["psi_release_rate"], c["free_threshold"]
+    kq = vdc.arr(p.kf.q)
+    kq[:] = c["kf_q_force"]
+    kq[[2, 5]] = c["kf_q_moment"]
+    vdc.arr(p.contact_n)[:] = [*sc["environment"]["normal"], 0.0]
+    ref = sc["reference"]
+    fid = vdc.arr(p.ref_f_int_d, (2, 6))
+    fid[:] = 0.0
+    fid[:, :3] = ref["f_int_d"]
+    wp, T = ref["waypoints"], ref["periods"]
+    p.traj.n_wp = len(wp)
+    p.traj.t0 = 0.0
+    w = vdc.arr(p.traj.wp, (8, 3))
+    w[:] = 0.0
+    w[: len(wp), :2] = wp
+    vdc.arr(p.traj.T)[:] = 0.0
+    vdc.arr(p.traj.T)[: len(T)] = T
+    p.f_env_schedule.n = len(ref["f_env"])
+    vdc.arr(p.f_env_schedule.t)[:] = 0.0
+    vdc.arr(p.f_env_schedule.value)[:] = 0.0
+    vdc.arr(p.f_env_schedule.t)[: len(ref["f_env"])] = ref["f_env_t"]
+    vdc.arr(p.f_env_schedule.value)[: len(ref["f_env"])] = ref["f_env"]
+    return p

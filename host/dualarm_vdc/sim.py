@@ -1,0 +1,86 @@
+"""The in-process closed loop (host/sim/dp_sim.h): plant and controller in
+lockstep at 1 kHz, every cycle logged to an LCM log file."""
+from __future__ import annotations
+
+import functools
+import subprocess
+
+import cffi
+
+from . import scenario as S
+from .lib import ROOT, build_dir, load as load_vdc
+from .plant import _strip_stdint, load as load_plant
+
+HEADER = ROOT / "host" / "sim" / "dp_sim.h"
+
+
+class SimLib:
+    def __init__(self, variant: str):
+        cdef = subprocess.run(["cc", "-E", "-P", f"-I{ROOT / 'host' / 'plant'}", str(HEADER)], check=True,
+                              capture_output=True, text=True).stdout
+        self.ffi = cffi.FFI()
+        self.ffi.cdef(_strip_stdint(cdef))
+        path = build_dir() / f"libdp_sim_{variant}.so"
+        if not path.exists():
+            raise FileNotFoundError(f"{path} not built: run `make build`")
+        self.lib = self.ffi.dlopen(str(path))
+        self.variant = variant
+
+
+@functools.lru_cache(maxsize=None)
+def load(variant: str) -> SimLib:
+    return SimLib(variant)
+
+
+class SimError(RuntimeError):
+    pass
+
+
+class Sim:
+    """One closed-loop run of a scenario for one algorithm."""
+
+    def __init__(self, sc: dict, algorithm: int, log_path=None, variant=None):
+        variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
+        self.vdc = load_vdc(variant)
+        self.pl = load_plant()
+        self.sl = load(variant)
+        self.pp = S.plant_params(self.pl, sc)
+        self.cp = S.ctrl_params(self.vdc, sc, algorithm)
+        bound = self.vdc.ffi.new("vdc_real *")
+        c = self.vdc.new("vdc_ctrl_t")
+        st = self.vdc.lib.vdc_ctrl_init(self.cp, c, bound)
+        if st != 0:
+            extra = f" (alpha bound (66): {bound[0]:.6g})" if self.vdc.status_str(st).startswith("VDC_ERR_ALPHA") else ""
+            raise SimError(f"controller configuration rejected: {self.vdc.status_str(st)}{extra}")
+        self.opts = self.sl.ffi.new("dp_sim_opts_t *")
+        self.opts.dt = sc["run"]["dt"]
+        self._log = self.sl.ffi.new("char[]", str(log_path).encode()) if log_path else self.sl.ffi.NULL
+        self.opts.log_path = self._log
+        self.opts.channel_prefix = self.sl.ffi.NULL
+        out = self.sl.ffi.new("dp_sim_t **")
+        size = self.vdc.ffi.sizeof("vdc_ctrl_params_t")
+        st = self.sl.lib.dp_sim_create(self.sl.ffi.cast("dp_plant_params_t *", self.sl.ffi.cast("uintptr_t", self.pl.ffi.cast("uintptr_t", self.pp))),
+                                       self.sl.ffi.cast("void *", int(self.vdc.ffi.cast("uintptr_t", self.cp))),
+                                       size, self.opts, out)
+        if st != 0:
+            if st <= -1000:
+                raise SimError(f"controller init failed: {self.vdc.status_str(st + 1000)}")
+            raise SimError(f"plant configuration rejected: {self.pl.status_str(st)}")
+        self.s = out[0]
+        self.n_cycles = int(round(sc["run"]["duration"] / sc["run"]["dt"]))
+
+    def run(self, n: int) -> int:
+        return int(self.sl.lib.dp_sim_run(self.s, n))
+
+    def stats(self) -> dict:
+        st = self.sl.ffi.new("dp_sim_stats_t *")
+        self.sl.lib.dp_sim_stats(self.s, st)
+        return {k: getattr(st, k) for k in dir(st)}
+
+    def close(self):
+        if self.s is not None:
+            self.sl.lib.dp_sim_destroy(self.s)
+            self.s = None
+
+    def __del__(self):
+        self.close()
