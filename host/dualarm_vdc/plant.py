@@ -107,3 +107,46 @@ class ArmDyn:
         st = self.pl.lib.dp_arm_mass_matrix(self.a, self._buf(q), out)
         assert st == 0
         return self.pl.arr(out)[: self.n * self.n].reshape(self.n, self.n).copy()
+
+
+class Plant:
+    """The closed-chain plant of a scenario, stepped from Python (tests, tools)."""
+
+    def __init__(self, sc: dict):
+        from . import scenario as S
+        self.pl = load()
+        self.p = S.plant_params(self.pl, sc)
+        out = self.pl.ffi.new("dp_plant_t **")
+        st = self.pl.lib.dp_plant_create(self.p, out)
+        if st != 0:
+            raise ValueError(f"plant rejected its parameters: {self.pl.status_str(st)}")
+        self.h = self.pl.ffi.gc(out[0], self.pl.lib.dp_plant_destroy)
+        self.n = int(self.p.arm[0].n_dof)
+        self._tau = self.pl.ffi.new("double[2][7]")
+        self._m = self.pl.new("dp_meas_t")
+        self._g = self.pl.new("dp_truth_t")
+
+    def step(self, tau, dt=1e-3) -> int:
+        t = self.pl.arr(self._tau, (2, 7))
+        t[:] = 0.0
+        t[:, : self.n] = tau
+        return int(self.pl.lib.dp_plant_step(self.h, self._tau, dt))
+
+    def measure(self) -> dict:
+        self.pl.lib.dp_plant_measure(self.h, self._m)
+        m, a = self._m, self.pl.arr
+        return {"t": m.t, "q": a(m.q, (2, 7))[:, : self.n].copy(), "qd": a(m.qd, (2, 7))[:, : self.n].copy(),
+                "wrench": a(m.wrench, (2, 6)).copy(), "f_contact": m.f_contact}
+
+    def truth(self) -> dict:
+        self.pl.lib.dp_plant_truth(self.h, self._g)
+        g, a, n = self._g, self.pl.arr, self.n
+        out = {k: getattr(g, k) for k in ("t", "f_contact", "penetration", "violation_pos", "violation_rot", "energy")}
+        for k in ("q", "qd", "qdd", "tau_applied", "tau_disturbance"):
+            out[k] = a(getattr(g, k), (2, 7))[:, :n].copy()
+        for k in ("obj_p", "obj_v", "obj_w", "f_disturbance"):
+            out[k] = a(getattr(g, k)).copy()
+        out["obj_R"] = a(g.obj_R).reshape(3, 3).copy()
+        out["wrench"] = a(g.wrench, (2, 6)).copy()
+        out["steps"] = int(g.steps)
+        return out
