@@ -240,7 +240,7 @@ static vdc_status_t check_inputs(const vdc_ctrl_params_t *p, const vdc_meas_t *m
         *bad = VDC_IDX_CONTACT;
         return VDC_ERR_INPUT_NONFINITE;
     }
-    if (m->f_contact < VDC_R(0.0) || m->f_contact > p->f_contact_max) {
+    if (m->f_contact < -p->f_contact_max || m->f_contact > p->f_contact_max) { /* signed: a load cell reads noise around 0 */
         *bad = VDC_IDX_CONTACT;
         return VDC_ERR_INPUT_RANGE;
     }

@@ -40,6 +40,7 @@ class Sim:
     """One closed-loop run of a scenario for one algorithm."""
 
     def __init__(self, sc: dict, algorithm: int, log_path=None, variant=None):
+        self.s = None
         variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
         self.vdc = load_vdc(variant)
         self.pl = load_plant()
@@ -50,7 +51,7 @@ class Sim:
         c = self.vdc.new("vdc_ctrl_t")
         st = self.vdc.lib.vdc_ctrl_init(self.cp, c, bound)
         if st != 0:
-            extra = f" (alpha bound (66): {bound[0]:.6g})" if self.vdc.status_str(st).startswith("VDC_ERR_ALPHA") else ""
+            extra = f" (alpha bound (66): {bound[0]:.6g})" if st == self.vdc.lib.VDC_ERR_ALPHA_BOUND else ""
             raise SimError(f"controller configuration rejected: {self.vdc.status_str(st)}{extra}")
         self.opts = self.sl.ffi.new("dp_sim_opts_t *")
         self.opts.dt = sc["run"]["dt"]
@@ -59,9 +60,10 @@ class Sim:
         self.opts.channel_prefix = self.sl.ffi.NULL
         out = self.sl.ffi.new("dp_sim_t **")
         size = self.vdc.ffi.sizeof("vdc_ctrl_params_t")
-        st = self.sl.lib.dp_sim_create(self.sl.ffi.cast("dp_plant_params_t *", self.sl.ffi.cast("uintptr_t", self.pl.ffi.cast("uintptr_t", self.pp))),
-                                       self.sl.ffi.cast("void *", int(self.vdc.ffi.cast("uintptr_t", self.cp))),
-                                       size, self.opts, out)
+        # the structs live in other cffi instances: pass them by address
+        addr = lambda ffi, ptr: int(ffi.cast("uintptr_t", ptr))  # noqa: E731
+        st = self.sl.lib.dp_sim_create(self.sl.ffi.cast("dp_plant_params_t *", addr(self.pl.ffi, self.pp)),
+                                       self.sl.ffi.cast("void *", addr(self.vdc.ffi, self.cp)), size, self.opts, out)
         if st != 0:
             if st <= -1000:
                 raise SimError(f"controller init failed: {self.vdc.status_str(st + 1000)}")

@@ -84,7 +84,7 @@ typedef struct {                      /**< what the controller receives */
     double t;
     double q[DP_NARMS][DP_MAX_DOF], qd[DP_NARMS][DP_MAX_DOF];
     double wrench[DP_NARMS][6];       /**< [f; n] the end-effector exerts on the object, world axes, at its origin */
-    double f_contact;                 /**< >= 0 [N] */
+    double f_contact;                 /**< contact force plus noise (signed) [N] */
 } dp_meas_t;
 
 typedef struct {                      /**< ground truth */

@@ -336,8 +336,8 @@ void Plant::measure(dp_meas_t &m) {
         for (int r = 0; r < 6; ++r) m.wrench[k][r] = w[r] + (r < 3 ? p_.noise_force : p_.noise_moment) * rng_.normal();
     }
     have_prev_enc_ = true;
-    const double fc = last_.f_contact + p_.noise_contact * rng_.normal();
-    m.f_contact = fc > 0.0 ? fc : 0.0;   // a magnitude: the sensor reports no negative force
+    // a load cell: the true force plus noise, signed (clipping at 0 would bias the filtered force)
+    m.f_contact = last_.f_contact + p_.noise_contact * rng_.normal();
 }
 
 void Plant::truth(dp_truth_t &gt) const {

@@ -106,12 +106,12 @@ static void test_velocity_out_of_range(void **st)
     run_fault(&m, VDC_ERR_INPUT_RANGE, VDC_IDX_QD + 1);
 }
 
-static void test_negative_contact_force(void **st)
+static void test_contact_force_beyond_range(void **st)
 {
     vdc_meas_t m;
     (void)st;
     tu_rest_meas(&m);
-    m.f_contact = VDC_R(-0.5);
+    m.f_contact = VDC_R(-600.0);
     run_fault(&m, VDC_ERR_INPUT_RANGE, VDC_IDX_CONTACT);
 }
 
@@ -173,7 +173,7 @@ int main(void)
         cmocka_unit_test_setup(test_nan_joint_position, setup),
         cmocka_unit_test_setup(test_inf_wrench, setup),
         cmocka_unit_test_setup(test_velocity_out_of_range, setup),
-        cmocka_unit_test_setup(test_negative_contact_force, setup),
+        cmocka_unit_test_setup(test_contact_force_beyond_range, setup),
         cmocka_unit_test_setup(test_bad_dt, setup),
         cmocka_unit_test(test_init_errors),
         cmocka_unit_test_setup(test_step_before_init, setup),

@@ -54,7 +54,7 @@ typedef struct {
     vdc_real q[VDC_NARMS][VDC_MAX_DOF];          /**< joint positions [rad] */
     vdc_real qd[VDC_NARMS][VDC_MAX_DOF];         /**< joint velocities [rad/s] */
     vdc_real wrench[VDC_NARMS][VDC_TWIST_DIM];   /**< wrench each end-effector exerts on the object, world axes, at its origin [N, N m] */
-    vdc_real f_contact;                          /**< contact force magnitude on the object [N], >= 0 */
+    vdc_real f_contact;                          /**< contact force on the object along -contact_n [N]; signed (sensor noise around 0), |f| <= f_contact_max */
 } vdc_meas_t;
 
 typedef struct {
@@ -114,7 +114,7 @@ typedef struct {
     vdc_real tau_max[VDC_NARMS][VDC_MAX_DOF];    /**< torque limits [N m], > 0 */
     vdc_real qd_max[VDC_NARMS][VDC_MAX_DOF];     /**< accepted |qd| [rad/s], > 0 */
     vdc_real wrench_max[VDC_TWIST_DIM];          /**< accepted |wrench| rows [N | N m], > 0 */
-    vdc_real f_contact_max;                      /**< accepted contact force [N], > 0 */
+    vdc_real f_contact_max;                      /**< accepted |contact force| [N], > 0 */
     vdc_real contact_threshold;                  /**< in-contact flag threshold [N] */
     vdc_real safe_ramp_rate;                     /**< torque ramp-down in the safe state [N m/s], > 0 */
     vdc_real dt_max;                             /**< largest accepted dt [s], > 0 */
