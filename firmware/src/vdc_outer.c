@@ -61,6 +61,7 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
 {
     vdc_real edd, ed, e;
     uint32_t clamped = 0u;
+    uint32_t free_motion;
     if (p == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
@@ -73,29 +74,33 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     if (!vdc_isfinite(F) || !vdc_isfinite(F_d)) {
         return VDC_ERR_INPUT_NONFINITE;
     }
+    free_motion = (p->release_rate > VDC_R(0.0) && F_d <= VDC_R(0.0) && F < p->free_threshold) ? 1u : 0u;
     if (s->have_prev == 0u) {
         s->F_prev = F;
         s->Fd_prev = F_d;
         s->have_prev = 1u;
     }
-    if (p->adapt_psi != 0u) { /* (31), error of the previous sample */
-        vdc_real psi = s->psi + p->alpha * (s->Fd_prev - s->F_prev) / p->K;
+    if (p->adapt_psi != 0u) {
+        vdc_real psi = s->psi;
+        if (p->release_rate > VDC_R(0.0) && F_d <= VDC_R(0.0)) {
+            /* Release (ours, docs/conventions.md): with no force wanted there
+             * is no environment position to learn; psi relaxes to 0, so the
+             * offset learnt in contact does not shift the free-motion path
+             * and a touch while F_d = 0 does not wind psi up. */
+            const vdc_real k = VDC_R(1.0) - p->release_rate * dt;
+            psi *= (k > VDC_R(0.0)) ? k : VDC_R(0.0);
+        } else {
+            psi += p->alpha * (s->Fd_prev - s->F_prev) / p->K; /* (31), error of the previous sample */
+        }
         if (psi > p->psi_max || psi < -p->psi_max) {
             psi = vdc_clamp(psi, -p->psi_max, p->psi_max);
             clamped = 1u;
-        }
-        /* Release (ours, docs/conventions.md): in free motion (no force wanted,
-         * none sensed) psi relaxes to 0, so the offset learnt in contact does
-         * not shift the free-motion path. */
-        if (p->release_rate > VDC_R(0.0) && F_d <= VDC_R(0.0) && F < p->free_threshold) {
-            const vdc_real k = VDC_R(1.0) - p->release_rate * dt;
-            psi *= (k > VDC_R(0.0)) ? k : VDC_R(0.0);
         }
         s->psi = psi;
     } else {
         s->psi = VDC_R(0.0);
     }
-    if (p->dyn_damping != 0u) { /* (32) */
+    if (p->dyn_damping != 0u && free_motion == 0u) { /* (32); in free motion (release on) d = 1, so e follows psi back quickly */
         s->d = p->d0 - (p->d0 - VDC_R(1.0)) * vdc_exp(-p->beta * vdc_fabs(F - s->F_prev));
     } else {
         s->d = VDC_R(1.0);

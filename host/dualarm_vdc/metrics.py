@@ -92,6 +92,7 @@ def compute(L: dict, dt: float = 1e-3) -> dict:
         "contact_force_steady_bias_N": float(np.mean([p["mean_error_N"] for p in steady])) if steady else None,
         "contact_force_plateau_std_N": float(np.mean([p["std_N"] for p in steady])) if steady else None,
         "internal_force_max_error_N": float(fi_err[mi].max()),
+        "internal_force_rms_error_contact_N": float(np.sqrt(np.mean(fi_err[mc] ** 2))),
         "object_position_rmse_m_free": float(np.sqrt(np.mean(pe[mf] ** 2))),
         "object_y_deviation_contact_m": float(np.mean(ye[mc])),
         "max_abs_joint_torque_Nm": float(np.abs(s["tau"]).max()),

@@ -74,11 +74,14 @@ class Outer:
         if self.prev is None:
             self.prev = (F, Fd)
         Fp, Fdp = self.prev
-        self.psi = float(np.clip(self.psi + self.alpha * (Fdp - Fp) / self.K, -self.psi_max, self.psi_max)) \
-            if self.adapt_psi else 0.0
-        if self.adapt_psi and self.release_rate > 0 and Fd <= 0 and F < self.free_threshold:
-            self.psi *= max(0.0, 1.0 - self.release_rate * dt)
-        self.d = self.d0 - (self.d0 - 1.0) * np.exp(-self.beta * abs(F - Fp)) if self.dyn_damping else 1.0
+        free = self.release_rate > 0 and Fd <= 0 and F < self.free_threshold
+        if not self.adapt_psi:
+            self.psi = 0.0
+        elif self.release_rate > 0 and Fd <= 0:
+            self.psi = float(np.clip(self.psi * max(0.0, 1.0 - self.release_rate * dt), -self.psi_max, self.psi_max))
+        else:
+            self.psi = float(np.clip(self.psi + self.alpha * (Fdp - Fp) / self.K, -self.psi_max, self.psi_max))
+        self.d = self.d0 - (self.d0 - 1.0) * np.exp(-self.beta * abs(F - Fp)) if self.dyn_damping and not free else 1.0
         D = 2.0 * self.d * np.sqrt(self.K * self.H)
         self.edd = (F - Fd - D * self.ed - self.K * (self.e + self.psi)) / self.H
         self.ed += dt * self.edd

@@ -209,6 +209,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     kq = vdc.arr(p.kf.q)
     kq[:] = c["kf_q_force"]
     kq[[2, 5]] = c["kf_q_moment"]
+    kq[6] = c["kf_q_contact"]
     vdc.arr(p.contact_n)[:] = [*sc["environment"]["normal"], 0.0]
     ref = sc["reference"]
     fid = vdc.arr(p.ref_f_int_d, (2, 6))

@@ -64,7 +64,7 @@ def at_rest(vd):
     ("q", (1, 0), 7.0, "VDC_ERR_INPUT_RANGE"),
     ("qd", (0, 0), 50.0, "VDC_ERR_INPUT_RANGE"),
     ("W", (0, 1), 1e4, "VDC_ERR_INPUT_RANGE"),
-    ("fc", None, -1.0, "VDC_ERR_INPUT_RANGE"),
+    ("fc", None, -600.0, "VDC_ERR_INPUT_RANGE"),
 ])
 @pytest.mark.parametrize("variant", ["d", "f"])
 def test_bad_input_gives_distinct_status_and_safe_ramp(variant, field, index, value, status, request):

@@ -37,7 +37,7 @@ typedef struct {
     vdc_real env_stiffness_max; /**< K_env used in (66) [N/m], >= 0 (0 = unbounded) */
     vdc_real e_max;             /**< clamp of |e| [m], > 0 */
     vdc_real psi_max;           /**< clamp of |psi| [m], > 0 */
-    vdc_real release_rate;      /**< psi relaxes to 0 at this rate in free motion [1/s], >= 0 (0 = the paper: never) */
+    vdc_real release_rate;      /**< in free motion psi relaxes to 0 at this rate and d = 1 [1/s], >= 0 (0 = the paper: never) */
     vdc_real free_threshold;    /**< free motion: F_d <= 0 and F < free_threshold [N], >= 0 */
     uint8_t adapt_psi;          /**< 0: psi = 0 (algorithm 3) */
     uint8_t dyn_damping;        /**< 0: d = 1 (algorithm 2) */
