@@ -1,6 +1,7 @@
 /* Inner loop (23)-(25), internal-force PI (28), outer loop (30)-(33), force separation. */
 #include "tu.h"
 #include <string.h>
+#include "vdc/vdc_math.h"
 
 static void inner_params(vdc_inner_params_t *p)
 {
@@ -169,6 +170,38 @@ static void test_outer_converges_on_a_spring(void **st)
     }
 }
 
+static void test_outer_release(void **st)
+{
+    /* Ours: with F_d = 0, psi relaxes to 0 (rate 5 1/s) and does not wind up on a touch;
+     * in free motion (F below the threshold) d = 1. */
+    vdc_outer_params_t p;
+    vdc_outer_state_t s;
+    vdc_real psi_contact;
+    int k;
+    (void)st;
+    outer_params(&p);
+    p.release_rate = VDC_R(5.0);
+    p.free_threshold = VDC_R(1.0);
+    assert_int_equal(vdc_outer_init(&p, &s, NULL), VDC_OK);
+    for (k = 0; k < 1500; ++k) { /* contact, force below the setpoint: psi grows */
+        assert_int_equal(vdc_outer_step(&p, &s, VDC_R(4.0), VDC_R(10.0), VDC_R(0.001)), VDC_OK);
+    }
+    psi_contact = s.psi;
+    assert_true(psi_contact > VDC_R(0.01));
+    for (k = 0; k < 1000; ++k) { /* 1 s of free motion: exp(-5) of psi is left at most */
+        assert_int_equal(vdc_outer_step(&p, &s, VDC_R(0.0), VDC_R(0.0), VDC_R(0.001)), VDC_OK);
+        assert_true(s.d == VDC_R(1.0));
+    }
+    assert_true(vdc_fabs(s.psi) < VDC_R(0.0068) * psi_contact);
+    for (k = 0; k < 500; ++k) { /* a touch while no force is wanted: psi stays at its released value */
+        assert_int_equal(vdc_outer_step(&p, &s, VDC_R(12.0), VDC_R(0.0), VDC_R(0.001)), VDC_OK);
+    }
+    assert_true(vdc_fabs(s.psi) < VDC_R(0.0068) * psi_contact);
+    assert_true(s.e > VDC_R(0.03)); /* the impedance alone backs off: e -> F / K_o = 0.04 m */
+    p.release_rate = VDC_R(-1.0);
+    assert_int_equal(vdc_outer_init(&p, &s, NULL), VDC_ERR_GAIN_NEGATIVE);
+}
+
 static void test_outer_switches(void **st)
 {
     vdc_outer_params_t p;
@@ -242,6 +275,7 @@ int main(void)
         cmocka_unit_test(test_outer_alpha_bound),
         cmocka_unit_test(test_outer_converges_on_a_spring),
         cmocka_unit_test(test_outer_switches),
+        cmocka_unit_test(test_outer_release),
         cmocka_unit_test(test_fsep_identities),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
