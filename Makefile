@@ -47,5 +47,15 @@ test: build firmware-check test-c test-py
 run: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
 
+# Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
+# headers and MuJoCo's library from the pinned wheels (about a minute, once).
+SITE = $(shell .venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])" 2>/dev/null)
+bench: build
+	@cmake -S host -B $(BUILD)/bench -G Ninja -DCMAKE_BUILD_TYPE=Release -DVDC_BUILD_TESTS=OFF \
+	  -DLCM_INCLUDE_DIR=$(LCM_INC) -DDP_BENCH=ON -DPIN_INCLUDE_DIR=$(SITE)/cmeel.prefix/include \
+	  -DMUJOCO_DIR=$(SITE)/mujoco >/dev/null
+	@cmake --build $(BUILD)/bench --target dp_bench
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.bench
+
 clean:
 	rm -rf $(BUILD)

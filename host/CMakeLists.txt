@@ -42,3 +42,20 @@ foreach(variant f d)
   target_compile_options(dp_sim_${variant} PRIVATE ${DP_WARN} -O2)
   target_link_options(dp_sim_${variant} PRIVATE -Wl,--exclude-libs,ALL)
 endforeach()
+
+# make bench: the benchmark links Pinocchio's headers and MuJoCo's library
+# from the Python wheels (PIN_INCLUDE_DIR, MUJOCO_DIR); off unless asked for.
+option(DP_BENCH "Build the benchmark (needs Pinocchio headers and MuJoCo)" OFF)
+if(DP_BENCH)
+  set(PIN_INCLUDE_DIR "" CACHE PATH "Pinocchio's include directory (the pin wheel's cmeel.prefix/include)")
+  set(MUJOCO_DIR "" CACHE PATH "the mujoco wheel's package directory (include/ and libmujoco.so.*)")
+  file(GLOB MUJOCO_LIB ${MUJOCO_DIR}/libmujoco.so*)
+  add_executable(dp_bench bench/bench.cpp)
+  target_include_directories(dp_bench SYSTEM PRIVATE ${PIN_INCLUDE_DIR} ${MUJOCO_DIR}/include)
+  target_link_libraries(dp_bench PRIVATE dp_plant_obj vdc_f ${MUJOCO_LIB})
+  # the definitions pinocchio::pinocchio_headers exports (its CMake package needs boost and coal)
+  target_compile_definitions(dp_bench PRIVATE BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30
+                             BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12)
+  target_compile_options(dp_bench PRIVATE -O2 -DNDEBUG -Wno-deprecated-declarations)
+  set_target_properties(dp_bench PROPERTIES BUILD_RPATH ${MUJOCO_DIR})
+endif()

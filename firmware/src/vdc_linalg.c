@@ -1,81 +1,11 @@
 #include "vdc_linalg.h"
 
-void vdc_v3_cross(const vdc_real a[3], const vdc_real b[3], vdc_real out[3])
-{
-    vdc_real x = a[1] * b[2] - a[2] * b[1];
-    vdc_real y = a[2] * b[0] - a[0] * b[2];
-    vdc_real z = a[0] * b[1] - a[1] * b[0];
-    out[0] = x;
-    out[1] = y;
-    out[2] = z;
-}
 
-vdc_real vdc_v3_dot(const vdc_real a[3], const vdc_real b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
 
-void vdc_m3_mul(const vdc_real A[9], const vdc_real B[9], vdc_real out[9])
-{
-    vdc_real t[9];
-    int r, c;
-    for (r = 0; r < 3; ++r) {
-        for (c = 0; c < 3; ++c) {
-            t[3 * r + c] = A[3 * r] * B[c] + A[3 * r + 1] * B[3 + c] + A[3 * r + 2] * B[6 + c];
-        }
-    }
-    for (r = 0; r < 9; ++r) {
-        out[r] = t[r];
-    }
-}
 
-void vdc_m3_mul_tn(const vdc_real A[9], const vdc_real B[9], vdc_real out[9])
-{
-    vdc_real t[9];
-    int r, c;
-    for (r = 0; r < 3; ++r) {
-        for (c = 0; c < 3; ++c) {
-            t[3 * r + c] = A[r] * B[c] + A[3 + r] * B[3 + c] + A[6 + r] * B[6 + c];
-        }
-    }
-    for (r = 0; r < 9; ++r) {
-        out[r] = t[r];
-    }
-}
 
-void vdc_m3_mul_nt(const vdc_real A[9], const vdc_real B[9], vdc_real out[9])
-{
-    vdc_real t[9];
-    int r, c;
-    for (r = 0; r < 3; ++r) {
-        for (c = 0; c < 3; ++c) {
-            t[3 * r + c] = A[3 * r] * B[3 * c] + A[3 * r + 1] * B[3 * c + 1] + A[3 * r + 2] * B[3 * c + 2];
-        }
-    }
-    for (r = 0; r < 9; ++r) {
-        out[r] = t[r];
-    }
-}
 
-void vdc_m3_vec(const vdc_real A[9], const vdc_real x[3], vdc_real out[3])
-{
-    vdc_real a = A[0] * x[0] + A[1] * x[1] + A[2] * x[2];
-    vdc_real b = A[3] * x[0] + A[4] * x[1] + A[5] * x[2];
-    vdc_real c = A[6] * x[0] + A[7] * x[1] + A[8] * x[2];
-    out[0] = a;
-    out[1] = b;
-    out[2] = c;
-}
 
-void vdc_m3_tvec(const vdc_real A[9], const vdc_real x[3], vdc_real out[3])
-{
-    vdc_real a = A[0] * x[0] + A[3] * x[1] + A[6] * x[2];
-    vdc_real b = A[1] * x[0] + A[4] * x[1] + A[7] * x[2];
-    vdc_real c = A[2] * x[0] + A[5] * x[1] + A[8] * x[2];
-    out[0] = a;
-    out[1] = b;
-    out[2] = c;
-}
 
 void vdc_m3_rotz(vdc_real c, vdc_real s, vdc_real out[9])
 {
@@ -207,18 +137,4 @@ int vdc_lu_solve(vdc_real *A, int n, vdc_real *b, vdc_real tiny)
     return 0;
 }
 
-vdc_real vdc_clamp(vdc_real x, vdc_real lo, vdc_real hi)
-{
-    if (x < lo) {
-        return lo;
-    }
-    if (x > hi) {
-        return hi;
-    }
-    return x;
-}
 
-vdc_real vdc_sign_sat(vdc_real x, vdc_real eps)
-{
-    return vdc_clamp(x / eps, VDC_R(-1.0), VDC_R(1.0));
-}

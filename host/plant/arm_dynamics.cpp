@@ -10,6 +10,7 @@ ArmDynamics::ArmDynamics(const dp_arm_t &a) : n_(a.n_dof) {
     for (int i = 0; i < n_; ++i) {
         jp_[i] = vec3(a.joint_p[i]);
         jR_[i] = mat3(a.joint_R[i]);
+        jR_identity_[i] = jR_[i].isIdentity(0.0);
         com_[i] = vec3(a.com[i]);
         Ic_[i] = mat3(a.inertia_c[i]);
         m_[i] = a.mass[i];
@@ -22,7 +23,12 @@ void ArmDynamics::kinematics(const double *q, ArmKin &k) const {
     Mat3 R = base_R_;
     for (int i = 0; i < n_; ++i) {
         p = p + R * jp_[i];
-        R = R * jR_[i] * rotz(q[i]);
+        if (!jR_identity_[i]) R = R * jR_[i];
+        // R * RotZ(q): only the first two columns change
+        const double c = std::cos(q[i]), s = std::sin(q[i]);
+        const Vec3 c0 = R.col(0), c1 = R.col(1);
+        R.col(0) = c * c0 + s * c1;
+        R.col(1) = c * c1 - s * c0;
         k.p[i] = p;
         k.R[i] = R;
         k.z[i] = R.col(2);

@@ -72,6 +72,7 @@ private:
     Vec3 jp_[DP_MAX_DOF], com_[DP_MAX_DOF];
     Mat3 jR_[DP_MAX_DOF], Ic_[DP_MAX_DOF];
     double m_[DP_MAX_DOF];
+    bool jR_identity_[DP_MAX_DOF];
 };
 
 }  // namespace dp

@@ -159,67 +159,80 @@ void Plant::constraint_error(const VecZ &z, double pos[DP_NARMS], double rot[DP_
 
 bool Plant::evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF],
                      Eval &e) const {
+    // Block form of the KKT system (M is block diagonal: arm a, arm b, object):
+    //   M z'' = Q - h + G^T lambda,   G z'' = gamma
+    // with G = [J_a 0 G_oa; 0 J_b G_ob]. Per arm X_k = M_k^-1 J_k^T, u_k = M_k^-1 (Q_k - h_k);
+    //   A = G M^-1 G^T = diag(J_k X_k) + G_o M_o^-1 G_o^T  (6 x 6),  A lambda = gamma - G u.
+    using Mat3N = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, DP_MAX_DOF>;
+    using MatN3 = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, DP_MAX_DOF, 3>;
     using Mat6 = Eigen::Matrix<double, 6, 6>;
-    using Mat6Z = Eigen::Matrix<double, 6, Eigen::Dynamic, 0, 6, kMaxZ>;
-    Mat6Z G = Mat6Z::Zero(6, nz_);
-    Mat6Z MinvGt_T(6, nz_);   // (M^-1 G^T)^T = G M^-1 (M symmetric)
-    Vec6 gamma, phi;
-    VecZ u(nz_);
     e.zdd.resize(nz_);
-
     const double phi_o = z(io_ + 2), w_o = zd(io_ + 2);
-    const Mat3 Ro = rotz(phi_o);
-    const Vec3 po(z(io_), z(io_ + 1), 0.0);
+    const double co = std::cos(phi_o), so = std::sin(phi_o);
+    const Eigen::Vector3d vo(zd(io_), zd(io_ + 1), w_o);
     const double dis = p_.dis_amp[0] * std::sin(p_.dis_omega[0] * t) + p_.dis_amp[1] * std::sin(p_.dis_omega[1] * t);
+    const double wb = p_.baumgarte_omega;
 
-    Eigen::LLT<MatN> llt[DP_NARMS];
+    Mat3N J[DP_NARMS];
+    MatN3 X[DP_NARMS];
+    VecN u[DP_NARMS];
+    Mat3 Go[DP_NARMS];
+    Vec6 gamma, Gu;
+    Mat6 A = Mat6::Zero();
     for (int k = 0; k < DP_NARMS; ++k) {
         const int n = n_[k];
         const double *q = z.data() + off_[k];
         const double *qd = zd.data() + off_[k];
         ArmKin kk;
         arm_[k].kinematics(q, kk);
-        Mat6N J;
-        arm_[k].jacobian(kk, J);
+        Mat6N J6;
+        arm_[k].jacobian(kk, J6);
+        J[k].resize(3, n);
+        J[k].row(0) = J6.row(0);
+        J[k].row(1) = J6.row(1);
+        J[k].row(2) = J6.row(5);
         double h[DP_MAX_DOF];
         Vec6 acc;
         arm_[k].rnea(kk, qd, nullptr, g_, h, &acc);
         MatN M;
         arm_[k].mass_matrix(kk, M);
-        llt[k].compute(M);
-        if (llt[k].info() != Eigen::Success) return false;
+        Eigen::LLT<MatN> llt(M);
+        if (llt.info() != Eigen::Success) return false;
         VecN rhs(n);
         for (int i = 0; i < n; ++i) {
             const double fr = p_.fric_coulomb[k][i] * std::tanh(qd[i] / p_.fric_eps) + p_.fric_viscous[k][i] * qd[i];
             e.tau_dis[k][i] = -fr + p_.dis_joint_mask[k][i] * dis;   // (79), (80)
             rhs(i) = tau[k][i] + e.tau_dis[k][i] - h[i];
         }
-        u.segment(off_[k], n) = llt[k].solve(rhs);
-        // constraint rows of arm k: (x, y, theta_z) of the end-effector minus the grasp point
-        const Vec3 rr = Ro * vec3(p_.grasp_r[k]);
-        for (int j = 0; j < n; ++j) {
-            G(3 * k, off_[k] + j) = J(0, j);
-            G(3 * k + 1, off_[k] + j) = J(1, j);
-            G(3 * k + 2, off_[k] + j) = J(5, j);
-        }
-        G(3 * k, io_) = -1.0;
-        G(3 * k, io_ + 2) = rr.y();
-        G(3 * k + 1, io_ + 1) = -1.0;
-        G(3 * k + 1, io_ + 2) = -rr.x();
-        G(3 * k + 2, io_ + 2) = -1.0;
+        u[k] = llt.solve(rhs);
+        X[k] = llt.solve(J[k].transpose());
+        A.block<3, 3>(3 * k, 3 * k) = J[k] * X[k];
+        // the object's columns: minus the grasp point's twist map [v + w x rr; w]
+        const double rx = co * p_.grasp_r[k][0] - so * p_.grasp_r[k][1];
+        const double ry = so * p_.grasp_r[k][0] + co * p_.grasp_r[k][1];
+        Go[k] << -1.0, 0.0, ry, 0.0, -1.0, -rx, 0.0, 0.0, -1.0;
         // G' z' = Jdot qd - d/dt(w x rr)|_(w'=0) = Jdot qd + w^2 rr
-        gamma(3 * k) = -(acc(0) + w_o * w_o * rr.x());
-        gamma(3 * k + 1) = -(acc(1) + w_o * w_o * rr.y());
+        gamma(3 * k) = -(acc(0) + w_o * w_o * rx);
+        gamma(3 * k + 1) = -(acc(1) + w_o * w_o * ry);
         gamma(3 * k + 2) = -acc(5);
+        if (wb > 0.0) {   // Baumgarte: Phi'' + 2 w Phi' + w^2 Phi = 0
+            const Eigen::Vector3d phi(kk.p_ee.x() - z(io_) - rx, kk.p_ee.y() - z(io_ + 1) - ry,
+                                      wrap(angle_z(kk.R_ee) - phi_o - grasp_phi_[k]));
+            Eigen::Map<const VecN> qdv(qd, n);
+            const Eigen::Vector3d phid = J[k] * qdv + Go[k] * vo;
+            gamma.segment<3>(3 * k) -= 2.0 * wb * phid + wb * wb * phi;
+        }
     }
     // object: gravity, environment (50), disturbance (81)
+    const Vec3 po(z(io_), z(io_ + 1), 0.0);
     Vec3 F = p_.obj_mass * g_;
     double Mz = 0.0;
     e.f_contact = 0.0;
     e.penetration = 0.0;
     if (p_.env_enabled) {
         const Vec3 n = vec3(p_.env_normal);
-        const Vec3 rc = Ro * vec3(p_.contact_point);
+        const Vec3 rc(co * p_.contact_point[0] - so * p_.contact_point[1],
+                      so * p_.contact_point[0] + co * p_.contact_point[1], 0.0);
         const Vec3 pc = po + rc;
         const double delta = (pc - vec3(p_.env_point)).dot(n);
         e.penetration = delta;
@@ -235,33 +248,21 @@ bool Plant::evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[D
     }
     e.f_dis = (t >= p_.f_dis_t0 && t < p_.f_dis_t1) ? vec3(p_.f_dis) : Vec3::Zero();
     F += e.f_dis;
-    u(io_) = F.x() / p_.obj_mass;
-    u(io_ + 1) = F.y() / p_.obj_mass;
-    u(io_ + 2) = Mz / p_.obj_izz;
-
-    // Baumgarte: Phi'' + 2 w Phi' + w^2 Phi = 0
-    const double wb = p_.baumgarte_omega;
-    if (wb > 0.0) {
-        constraint_error(z, nullptr, nullptr, &phi);
-        const Vec6 phid = G * zd;
-        gamma -= 2.0 * wb * phid + wb * wb * phi;
+    const Eigen::Vector3d Moinv(1.0 / p_.obj_mass, 1.0 / p_.obj_mass, 1.0 / p_.obj_izz);
+    const Eigen::Vector3d uo(F.x() * Moinv(0), F.y() * Moinv(1), Mz * Moinv(2));
+    for (int k = 0; k < DP_NARMS; ++k) {
+        for (int l = 0; l < DP_NARMS; ++l) A.block<3, 3>(3 * k, 3 * l) += Go[k] * Moinv.asDiagonal() * Go[l].transpose();
+        Gu.segment<3>(3 * k) = J[k] * u[k] + Go[k] * uo;
     }
-    // G M^-1 (block diagonal M)
-    for (int r = 0; r < 6; ++r) {
-        for (int k = 0; k < DP_NARMS; ++k) {
-            const VecN gr = G.row(r).segment(off_[k], n_[k]).transpose();
-            MinvGt_T.row(r).segment(off_[k], n_[k]) = llt[k].solve(gr).transpose();
-        }
-        MinvGt_T(r, io_) = G(r, io_) / p_.obj_mass;
-        MinvGt_T(r, io_ + 1) = G(r, io_ + 1) / p_.obj_mass;
-        MinvGt_T(r, io_ + 2) = G(r, io_ + 2) / p_.obj_izz;
-    }
-    const Mat6 A = MinvGt_T * G.transpose();
-    const Vec6 b = gamma - G * u;
     Eigen::LLT<Mat6> la(A);
     if (la.info() != Eigen::Success) return false;
-    e.lambda = la.solve(b);
-    e.zdd = u + MinvGt_T.transpose() * e.lambda;
+    e.lambda = la.solve(gamma - Gu);
+    Eigen::Vector3d ao = uo;
+    for (int k = 0; k < DP_NARMS; ++k) {
+        e.zdd.segment(off_[k], n_[k]) = u[k] + X[k] * e.lambda.segment<3>(3 * k);
+        ao += Moinv.asDiagonal() * (Go[k].transpose() * e.lambda.segment<3>(3 * k));
+    }
+    e.zdd.segment<3>(io_) = ao;
     return e.zdd.allFinite();
 }
 
