@@ -71,7 +71,7 @@ def fig_internal(path, s):
         ax.set_ylabel("filtered internal force error [N]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
-    fig.suptitle("Figure 7: internal force errors of Algorithm 1 (Kalman-filtered $F_I - F_{Id}$; first second clipped)")
+    fig.suptitle("Figure 7: internal force errors of Algorithm 1 (Kalman-filtered $F_I - F_{Id}$; the start-up transient is off scale)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

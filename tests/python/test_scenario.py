@@ -173,3 +173,17 @@ def test_scenario_overrides_and_errors():
     with pytest.raises(SimError, match="DP_ERR_ENV"):
         Sim(S.load(sets=["environment.stiffness=-5.0"]), 1)
     assert runner.main(["--set", "environment.stifness=1", "--out", "/tmp/unused"]) == 2
+
+
+def test_logtool_turns_a_log_into_numpy_and_metrics(paper, tmp_path):
+    out, m = paper
+    py = str(ROOT / ".venv" / "bin" / "python")
+    tool = str(ROOT / "tools" / "logtool.py")
+    subprocess.run([py, tool, "npz", str(out / "algorithm_1.lcmlog"), str(tmp_path / "a1.npz")], check=True,
+                   capture_output=True)
+    z = np.load(tmp_path / "a1.npz")
+    assert z["TRUTH.f_contact"].shape == (10000,) and z["COMMAND.tau"].shape == (10000, 2, 7)
+    res = subprocess.run([py, tool, "metrics", str(out / "algorithm_1.lcmlog")], check=True, capture_output=True,
+                         text=True)
+    again = json.loads(res.stdout)["algorithm_1"]
+    assert again["contact_force_rmse_N"] == pytest.approx(m["algorithm_1"]["contact_force_rmse_N"], rel=1e-12)
