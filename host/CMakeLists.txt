@@ -59,3 +59,18 @@ if(DP_BENCH)
   target_compile_options(dp_bench PRIVATE -O2 -DNDEBUG -Wno-deprecated-declarations)
   set_target_properties(dp_bench PROPERTIES BUILD_RPATH ${MUJOCO_DIR})
 endif()
+
+# The controller as a POSIX process (host-in-the-loop): the firmware's float
+# library, the platform layer of firmware/platform/posix, lcm-gen's C types
+# and liblcm from the lcm wheel.
+set(LCM_LIB_DIR "" CACHE PATH "directory holding liblcm.so (the lcm wheel's lib/)")
+file(GLOB LCM_GEN_C ${LCM_GEN_DIR}/c/*.c)
+set(POSIX_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/platform/posix)
+add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
+               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${LCM_GEN_C})
+target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c)
+target_include_directories(vdc_ctrl_app SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
+find_library(LCM_LIB lcm PATHS ${LCM_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
+target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB})
+set_target_properties(vdc_ctrl_app PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
+target_compile_options(vdc_ctrl_app PRIVATE -Wall -Wextra -Werror -Wno-unused-parameter)

@@ -17,6 +17,7 @@ CHANNELS = {  # suffix -> type
     "SETPOINT": "setpoint_t",
     "DIAG": "diagnostics_t",
     "TRUTH": "ground_truth_t",
+    "LINK": "link_status_t",
 }
 
 

@@ -23,29 +23,46 @@ def moving_average(x: np.ndarray, n: int) -> np.ndarray:
     return num / den
 
 
+def _align(ch: dict, cycles: np.ndarray, name: str) -> np.ndarray:
+    """Indices of the first message of each cycle in `cycles` (a resend repeats a cycle)."""
+    c = ch["cycle"]
+    order = np.argsort(c, kind="stable")
+    cs = c[order]
+    first = np.ones(len(cs), dtype=bool)
+    first[1:] = cs[1:] != cs[:-1]
+    uniq, idx = cs[first], order[first]
+    pos = np.searchsorted(uniq, cycles)
+    ok = (pos < len(uniq)) & (uniq[np.minimum(pos, len(uniq) - 1)] == cycles)
+    if not ok.all():
+        raise ValueError(f"{name}: {np.count_nonzero(~ok)} of {len(cycles)} cycles of the ground truth have no message")
+    return idx[pos]
+
+
 def series(L: dict) -> dict:
-    """The time series the metrics and figures use, aligned on the cycle counter."""
-    g, sp, d, c = L["TRUTH"], L["SETPOINT"], L["DIAG"], L["COMMAND"]
-    n = min(len(g["cycle"]), len(sp["cycle"]), len(d["cycle"]), len(c["cycle"]))
-    for name, ch in (("SETPOINT", sp), ("DIAG", d), ("COMMAND", c)):
-        if not np.array_equal(ch["cycle"][:n], g["cycle"][:n]):
-            raise ValueError(f"{name} and TRUTH cycle counters differ: the log is not one lockstep run")
+    """The time series the metrics and figures use, aligned on the cycle counter
+    of the ground truth (first message of each cycle on every other channel)."""
+    g = L["TRUTH"]
+    tk = _align(g, np.unique(g["cycle"]), "TRUTH")
+    cycles = g["cycle"][tk]
+    sp, d, c = ({k: v[_align(L[name], cycles, name)] for k, v in L[name].items()}
+                for name in ("SETPOINT", "DIAG", "COMMAND"))
+    g = {k: v[tk] for k, v in g.items()}
     nd = 3
     return {
-        "t": g["t"][:n],
-        "f": g["f_contact"][:n],
-        "f_d": sp["f_env_d"][:n].astype(float),
-        "p": g["obj_p"][:n, :2],
-        "p_d": sp["p"][:n, :2].astype(float),
-        "f_int": d["f_int"][:n].astype(float),
-        "f_int_d": d["f_int_d"][:n].astype(float),
-        "tau": c["tau"][:n, :, :nd].astype(float),
-        "tau_dis": g["tau_disturbance"][:n, :, :nd],
-        "status": c["status"][:n],
-        "cycle_ns": d["cycle_ns"][:n],
-        "violation": g["constraint_violation"][:n],
-        "psi": d["psi"][:n].astype(float),
-        "d": d["d"][:n].astype(float),
+        "t": g["t"],
+        "f": g["f_contact"],
+        "f_d": sp["f_env_d"].astype(float),
+        "p": g["obj_p"][:, :2],
+        "p_d": sp["p"][:, :2].astype(float),
+        "f_int": d["f_int"].astype(float),
+        "f_int_d": d["f_int_d"].astype(float),
+        "tau": c["tau"][:, :, :nd].astype(float),
+        "tau_dis": g["tau_disturbance"][:, :, :nd],
+        "status": c["status"],
+        "cycle_ns": d["cycle_ns"],
+        "violation": g["constraint_violation"],
+        "psi": d["psi"].astype(float),
+        "d": d["d"].astype(float),
     }
 
 

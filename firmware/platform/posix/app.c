@@ -1,0 +1,135 @@
+#include "app.h"
+
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#include "params_file.h"
+
+int64_t app_now_us(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
+}
+
+static int64_t now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+int app_init(app_t *a, const char *params_path, double dt)
+{
+    vdc_real bound = 0;
+    vdc_status_t st;
+    memset(a, 0, sizeof(*a));
+    if (params_file_read(params_path, &a->p, sizeof(a->p), (uint32_t)sizeof(vdc_real)) != 0) {
+        return -1;
+    }
+    st = vdc_ctrl_init(&a->p, &a->c, &bound);
+    if (st != VDC_OK) {
+        fprintf(stderr, "vdc_ctrl_app: the configuration is rejected: %s (%d)", vdc_status_str(st), (int)st);
+        if (st == VDC_ERR_ALPHA_BOUND) {
+            fprintf(stderr, "; alpha must be below %g (Eq. (66))", (double)bound);
+        }
+        fprintf(stderr, "\n");
+        return -1;
+    }
+    if (!(dt > 0.0 && dt <= (double)a->p.dt_max)) {
+        fprintf(stderr, "vdc_ctrl_app: --dt %g outside (0, dt_max = %g] s\n", dt, (double)a->p.dt_max);
+        return -1;
+    }
+    a->dt = (vdc_real)dt;
+    a->dt_us = (int64_t)(dt * 1e6 + 0.5);
+    a->link.mode = APP_WAITING;
+    a->link.last_cycle = -1;
+    return 0;
+}
+
+int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
+{
+    int k, i;
+    int64_t t0;
+    vdc_output_t o;
+    vdc_status_t st;
+    if (s->n_dof != (int32_t)a->p.arm[0].n_dof) {
+        a->link.rx_bad_dof++;
+        return 0;
+    }
+    if (a->link.last_cycle >= 0 && s->cycle == a->link.last_cycle && a->link.mode == APP_RUNNING && s->cycle != 0) {
+        a->link.rx_stale++; /* a resend of the state we answered: answer again */
+        *out = a->last_cmd;
+        return 2;
+    }
+    if (a->link.last_cycle >= 0 && s->cycle <= a->link.last_cycle) {
+        if (s->cycle == 0) {
+            /* the plant started a new run: start over (estimates, integrators, clock) */
+            vdc_ctrl_reset(&a->p, &a->c);
+            a->link.restarts++;
+        } else {
+            a->link.rx_stale++; /* repeated or reordered */
+            return 0;
+        }
+    }
+    /* the controller's clock follows the plant's cycle counter: t_k = k dt,
+     * as in the in-process loop, and right again after a gap or a restart */
+    a->c.t_us = (uint64_t)(s->cycle * a->dt_us);
+    t0 = now_ns();
+    st = vdc_ctrl_step(&a->p, &a->c, &s->m, NULL, a->dt, &o, &a->diag);
+    a->link.cycle_ns = now_ns() - t0;
+    if (a->link.cycle_ns > a->link.cycle_ns_max) {
+        a->link.cycle_ns_max = a->link.cycle_ns;
+    }
+    if (st != VDC_OK) {
+        a->link.ctrl_faults++;
+    }
+    a->link.rx_ok++;
+    a->link.last_cycle = s->cycle;
+    a->link.last_status = (int32_t)st;
+    a->link.mode = APP_RUNNING;
+    out->utime = app_now_us();
+    out->cycle = s->cycle;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            out->tau[k][i] = o.tau[k][i];
+            a->tau_last[k][i] = o.tau[k][i];
+        }
+    }
+    out->status = o.status;
+    out->flags = (int32_t)o.flags;
+    out->bad_index = o.bad_index;
+    a->last_cmd = *out;
+    return 1;
+}
+
+void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out)
+{
+    int k, i;
+    const vdc_real step = a->p.safe_ramp_rate * (vdc_real)elapsed_s;
+    if (a->link.mode != APP_SAFE) {
+        a->link.timeouts++;
+    }
+    a->link.mode = APP_SAFE;
+    a->link.last_status = APP_ERR_TIMEOUT;
+    out->utime = app_now_us();
+    out->cycle = a->link.last_cycle;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            vdc_real t = a->tau_last[k][i];
+            t = (t > step) ? t - step : ((t < -step) ? t + step : (vdc_real)0);
+            a->tau_last[k][i] = t;
+            out->tau[k][i] = t;
+        }
+    }
+    /* the control law's own ramp continues from here when data returns */
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            a->c.tau_prev[k][i] = a->tau_last[k][i];
+        }
+    }
+    out->status = APP_ERR_TIMEOUT;
+    out->flags = (int32_t)VDC_FLAG_SAFE_STATE;
+    out->bad_index = -1;
+}

@@ -1,0 +1,71 @@
+/**
+ * @file app.h
+ * @brief The controller as a POSIX process: the same control library, a thin
+ *        platform layer (this folder) and a transport (LCM or CAN).
+ *
+ * The core (app.c) never trusts what it receives. A transport decodes bytes
+ * into an app_state_t and counts what it cannot decode; the core then
+ * rejects stale or repeated cycle counters and a wrong n_dof, runs the
+ * control cycle (which rejects NaN and out-of-range fields itself and answers
+ * with its safe output), times it, and hands an app_cmd_t back to the
+ * transport. When no valid state arrives for timeout_ms, the core enters its
+ * safe state: the torques ramp to zero at the controller's safe_ramp_rate,
+ * status APP_ERR_TIMEOUT is sent every timeout period, and the link status
+ * says so; the first valid state afterwards resumes the control law.
+ */
+#ifndef VDC_APP_H
+#define VDC_APP_H
+#include <stdint.h>
+
+#include "vdc/vdc.h"
+
+#define APP_ERR_TIMEOUT (-100)     /**< status of the commands sent in the safe state */
+
+typedef enum { APP_RUNNING = 0, APP_SAFE = 1, APP_WAITING = 2 } app_mode_t;
+
+typedef struct {
+    int64_t utime;
+    int64_t cycle;
+    int32_t n_dof;
+    vdc_meas_t m;
+} app_state_t;
+
+typedef struct {
+    int64_t utime;
+    int64_t cycle;
+    vdc_real tau[VDC_NARMS][VDC_MAX_DOF];
+    int32_t status, flags, bad_index;
+} app_cmd_t;
+
+typedef struct {
+    int64_t rx_ok, rx_bad_decode, rx_bad_dof, rx_stale, rx_bad_frame, ctrl_faults, timeouts, restarts;
+    int64_t last_cycle;
+    int32_t mode, last_status;
+    int64_t cycle_ns, cycle_ns_max;
+} app_link_t;
+
+typedef struct {
+    vdc_ctrl_params_t p;
+    vdc_ctrl_t c;
+    vdc_diag_t diag;
+    app_link_t link;
+    vdc_real dt;              /**< control period [s] */
+    int64_t dt_us;
+    vdc_real tau_last[VDC_NARMS][VDC_MAX_DOF];
+    app_cmd_t last_cmd;       /**< the answer to last_cycle, sent again if that state repeats */
+} app_t;
+
+/** Read a parameter file written by the host (header + vdc_ctrl_params_t), init the controller. 0 or -1 (message on stderr). */
+int app_init(app_t *a, const char *params_path, double dt);
+/**
+ * One received state. Returns 1 if the control law ran and *out is the new
+ * command; 2 if the state repeats the last accepted cycle (a resend: *out is
+ * the same answer again, the law does not run twice); 0 if it was rejected
+ * (wrong n_dof, or older than the last accepted cycle).
+ */
+int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out);
+/** No valid state for the timeout: advance the safe ramp by elapsed_s, produce the safe command. */
+void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out);
+int64_t app_now_us(void);
+
+#endif

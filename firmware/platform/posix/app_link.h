@@ -1,0 +1,18 @@
+/** @file link.h  @brief Transports of the controller process. */
+#ifndef VDC_APP_LINK_H
+#define VDC_APP_LINK_H
+#include <signal.h>
+
+#include "app.h"
+
+typedef struct {
+    const char *lcm_url;
+    const char *prefix;
+    const char *can_dir;     /**< directory for the CAN pseudo-terminal links (can0, can1) */
+    int timeout_ms;
+    double idle_exit_s;      /**< 0: run until a signal */
+} link_opts_t;
+
+int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop);
+int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop);
+#endif

@@ -1,0 +1,103 @@
+#include "app_msgs.h"
+
+#include <string.h>
+
+void app_state_from_msg(const dualarm_plant_state_t *msg, app_state_t *s)
+{
+    int k, i;
+    memset(s, 0, sizeof(*s));
+    s->utime = msg->utime;
+    s->cycle = msg->cycle;
+    s->n_dof = msg->n_dof;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            s->m.q[k][i] = (vdc_real)msg->q[k][i];
+            s->m.qd[k][i] = (vdc_real)msg->qd[k][i];
+        }
+        for (i = 0; i < VDC_TWIST_DIM; ++i) {
+            s->m.wrench[k][i] = (vdc_real)msg->wrench[k][i];
+        }
+    }
+    s->m.f_contact = (vdc_real)msg->f_contact;
+}
+
+void app_cmd_to_msg(const app_cmd_t *c, dualarm_command_t *msg)
+{
+    int k, i;
+    memset(msg, 0, sizeof(*msg));
+    msg->utime = c->utime;
+    msg->cycle = c->cycle;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            msg->tau[k][i] = (float)c->tau[k][i];
+        }
+    }
+    msg->status = c->status;
+    msg->flags = c->flags;
+    msg->bad_index = c->bad_index;
+}
+
+#define CP(dst, src, n)                       \
+    do {                                      \
+        int j_;                               \
+        for (j_ = 0; j_ < (n); ++j_) {        \
+            (dst)[j_] = (float)(src)[j_];     \
+        }                                     \
+    } while (0)
+
+void app_diag_to_msg(const app_t *a, int64_t cycle, dualarm_diagnostics_t *msg)
+{
+    const vdc_diag_t *d = &a->diag;
+    int k, i;
+    memset(msg, 0, sizeof(*msg));
+    msg->utime = cycle * a->dt_us;
+    msg->cycle = cycle;
+    msg->t = (float)d->t;
+    CP(msg->x_obj, d->x_obj, 3);
+    CP(msg->x_obj_d, d->x_obj_d, 3);
+    CP(msg->x_obj_r, d->x_obj_r, 3);
+    for (k = 0; k < VDC_NARMS; ++k) {
+        CP(msg->f_int[k], d->f_int[k], 6);
+        CP(msg->f_ext[k], d->f_ext[k], 6);
+        CP(msg->f_int_d[k], d->f_int_d[k], 6);
+        CP(msg->inner_e[k], d->inner_e[k], 6);
+        CP(msg->x_err[k], d->x_err[k], 6);
+        CP(msg->qd_r[k], d->qd_r[k], 7);
+        CP(msg->qdd_r[k], d->qdd_r[k], 7);
+        CP(msg->tau_link[k], d->tau_link[k], 7);
+        CP(msg->tau_joint[k], d->tau_joint[k], 7);
+        CP(msg->tau_f[k], d->tau_f[k], 7);
+        for (i = 0; i < 7; ++i) {
+            CP(msg->theta_link[k][i], d->theta_link[k][i], 10);
+            CP(msg->theta_joint[k][i], d->theta_joint[k][i], 4);
+        }
+        msg->manipulability[k] = (float)d->manipulability[k];
+    }
+    msg->f_env = (float)d->f_env;
+    msg->f_env_d = (float)d->f_env_d;
+    msg->psi = (float)d->psi;
+    msg->d = (float)d->d;
+    msg->D_o = (float)d->D_o;
+    msg->dx_o = (float)d->dx_o;
+    msg->cycle_ns = a->link.cycle_ns;
+}
+
+void app_link_to_msg(const app_t *a, dualarm_link_status_t *msg)
+{
+    const app_link_t *l = &a->link;
+    memset(msg, 0, sizeof(*msg));
+    msg->utime = app_now_us();
+    msg->cycle = l->last_cycle;
+    msg->state = l->mode;
+    msg->rx_ok = l->rx_ok;
+    msg->rx_bad_decode = l->rx_bad_decode;
+    msg->rx_bad_dof = l->rx_bad_dof;
+    msg->rx_stale = l->rx_stale;
+    msg->rx_bad_frame = l->rx_bad_frame;
+    msg->ctrl_faults = l->ctrl_faults;
+    msg->timeouts = l->timeouts;
+    msg->restarts = l->restarts;
+    msg->last_status = l->last_status;
+    msg->cycle_ns = l->cycle_ns;
+    msg->cycle_ns_max = l->cycle_ns_max;
+}

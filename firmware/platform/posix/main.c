@@ -1,0 +1,90 @@
+/**
+ * vdc_ctrl_app: the controller as its own process (host-in-the-loop).
+ *
+ *   vdc_ctrl_app --params FILE [--transport lcm|can] [--dt 0.001] [--timeout-ms 100]
+ *                [--lcm-url URL] [--prefix DUALARM_] [--can-link DIR] [--idle-exit-s S]
+ *
+ * LCM: subscribes <prefix>STATE, publishes <prefix>COMMAND, <prefix>DIAG and
+ * <prefix>LINK for every accepted state. CAN: see link_can.c. Stops on
+ * SIGINT/SIGTERM or after --idle-exit-s seconds without any valid state.
+ */
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "app.h"
+#include "app_link.h"
+
+static volatile sig_atomic_t g_stop = 0;
+static void on_signal(int s)
+{
+    (void)s;
+    g_stop = 1;
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS]\n"
+                    "                    [--lcm-url URL] [--prefix P] [--can-link DIR] [--idle-exit-s S]\n");
+}
+
+int main(int argc, char **argv)
+{
+    static app_t app;
+    link_opts_t o;
+    const char *params = NULL, *transport = "lcm";
+    double dt = 0.001;
+    int i, rc;
+    memset(&o, 0, sizeof o);
+    o.lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+    o.prefix = "DUALARM_";
+    o.timeout_ms = 100;
+    o.idle_exit_s = 0.0;
+    for (i = 1; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = (i + 1 < argc) ? argv[i + 1] : NULL;
+        if (v == NULL) {
+            usage();
+            return 2;
+        }
+        if (strcmp(a, "--params") == 0) params = v;
+        else if (strcmp(a, "--transport") == 0) transport = v;
+        else if (strcmp(a, "--dt") == 0) dt = atof(v);
+        else if (strcmp(a, "--timeout-ms") == 0) o.timeout_ms = atoi(v);
+        else if (strcmp(a, "--lcm-url") == 0) o.lcm_url = v;
+        else if (strcmp(a, "--prefix") == 0) o.prefix = v;
+        else if (strcmp(a, "--can-link") == 0) o.can_dir = v;
+        else if (strcmp(a, "--idle-exit-s") == 0) o.idle_exit_s = atof(v);
+        else {
+            usage();
+            return 2;
+        }
+        ++i;
+    }
+    if (params == NULL || o.timeout_ms <= 0) {
+        usage();
+        return 2;
+    }
+    if (app_init(&app, params, dt) != 0) {
+        return 2;
+    }
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    if (strcmp(transport, "lcm") == 0) {
+        rc = link_lcm_run(&app, &o, &g_stop);
+    } else if (strcmp(transport, "can") == 0) {
+        rc = link_can_run(&app, &o, &g_stop);
+    } else {
+        fprintf(stderr, "vdc_ctrl_app: unknown transport %s (lcm or can)\n", transport);
+        return 2;
+    }
+    fprintf(stderr, "vdc_ctrl_app: stopped; accepted %lld states, rejected %lld (decode %lld, dof %lld, stale %lld, frame %lld), "
+                    "control faults %lld, timeouts %lld, restarts %lld, cycle max %lld ns\n",
+            (long long)app.link.rx_ok,
+            (long long)(app.link.rx_bad_decode + app.link.rx_bad_dof + app.link.rx_stale + app.link.rx_bad_frame),
+            (long long)app.link.rx_bad_decode, (long long)app.link.rx_bad_dof, (long long)app.link.rx_stale,
+            (long long)app.link.rx_bad_frame, (long long)app.link.ctrl_faults, (long long)app.link.timeouts,
+            (long long)app.link.restarts, (long long)app.link.cycle_ns_max);
+    return rc;
+}
