@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: all deps lcm-types build test test-c test-py firmware-check clean run bench
+.PHONY: all deps lcm-types build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -46,6 +46,15 @@ test: build firmware-check test-c test-py
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
 run: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
+
+# Host-in-the-loop: controller and plant as separate processes, algorithm 1 of
+# the paper's scenario, lockstep (ARGS="--realtime" for the 1 kHz wall clock).
+# LCM multicast stays inside a private network namespace (unshare --net).
+hil-lcm: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil --transport lcm --progress $(ARGS)
+
+hil-can: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil --transport can --progress $(ARGS)
 
 # Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
 # headers and MuJoCo's library from the pinned wheels (about a minute, once).

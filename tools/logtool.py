@@ -28,8 +28,8 @@ def main(argv):
             print(__doc__, file=sys.stderr)
             return 2
         L = logs.read(args[0])
-        np.savez_compressed(args[1], **{f"{ch}.{k}": v for ch, d in L.items() for k, v in d.items()})
-        print(f"wrote {args[1]}: {sum(len(d) for d in L.values())} arrays")
+        np.savez_compressed(args[1], **{f"{ch}.{k}": v for ch, d in L.items() if not ch.startswith("_") for k, v in d.items()})
+        print(f"wrote {args[1]}: {sum(len(d) for ch, d in L.items() if not ch.startswith('_'))} arrays")
     elif cmd == "metrics":
         out = {pathlib.Path(a).stem: metrics.compute(logs.read(a)) for a in args}
         print(json.dumps(out, indent=2))
@@ -42,6 +42,10 @@ def main(argv):
     else:
         L = logs.read(args[0])
         for ch, d in L.items():
+            if ch.startswith("_"):
+                if d:
+                    print(f"undecodable events: {d}")
+                continue
             if d:
                 print(f"{ch:<9s} {len(d['cycle']):7d} events, cycles {d['cycle'][0]}..{d['cycle'][-1]}")
             else:

@@ -97,11 +97,10 @@ def paper_figures(out: pathlib.Path, S: dict, extra3: dict | None = None) -> lis
     """S: {algorithm: series}; extra3: {K_o: series} for Figure 5(a). Writes what the runs allow."""
     out = pathlib.Path(out)
     files = []
-    if 1 in S and 2 in S:
+    if 1 in S or 2 in S:
         p = out / "fig4_contact_force_alg1_alg2.png"
-        fig_contact(p, [("(a) Algorithm 1", [("Algorithm 1", S[1], COLORS[1])]),
-                        ("(b) Algorithm 2", [("Algorithm 2", S[2], COLORS[2])])],
-                    "Figure 4: the force acting on the environment")
+        panels = [(f"({'ab'[a - 1]}) Algorithm {a}", [(f"Algorithm {a}", S[a], COLORS[a])]) for a in (1, 2) if a in S]
+        fig_contact(p, panels, "Figure 4: the force acting on the environment")
         files.append(p)
     if 3 in S and 4 in S:
         runs3 = [("Algorithm 3, $K_o$ = 300", S[3], COLORS[3])]

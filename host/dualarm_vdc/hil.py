@@ -190,6 +190,8 @@ def run(args, sc) -> int:
     ctrl_log = open(out / "controller.log", "w")
     ctrl = subprocess.Popen(ctrl_cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
     time.sleep(0.2)  # let it subscribe
+    faults = parse_faults(args.fault)
+    history: dict[int, bytes] = {}
     tau = np.zeros((2, n))
     lat, misses, resends, waits = [], 0, 0, 0
     t_start = time.perf_counter()
@@ -199,9 +201,40 @@ def run(args, sc) -> int:
         for k in range(N):
             utime = int(round(k * dt * 1e6))
             m, g = plant.measure(), plant.truth()
+            f = faults.get(k)
+            if f and f[0] == "nan":          # a valid message with NaN in a field
+                m = dict(m)
+                m["q"] = m["q"].copy()
+                m["q"][0, 1] = float("nan")
             state = msgs.state(k, utime, m)
+            history[k] = state
+            if f and f[0] == "pause":        # the plant stops for a while
+                t_end = time.perf_counter() + f[1] * 1e-3
+                while time.perf_counter() < t_end:
+                    link.poll(0.01)
+            if f and f[0] == "restart":      # the controller dies and comes back
+                ctrl.kill()
+                ctrl.wait()
+                time.sleep(f[1] * 1e-3 if f[1] else 0.3)
+                ctrl = subprocess.Popen(ctrl_cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
+                time.sleep(0.2)
             t_sent = time.perf_counter()
-            link.send("STATE", state)
+            if f and f[0] == "drop":         # lost on the wire: sent (logged), never delivered
+                log.write(args.prefix + "STATE", state)
+            elif f and f[0] == "duplicate":
+                link.send("STATE", state)
+                link.send("STATE", state)
+            elif f and f[0] == "stale":      # an old state arrives late, then the right one
+                link.send("STATE", history[max(0, k - 3)])
+                link.send("STATE", state)
+            elif f and f[0] == "truncate":
+                link.send("STATE", state[:-7])
+            elif f and f[0] == "corrupt":    # a bit flipped in the fingerprint
+                link.send("STATE", bytes([state[0] ^ 0x10]) + state[1:])
+            elif f and f[0] == "overlong":
+                link.send("STATE", state + b"\0\0\0\0")
+            else:
+                link.send("STATE", state)
             if args.realtime:
                 next_tick += dt
                 while time.perf_counter() < next_tick:
@@ -277,6 +310,24 @@ def run(args, sc) -> int:
     return 0
 
 
+FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart")
+
+
+def parse_faults(specs) -> dict:
+    """['drop@100', 'pause@300:250'] -> {100: ('drop', 0), 300: ('pause', 250)}"""
+    out = {}
+    for spec in specs:
+        try:
+            kind, rest = spec.split("@")
+            cyc, _, arg = rest.partition(":")
+            if kind not in FAULTS:
+                raise ValueError
+            out[int(cyc)] = (kind, float(arg) if arg else 0.0)
+        except ValueError:
+            raise SystemExit(f"error: --fault {spec!r}: KIND@CYCLE[:ARG] with KIND one of {', '.join(FAULTS)}")
+    return out
+
+
 def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     """metrics.json and the figures, from the log, as `make run` does."""
     L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
@@ -304,6 +355,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-netns", action="store_true", help="use the host network as it is")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
+                    help="inject a fault (lockstep): " + ", ".join(FAULTS) + "; pause:MS, restart:MS")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(ROOT / "runs" / f"hil-{args.transport}")

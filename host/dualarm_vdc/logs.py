@@ -3,6 +3,7 @@ numpy arrays: one dict of stacked fields per channel."""
 from __future__ import annotations
 
 import importlib
+import struct
 import sys
 
 import numpy as np
@@ -31,13 +32,17 @@ class LogError(RuntimeError):
     pass
 
 
-def read(path, prefix: str = "DUALARM_", channels=None) -> dict:
-    """{suffix: {field: ndarray}} plus {suffix: {'_log_utime': ...}}. Every event
-    of a known channel must decode (fingerprint and length) or LogError is raised."""
+def read(path, prefix: str = "DUALARM_", channels=None, strict: bool = False) -> dict:
+    """{suffix: {field: ndarray}} plus {suffix: {'_log_utime': ...}}. An event of a
+    known channel that does not decode (wrong fingerprint, truncated: a fault that
+    was injected or happened on the wire) is counted in out['_undecodable'][suffix],
+    or raises LogError when strict."""
     import lcm
     ty = types()
     want = set(channels or CHANNELS)
     rows: dict[str, list] = {k: [] for k in want}
+    bad: dict[str, int] = {}
+    size: dict[str, int] = {}
     stamps: dict[str, list] = {k: [] for k in want}
     log = lcm.EventLog(str(path), "r")
     try:
@@ -48,9 +53,17 @@ def read(path, prefix: str = "DUALARM_", channels=None) -> dict:
             if suffix not in want:
                 continue
             try:
-                rows[suffix].append(ty[suffix].decode(ev.data))
-            except ValueError as e:
-                raise LogError(f"{path}: event {ev.eventnum} on {ev.channel}: {e}") from e
+                msg = ty[suffix].decode(ev.data)
+                if suffix not in size:   # fixed-size types: one encoded size per type
+                    size[suffix] = len(msg.encode())
+                if len(ev.data) != size[suffix]:
+                    raise ValueError(f"{len(ev.data)} bytes, the type has {size[suffix]}")
+            except (ValueError, struct.error) as e:
+                if strict:
+                    raise LogError(f"{path}: event {ev.eventnum} on {ev.channel}: {e}") from e
+                bad[suffix] = bad.get(suffix, 0) + 1
+                continue
+            rows[suffix].append(msg)
             stamps[suffix].append(ev.timestamp)
     finally:
         log.close()
@@ -62,4 +75,5 @@ def read(path, prefix: str = "DUALARM_", channels=None) -> dict:
         fields = msgs[0].__slots__
         out[k] = {f: np.array([getattr(m, f) for m in msgs]) for f in fields}
         out[k]["_log_utime"] = np.array(stamps[k], dtype=np.int64)
+    out["_undecodable"] = bad
     return out

@@ -101,17 +101,23 @@ def compute(L: dict, dt: float = 1e-3) -> dict:
         mf |= _mask(t, a, b)
     pe = np.linalg.norm(s["p"] - s["p_d"], axis=1)
     ye = s["p"][:, 1] - s["p_d"][:, 1]
+    def rms(x):
+        return float(np.sqrt(np.mean(x ** 2))) if x.size else None   # None: the run is shorter than the window
+
+    def mean(x):
+        return float(np.mean(x)) if np.size(x) else None
+
     return {
-        "contact_force_rmse_N": float(np.sqrt(np.mean(err[mc] ** 2))),
-        "contact_force_ripple_N": float(np.sqrt(np.mean(ripple[mc] ** 2))),
-        "contact_force_steady_error_N": float(np.mean([p["mean_abs_error_N"] for p in steady])) if steady else None,
+        "contact_force_rmse_N": rms(err[mc]),
+        "contact_force_ripple_N": rms(ripple[mc]),
+        "contact_force_steady_error_N": mean([p["mean_abs_error_N"] for p in steady]),
         "contact_force_plateaus": steady,
-        "contact_force_steady_bias_N": float(np.mean([p["mean_error_N"] for p in steady])) if steady else None,
-        "contact_force_plateau_std_N": float(np.mean([p["std_N"] for p in steady])) if steady else None,
-        "internal_force_max_error_N": float(fi_err[mi].max()),
-        "internal_force_rms_error_contact_N": float(np.sqrt(np.mean(fi_err[mc] ** 2))),
-        "object_position_rmse_m_free": float(np.sqrt(np.mean(pe[mf] ** 2))),
-        "object_y_deviation_contact_m": float(np.mean(ye[mc])),
+        "contact_force_steady_bias_N": mean([p["mean_error_N"] for p in steady]),
+        "contact_force_plateau_std_N": mean([p["std_N"] for p in steady]),
+        "internal_force_max_error_N": float(fi_err[mi].max()) if fi_err[mi].size else None,
+        "internal_force_rms_error_contact_N": rms(fi_err[mc]),
+        "object_position_rmse_m_free": rms(pe[mf]),
+        "object_y_deviation_contact_m": mean(ye[mc]),
         "max_abs_joint_torque_Nm": float(np.abs(s["tau"]).max()),
         "controller_cycle_ns_median": int(np.median(s["cycle_ns"])),
         "constraint_violation_max_m": float(s["violation"].max()),

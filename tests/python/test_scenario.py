@@ -43,7 +43,8 @@ def test_log_holds_every_cycle_and_liblcm_reads_it(paper, tmp_path):
     out, _ = paper
     log = out / "algorithm_1.lcmlog"
     L = logs.read(log)
-    for ch in logs.CHANNELS:
+    assert L["_undecodable"] == {} and L["LINK"] == {}
+    for ch in ("STATE", "COMMAND", "SETPOINT", "DIAG", "TRUTH"):
         assert np.array_equal(L[ch]["cycle"], np.arange(10000)), ch
         assert np.array_equal(L[ch]["utime"], np.arange(10000) * 1000), ch
     dst = tmp_path / "truth.lcmlog"

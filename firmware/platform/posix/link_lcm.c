@@ -85,8 +85,11 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         const int r = lcm_handle_timeout(x.lcm, o->timeout_ms);
         const int64_t now = app_now_us();
         if (r < 0) {
-            fprintf(stderr, "vdc_ctrl_app: lcm_handle_timeout failed\n");
-            break;
+            if (*stop) {
+                break; /* interrupted by SIGTERM / SIGINT */
+            }
+            fprintf(stderr, "vdc_ctrl_app: lcm_handle_timeout failed; retrying\n");
+            continue;
         }
         if (now - x.last_valid_us >= (int64_t)o->timeout_ms * 1000 && now - last_timeout_us >= (int64_t)o->timeout_ms * 1000 &&
             a->link.mode != APP_WAITING) {

@@ -1,0 +1,163 @@
+"""Host-in-the-loop over LCM: the controller as its own process
+(build/host/vdc_ctrl_app), the plant host (dualarm_vdc.hil), multicast inside
+a private network namespace. Agreement with the in-process loop, faults, the
+parameter file, and the log's readability by LCM's own tools."""
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dualarm_vdc import logs
+from dualarm_vdc import scenario as S
+from dualarm_vdc.hil import write_params
+from dualarm_vdc.lib import ROOT, build_dir, load
+from dualarm_vdc.sim import Sim
+
+PY = sys.executable
+APP = build_dir() / "vdc_ctrl_app"
+ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+# a receive buffer large enough for a burst of a whole cycle's messages at playback
+URL = "'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304'"
+
+
+def hil(out, *args):
+    r = subprocess.run([PY, "-m", "dualarm_vdc.hil", "--transport", "lcm", "--out", str(out), "--no-figures", *args],
+                       env=ENV, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return logs.read(pathlib.Path(out) / "algorithm_1.lcmlog")
+
+
+def by_cycle(ch, cycle):
+    return [i for i, c in enumerate(ch["cycle"]) if c == cycle]
+
+
+@pytest.fixture(scope="module")
+def lockstep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("hil")
+    return hil(out, "--cycles", "2000"), out
+
+
+def test_lcm_lockstep_equals_the_in_process_run(lockstep, tmp_path):
+    """Same scenario, same seed, 2000 cycles (through the first contact).
+    Tolerance zero: the wire carries float, the in-process loop hands the
+    float controller the same float values, and the plant is the same library,
+    so every torque and every state is bit-identical."""
+    H, _ = lockstep
+    sim = Sim(S.load(), 1, tmp_path / "in.lcmlog")
+    sim.run(2000)
+    sim.close()
+    P = logs.read(tmp_path / "in.lcmlog")
+    for ch, fields in (("COMMAND", ("tau", "status", "flags")), ("STATE", ("q", "qd", "wrench", "f_contact")),
+                       ("TRUTH", ("q", "qd", "obj_p", "f_contact", "wrench")), ("DIAG", ("f_int", "psi", "x_obj"))):
+        assert np.array_equal(H[ch]["cycle"][:2000], np.arange(2000)), ch
+        for f in fields:
+            assert np.array_equal(H[ch][f][:2000], P[ch][f]), (ch, f)
+
+
+def test_transport_json(lockstep):
+    import json
+    _, out = lockstep
+    t = json.loads((out / "transport.json").read_text())
+    for k in ("round_trips_per_s", "latency_us_p50", "latency_us_p99", "latency_us_max", "rejected",
+              "deadline_misses"):
+        assert t[k] is not None
+    assert t["rejected"] == 0 and t["timeouts"] == 0 and t["network_namespace"] is True
+    assert t["latency_us_p50"] <= t["latency_us_p99"] <= t["latency_us_max"]
+
+
+def test_lcm_faults(tmp_path):
+    """Every fault of the issue in one lockstep run; each gives its documented
+    behaviour (docs/hil.md), both processes keep running (the plant host
+    finishes the run; the controller only stops when it is killed on purpose),
+    and the log holds every message that was sent, including the dropped,
+    broken and repeated ones."""
+    faults = ["drop@100", "duplicate@150", "stale@200", "truncate@250", "corrupt@300", "overlong@320", "nan@350",
+              "pause@400:300", "restart@600:200"]
+    L = hil(tmp_path, "--cycles", "800", *sum((["--fault", f] for f in faults), []))
+    st, cm, lk, tr = L["STATE"], L["COMMAND"], L["LINK"], L["TRUTH"]
+    # the run completed: ground truth of every cycle, a command for every cycle
+    assert np.array_equal(tr["cycle"], np.arange(800))
+    assert set(range(800)) <= set(cm["cycle"].tolist())
+    # every STATE message that was sent is in the log: 800 + drop's resend + duplicate + stale's old one
+    # + the 3 broken ones (undecodable, counted apart) and their resends
+    assert L["_undecodable"] == {"STATE": 3}
+    assert len(by_cycle(st, 100)) == 2            # dropped on the wire, then re-sent
+    assert len(by_cycle(st, 150)) == 2            # duplicated
+    assert len(by_cycle(st, 197)) == 2            # the stale copy of 197 sent at 200
+    for k in (250, 300, 320):
+        assert len(by_cycle(st, k)) == 1          # the broken copy is undecodable; the re-sent one decodes
+    assert len(st["cycle"]) == 800 + 3
+
+    def link_at(cycle):
+        i = [j for j, c in enumerate(lk["cycle"]) if c == cycle][-1]
+        return {k: v[i] for k, v in lk.items()}
+    before, after = link_at(149), link_at(150)
+    assert after["rx_stale"] - before["rx_stale"] == 1       # the duplicate answered, not run twice
+    assert len(by_cycle(cm, 150)) == 2 and np.array_equal(cm["tau"][by_cycle(cm, 150)[0]], cm["tau"][by_cycle(cm, 150)[1]])
+    assert link_at(200)["rx_stale"] - link_at(199)["rx_stale"] == 1   # 197 after 199: rejected
+    assert link_at(320)["rx_bad_decode"] - link_at(249)["rx_bad_decode"] == 3   # truncated, fingerprint, over-long
+    # NaN in q[a][1]: the control law answers with its safe output and names the field
+    i = by_cycle(cm, 350)[0]
+    assert cm["status"][i] == load("f").lib.VDC_ERR_INPUT_NONFINITE and cm["bad_index"][i] == 1
+    assert np.all(np.isfinite(cm["tau"][i]))
+    assert cm["status"][by_cycle(cm, 351)[0]] == 0 and link_at(350)["ctrl_faults"] == 1
+    # the plant stops for 300 ms before cycle 400: the controller times out (100 ms), ramps, says so, recovers
+    safe = [j for j, c in enumerate(cm["cycle"]) if c == 399 and cm["status"][j] == -100]
+    assert len(safe) >= 2
+    taus = [np.abs(cm["tau"][j]).max() for j in safe]
+    assert all(b < a for a, b in zip(taus, taus[1:]))        # ramping down
+    assert link_at(400)["state"] == 0 and link_at(400)["timeouts"] == 1
+    assert cm["status"][by_cycle(cm, 400)[0]] == 0
+    # the controller is killed before 600 and started again: the new one picks up at 600
+    new = link_at(600)
+    assert new["rx_ok"] == 1 and new["timeouts"] == 0
+    assert link_at(799)["rx_ok"] == 200
+
+
+def test_controller_refuses_a_bad_parameter_file(tmp_path):
+    vdc = load("f")
+    from dualarm_vdc.scenario import ctrl_params
+    good = tmp_path / "p.bin"
+    write_params(good, vdc, ctrl_params(vdc, S.load(), 1))
+    data = good.read_bytes()
+    cases = {"truncated": data[:-100], "corrupted": data[:40] + bytes([data[40] ^ 1]) + data[41:],
+             "not a parameter file": b"hello" * 10, "wrong size": data[:8] + (12).to_bytes(4, "little") + data[12:]}
+    for name, blob in cases.items():
+        p = tmp_path / "bad.bin"
+        p.write_bytes(blob)
+        r = subprocess.run([str(APP), "--params", str(p)], capture_output=True, text=True, timeout=10)
+        assert r.returncode == 2, name
+        assert {"truncated": "truncated", "corrupted": "CRC-32", "not a parameter file": "not a version-1",
+                "wrong size": "this build needs"}[name] in r.stderr, (name, r.stderr)
+    # a configuration the control law refuses: alpha beyond (66)
+    write_params(good, vdc, ctrl_params(vdc, S.load(sets=["controller.alpha=0.03"]), 1))
+    r = subprocess.run([str(APP), "--params", str(good)], capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "Eq. (66)" in r.stderr
+
+
+def test_lcm_logplayer_replays_the_log(lockstep, tmp_path):
+    """lcm-logplayer publishes the HIL log and lcm-logger records it again,
+    inside a private network namespace. UDP multicast is best effort (a
+    replay at full rate can lose a datagram: 1 of 12 000 here), so: at least
+    99.5 % of each channel comes back, and what comes back is identical to the
+    original. (The run's own log does not depend on the network: the plant
+    host writes every message it sends or receives.)"""
+    _, out = lockstep
+    src = out / "algorithm_1.lcmlog"
+    dst = tmp_path / "replayed.lcmlog"
+    bindir = ROOT / ".venv" / "bin"
+    script = (f"ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo && "
+              f"({bindir}/lcm-logger -q -l {URL} -f {dst} & echo $! > {tmp_path}/pid) && sleep 0.5 && "
+              f"{bindir}/lcm-logplayer -s 1 -l {URL} {src} && sleep 0.5 && kill -INT $(cat {tmp_path}/pid) && sleep 0.3")
+    base = ["unshare", "--net"] if os.geteuid() == 0 else ["unshare", "--net", "--map-root-user"]
+    subprocess.run(base + ["sh", "-c", script], check=True, timeout=120)
+    A, B = logs.read(src), logs.read(dst)
+    for ch in ("STATE", "COMMAND", "DIAG", "LINK", "TRUTH", "SETPOINT"):
+        assert len(B[ch]["cycle"]) >= 0.995 * len(A[ch]["cycle"]), ch
+        first = {c: i for i, c in reversed(list(enumerate(A[ch]["cycle"].tolist())))}
+        for f in ("utime", "cycle"):
+            idx = [first[c] for c in B[ch]["cycle"].tolist()]
+            assert np.array_equal(B[ch][f], A[ch][f][idx]), (ch, f)
