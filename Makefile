@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: all deps lcm-types build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -13,10 +13,10 @@ deps:
 
 LCM_INC = $(shell .venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include')" 2>/dev/null)
 
-$(HOST)/build.ninja: firmware/CMakeLists.txt host/CMakeLists.txt $(BUILD)/lcm/.stamp | deps
+$(HOST)/build.ninja: firmware/CMakeLists.txt host/CMakeLists.txt $(BUILD)/lcm/.stamp $(BUILD)/can/.stamp | deps
 	@cmake -S host -B $(HOST) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib >/dev/null
 
-build: deps lcm-types $(HOST)/build.ninja
+build: deps lcm-types can-codec $(HOST)/build.ninja
 	@cmake --build $(HOST)
 
 # LCM types: lcm-gen (from the pinned PyPI wheel) writes C (no pub/sub, so only
@@ -30,6 +30,16 @@ $(LCM_OUT)/.stamp: $(LCM_TYPES) | deps
 	@touch $@
 
 lcm-types: $(LCM_OUT)/.stamp
+
+# The CAN codec: cantools generates C (single-precision scaling, as on the
+# target) from the DBC into build/can; nothing is committed.
+DBC := firmware/can/dualarm_vdc.dbc
+$(BUILD)/can/.stamp: $(DBC) | deps
+	@rm -rf $(BUILD)/can && mkdir -p $(BUILD)/can
+	@.venv/bin/python -m cantools generate_c_source --use-float $(DBC) -o $(BUILD)/can >/dev/null
+	@touch $@
+
+can-codec: $(BUILD)/can/.stamp
 
 test-c: build
 	@cd $(HOST) && ctest --output-on-failure

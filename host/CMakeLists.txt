@@ -66,9 +66,11 @@ endif()
 set(LCM_LIB_DIR "" CACHE PATH "directory holding liblcm.so (the lcm wheel's lib/)")
 file(GLOB LCM_GEN_C ${LCM_GEN_DIR}/c/*.c)
 set(POSIX_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/platform/posix)
+set(CAN_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/can CACHE PATH "cantools output (make can-codec)")
 add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
-               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${LCM_GEN_C})
-target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c)
+               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c
+               ${LCM_GEN_C})
+target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c ${CAN_GEN_DIR})
 target_include_directories(vdc_ctrl_app SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 find_library(LCM_LIB lcm PATHS ${LCM_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
 target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB})

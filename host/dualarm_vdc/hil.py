@@ -117,12 +117,15 @@ class LogWriter:
     def __init__(self, path):
         import lcm
         self.log = lcm.EventLog(str(path), "w", overwrite=True)
-        self.t0 = time.monotonic()
         self.events = 0
 
+    @staticmethod
+    def now_us() -> int:
+        """CLOCK_MONOTONIC [us]: the clock the controller process stamps its own log with."""
+        return time.monotonic_ns() // 1000
+
     def write(self, channel: str, data: bytes, utime: int | None = None):
-        ts = utime if utime is not None else int((time.monotonic() - self.t0) * 1e6)
-        self.log.write_event(ts, channel, data)
+        self.log.write_event(self.now_us(), channel, data)
         self.events += 1
 
     def close(self):
@@ -353,6 +356,8 @@ def main(argv=None) -> int:
     ap.add_argument("--give-up-s", type=float, default=10.0)
     ap.add_argument("--keep-waiting", action="store_true", help="keep waiting if the controller exits")
     ap.add_argument("--no-netns", action="store_true", help="use the host network as it is")
+    ap.add_argument("--can-interface", default="slcan", help="python-can interface (slcan: the controller's pseudo-terminals)")
+    ap.add_argument("--can-channels", default="can0,can1", help="channels of buses a and b for other interfaces")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",

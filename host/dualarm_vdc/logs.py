@@ -28,6 +28,11 @@ def types():
     return {k: getattr(importlib.import_module(f"dualarm.{v}"), v) for k, v in CHANNELS.items()}
 
 
+def can_frame_type():
+    types()
+    return importlib.import_module("dualarm.can_frame_t").can_frame_t
+
+
 class LogError(RuntimeError):
     pass
 

@@ -2,7 +2,7 @@
  * vdc_ctrl_app: the controller as its own process (host-in-the-loop).
  *
  *   vdc_ctrl_app --params FILE [--transport lcm|can] [--dt 0.001] [--timeout-ms 100]
- *                [--lcm-url URL] [--prefix DUALARM_] [--can-link DIR] [--idle-exit-s S]
+ *                [--lcm-url URL] [--prefix DUALARM_] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
  *
  * LCM: subscribes <prefix>STATE, publishes <prefix>COMMAND, <prefix>DIAG and
  * <prefix>LINK for every accepted state. CAN: see link_can.c. Stops on
@@ -26,7 +26,7 @@ static void on_signal(int s)
 static void usage(void)
 {
     fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS]\n"
-                    "                    [--lcm-url URL] [--prefix P] [--can-link DIR] [--idle-exit-s S]\n");
+                    "                    [--lcm-url URL] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n");
 }
 
 int main(int argc, char **argv)
@@ -56,6 +56,7 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--prefix") == 0) o.prefix = v;
         else if (strcmp(a, "--can-link") == 0) o.can_dir = v;
         else if (strcmp(a, "--idle-exit-s") == 0) o.idle_exit_s = atof(v);
+        else if (strcmp(a, "--diag-log") == 0) o.diag_log = v;
         else {
             usage();
             return 2;
