@@ -76,3 +76,9 @@ find_library(LCM_LIB lcm PATHS ${LCM_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
 target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB})
 set_target_properties(vdc_ctrl_app PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(vdc_ctrl_app PRIVATE -Wall -Wextra -Werror -Wno-unused-parameter)
+
+# The firmware's CAN codec as a command-line tool for the cross-language tests.
+add_executable(can_codec_tool ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/can_codec_tool.c ${POSIX_DIR}/can_crc.c
+               ${CAN_GEN_DIR}/dualarm_vdc.c)
+target_include_directories(can_codec_tool PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
+target_compile_options(can_codec_tool PRIVATE -Wall -Wextra -Werror)

@@ -22,10 +22,13 @@ CHANNELS = {  # suffix -> type
 }
 
 
+EXTRA = {"CAN": "can_frame_t"}   # read when asked for by name
+
+
 def types():
     if str(LCM_PY) not in sys.path:
         sys.path.insert(0, str(LCM_PY))
-    return {k: getattr(importlib.import_module(f"dualarm.{v}"), v) for k, v in CHANNELS.items()}
+    return {k: getattr(importlib.import_module(f"dualarm.{v}"), v) for k, v in {**CHANNELS, **EXTRA}.items()}
 
 
 def can_frame_type():
