@@ -141,22 +141,26 @@ def test_controller_refuses_a_bad_parameter_file(tmp_path):
 def test_lcm_logplayer_replays_the_log(lockstep, tmp_path):
     """lcm-logplayer publishes the HIL log and lcm-logger records it again,
     inside a private network namespace. UDP multicast is best effort (a
-    replay at full rate can lose a datagram: 1 of 12 000 here), so: at least
-    99.5 % of each channel comes back, and what comes back is identical to the
-    original. (The run's own log does not depend on the network: the plant
+    replay of the whole run at full speed lost from 1 to 350 of 2000 states
+    here, depending on the machine's load), so: the first 0.3 s, at a fifth of
+    the speed; at least 99 % of each channel comes back, and what comes back
+    is identical to the original. (The run's own log does not depend on the network: the plant
     host writes every message it sends or receives.)"""
     _, out = lockstep
-    src = out / "algorithm_1.lcmlog"
-    dst = tmp_path / "replayed.lcmlog"
     bindir = ROOT / ".venv" / "bin"
+    src = tmp_path / "first.lcmlog"   # the first 0.3 s of the run, replayed at a fifth of the speed
+    subprocess.run([str(bindir / "lcm-logfilter"), "-c", ".*", "-e", "0.3", str(out / "algorithm_1.lcmlog"), str(src)],
+                   check=True, capture_output=True)
+    dst = tmp_path / "replayed.lcmlog"
     script = (f"ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo && "
               f"({bindir}/lcm-logger -q -l {URL} -f {dst} & echo $! > {tmp_path}/pid) && sleep 0.5 && "
-              f"{bindir}/lcm-logplayer -s 1 -l {URL} {src} && sleep 0.5 && kill -INT $(cat {tmp_path}/pid) && sleep 0.3")
+              f"{bindir}/lcm-logplayer -s 0.2 -l {URL} {src} && sleep 0.5 && kill -INT $(cat {tmp_path}/pid) && sleep 0.3")
     base = ["unshare", "--net"] if os.geteuid() == 0 else ["unshare", "--net", "--map-root-user"]
     subprocess.run(base + ["sh", "-c", script], check=True, timeout=120)
     A, B = logs.read(src), logs.read(dst)
     for ch in ("STATE", "COMMAND", "DIAG", "LINK", "TRUTH", "SETPOINT"):
-        assert len(B[ch]["cycle"]) >= 0.995 * len(A[ch]["cycle"]), ch
+        assert len(A[ch]["cycle"]) > 100, ch
+        assert len(B[ch]["cycle"]) >= 0.99 * len(A[ch]["cycle"]), ch
         first = {c: i for i, c in reversed(list(enumerate(A[ch]["cycle"].tolist())))}
         for f in ("utime", "cycle"):
             idx = [first[c] for c in B[ch]["cycle"].tolist()]
