@@ -165,3 +165,14 @@ def test_lcm_logplayer_replays_the_log(lockstep, tmp_path):
         for f in ("utime", "cycle"):
             idx = [first[c] for c in B[ch]["cycle"].tolist()]
             assert np.array_equal(B[ch][f], A[ch][f][idx]), (ch, f)
+
+
+def test_realtime_mode_runs_and_reports(tmp_path):
+    """The 1 kHz wall-clock variant: the run completes and reports its latency
+    and deadline misses (their number depends on the machine; no bound here)."""
+    import json
+    L = hil(tmp_path, "--realtime", "--cycles", "500")
+    t = json.loads((tmp_path / "transport.json").read_text())
+    assert t["mode"] == "realtime" and t["cycles"] == 500 and t["deadline_misses"] >= 0
+    assert np.array_equal(L["TRUTH"]["cycle"], np.arange(500))
+    assert t["latency_us_p50"] > 0
