@@ -15,7 +15,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 GEN = ROOT / "build" / "lcm"
 sys.path.insert(0, str(GEN / "python"))
 
-TYPES = ["plant_state_t", "command_t", "setpoint_t", "diagnostics_t", "ground_truth_t"]
+TYPES = sorted(p.stem.replace("dualarm_", "") for p in (ROOT / "lcm_types").glob("dualarm_*.lcm"))
 
 
 def fill(msg, rng):
@@ -23,6 +23,9 @@ def fill(msg, rng):
     for name, dims in zip(msg.__slots__, msg.__dimensions__):
         cur = getattr(msg, name)
         typ = msg.__typenames__[msg.__slots__.index(name)]
+        if typ == "byte":
+            setattr(msg, name, bytes(rng.integers(0, 256, dims).astype(np.uint8).tolist()))
+            continue
         if typ in ("float", "double"):
             gen = (lambda: float(np.float32(rng.normal()))) if typ == "float" else (lambda: float(rng.normal()))
         else:
@@ -124,3 +127,55 @@ def test_python_encodes_c_decodes(cprog):
     out = subprocess.run([str(cprog), "decode"], input=plant_state_t().encode(), check=True,
                          capture_output=True).stdout
     assert out.decode().strip() == "reject"
+
+
+def test_every_type_is_listed():
+    assert {"plant_state_t", "command_t", "setpoint_t", "diagnostics_t", "ground_truth_t", "link_status_t",
+            "can_frame_t"} <= set(TYPES)
+
+
+@pytest.fixture(scope="module")
+def cecho(tmp_path_factory):
+    """A C program that decodes a message of type argv[1] from stdin with
+    lcm-gen's C code and encodes it again to stdout ('reject' if it cannot)."""
+    d = tmp_path_factory.mktemp("lcmecho")
+    lines = ["#include <stdio.h>", "#include <string.h>", "#include <stdlib.h>"]
+    lines += [f'#include "dualarm_{t}.h"' for t in TYPES]
+    lines += ["static unsigned char in[65536], out[65536];", "int main(int argc, char **argv) {",
+              "  size_t n = fread(in, 1, sizeof in, stdin); int m = -1;"]
+    for t in TYPES:
+        lines += [f'  if (strcmp(argv[1], "{t}") == 0) {{ static dualarm_{t} x; '
+                  f'if (dualarm_{t}_decode(in, 0, (int)n, &x) != (int)n) {{ printf("reject"); return 0; }} '
+                  f'm = dualarm_{t}_encode(out, 0, (int)sizeof out, &x); }}']
+    lines += ["  if (m < 0) {", "    return 1;", "  }", "  fwrite(out, 1, (size_t)m, stdout);", "  return 0;", "}"]
+    src = d / "echo.c"
+    src.write_text("\n".join(lines) + "\n")
+    inc = pathlib.Path(sys.prefix) / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / \
+        "site-packages" / "include"
+    exe = d / "echo"
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Werror", f"-I{GEN / 'c'}", f"-I{inc}", str(src),
+                    *[str(GEN / "c" / f"dualarm_{t}.c") for t in TYPES], "-o", str(exe)], check=True)
+    return exe
+
+
+@pytest.mark.parametrize("tname", TYPES)
+def test_c_and_python_agree_on_every_type(cecho, tname):
+    """Python encodes random values, C decodes and re-encodes them: the bytes
+    are identical, and Python decodes the C bytes back to the same values.
+    C rejects the truncated message and a message of another type."""
+    cls = getattr(importlib.import_module(f"dualarm.{tname}"), tname)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        m = fill(cls(), rng)
+        data = m.encode()
+        out = subprocess.run([str(cecho), tname], input=data, check=True, capture_output=True).stdout
+        assert out == data
+        back = cls.decode(out)
+        for f in cls.__slots__:
+            assert np.array_equal(np.asarray(getattr(back, f)), np.asarray(getattr(m, f))), f
+    out = subprocess.run([str(cecho), tname], input=data[:-3], check=True, capture_output=True).stdout
+    assert out == b"reject"
+    other = "command_t" if tname != "command_t" else "plant_state_t"
+    foreign = getattr(importlib.import_module(f"dualarm.{other}"), other)().encode()
+    out = subprocess.run([str(cecho), tname], input=foreign, check=True, capture_output=True).stdout
+    assert out == b"reject"
