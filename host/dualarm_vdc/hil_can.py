@@ -49,18 +49,27 @@ class Codec:
     def __init__(self):
         self.db = database()
         self.saturated = 0
+        self.not_available = 0
 
     def _clip(self, msg, values: dict) -> dict:
+        """Range checks before encoding. A signed physical signal's most negative
+        raw value means "signal not available" (SNA): NaN and Inf are sent as
+        SNA; a finite value outside the range is saturated to the range without
+        the SNA value, and counted."""
         out = {}
         for s in msg.signals:
             v = values.get(s.name, 0)
+            sna_ok = s.is_signed and s.name not in ("Status", "BadIndex")
             if not np.isfinite(v):
-                raise ValueError(f"{msg.name}.{s.name} is not finite")
-            lo, hi = s.minimum, s.maximum
-            if lo is not None and v < lo:
-                v, self.saturated = lo, self.saturated + 1
-            elif hi is not None and v > hi:
-                v, self.saturated = hi, self.saturated + 1
+                if not sna_ok:
+                    raise ValueError(f"{msg.name}.{s.name} is not finite and has no SNA value")
+                v, self.not_available = s.minimum, self.not_available + 1
+            else:
+                lo = s.minimum + (s.scale if sna_ok else 0)
+                if s.minimum is not None and v < lo:
+                    v, self.saturated = lo, self.saturated + 1
+                elif s.maximum is not None and v > s.maximum:
+                    v, self.saturated = s.maximum, self.saturated + 1
             out[s.name] = v
         return out
 
@@ -79,7 +88,11 @@ class Codec:
             return None, False
         if len(data) != 8 or crc8(frame_id, data) != data[7]:
             return None, False
-        return msg.decode(bytes(data), decode_choices=False), True
+        v = msg.decode(bytes(data), decode_choices=False)
+        for s in msg.signals:     # SNA -> NaN
+            if s.is_signed and s.name not in ("Status", "BadIndex") and v[s.name] <= s.minimum + s.scale / 2:
+                v[s.name] = float("nan")
+        return v, True
 
 
 def state_frames(codec: Codec, k: int, m: dict) -> list[tuple[int, int, bytes]]:
@@ -127,7 +140,8 @@ class CanLink:
     def _log(self, b, direction, fid, data):
         f = self.T["CAN"]()
         f.utime = self.log.now_us()
-        f.cycle, f.bus, f.direction, f.id, f.dlc, f.data = self.cycle, b, direction, fid, len(data), bytes(data)
+        f.cycle, f.bus, f.direction, f.id, f.dlc = self.cycle, b, direction, fid, len(data)
+        f.data = bytes(data[:8]).ljust(8, b"\0")   # dlc says how many bytes were on the wire
         self.log.write(self.prefix + "CAN", f.encode(), f.utime)
 
     def send(self, b, fid, data, deliver=True):
@@ -206,13 +220,19 @@ def run_can(args, sc) -> int:
             link.cycle = k
             utime = int(round(k * dt * 1e6))
             m, g = plant.measure(), plant.truth()
+            f = faults.get(k)
+            if f and f[0] == "nan":                                   # a sensor gives NaN: sent as SNA
+                m = dict(m)
+                m["q"] = m["q"].copy()
+                m["q"][0, 1] = float("nan")
             frames = state_frames(codec, k, m)
             seen = as_seen(codec, frames)
             log.write(args.prefix + "STATE", msgs.state(k, utime, seen))
-            f = faults.get(k)
             t_sent = time.perf_counter()
             for i, (b, fid, data) in enumerate(frames):
-                if f and f[0] == "drop" and i == 2:
+                if f and f[0] == "truncate" and i == 0:
+                    link.send(b, fid, data[:6])                       # a short frame (DLC 6)
+                elif f and f[0] == "drop" and i == 2:
                     link.send(b, fid, data, deliver=False)          # lost on the bus
                 elif f and f[0] == "corrupt" and i == 1:
                     link.send(b, fid, bytes([data[0] ^ 0x04]) + data[1:])   # a bit flipped: CRC fails
@@ -225,10 +245,17 @@ def run_can(args, sc) -> int:
                     link.send(b, fid, data)
                 else:
                     link.send(b, fid, data)
-            got = {}
+            got, status_k = {}, None
             deadline = t_sent + args.resend_ms * 1e-3
             waits = 0
-            while len(got) < 2:
+
+            def complete():
+                # both commands; and STATUS_A when the controller sends it (every 10th cycle, or not running)
+                if len(got) < 2:
+                    return False
+                needs_status = k % 10 == 0 or any(int(got[b]["Mode"]) != 0 for b in got)
+                return status_k is not None or not needs_status
+            while not complete():
                 r = link.recv(max(0.0, deadline - time.perf_counter()))
                 if r is None:
                     if ctrl is not None and ctrl.poll() is not None:
@@ -248,16 +275,13 @@ def run_can(args, sc) -> int:
                     continue
                 if fid == ID_STATUS:
                     if v["Cycle"] == (k & 0xFFFFFF):
-                        status, bad_index = int(v["Status"]), int(v["BadIndex"])
+                        status_k = (int(v["Status"]), int(v["BadIndex"]))
                     continue
                 if fid - BASE[b] == ID_CMD and v["Alive"] == (k & 0xF):
                     got[b] = v
             lat.append((time.perf_counter() - t_sent) * 1e6)
             tau = np.array([[got[b][f"Tau{j + 1}"] for j in range(3)] for b in range(2)])
-            mode = max(int(got[0]["Mode"]), int(got[1]["Mode"]))
-            if mode == 0:
-                status, bad_index = 0, -1
-            # STATUS_A may follow the commands: take it if it is already there
+            status, bad_index = status_k if status_k is not None else (0, -1)
             cm = types["COMMAND"]()
             cm.utime, cm.cycle = utime, k
             t7 = np.zeros((2, 7))
@@ -312,6 +336,7 @@ def run_can(args, sc) -> int:
         "deadline_misses": misses,
         "state_resends": resends,
         "saturated_on_encode": codec.saturated,
+        "sent_as_not_available": codec.not_available,
         "bus_load": load,
         "bits_per_frame": {"nominal": BITS_NOMINAL, "worst_case_stuffing": BITS_WORST},
     }

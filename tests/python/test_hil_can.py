@@ -98,9 +98,12 @@ def test_dbc_range_limits():
         db.encode_message("CMD_A", {"Tau1": 400.0, "Tau2": 0, "Tau3": 0, "Mode": 0, "Alive": 0, "Crc": 0}, strict=True)
     codec = Codec()
     v, ok = codec.decode(0x110, codec.encode(0x110, {"Tau1": 400.0, "Tau2": -1000.0, "Tau3": 1.0}, 0))
-    assert ok and v["Tau1"] == pytest.approx(327.67) and v["Tau2"] == pytest.approx(-327.68) and codec.saturated == 2
-    with pytest.raises(ValueError, match="not finite"):
-        codec.encode(0x120, {"Q1": float("nan")}, 0)
+    # saturated to the range, never onto the most negative raw value, which means "not available"
+    assert ok and v["Tau1"] == pytest.approx(327.67) and v["Tau2"] == pytest.approx(-327.67) and codec.saturated == 2
+    v, ok = codec.decode(0x120, codec.encode(0x120, {"Q1": float("nan"), "Q2": 1.0, "Q3": 0.0}, 0))
+    assert ok and np.isnan(v["Q1"]) and v["Q2"] == pytest.approx(1.0) and codec.not_available == 1
+    with pytest.raises(ValueError, match="no SNA"):
+        codec.encode(0x100, {"Cycle": float("nan")}, 0)
     assert tool("inrange", "0x110", 300, -300, 0) == ["1"] and tool("inrange", "0x110", 400, 0, 0) == ["0"]
     assert tool("inrange", "0x120", 3.9, 0, 0) == ["1"] and tool("inrange", "0x120", 4.5, 0, 0) == ["0"]
 
@@ -151,7 +154,7 @@ def test_can_faults(tmp_path):
     cycle (alive counter), duplicated frames: the controller rejects what is
     broken and counts it, the plant re-sends the set, the run completes, and
     the log holds every frame that was sent (DUALARM_CAN)."""
-    faults = ["drop@100", "corrupt@200", "stale@300", "duplicate@400"]
+    faults = ["drop@100", "corrupt@200", "stale@300", "duplicate@400", "truncate@420", "nan@450"]
     H, transport = hil(tmp_path, "--cycles", "500", *sum((["--fault", f] for f in faults), []))
     assert np.array_equal(np.unique(H["TRUTH"]["cycle"]), np.arange(500))
     lk = H["LINK"]
@@ -162,3 +165,9 @@ def test_can_faults(tmp_path):
     per_cycle = np.bincount(frames["cycle"][sent], minlength=500)
     assert per_cycle.min() >= 8                  # every set of 8 frames, plus the extra ones of the faults
     assert per_cycle[100] >= 16 and per_cycle[200] >= 16 and per_cycle[300] >= 9 and per_cycle[400] >= 16
+    assert per_cycle[420] >= 16 and lk["rx_bad_decode"][-1] >= 1      # the short frame
+    # NaN in q[a][1] travels as "not available"; the control law answers with its safe output and names it
+    cm = H["COMMAND"]
+    i = list(cm["cycle"]).index(450)
+    assert cm["status"][i] == -20 and cm["bad_index"][i] == 1 and cm["status"][list(cm["cycle"]).index(451)] == 0
+    assert transport["sent_as_not_available"] == 1

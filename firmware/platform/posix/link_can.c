@@ -172,6 +172,12 @@ static int alive_of(const uint8_t d[8])
     return (d[6] >> 4) & 0xF;
 }
 
+/* A signed physical signal's most negative raw value means "signal not
+ * available" (SNA, as the DBC's comments say): decoded as NaN, so the control
+ * law's input check rejects it and names the field. */
+static float sna16(int16_t raw, float value) { return raw == INT16_MIN ? NAN : value; }
+static float sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; }
+
 /* round to nearest before the generated encoders, which truncate */
 static float rnd(float v, float scale)
 {
@@ -206,25 +212,25 @@ static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t d[8])
         struct dualarm_vdc_sync_a_t m;
         dualarm_vdc_sync_a_unpack(&m, d, 8); /* SYNC_A and SYNC_B share the layout */
         s->cycle = m.cycle;
-        s->contact = dualarm_vdc_sync_a_contact_force_decode(m.contact_force);
+        s->contact = sna16(m.contact_force, dualarm_vdc_sync_a_contact_force_decode(m.contact_force));
     } else if (slot == 1) {
         struct dualarm_vdc_jq_a_t m;
         dualarm_vdc_jq_a_unpack(&m, d, 8);
-        s->q[0] = dualarm_vdc_jq_a_q1_decode(m.q1);
-        s->q[1] = dualarm_vdc_jq_a_q2_decode(m.q2);
-        s->q[2] = dualarm_vdc_jq_a_q3_decode(m.q3);
+        s->q[0] = sna17(m.q1, dualarm_vdc_jq_a_q1_decode(m.q1));
+        s->q[1] = sna17(m.q2, dualarm_vdc_jq_a_q2_decode(m.q2));
+        s->q[2] = sna17(m.q3, dualarm_vdc_jq_a_q3_decode(m.q3));
     } else if (slot == 2) {
         struct dualarm_vdc_jqd_a_t m;
         dualarm_vdc_jqd_a_unpack(&m, d, 8);
-        s->qd[0] = dualarm_vdc_jqd_a_qd1_decode(m.qd1);
-        s->qd[1] = dualarm_vdc_jqd_a_qd2_decode(m.qd2);
-        s->qd[2] = dualarm_vdc_jqd_a_qd3_decode(m.qd3);
+        s->qd[0] = sna17(m.qd1, dualarm_vdc_jqd_a_qd1_decode(m.qd1));
+        s->qd[1] = sna17(m.qd2, dualarm_vdc_jqd_a_qd2_decode(m.qd2));
+        s->qd[2] = sna17(m.qd3, dualarm_vdc_jqd_a_qd3_decode(m.qd3));
     } else {
         struct dualarm_vdc_wrist_a_t m;
         dualarm_vdc_wrist_a_unpack(&m, d, 8);
-        s->w[0] = dualarm_vdc_wrist_a_fx_decode(m.fx);
-        s->w[1] = dualarm_vdc_wrist_a_fy_decode(m.fy);
-        s->w[2] = dualarm_vdc_wrist_a_mz_decode(m.mz);
+        s->w[0] = sna16(m.fx, dualarm_vdc_wrist_a_fx_decode(m.fx));
+        s->w[1] = sna16(m.fy, dualarm_vdc_wrist_a_fy_decode(m.fy));
+        s->w[2] = sna16(m.mz, dualarm_vdc_wrist_a_mz_decode(m.mz));
     }
     s->have |= 1u << slot;
 }
@@ -284,8 +290,8 @@ static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
         for (j = 0; j < 3; ++j) {
             /* range check before encoding: the torque limit (300 N m) lies inside the DBC's +-327 N m */
             t[j] = (float)c->tau[b][j];
-            if (!dualarm_vdc_cmd_a_tau1_is_in_phys_range(t[j])) {
-                t[j] = t[j] > 0.0f ? 327.67f : -327.68f;
+            if (!dualarm_vdc_cmd_a_tau1_is_in_phys_range(t[j]) || t[j] <= -327.675f) {
+                t[j] = t[j] > 0.0f ? 327.67f : -327.67f; /* saturate, never onto the SNA value */
             }
         }
         m.tau1 = dualarm_vdc_cmd_a_tau1_encode(rnd(t[0], 0.01f));
