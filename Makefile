@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -50,7 +50,7 @@ test-py: build
 firmware-check: deps
 	@tools/check_firmware_float.sh
 
-test: build firmware-check test-c test-py
+test: build firmware-check test-c test-py timing-check
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
@@ -65,6 +65,17 @@ hil-lcm: build
 
 hil-can: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil --transport can --progress $(ARGS)
+
+# Cortex-M4F (mps2-an386) and Cortex-M7 (mps2-an500) images; QEMU runs them:
+# agreement with the host's float build and the instructions of one cycle.
+firmware: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing firmware
+
+timing: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing timing
+
+timing-check: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing check
 
 # Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
 # headers and MuJoCo's library from the pinned wheels (about a minute, once).

@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 DEBS=(build-essential cmake ninja-build pkg-config libcmocka-dev libeigen3-dev
-      gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi)
+      gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi qemu-system-arm)
 
 missing=()
 for p in "${DEBS[@]}"; do

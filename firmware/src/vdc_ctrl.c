@@ -1,4 +1,5 @@
 #include "vdc/vdc_ctrl.h"
+#include "vdc/vdc_prof.h"
 #include "vdc_linalg.h"
 
 #define NORMAL_TOL VDC_R(1e-3)
@@ -359,6 +360,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     vdc_real f_env;
     uint32_t flags = 0u;
 
+    VDC_PROF(VDC_PROF_BEGIN);
     if (p == NULL || c == NULL || m == NULL || out == NULL) {
         return VDC_ERR_NULL;
     }
@@ -387,10 +389,12 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         return fail(p, c, dt, out, st, bad);
     }
 
+    VDC_PROF(VDC_PROF_CHECK);
     /* 2. kinematics */
     for (k = 0; k < VDC_NARMS; ++k) {
         vdc_kin_step(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
     }
+    VDC_PROF(VDC_PROF_KIN);
 
     /* 3. Kalman filter: task rows of both wrenches, then the contact force */
     for (k = 0; k < VDC_NARMS; ++k) {
@@ -400,6 +404,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     }
     z[2 * mm] = m->f_contact;
     st = vdc_kf_step(&p->kf, &c->kf, z, dt, z);
+    VDC_PROF(VDC_PROF_KF);
     if (st != VDC_OK) {
         return fail(p, c, dt, out, st, -1);
     }
@@ -434,8 +439,10 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         }
     }
 
+    VDC_PROF(VDC_PROF_FSEP);
     /* 5. outer loop (30)-(33): modified object reference X_o,r = X_o,d - e n */
     st = vdc_outer_step(&c->outer_p, &c->outer, f_env, sp->f_env_d, dt);
+    VDC_PROF(VDC_PROF_OUTER);
     if (st != VDC_OK) {
         return fail(p, c, dt, out, st, -1);
     }
@@ -448,6 +455,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     /* 7. inner loop (23)-(25) */
     st = vdc_inner_step(&p->inner, &c->inner, (const vdc_real(*)[VDC_TASK_MAX])FIk,
                         (const vdc_real(*)[VDC_TASK_MAX])FIdk, dt);
+    VDC_PROF(VDC_PROF_INNER);
     if (st != VDC_OK) {
         return fail(p, c, dt, out, st, -1);
     }
@@ -507,6 +515,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         if (dls) {
             flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
         }
+        VDC_PROF(k == 0 ? VDC_PROF_REF_A : VDC_PROF_REF_B);
         /* 9. VDC link + joint dynamics */
         {
             vdc_real Ftip[6] = {0};
@@ -528,6 +537,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
                 flags |= VDC_FLAG_THETA_CLAMP;
             }
         }
+        VDC_PROF(k == 0 ? VDC_PROF_VDC_A : VDC_PROF_VDC_B);
     }
 
     /* 10. direct internal-force control (28) */
@@ -621,5 +631,6 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     }
     advance_time(c, dt);
     c->cycles++;
+    VDC_PROF(VDC_PROF_IFC_OUT);
     return VDC_OK;
 }

@@ -1,0 +1,46 @@
+# Cortex-M images of the controller (make firmware / make timing call this).
+#   make -C firmware/targets/cortex-m BOARD=mps2-an386 OUT=../../../build/fw/cortex-m4 DATA=.../replay_data.c
+# BOARD mps2-an386: Cortex-M4F, -mfpu=fpv4-sp-d16; mps2-an500: Cortex-M7, -mfpu=fpv5-d16.
+# Two images each: replay.elf (outputs and whole-cycle ticks) and replay_prof.elf
+# (VDC_PROFILE: ticks per block). CONTRACT=off (default) builds with
+# -ffp-contract=off, as the host build, for the agreement check.
+BOARD ?= mps2-an386
+OUT ?= ../../../build/fw/$(BOARD)
+DATA ?= $(OUT)/replay_data.c
+CONTRACT ?= off
+ROOT := ../../..
+CC := arm-none-eabi-gcc
+SIZE := arm-none-eabi-size
+
+ifeq ($(BOARD),mps2-an386)
+  CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+else ifeq ($(BOARD),mps2-an500)
+  CPU := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
+else
+  $(error unknown BOARD $(BOARD): mps2-an386 or mps2-an500)
+endif
+
+CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -ffunction-sections -fdata-sections \
+          -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(dir $(DATA))
+LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -T$(BOARD).ld
+LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
+APPSRC := startup.c platform_mps2.c main_replay.c
+
+.PHONY: all
+all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
+
+$(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
+	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -c $< -o $@
+$(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
+	$(CC) $(CFLAGS) -DVDC_PROFILE -c $< -o $@
+$(OUT)/lib $(OUT)/lib_prof:
+	mkdir -p $@
+
+LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
+PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC))
+
+$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld
+	$(CC) $(CFLAGS) $(APPSRC) $(DATA) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/replay.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/replay.memory
+	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
+$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld
+	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@

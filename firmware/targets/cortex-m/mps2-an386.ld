@@ -1,0 +1,20 @@
+/* QEMU mps2-an386: ZBT SSRAM1 (4 MB at 0x00000000) holds the code, SSRAM2/3 (4 MB at 0x20000000) the data. */
+ENTRY(Reset_Handler)
+MEMORY
+{
+  FLASH (rx)  : ORIGIN = 0x00000000, LENGTH = 4M
+  RAM   (rwx) : ORIGIN = 0x20000000, LENGTH = 4M
+}
+_estack = ORIGIN(RAM) + LENGTH(RAM);
+_stack_size = 0x10000;      /* 64 kB reserved for the stack (painted and measured by the programs) */
+SECTIONS
+{
+  .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
+  .text : { *(.text*) *(.rodata*) KEEP(*(.init)) KEEP(*(.fini)) . = ALIGN(4); } > FLASH
+  .ARM.exidx : { *(.ARM.exidx*) } > FLASH
+  _sidata = LOADADDR(.data);
+  .data : { _sdata = .; *(.data*) . = ALIGN(4); _edata = .; } > RAM AT > FLASH
+  .bss (NOLOAD) : { _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > RAM
+  _stack_bottom = _estack - _stack_size;
+  ASSERT(_ebss <= _stack_bottom, "RAM overflows into the stack")
+}

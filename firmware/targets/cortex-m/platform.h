@@ -1,0 +1,22 @@
+/**
+ * @file platform.h
+ * @brief The few services the controller's target programs need. A port to a
+ *        board (an STM32 with FDCAN, say) is a new folder that implements
+ *        these; nothing in firmware/src changes.
+ *
+ *   plat_init()       clocks, FPU (done in startup), the cycle timer
+ *   plat_ticks()      a free-running up-count of the cycle timer
+ *   plat_puts(s)      text output (semihosting here; a UART on a board)
+ *   plat_exit(code)   end of the program (semihosting here; a reset loop on a board)
+ */
+#ifndef PLATFORM_H
+#define PLATFORM_H
+#include <stdint.h>
+
+void plat_init(void);
+uint32_t plat_ticks(void);
+void plat_puts(const char *s);
+void plat_exit(int code);
+/** Instructions per timer tick on this board under QEMU -icount shift=0 (SysTick on the 25 MHz clock: 40). */
+#define PLAT_INSNS_PER_TICK 40u
+#endif
