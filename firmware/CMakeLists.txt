@@ -10,7 +10,7 @@ option(VDC_BUILD_TESTS "Build the cmocka unit tests" ON)
 set(VDC_SOURCES
   src/vdc_linalg.c src/vdc_status.c src/vdc_kin.c src/vdc_fsep.c src/vdc_link.c
   src/vdc_joint.c src/vdc_inner.c src/vdc_ifc.c src/vdc_outer.c src/vdc_kf.c
-  src/vdc_ref.c src/vdc_ctrl.c src/vdc_paper.c src/vdc_info.c)
+  src/vdc_ref.c src/vdc_ctrl.c src/vdc_paper.c src/vdc_info.c src/vdc_fastmath.c)
 
 set(VDC_WARN -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion -Wdouble-promotion -Wvla -pedantic)
 
@@ -18,7 +18,8 @@ set(VDC_WARN -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion -W
 foreach(variant f d)
   add_library(vdc_${variant}_obj OBJECT ${VDC_SOURCES})
   target_include_directories(vdc_${variant}_obj PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_compile_options(vdc_${variant}_obj PRIVATE ${VDC_WARN})
+  # no contraction into FMA: the targets are built the same way, so the float results agree bit for bit
+  target_compile_options(vdc_${variant}_obj PRIVATE ${VDC_WARN} -ffp-contract=off)
   if(variant STREQUAL "d")
     target_compile_definitions(vdc_${variant}_obj PUBLIC VDC_REAL_DOUBLE)
   endif()

@@ -27,7 +27,7 @@ mkdir -p "$out"
 CC=arm-none-eabi-gcc
 FLAGS=(-std=c99 -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -O2
        -Wall -Wextra -Werror -Wdouble-promotion -Wconversion -Wno-sign-conversion -Wshadow -pedantic
-       -ffunction-sections -fdata-sections -Ifirmware/include)
+       -ffunction-sections -fdata-sections -fno-math-errno -Ifirmware/include)
 for src in firmware/src/*.c; do
   "$CC" "${FLAGS[@]}" -c "$src" -o "$out/$(basename "${src%.c}").o"
 done

@@ -18,6 +18,7 @@
 #include "vdc_ref.h"
 #include "vdc_ctrl.h"
 #include "vdc_paper.h"
+#include "vdc_fastmath.h"
 
 /** sizeof(vdc_real): 4 in the float build, 8 in the double build. */
 int vdc_real_size(void);

@@ -2,10 +2,13 @@
  * @file vdc_math.h
  * @brief The only place where the controller calls libm.
  *
- * A target may replace these with fast approximations (define
- * VDC_MATH_CUSTOM and provide vdc_math_custom.h). In the float build every
- * call maps to the single-precision libm function, so no double-precision
- * code is linked (checked with nm by `make firmware-check`).
+ * Double build: libm. Float build: our own single-precision sin, cos, atan2
+ * and exp (vdc_fastmath.h: stated error bounds, the same bits on the host
+ * and on every target, no libm code on the target), and sqrtf, which the
+ * targets compile to the FPU's VSQRT (-fno-math-errno). VDC_MATH_LIBM
+ * selects libm's single-precision functions instead; VDC_MATH_CUSTOM a
+ * target's own (vdc_math_custom.h). No double-precision code is linked in
+ * the float build (checked with nm by `make firmware-check`).
  */
 #ifndef VDC_MATH_H
 #define VDC_MATH_H
@@ -24,13 +27,21 @@
 #define vdc_exp(x) exp(x)
 #define vdc_fabs(x) fabs(x)
 #define vdc_atan2(y, x) atan2((y), (x))
-#else
+#elif defined(VDC_MATH_LIBM)
 #define vdc_sin(x) sinf(x)
 #define vdc_cos(x) cosf(x)
 #define vdc_sqrt(x) sqrtf(x)
 #define vdc_exp(x) expf(x)
 #define vdc_fabs(x) fabsf(x)
 #define vdc_atan2(y, x) atan2f((y), (x))
+#else
+#include "vdc_fastmath.h"
+#define vdc_sin(x) vdc_sinf(x)
+#define vdc_cos(x) vdc_cosf(x)
+#define vdc_sqrt(x) sqrtf(x)
+#define vdc_exp(x) vdc_expf(x)
+#define vdc_fabs(x) fabsf(x)
+#define vdc_atan2(y, x) vdc_atan2f((y), (x))
 #endif
 
 /** 1 if x is neither NaN nor +-Inf. Works without libm calls. */

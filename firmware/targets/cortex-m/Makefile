@@ -20,7 +20,7 @@ else
   $(error unknown BOARD $(BOARD): mps2-an386 or mps2-an500)
 endif
 
-CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -ffunction-sections -fdata-sections \
+CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(dir $(DATA))
 LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -T$(BOARD).ld
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
@@ -30,17 +30,20 @@ APPSRC := startup.c platform_mps2.c main_replay.c
 all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
-	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -c $< -o $@
+	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
 $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
-	$(CC) $(CFLAGS) -DVDC_PROFILE -c $< -o $@
+	$(CC) $(CFLAGS) -DVDC_PROFILE -MMD -MP -c $< -o $@
+$(LIBOBJ) $(PROFOBJ): Makefile
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 
 LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
 PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC))
 
-$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld
+-include $(LIBOBJ:.o=.d) $(PROFOBJ:.o=.d)
+
+$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld platform.h Makefile
 	$(CC) $(CFLAGS) $(APPSRC) $(DATA) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/replay.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/replay.memory
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
-$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld
+$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
