@@ -55,6 +55,24 @@ vdc_status_t vdc_kin_init(const vdc_arm_params_t *p)
     return VDC_OK;
 }
 
+/* out = A RotZ(c, s): only the first two columns of A change */
+static void mul_rotz(const vdc_real A[9], vdc_real c, vdc_real s, vdc_real out[9])
+{
+    int r;
+    for (r = 0; r < 3; ++r) {
+        const vdc_real a0 = A[3 * r], a1 = A[3 * r + 1];
+        out[3 * r] = c * a0 + s * a1;
+        out[3 * r + 1] = c * a1 - s * a0;
+        out[3 * r + 2] = A[3 * r + 2];
+    }
+}
+
+static int is_identity(const vdc_real R[9])
+{
+    return R[0] == VDC_R(1.0) && R[4] == VDC_R(1.0) && R[8] == VDC_R(1.0) && R[1] == VDC_R(0.0) &&
+           R[2] == VDC_R(0.0) && R[3] == VDC_R(0.0) && R[5] == VDC_R(0.0) && R[6] == VDC_R(0.0) && R[7] == VDC_R(0.0);
+}
+
 void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s)
 {
     const int n = (int)p->n_dof;
@@ -74,16 +92,20 @@ void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *
     }
     /* forward pass: poses, origin velocities, angular velocities */
     for (i = 0; i < n; ++i) {
-        vdc_real Rz[9], dp[3], wxr[3];
-        vdc_m3_rotz(vdc_cos(q[i]), vdc_sin(q[i]), Rz);
-        vdc_m3_mul(p->joint_R[i], Rz, s->R_rel[i]);
+        vdc_real dp[3], wxr[3];
+        const vdc_real cq = vdc_cos(q[i]), sq = vdc_sin(q[i]);
+        mul_rotz(p->joint_R[i], cq, sq, s->R_rel[i]); /* ^{i-1}R_i = joint_R RotZ(q_i) */
         vdc_m3_vec(Rprev, p->joint_p[i], dp); /* world offset of joint i from frame i-1 */
         vdc_v3_cross(w_i, dp, wxr);
         for (k = 0; k < 3; ++k) {
             s->p[i][k] = pprev[k] + dp[k];
             pd[i][k] = vprev[k] + wxr[k];
         }
-        vdc_m3_mul(Rprev, s->R_rel[i], s->R[i]);
+        if (is_identity(p->joint_R[i])) {
+            mul_rotz(Rprev, cq, sq, s->R[i]); /* planar and most serial arms: two columns change */
+        } else {
+            vdc_m3_mul(Rprev, s->R_rel[i], s->R[i]);
+        }
         /* joint axis z_i = third column of R_i; w_i += z_i qd_i */
         for (k = 0; k < 3; ++k) {
             w_i[k] += s->R[i][3 * k + 2] * qd[i];

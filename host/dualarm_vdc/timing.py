@@ -122,16 +122,19 @@ def firmware(n=REPLAY_N) -> dict:
     np.savez(OUT / "host_reference.npz", **{f"{f}_status": v[0] for f, v in ref.items()},
              **{f"{f}_tau": v[1] for f, v in ref.items()})
     for name, t in TARGETS.items():
-        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"), f"BOARD={t['board']}",
-                            f"OUT={ROOT / 'build' / 'fw' / name}", f"DATA={OUT / 'replay_data.c'}"],
-                           capture_output=True, text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"building the {name} image failed:\n{r.stdout}{r.stderr}")
+        for suffix, contract in (("", "off"), ("-fma", "fast")):
+            r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
+                                f"BOARD={t['board']}", f"OUT={ROOT / 'build' / 'fw' / (name + suffix)}",
+                                f"DATA={OUT / 'replay_data.c'}", f"CONTRACT={contract}",
+                                str(ROOT / "build" / "fw" / (name + suffix) / "replay.elf")
+                                if suffix else "all"], capture_output=True, text=True)
+            if r.returncode != 0:
+                raise SystemExit(f"building the {name}{suffix} image failed:\n{r.stdout}{r.stderr}")
     return ref
 
 
 def qemu(name: str, image: str) -> str:
-    t = TARGETS[name]
+    t = TARGETS[name.replace("-fma", "")]
     cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
            "-serial", "none", "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off",
            "-kernel", str(ROOT / "build" / "fw" / name / image)]
@@ -181,6 +184,7 @@ def timing(ref=None) -> dict:
     for name, t in TARGETS.items():
         main = parse(qemu(name, "replay.elf"))
         prof = parse(qemu(name, "replay_prof.elf"))
+        fma = parse(qemu(name + "-fma", "replay.elf"))
         per_tick = main["INSNS_PER_TICK"]
         sz = size_of(name)
         doc = {"target": name, "board": t["board"], "qemu": "-icount shift=0,align=off (1 instruction = 1 ns)",
@@ -210,6 +214,12 @@ def timing(ref=None) -> dict:
                 "bit_identical_cycles": int(np.all(tau == host_tau, axis=(1, 2)).sum()),
                 "status_matches_host": bool(np.array_equal(np.array(d["status"]), ref_np[f"{form}_status"])),
             }
+            tf = np.array(fma["forms"][form]["tau"], dtype=np.uint32).reshape(-1, 2, 3).view(np.float32).astype(float)
+            doc["forms"][form]["fp_contract_fast"] = {
+                "max_abs_error_vs_host": float(np.abs(tf - host_tau.view(np.float32).astype(float)).max()),
+                "instructions_per_cycle_mean": round(float(np.array(fma["forms"][form]["ticks"]).mean() * per_tick), 1),
+                "note": "the same code with -ffp-contract=fast (VFMA): not bit-identical; the difference is "
+                        "rounding carried by the adaptation and the integrators"}
         doc.update({
             # the planar form is the scenario's: its figures are the headline ones
             "instructions_per_cycle_mean": doc["forms"]["planar"]["instructions_per_cycle_mean"],
@@ -248,6 +258,13 @@ def check(results) -> int:
                   f"{d['us_per_cycle_at_mhz']['mean_us'][1]} us at {d['us_per_cycle_at_mhz']['mhz']} MHz; "
                   f"vs host: max {d['max_abs_error_vs_host']:.3g} N m, {d['bit_identical_cycles']} bit-identical cycles")
         print(f"{name:9s} flash {doc['flash_bytes']} B, RAM {doc['ram_bytes']} B, stack {doc['stack_bytes']} B")
+    # the M4F objects must contain no double-precision code
+    objs = sorted(str(p) for p in (ROOT / "build" / "fw" / "cortex-m4" / "lib").glob("*.o"))
+    r = subprocess.run([str(ROOT / "tools" / "check_firmware_float.sh"), "--scan", *objs], capture_output=True, text=True)
+    if r.returncode != 0:
+        bad.append("cortex-m4: double-precision code in the image's objects: " + r.stderr.strip())
+    else:
+        print(f"cortex-m4 objects ({len(objs)}): no double-precision code")
     for b in bad:
         print("FAIL:", b, file=sys.stderr)
     return 1 if bad else 0

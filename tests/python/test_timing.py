@@ -1,0 +1,47 @@
+"""The Cortex-M timing check (make timing-check runs the images in QEMU; here:
+its JSON files and that the budget guard fails when the cost regresses)."""
+import copy
+import json
+
+import pytest
+
+from dualarm_vdc import timing
+from dualarm_vdc.lib import ROOT
+
+OUT = ROOT / "build" / "timing"
+
+
+@pytest.fixture(scope="module")
+def results():
+    files = {t: OUT / f"{t}.json" for t in timing.TARGETS}
+    if not all(f.exists() for f in files.values()):
+        timing.timing()
+    return {t: json.loads(f.read_text()) for t, f in files.items()}
+
+
+def test_json_has_the_figures(results):
+    for t, d in results.items():
+        for k in ("instructions_per_cycle_mean", "instructions_per_cycle_max", "per_block", "flash_bytes", "ram_bytes",
+                  "stack_bytes", "max_abs_error_vs_host"):
+            assert d[k] is not None, (t, k)
+        assert set(d["per_block"]) == set(timing.BLOCKS)
+        for form in ("planar", "spatial"):
+            f = d["forms"][form]
+            assert f["instructions_per_cycle_min"] <= f["instructions_per_cycle_mean"] <= f["instructions_per_cycle_max"]
+            # the blocks add up to the cycle within the cost of the profiling marks (a few percent)
+            total = sum(f["per_block_instructions_mean"].values())
+            assert 0.9 * f["instructions_per_cycle_mean"] <= total <= 1.2 * f["instructions_per_cycle_mean"]
+        # the spatial form costs more than the planar one, in the VDC blocks
+        assert d["forms"]["spatial"]["per_block_instructions_mean"]["vdc_arm_a"] > \
+            2 * d["forms"]["planar"]["per_block_instructions_mean"]["vdc_arm_a"]
+
+
+def test_budget_guard_fails_on_a_regression(results, capsys):
+    assert timing.check(results) == 0
+    worse = copy.deepcopy(results)
+    worse["cortex-m4"]["forms"]["planar"]["instructions_per_cycle_mean"] *= 1.2
+    assert timing.check(worse) == 1
+    wrong = copy.deepcopy(results)
+    wrong["cortex-m7"]["forms"]["spatial"]["max_abs_error_vs_host"] = 1e-3
+    assert timing.check(wrong) == 1
+    assert "FAIL" in capsys.readouterr().err
