@@ -164,8 +164,13 @@ void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *
         s->ve[k] = ped[k];
         s->ve[3 + k] = w_i[k];
     }
-    /* manipulability of the task rows: sqrt(det(J_t J_t^T)) via Cholesky */
-    {
+    /* manipulability of the task rows: sqrt(det(J_t J_t^T)); for a square J_t that is |det J_t| */
+    if ((int)p->m == 3 && n == 3) {
+        const vdc_real *a = s->J[p->task_rows[0]], *b = s->J[p->task_rows[1]], *c = s->J[p->task_rows[2]];
+        const vdc_real d = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+                           a[2] * (b[0] * c[1] - b[1] * c[0]);
+        s->w = vdc_fabs(d);
+    } else {
         vdc_real A[VDC_TASK_MAX * VDC_TASK_MAX];
         const int m = (int)p->m;
         int r, c;
