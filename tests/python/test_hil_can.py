@@ -165,7 +165,7 @@ def test_can_faults(tmp_path):
     per_cycle = np.bincount(frames["cycle"][sent], minlength=500)
     assert per_cycle.min() >= 8                  # every set of 8 frames, plus the extra ones of the faults
     assert per_cycle[100] >= 16 and per_cycle[200] >= 16 and per_cycle[300] >= 9 and per_cycle[400] >= 16
-    assert per_cycle[420] >= 16 and lk["rx_bad_decode"][-1] >= 1      # the short frame
+    assert per_cycle[420] >= 16 and lk["rx_bad_frame"][-1] >= 4       # the short frame (DLC 6) as well
     # NaN in q[a][1] travels as "not available"; the control law answers with its safe output and names it
     cm = H["COMMAND"]
     i = list(cm["cycle"]).index(450)

@@ -22,12 +22,19 @@ static int64_t now_ns(void)
 
 int app_init(app_t *a, const char *params_path, double dt)
 {
+    static vdc_ctrl_params_t p;
+    if (params_file_read(params_path, &p, sizeof(p), (uint32_t)sizeof(vdc_real)) != 0) {
+        return -1;
+    }
+    return app_init_params(a, &p, dt);
+}
+
+int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
+{
     vdc_real bound = 0;
     vdc_status_t st;
     memset(a, 0, sizeof(*a));
-    if (params_file_read(params_path, &a->p, sizeof(a->p), (uint32_t)sizeof(vdc_real)) != 0) {
-        return -1;
-    }
+    a->p = *p;
     st = vdc_ctrl_init(&a->p, &a->c, &bound);
     if (st != VDC_OK) {
         fprintf(stderr, "vdc_ctrl_app: the configuration is rejected: %s (%d)", vdc_status_str(st), (int)st);

@@ -57,6 +57,8 @@ typedef struct {
 
 /** Read a parameter file written by the host (header + vdc_ctrl_params_t), init the controller. 0 or -1 (message on stderr). */
 int app_init(app_t *a, const char *params_path, double dt);
+/** Initialise from parameters in memory (tests, fuzzing, a board with compiled-in parameters). */
+int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt);
 /**
  * One received state. Returns 1 if the control law ran and *out is the new
  * command; 2 if the state repeats the last accepted cycle (a resend: *out is

@@ -24,37 +24,43 @@ static uint32_t rd32(const uint8_t *p)
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
+int params_parse(const uint8_t *buf, size_t n, void *dst, size_t size, uint32_t real_size, char *err, size_t errlen)
+{
+    if (n < 24u || memcmp(buf, "VDCP", 4) != 0 || rd32(buf + 4) != 1u) {
+        snprintf(err, errlen, "not a version-1 controller parameter file");
+        return -1;
+    }
+    if (rd32(buf + 8) != (uint32_t)size || rd32(buf + 12) != real_size) {
+        snprintf(err, errlen, "holds %u bytes of %u-byte scalars; this build needs %u bytes of %u-byte scalars",
+                 rd32(buf + 8), rd32(buf + 12), (unsigned)size, real_size);
+        return -1;
+    }
+    if (n != 24u + size) {
+        snprintf(err, errlen, "is truncated or too long (%u bytes, expected %u)", (unsigned)n, (unsigned)(24u + size));
+        return -1;
+    }
+    if (params_crc32(buf + 24, size) != rd32(buf + 16)) {
+        snprintf(err, errlen, "fails its CRC-32 (corrupted)");
+        return -1;
+    }
+    memcpy(dst, buf + 24, size);
+    return 0;
+}
+
 int params_file_read(const char *path, void *dst, size_t size, uint32_t real_size)
 {
-    uint8_t h[24];
-    FILE *f = fopen(path, "rb");
+    static uint8_t buf[1u << 20];
+    char err[200];
     size_t n;
-    int extra;
+    FILE *f = fopen(path, "rb");
     if (f == NULL) {
         fprintf(stderr, "vdc_ctrl_app: cannot open the parameter file %s\n", path);
         return -1;
     }
-    n = fread(h, 1, sizeof h, f);
-    if (n != sizeof h || memcmp(h, "VDCP", 4) != 0 || rd32(h + 4) != 1u) {
-        fprintf(stderr, "vdc_ctrl_app: %s is not a version-1 controller parameter file\n", path);
-        fclose(f);
-        return -1;
-    }
-    if (rd32(h + 8) != (uint32_t)size || rd32(h + 12) != real_size) {
-        fprintf(stderr, "vdc_ctrl_app: %s holds %u bytes of %u-byte scalars; this build needs %u bytes of %u-byte scalars\n",
-                path, rd32(h + 8), rd32(h + 12), (unsigned)size, real_size);
-        fclose(f);
-        return -1;
-    }
-    n = fread(dst, 1, size, f);
-    extra = fgetc(f);
+    n = fread(buf, 1, sizeof buf, f);
     fclose(f);
-    if (n != size || extra != EOF) {
-        fprintf(stderr, "vdc_ctrl_app: %s is truncated or too long\n", path);
-        return -1;
-    }
-    if (params_crc32(dst, size) != rd32(h + 16)) {
-        fprintf(stderr, "vdc_ctrl_app: %s fails its CRC-32 (corrupted)\n", path);
+    if (params_parse(buf, n, dst, size, real_size, err, sizeof err) != 0) {
+        fprintf(stderr, "vdc_ctrl_app: %s %s\n", path, err);
         return -1;
     }
     return 0;

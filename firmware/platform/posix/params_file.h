@@ -12,6 +12,9 @@
 #include <stdint.h>
 
 uint32_t params_crc32(const void *data, size_t n);
+/** Validate a parameter file's bytes and copy the payload to dst. 0, or -1 with a message in err. */
+int params_parse(const uint8_t *buf, size_t n, void *dst, size_t size, uint32_t real_size, char *err, size_t errlen);
+/** Read and parse a file (messages on stderr). */
 int params_file_read(const char *path, void *dst, size_t size, uint32_t real_size);
 
 #endif

@@ -1,0 +1,177 @@
+#include "can_rx.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "can_crc.h"
+#include "dualarm_vdc.h"
+
+static int alive_of(const uint8_t d[8]) { return (d[6] >> 4) & 0xF; }
+/* SNA (the most negative raw value of a signed physical signal) -> NaN */
+static float sna16(int16_t raw, float value) { return raw == INT16_MIN ? NAN : value; }
+static float sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; }
+/* round to nearest before the generated encoders, which truncate */
+static float rnd(float v, float scale) { return v + (v >= 0.0f ? 0.5f : -0.5f) * scale; }
+
+void can_rx_reset(can_rx_t *r)
+{
+    memset(r, 0, sizeof(*r));
+}
+
+static void drop(can_rx_t *r, app_link_t *link, int b)
+{
+    link->rx_bad_frame++;
+    memset(&r->set[b], 0, sizeof r->set[b]);
+}
+
+int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_t *d, int dlc, app_state_t *st)
+{
+    can_bus_set_t *s;
+    const uint32_t base = b == 0 ? 0x100u : 0x200u;
+    int slot, j;
+    if (b < 0 || b > 1) return 0;
+    s = &r->set[b];
+    if (id == base) slot = 0;
+    else if (id == base + 0x20u) slot = 1;
+    else if (id == base + 0x21u) slot = 2;
+    else if (id == base + 0x30u) slot = 3;
+    else return 0; /* not for the controller */
+    if (dlc != 8 || can_crc8(id, d) != d[7]) {
+        drop(r, link, b);
+        return 0;
+    }
+    if (s->have != 0u && alive_of(d) != s->alive) {
+        drop(r, link, b); /* a frame of another cycle: the incomplete set goes, this frame starts a new one */
+    }
+    s->alive = alive_of(d);
+    if (slot == 0) {
+        struct dualarm_vdc_sync_a_t m;
+        dualarm_vdc_sync_a_unpack(&m, d, 8); /* SYNC_A and SYNC_B share the layout */
+        s->cycle = m.cycle;
+        s->contact = sna16(m.contact_force, dualarm_vdc_sync_a_contact_force_decode(m.contact_force));
+    } else if (slot == 1) {
+        struct dualarm_vdc_jq_a_t m;
+        dualarm_vdc_jq_a_unpack(&m, d, 8);
+        s->q[0] = sna17(m.q1, dualarm_vdc_jq_a_q1_decode(m.q1));
+        s->q[1] = sna17(m.q2, dualarm_vdc_jq_a_q2_decode(m.q2));
+        s->q[2] = sna17(m.q3, dualarm_vdc_jq_a_q3_decode(m.q3));
+    } else if (slot == 2) {
+        struct dualarm_vdc_jqd_a_t m;
+        dualarm_vdc_jqd_a_unpack(&m, d, 8);
+        s->qd[0] = sna17(m.qd1, dualarm_vdc_jqd_a_qd1_decode(m.qd1));
+        s->qd[1] = sna17(m.qd2, dualarm_vdc_jqd_a_qd2_decode(m.qd2));
+        s->qd[2] = sna17(m.qd3, dualarm_vdc_jqd_a_qd3_decode(m.qd3));
+    } else {
+        struct dualarm_vdc_wrist_a_t m;
+        dualarm_vdc_wrist_a_unpack(&m, d, 8);
+        s->w[0] = sna16(m.fx, dualarm_vdc_wrist_a_fx_decode(m.fx));
+        s->w[1] = sna16(m.fy, dualarm_vdc_wrist_a_fy_decode(m.fy));
+        s->w[2] = sna16(m.mz, dualarm_vdc_wrist_a_mz_decode(m.mz));
+    }
+    s->have |= 1u << slot;
+    if (r->set[0].have != 0xFu || r->set[1].have != 0xFu) return 0;
+    if (r->set[0].alive != r->set[1].alive || r->set[0].cycle != r->set[1].cycle) {
+        drop(r, link, 0);
+        drop(r, link, 1);
+        return 0;
+    }
+    memset(st, 0, sizeof(*st));
+    st->cycle = (int64_t)r->set[0].cycle;
+    st->n_dof = 3; /* the frame set of the DBC carries 3 joints per arm */
+    for (b = 0; b < 2; ++b) {
+        for (j = 0; j < 3; ++j) {
+            st->m.q[b][j] = (vdc_real)r->set[b].q[j];
+            st->m.qd[b][j] = (vdc_real)r->set[b].qd[j];
+        }
+        st->m.wrench[b][0] = (vdc_real)r->set[b].w[0];
+        st->m.wrench[b][1] = (vdc_real)r->set[b].w[1];
+        st->m.wrench[b][5] = (vdc_real)r->set[b].w[2];
+    }
+    st->m.f_contact = (vdc_real)r->set[0].contact;
+    memset(r->set, 0, sizeof r->set);
+    return 1;
+}
+
+static int mode_of(int32_t status)
+{
+    if (status == 0) return 0;
+    if (status == APP_ERR_TIMEOUT) return 1;
+    if (status == (int32_t)VDC_ERR_INPUT_NONFINITE || status == (int32_t)VDC_ERR_INPUT_RANGE) return 2;
+    return 3;
+}
+
+int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[3][8])
+{
+    int b, j, n = 0;
+    const int alive = (int)(c->cycle & 0xF);
+    for (b = 0; b < 2; ++b) {
+        struct dualarm_vdc_cmd_a_t m;
+        float t[3];
+        id[n] = b == 0 ? 0x110u : 0x210u;
+        bus[n] = b;
+        for (j = 0; j < 3; ++j) {
+            /* range check before encoding: the torque limit (300 N m) lies inside the DBC's +-327 N m */
+            t[j] = (float)c->tau[b][j];
+            if (t[j] != t[j]) {
+                t[j] = 0.0f;
+            } else if (!dualarm_vdc_cmd_a_tau1_is_in_phys_range(t[j]) || t[j] <= -327.675f) {
+                t[j] = t[j] > 0.0f ? 327.67f : -327.67f; /* saturate, never onto the SNA value */
+            }
+        }
+        m.tau1 = dualarm_vdc_cmd_a_tau1_encode(rnd(t[0], 0.01f));
+        m.tau2 = dualarm_vdc_cmd_a_tau2_encode(rnd(t[1], 0.01f));
+        m.tau3 = dualarm_vdc_cmd_a_tau3_encode(rnd(t[2], 0.01f));
+        m.mode = (uint8_t)mode_of(c->status);
+        m.alive = (uint8_t)alive;
+        m.crc = 0;
+        dualarm_vdc_cmd_a_pack(data[n], &m, 8);
+        data[n][7] = can_crc8(id[n], data[n]);
+        ++n;
+    }
+    if (c->status != 0 || (c->cycle % 10) == 0) {
+        struct dualarm_vdc_status_a_t m;
+        id[n] = 0x1F0u;
+        bus[n] = 0;
+        m.cycle = (uint32_t)(c->cycle & 0xFFFFFF);
+        m.status = (int8_t)(c->status < -128 ? -128 : (c->status > 127 ? 127 : c->status));
+        m.flags = (uint8_t)(c->flags & 0xFF);
+        m.bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
+        m.alive = (uint8_t)alive;
+        m.crc = 0;
+        dualarm_vdc_status_a_pack(data[n], &m, 8);
+        data[n][7] = can_crc8(id[n], data[n]);
+        ++n;
+    }
+    return n;
+}
+
+static int hexval(char c)
+{
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    return -1;
+}
+
+int slcan_parse_line(const char *l, int n, uint32_t *id, int *dlc, uint8_t d[8])
+{
+    int i;
+    if (n <= 0) return 0;
+    if (l[0] != 't') return 0; /* a command (S8, O, C, V, ...) */
+    if (n < 5) return -1;
+    *id = 0;
+    for (i = 1; i <= 3; ++i) {
+        const int v = hexval(l[i]);
+        if (v < 0) return -1;
+        *id = (*id << 4) | (uint32_t)v;
+    }
+    *dlc = hexval(l[4]);
+    if (*dlc < 0 || *dlc > 8 || n != 5 + 2 * *dlc) return -1;
+    memset(d, 0, 8);
+    for (i = 0; i < *dlc; ++i) {
+        const int hi = hexval(l[5 + 2 * i]), lo = hexval(l[6 + 2 * i]);
+        if (hi < 0 || lo < 0) return -1;
+        d[i] = (uint8_t)(hi * 16 + lo);
+    }
+    return 1;
+}

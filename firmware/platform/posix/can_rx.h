@@ -1,0 +1,37 @@
+/**
+ * @file can_rx.h
+ * @brief The controller's CAN frame handling without I/O (used by link_can.c,
+ *        the fuzzer and a board port): slcan line parsing, assembling the
+ *        plant's frame set of one cycle (CRC, alive counter, SYNC cycle
+ *        counter, SNA -> NaN), and encoding the command frames.
+ */
+#ifndef VDC_CAN_RX_H
+#define VDC_CAN_RX_H
+#include <stdint.h>
+
+#include "app.h"
+
+typedef struct {
+    uint32_t have;          /* bit 0 SYNC, 1 JQ, 2 JQD, 3 WRIST */
+    int alive;
+    uint32_t cycle;
+    float contact;
+    float q[3], qd[3], w[3];
+} can_bus_set_t;
+
+typedef struct {
+    can_bus_set_t set[2];
+} can_rx_t;
+
+void can_rx_reset(can_rx_t *r);
+/**
+ * One received frame of bus 0 (a) or 1 (b). Returns 1 when it completes the
+ * cycle's set (then *s holds the state), 0 otherwise. Broken frames and
+ * frames of another cycle count in link->rx_bad_frame.
+ */
+int can_rx_frame(can_rx_t *r, app_link_t *link, int bus, uint32_t id, const uint8_t *d, int dlc, app_state_t *s);
+/** The frames that answer a command: CMD_A, CMD_B and, when due, STATUS_A. Returns how many (2 or 3). */
+int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[3][8]);
+/** One slcan line without its CR: 1 a standard frame (id, dlc, data filled), 0 a command, -1 malformed. */
+int slcan_parse_line(const char *l, int n, uint32_t *id, int *dlc, uint8_t d[8]);
+#endif
