@@ -65,6 +65,12 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
         a->link.rx_bad_dof++;
         return 0;
     }
+    /* a cycle counter no plant can reach (negative, or beyond 2^62 us of run time): a forged or broken message
+     * (found by fuzz_lcm_state: the clock t_k = k dt overflowed) */
+    if (s->cycle < 0 || s->cycle > ((int64_t)1 << 62) / (a->dt_us > 0 ? a->dt_us : 1)) {
+        a->link.rx_bad_decode++;
+        return 0;
+    }
     if (a->link.last_cycle >= 0 && s->cycle == a->link.last_cycle && a->link.mode == APP_RUNNING && s->cycle != 0) {
         a->link.rx_stale++; /* a resend of the state we answered: answer again */
         *out = a->last_cmd;

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of tests/fuzz (clang, -fsanitize=fuzzer,address,undefined)
+# and runs each for SECONDS (default 60) on a copy of its seed corpus.
+#   tools/fuzz.sh [SECONDS] [TARGET ...]     -> build/fuzz/report.json
+set -euo pipefail
+cd "$(dirname "$0")/.."
+secs=${1:-60}; shift || true
+targets=("$@")
+[ ${#targets[@]} -eq 0 ] && targets=(fuzz_lcm_state fuzz_can_frames fuzz_params fuzz_ctrl_step)
+out=build/fuzz
+mkdir -p "$out"
+CC=${CLANG:-clang}
+POSIX=firmware/platform/posix
+LCM_INC=$(.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include')")
+FLAGS=(-g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+       -Ifirmware/include -I$POSIX -Ibuild/lcm/c -Ibuild/can -I"$LCM_INC" -Itests/fuzz)
+LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_msgs.c $POSIX/params_file.c $POSIX/can_rx.c $POSIX/can_crc.c
+     build/can/dualarm_vdc.c build/lcm/c/*.c)
+echo "{" > "$out/report.json.tmp"
+first=1
+for t in "${targets[@]}"; do
+  "$CC" "${FLAGS[@]}" "tests/fuzz/$t.c" "${LIB[@]}" -lm -o "$out/$t"
+  corpus="$out/corpus/$t"
+  mkdir -p "$corpus" "$out/artifacts/$t"
+  cp -n tests/fuzz/corpus/$t/* "$corpus"/ 2>/dev/null || true
+  set +e
+  "$out/$t" -max_total_time="$secs" -print_final_stats=1 -artifact_prefix="$out/artifacts/$t/" "$corpus" \
+    > "$out/$t.log" 2>&1
+  rc=$?
+  set -e
+  runs=$(grep -oE 'stat::number_of_executed_units: *[0-9]+' "$out/$t.log" | grep -oE '[0-9]+$' || echo 0)
+  crashes=$(ls "$out/artifacts/$t" | wc -l)
+  [ $first -eq 1 ] || echo "," >> "$out/report.json.tmp"
+  first=0
+  printf '  "%s": {"seconds": %s, "executions": %s, "crashes": %s, "exit_code": %s}' "$t" "$secs" "${runs:-0}" "$crashes" "$rc" >> "$out/report.json.tmp"
+  echo "$t: ${runs:-0} executions in ${secs} s, $crashes crashes (exit $rc)"
+  if [ $rc -ne 0 ] || [ "$crashes" -ne 0 ]; then
+    tail -30 "$out/$t.log" >&2
+    fail=1
+  fi
+done
+echo "" >> "$out/report.json.tmp"; echo "}" >> "$out/report.json.tmp"
+mv "$out/report.json.tmp" "$out/report.json"
+exit ${fail:-0}
