@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -50,7 +50,7 @@ test-py: build
 firmware-check: deps
 	@tools/check_firmware_float.sh
 
-test: build firmware-check test-c test-py timing-check
+test: build firmware-check test-c test-py timing-check test-sanitizers fuzz-smoke
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
@@ -76,6 +76,33 @@ timing: build
 
 timing-check: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing check
+
+# AddressSanitizer + UndefinedBehaviorSanitizer: every C and C++ part (controller,
+# plant, loop, controller process, codec) rebuilt into build/asan; the cmocka tests,
+# and the Python tests that drive those libraries and processes, run against it.
+SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+SAN_TESTS := tests/python/test_plant.py tests/python/test_cycle.py tests/python/test_loops.py \
+  tests/python/test_vdc_pinocchio.py tests/python/test_kinematics.py tests/python/test_force_separation.py \
+  tests/python/test_fastmath.py tests/python/test_hil_lcm.py::test_lcm_faults \
+  tests/python/test_hil_lcm.py::test_controller_refuses_a_bad_parameter_file \
+  tests/python/test_hil_can.py::test_can_faults tests/python/test_hil_can.py::test_round_trips_python_c_and_across
+test-sanitizers: build
+	@cmake -S host -B $(BUILD)/asan -G Ninja -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_C_FLAGS=$(SAN)" \
+	  "-DCMAKE_CXX_FLAGS=$(SAN)" "-DCMAKE_EXE_LINKER_FLAGS=$(SAN)" "-DCMAKE_SHARED_LINKER_FLAGS=$(SAN)" \
+	  -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib >/dev/null
+	@cmake --build $(BUILD)/asan
+	@cd $(BUILD)/asan && ctest --output-on-failure
+	@LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libubsan.so)" \
+	  ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 VDC_BUILD_DIR=$(BUILD)/asan \
+	  $(PY) -m pytest -q $(SAN_TESTS)
+
+# libFuzzer (clang): FUZZ_SECONDS per target (make fuzz: 60; make test: a 10 s smoke run)
+FUZZ_SECONDS ?= 60
+fuzz: build
+	@tools/fuzz.sh $(FUZZ_SECONDS)
+
+fuzz-smoke: build
+	@tools/fuzz.sh 10
 
 # Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
 # headers and MuJoCo's library from the pinned wheels (about a minute, once).

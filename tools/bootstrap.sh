@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 DEBS=(build-essential cmake ninja-build pkg-config libcmocka-dev libeigen3-dev
-      gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi qemu-system-arm)
+      gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi qemu-system-arm
+      clang libclang-rt-14-dev cppcheck clang-tidy)
 
 missing=()
 for p in "${DEBS[@]}"; do
