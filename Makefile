@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -50,7 +50,7 @@ test-py: build
 firmware-check: deps
 	@tools/check_firmware_float.sh
 
-test: build firmware-check test-c test-py timing-check test-sanitizers fuzz-smoke
+test: build firmware-check test-c test-py timing-check test-sanitizers fuzz-smoke analyze
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
@@ -95,6 +95,11 @@ test-sanitizers: build
 	@LD_PRELOAD="$$(gcc -print-file-name=libasan.so) $$(gcc -print-file-name=libubsan.so)" \
 	  ASAN_OPTIONS=detect_leaks=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 VDC_BUILD_DIR=$(BUILD)/asan \
 	  $(PY) -m pytest -q $(SAN_TESTS)
+
+# cppcheck (+ MISRA C:2012 addon) and clang-tidy on firmware/; findings against
+# firmware/analysis_baseline.json, each with its rationale in docs/static-analysis.md
+analyze: deps
+	@$(PY) tools/analyze.py
 
 # libFuzzer (clang): FUZZ_SECONDS per target (make fuzz: 60; make test: a 10 s smoke run)
 FUZZ_SECONDS ?= 60
