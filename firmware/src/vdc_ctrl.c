@@ -35,6 +35,86 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     c->t_us = 0u;
     c->cycles = 0u;
     c->faults = 0u;
+    c->safety_trips = 0u;
+    vdc_ctrl_safety_reset(c);
+}
+
+/* one named range check: lo <= v <= hi (lo_open: lo < v) */
+static int in_range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open)
+{
+    if (vdc_isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) {
+        return 1;
+    }
+    c->param_error = name;
+    c->param_lo = lo;
+    c->param_hi = hi;
+    return 0;
+}
+
+static vdc_status_t check_safety(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    const vdc_safety_params_t *s = &p->safety;
+    int k, i;
+    if (!in_range(c, "safety.tau_rate_max", s->tau_rate_max, VDC_R(0.0), VDC_R(1e7), 1) ||
+        !in_range(c, "safety.f_int_max", s->f_int_max, VDC_R(0.0), p->wrench_max[0], 1) ||
+        !in_range(c, "safety.f_contact_limit", s->f_contact_limit, VDC_R(0.0), p->f_contact_max, 1) ||
+        !in_range(c, "safety.recover_cycles", (vdc_real)s->recover_cycles, VDC_R(0.0), VDC_R(1e6), 0)) {
+        return VDC_ERR_SAFETY_PARAM;
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+            if (!in_range(c, "safety.q_min", s->q_min[k][i], VDC_R(-2.0) * VDC_PI, s->q_max[k][i], 0) ||
+                !in_range(c, "safety.q_max", s->q_max[k][i], s->q_min[k][i], VDC_R(2.0) * VDC_PI, 1) ||
+                !in_range(c, "safety.qd_limit", s->qd_limit[k][i], VDC_R(0.0), p->qd_max[k][i], 1)) {
+                return VDC_ERR_SAFETY_PARAM;
+            }
+        }
+    }
+    return VDC_OK;
+}
+
+void vdc_ctrl_safety_reset(vdc_ctrl_t *c)
+{
+    if (c != NULL) {
+        c->safety_latched = 0;
+        c->safety_bad_index = -1;
+        c->safety_good = 0u;
+    }
+}
+
+/* The monitor's limits; returns the violation (status, bad index) or VDC_OK. */
+static vdc_status_t safety_violation(const vdc_ctrl_params_t *p, const vdc_meas_t *m, const vdc_real *FI, int mm,
+                                     const uint8_t *rows, vdc_real f_env, int32_t *bad)
+{
+    const vdc_safety_params_t *s = &p->safety;
+    int k, i, j;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        vdc_real f2 = VDC_R(0.0);
+        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+            if (m->q[k][i] < s->q_min[k][i] || m->q[k][i] > s->q_max[k][i]) {
+                *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
+                return VDC_ERR_SAFETY_Q;
+            }
+            if (vdc_fabs(m->qd[k][i]) > s->qd_limit[k][i]) {
+                *bad = (int32_t)VDC_IDX_QD + k * VDC_MAX_DOF + i;
+                return VDC_ERR_SAFETY_QD;
+            }
+        }
+        for (j = 0; j < mm; ++j) {
+            if (rows[j] < 3u) {
+                f2 += FI[k * mm + j] * FI[k * mm + j];
+            }
+        }
+        if (f2 > s->f_int_max * s->f_int_max) {
+            *bad = k;
+            return VDC_ERR_SAFETY_F_INT;
+        }
+    }
+    if (f_env > s->f_contact_limit) {
+        *bad = (int32_t)VDC_IDX_CONTACT;
+        return VDC_ERR_SAFETY_F_CONTACT;
+    }
+    return VDC_OK;
 }
 
 vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound)
@@ -45,6 +125,7 @@ vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *
     if (p == NULL || c == NULL) {
         return VDC_ERR_NULL;
     }
+    c->param_error = NULL;
     c->initialised = 0u;
     if (p->algorithm < 1u || p->algorithm > 4u) {
         return VDC_ERR_ALGORITHM;
@@ -160,6 +241,12 @@ vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *
             if (!all_finite(p->ref_f_int_d[k], (int)m)) {
                 return VDC_ERR_PARAM_NONFINITE;
             }
+        }
+    }
+    if (p->safety.enabled != 0u) {
+        st = check_safety(p, c);
+        if (st != VDC_OK) {
+            return st;
         }
     }
     vdc_ctrl_reset(p, c);
@@ -558,6 +645,34 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
             }
         }
     }
+    /* the safety monitor: limits checked on this cycle's measurements and filtered forces */
+    if (p->safety.enabled != 0u) {
+        int32_t sbad = -1;
+        const vdc_status_t v = safety_violation(p, m, FI, mm, rows, f_env, &sbad);
+        if (v != VDC_OK) {
+            if (c->safety_latched == 0) {
+                c->safety_trips++;
+            }
+            c->safety_latched = (int32_t)v;
+            c->safety_bad_index = sbad;
+            c->safety_good = 0u;
+        } else if (c->safety_latched != 0) {
+            c->safety_good++;
+            if (p->safety.recover_cycles > 0u && c->safety_good >= p->safety.recover_cycles) {
+                vdc_ctrl_safety_reset(c); /* the automatic way back */
+            }
+        }
+        if (c->safety_latched != 0) {
+            /* the law keeps running (filters and estimates stay current); the output is the safe ramp */
+            out->flags = flags | VDC_FLAG_SAFETY;
+            out->status = c->safety_latched;
+            out->bad_index = c->safety_bad_index;
+            safe_output(p, c, dt, out);
+            advance_time(c, dt);
+            c->cycles++;
+            return (vdc_status_t)c->safety_latched;
+        }
+    }
     for (k = 0; k < VDC_NARMS; ++k) {
         const int n = (int)p->arm[k].n_dof;
         for (i = 0; i < VDC_MAX_DOF; ++i) {
@@ -568,6 +683,14 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
                 if (t > lim || t < -lim) {
                     t = vdc_clamp(t, -lim, lim);
                     flags |= VDC_FLAG_TORQUE_SAT;
+                }
+                if (p->safety.enabled != 0u) { /* torque-rate limit (also the soft return from the safe state) */
+                    const vdc_real dmax = p->safety.tau_rate_max * dt;
+                    const vdc_real d = t - c->tau_prev[k][i];
+                    if (d > dmax || d < -dmax) {
+                        t = c->tau_prev[k][i] + vdc_clamp(d, -dmax, dmax);
+                        flags |= VDC_FLAG_RATE_LIMIT;
+                    }
                 }
             }
             out->tau[k][i] = t;

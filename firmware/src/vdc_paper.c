@@ -197,4 +197,17 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
         }
     }
     vdc_m3_identity(p->ref_R);
+    /* the safety monitor (ours, docs/safety.md) */
+    p->safety.enabled = 1u;
+    p->safety.tau_rate_max = VDC_R(50000.0);  /* [N m/s]: 50 N m per 1 ms cycle; after start-up the law moves < 35 */
+    p->safety.f_int_max = VDC_R(200.0);       /* [N]: 8 x the squeeze of (75) */
+    p->safety.f_contact_limit = VDC_R(200.0); /* [N] */
+    p->safety.recover_cycles = 100u;          /* 0.1 s inside every limit */
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            p->safety.q_min[k][i] = VDC_R(-3.0); /* [rad]: the scenario stays within +-2.63 */
+            p->safety.q_max[k][i] = VDC_R(3.0);
+            p->safety.qd_limit[k][i] = VDC_R(5.0); /* [rad/s]: the scenario stays below 1 */
+        }
+    }
 }

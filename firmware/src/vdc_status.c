@@ -22,6 +22,11 @@ const char *vdc_status_str(vdc_status_t s)
     case VDC_ERR_SINGULAR: return "a matrix that must be positive definite is not";
     case VDC_ERR_NUMERIC: return "the control law produced a non-finite value";
     case VDC_ERR_NOT_INITIALISED: return "step called before a successful init";
+    case VDC_ERR_SAFETY_Q: return "safety: a joint is outside its position limits";
+    case VDC_ERR_SAFETY_QD: return "safety: a joint is faster than its velocity limit";
+    case VDC_ERR_SAFETY_F_INT: return "safety: the internal force is above its bound (the object could be crushed)";
+    case VDC_ERR_SAFETY_F_CONTACT: return "safety: the contact force is above its bound";
+    case VDC_ERR_SAFETY_PARAM: return "a safety parameter is outside its allowed range";
     default: return "unknown status";
     }
 }

@@ -211,6 +211,14 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     kq[[2, 5]] = c["kf_q_moment"]
     kq[6] = c["kf_q_contact"]
     vdc.arr(p.contact_n)[:] = [*sc["environment"]["normal"], 0.0]
+    sf = sc["safety"]
+    p.safety.enabled = int(sf["enabled"])
+    p.safety.tau_rate_max = sf["tau_rate_max"]
+    vdc.arr(p.safety.q_min, (2, 7))[:] = -sf["q_limit"]
+    vdc.arr(p.safety.q_max, (2, 7))[:] = sf["q_limit"]
+    vdc.arr(p.safety.qd_limit, (2, 7))[:] = sf["qd_limit"]
+    p.safety.f_int_max, p.safety.f_contact_limit = sf["f_int_max"], sf["f_contact_limit"]
+    p.safety.recover_cycles = int(sf["recover_cycles"])
     ref = sc["reference"]
     fid = vdc.arr(p.ref_f_int_d, (2, 6))
     fid[:] = 0.0

@@ -52,6 +52,9 @@ class Sim:
         st = self.vdc.lib.vdc_ctrl_init(self.cp, c, bound)
         if st != 0:
             extra = f" (alpha bound (66): {bound[0]:.6g})" if st == self.vdc.lib.VDC_ERR_ALPHA_BOUND else ""
+            if c.param_error != self.vdc.ffi.NULL:
+                extra += (f": {self.vdc.ffi.string(c.param_error).decode()} must lie in "
+                          f"[{c.param_lo:g}, {c.param_hi:g}]")
             raise SimError(f"controller configuration rejected: {self.vdc.status_str(st)}{extra}")
         self.opts = self.sl.ffi.new("dp_sim_opts_t *")
         self.opts.dt = sc["run"]["dt"]

@@ -96,6 +96,28 @@ typedef struct {
     vdc_real manipulability[VDC_NARMS];
 } vdc_diag_t;
 
+/**
+ * The safety monitor, run every cycle after the control law (docs/safety.md):
+ *  - torque-rate limit: |tau_k - tau_{k-1}| <= tau_rate_max dt (clamp, VDC_FLAG_RATE_LIMIT);
+ *  - joint position and velocity limits, the filtered internal force of each arm
+ *    (norm of its force rows) and the filtered contact force: a violation latches
+ *    its own status (VDC_ERR_SAFETY_*), the output ramps to zero at safe_ramp_rate
+ *    (VDC_FLAG_SAFE_STATE | VDC_FLAG_SAFETY) while the control law keeps running;
+ *  - the way back: after recover_cycles consecutive cycles inside every limit
+ *    (0: only vdc_ctrl_safety_reset()); the return is rate-limited.
+ * The watchdog on the input stream lives in the platform layer (app.c: timeout).
+ */
+typedef struct {
+    uint8_t enabled;                             /**< 0: monitor off (limits not checked) */
+    vdc_real tau_rate_max;                       /**< [N m/s], > 0 */
+    vdc_real q_min[VDC_NARMS][VDC_MAX_DOF];      /**< [rad], -2 pi <= q_min < q_max <= 2 pi */
+    vdc_real q_max[VDC_NARMS][VDC_MAX_DOF];
+    vdc_real qd_limit[VDC_NARMS][VDC_MAX_DOF];   /**< [rad/s], in (0, qd_max] */
+    vdc_real f_int_max;                          /**< bound of |F_I| per arm (force rows) [N], > 0 */
+    vdc_real f_contact_limit;                    /**< bound of the filtered contact force [N], in (0, f_contact_max] */
+    uint32_t recover_cycles;                     /**< good cycles before the automatic return; 0 = explicit reset only; <= 1e6 */
+} vdc_safety_params_t;
+
 typedef struct {
     uint8_t algorithm;                           /**< 1..4 */
     uint8_t reference_source;                    /**< VDC_REF_STREAMED or VDC_REF_INTERNAL */
@@ -123,6 +145,7 @@ typedef struct {
     vdc_schedule_params_t f_env_schedule;        /**< Eq. (76) */
     vdc_real ref_R[9];                           /**< object orientation (constant) */
     vdc_real ref_f_int_d[VDC_NARMS][VDC_TASK_MAX]; /**< Eq. (75) */
+    vdc_safety_params_t safety;
 } vdc_ctrl_params_t;
 
 typedef struct {
@@ -141,6 +164,12 @@ typedef struct {
     vdc_real t;                                  /**< controller time [s], = t_us * 1e-6 */
     uint64_t t_us;                               /**< controller time [us], exact (a float sum of dt would drift by a cycle in 10 s) */
     vdc_real tau_prev[VDC_NARMS][VDC_MAX_DOF];   /**< last output [N m] */
+    int32_t safety_latched;                      /**< VDC_ERR_SAFETY_* held, 0 if none */
+    int32_t safety_bad_index;
+    uint32_t safety_good;                        /**< consecutive cycles inside every limit while latched */
+    uint32_t safety_trips;                       /**< violations since init */
+    const char *param_error;                     /**< after a failed init: the parameter out of range (safety block), else NULL */
+    vdc_real param_lo, param_hi;                 /**< its allowed range */
     uint32_t cycles;                             /**< cycles run */
     uint32_t faults;                             /**< cycles that ended in the safe output */
     uint32_t initialised;
@@ -151,6 +180,8 @@ typedef struct {
  * *alpha_bound (if not NULL) holds the bound of (66).
  */
 vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound);
+/** Leave a latched safety state (the explicit way back when recover_cycles = 0). */
+void vdc_ctrl_safety_reset(vdc_ctrl_t *c);
 /** Reset all states (time, estimates, integrators) to their initial values. */
 void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c);
 /**

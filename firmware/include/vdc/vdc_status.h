@@ -31,7 +31,12 @@ typedef enum {
     VDC_ERR_INPUT_RANGE = -21,       /**< a measurement or setpoint is outside its configured range */
     VDC_ERR_SINGULAR = -22,          /**< a matrix that must be SPD is not (numerically) */
     VDC_ERR_NUMERIC = -23,           /**< the control law produced a non-finite value */
-    VDC_ERR_NOT_INITIALISED = -24    /**< step called before a successful init */
+    VDC_ERR_NOT_INITIALISED = -24,   /**< step called before a successful init */
+    VDC_ERR_SAFETY_Q = -30,          /**< safety monitor: a joint outside its position limits (bad_index: VDC_IDX_Q + ...) */
+    VDC_ERR_SAFETY_QD = -31,         /**< safety monitor: a joint faster than its velocity limit (VDC_IDX_QD + ...) */
+    VDC_ERR_SAFETY_F_INT = -32,      /**< safety monitor: filtered internal force above its bound (bad_index: arm) */
+    VDC_ERR_SAFETY_F_CONTACT = -33,  /**< safety monitor: filtered contact force above its bound */
+    VDC_ERR_SAFETY_PARAM = -34       /**< a safety parameter outside its range (vdc_ctrl_param_error names it) */
 } vdc_status_t;
 
 /* warning flags (bit mask), reported next to a status; an enum so that bindings see them */
@@ -45,6 +50,8 @@ typedef enum {
     VDC_FLAG_THETA_CLAMP = 0x0040, /**< an adapted parameter sits at its projection bound */
     VDC_FLAG_SAFE_STATE = 0x0080, /**< output is the safe ramp-down, not the control law */
     VDC_FLAG_IN_CONTACT = 0x0100, /**< filtered contact force above the contact threshold */
+    VDC_FLAG_RATE_LIMIT = 0x0200, /**< at least one torque limited by the torque-rate limit */
+    VDC_FLAG_SAFETY = 0x0400,     /**< the safety monitor holds the safe state (latched violation) */
 } vdc_flag_t;
 
 /** A short constant English description of a status code. */

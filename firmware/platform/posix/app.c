@@ -41,6 +41,9 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
         if (st == VDC_ERR_ALPHA_BOUND) {
             fprintf(stderr, "; alpha must be below %g (Eq. (66))", (double)bound);
         }
+        if (a->c.param_error != NULL) {
+            fprintf(stderr, "; %s must lie in [%g, %g]", a->c.param_error, (double)a->c.param_lo, (double)a->c.param_hi);
+        }
         fprintf(stderr, "\n");
         return -1;
     }
