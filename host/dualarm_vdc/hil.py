@@ -195,6 +195,8 @@ def run(args, sc) -> int:
     time.sleep(0.2)  # let it subscribe
     faults = parse_faults(args.fault)
     history: dict[int, bytes] = {}
+    loss_rng = np.random.default_rng(args.loss_seed)
+    lost = 0
     tau = np.zeros((2, n))
     lat, misses, resends, waits = [], 0, 0, 0
     t_start = time.perf_counter()
@@ -222,8 +224,9 @@ def run(args, sc) -> int:
                 ctrl = subprocess.Popen(ctrl_cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
                 time.sleep(0.2)
             t_sent = time.perf_counter()
-            if f and f[0] == "drop":         # lost on the wire: sent (logged), never delivered
-                log.write(args.prefix + "STATE", state)
+            if (f and f[0] == "drop") or (args.loss > 0 and loss_rng.random() < args.loss):
+                log.write(args.prefix + "STATE", state)   # lost on the wire: sent (logged), never delivered
+                lost += 1
             elif f and f[0] == "duplicate":
                 link.send("STATE", state)
                 link.send("STATE", state)
@@ -302,6 +305,7 @@ def run(args, sc) -> int:
         "timeouts": int(ls.timeouts) if ls else None,
         "deadline_misses": misses,
         "state_resends": resends,
+        "states_lost_on_purpose": lost,
         "controller_cycle_ns_max": int(ls.cycle_ns_max) if ls else None,
         "log_events": log.events,
         "lcm_url": args.lcm_url,
@@ -334,10 +338,11 @@ def parse_faults(specs) -> dict:
 def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     """metrics.json and the figures, from the log, as `make run` does."""
     L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
-    m = metrics.compute(L, sc["run"]["dt"])
+    fill = bool(getattr(args, "realtime", False))   # real time: a cycle the controller never saw holds the last command
+    m = metrics.compute(L, sc["run"]["dt"], fill)
     (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
     if not args.no_figures:
-        figures.paper_figures(out, {alg: metrics.series(L)})
+        figures.paper_figures(out, {alg: metrics.series(L, fill)})
 
 
 def main(argv=None) -> int:
@@ -360,6 +365,8 @@ def main(argv=None) -> int:
     ap.add_argument("--can-channels", default="can0,can1", help="channels of buses a and b for other interfaces")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--loss", type=float, default=0.0, help="drop this fraction of the state messages (LCM)")
+    ap.add_argument("--loss-seed", type=int, default=7)
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
                     help="inject a fault (lockstep): " + ", ".join(FAULTS) + "; pause:MS, restart:MS")
     args = ap.parse_args(argv)

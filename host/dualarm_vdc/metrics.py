@@ -23,8 +23,10 @@ def moving_average(x: np.ndarray, n: int) -> np.ndarray:
     return num / den
 
 
-def _align(ch: dict, cycles: np.ndarray, name: str) -> np.ndarray:
-    """Indices of the first message of each cycle in `cycles` (a resend repeats a cycle)."""
+def _align(ch: dict, cycles: np.ndarray, name: str, fill: bool = False) -> np.ndarray:
+    """Indices of the first message of each cycle in `cycles` (a resend repeats a cycle).
+    fill: a cycle without a message takes the last earlier one (a real-time run where a
+    lost state left the controller silent for that cycle: the plant held the last command)."""
     c = ch["cycle"]
     order = np.argsort(c, kind="stable")
     cs = c[order]
@@ -34,17 +36,21 @@ def _align(ch: dict, cycles: np.ndarray, name: str) -> np.ndarray:
     pos = np.searchsorted(uniq, cycles)
     ok = (pos < len(uniq)) & (uniq[np.minimum(pos, len(uniq) - 1)] == cycles)
     if not ok.all():
-        raise ValueError(f"{name}: {np.count_nonzero(~ok)} of {len(cycles)} cycles of the ground truth have no message")
-    return idx[pos]
+        if not fill:
+            raise ValueError(f"{name}: {np.count_nonzero(~ok)} of {len(cycles)} cycles of the ground truth have no message")
+        # the last earlier message (or the first one for leading gaps)
+        prev = np.searchsorted(uniq, cycles, side="right") - 1
+        pos = np.where(ok, pos, np.maximum(prev, 0))
+    return idx[np.minimum(pos, len(uniq) - 1)]
 
 
-def series(L: dict) -> dict:
+def series(L: dict, fill: bool = False) -> dict:
     """The time series the metrics and figures use, aligned on the cycle counter
     of the ground truth (first message of each cycle on every other channel)."""
     g = L["TRUTH"]
     tk = _align(g, np.unique(g["cycle"]), "TRUTH")
     cycles = g["cycle"][tk]
-    sp, d, c = ({k: v[_align(L[name], cycles, name)] for k, v in L[name].items()}
+    sp, d, c = ({k: v[_align(L[name], cycles, name, fill)] for k, v in L[name].items()}
                 for name in ("SETPOINT", "DIAG", "COMMAND"))
     g = {k: v[tk] for k, v in g.items()}
     nd = 3
@@ -83,8 +89,8 @@ def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
     return out
 
 
-def compute(L: dict, dt: float = 1e-3) -> dict:
-    s = series(L)
+def compute(L: dict, dt: float = 1e-3, fill: bool = False) -> dict:
+    s = series(L, fill)
     t, f, fd = s["t"], s["f"], s["f_d"]
     mc = _mask(t, *CONTACT)
     err = f - fd
