@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -108,6 +108,12 @@ fuzz: build
 
 fuzz-smoke: build
 	@tools/fuzz.sh 10
+
+# Fault injection, SIGKILL of the host, fuzzing (FUZZ_SECONDS per target), sanitizers,
+# analysers and a real-time soak (SOAK_SECONDS, 1 % message loss) -> runs/robustness/report.json
+SOAK_SECONDS ?= 600
+robustness: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.robustness --fuzz-seconds $(FUZZ_SECONDS) --soak-seconds $(SOAK_SECONDS)
 
 # Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
 # headers and MuJoCo's library from the pinned wheels (about a minute, once).

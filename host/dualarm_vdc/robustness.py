@@ -1,0 +1,242 @@
+"""`make robustness`: fault injection over LCM and CAN, a SIGKILL of the host
+mid-run, fuzzing (60 s per target), the sanitizer builds, the static
+analysers and the real-time soak, summarised in runs/robustness/report.json.
+
+    python -m dualarm_vdc.robustness [--fuzz-seconds 60] [--soak-seconds 600] [--skip soak,fuzz,...]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from . import logs
+from .lib import ROOT
+
+OUT = ROOT / "runs" / "robustness"
+ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+PY = sys.executable
+
+
+def hil(transport, out, cycles, faults, extra=()):
+    cmd = [PY, "-m", "dualarm_vdc.hil", "--transport", transport, "--out", str(out), "--no-figures",
+           "--cycles", str(cycles), *extra, *sum((["--fault", f] for f in faults), [])]
+    r = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=1800)
+    return r.returncode, r.stdout, r.stderr
+
+
+def first(ch, cycle, key):
+    idx = [i for i, c in enumerate(ch["cycle"]) if c == cycle]
+    return [ch[key][i] for i in idx]
+
+
+def link_at(lk, cycle):
+    i = [j for j, c in enumerate(lk["cycle"]) if c == cycle][-1]
+    return {k: (v[i].item() if hasattr(v[i], "item") else v[i]) for k, v in lk.items() if not k.startswith("_")}
+
+
+def lcm_faults() -> dict:
+    faults = ["drop@100", "duplicate@150", "stale@200", "truncate@250", "corrupt@300", "overlong@320", "nan@350",
+              "pause@400:300", "restart@600:200"]
+    out = OUT / "faults-lcm"
+    rc, _, err = hil("lcm", out, 800, faults)
+    if rc != 0:
+        return {f: {"pass": False, "reported": err[-500:]} for f in faults}
+    L = logs.read(out / "algorithm_1.lcmlog")
+    st, cm, lk = L["STATE"], L["COMMAND"], L["LINK"]
+    complete = bool(np.array_equal(np.unique(L["TRUTH"]["cycle"]), np.arange(800)))
+    res = {}
+    d = lambda a, b, k: link_at(lk, b)[k] - link_at(lk, a)[k]  # noqa: E731
+    res["drop@100"] = {"pass": len(first(st, 100, "cycle")) == 2 and 100 in set(cm["cycle"]),
+                       "reported": "state re-sent after 20 ms; command for cycle 100 arrived"}
+    res["duplicate@150"] = {"pass": d(149, 150, "rx_stale") == 1 and len(first(cm, 150, "cycle")) == 2,
+                            "reported": f"rx_stale +{d(149, 150, 'rx_stale')}, the same command sent twice"}
+    res["stale@200"] = {"pass": d(199, 200, "rx_stale") == 1, "reported": f"rx_stale +{d(199, 200, 'rx_stale')}"}
+    res["truncate/corrupt/overlong@250-320"] = {"pass": d(249, 320, "rx_bad_decode") == 3 and
+                                                L["_undecodable"].get("STATE") == 3,
+                                                "reported": f"rx_bad_decode +{d(249, 320, 'rx_bad_decode')}"}
+    s350 = first(cm, 350, "status")[0]
+    res["nan@350"] = {"pass": s350 == -20 and first(cm, 350, "bad_index")[0] == 1 and first(cm, 351, "status")[0] == 0,
+                      "reported": f"status {s350} (VDC_ERR_INPUT_NONFINITE), bad_index {first(cm, 350, 'bad_index')[0]}, "
+                                  "safe output, next cycle normal"}
+    safe = [s for s in first(cm, 399, "status") if s == -100]
+    res["pause@400:300"] = {"pass": len(safe) >= 2 and link_at(lk, 400)["timeouts"] == 1 and link_at(lk, 400)["state"] == 0,
+                            "reported": f"{len(safe)} safe-state commands (status -100) while the plant stood still, "
+                                        "timeouts 1, running again at cycle 400"}
+    res["restart@600:200"] = {"pass": link_at(lk, 600)["rx_ok"] == 1 and link_at(lk, 799)["rx_ok"] == 200,
+                              "reported": "the new controller process took over at cycle 600"}
+    for v in res.values():
+        v["pass"] = bool(v["pass"] and complete)
+    return res
+
+
+def can_faults() -> dict:
+    faults = ["drop@100", "corrupt@200", "stale@300", "duplicate@400", "truncate@420", "nan@450"]
+    out = OUT / "faults-can"
+    rc, _, err = hil("can", out, 500, faults)
+    if rc != 0:
+        return {f: {"pass": False, "reported": err[-500:]} for f in faults}
+    L = logs.read(out / "algorithm_1.lcmlog", channels=list(logs.CHANNELS) + ["CAN"])
+    lk, cm, fr = L["LINK"], L["COMMAND"], L["CAN"]
+    complete = bool(np.array_equal(np.unique(L["TRUTH"]["cycle"]), np.arange(500)))
+    sent = np.bincount(fr["cycle"][fr["direction"] == 0], minlength=500)
+    bad = lambda a, b: link_at(lk, b)["rx_bad_frame"] - link_at(lk, a)["rx_bad_frame"]  # noqa: E731
+    res = {
+        "drop@100": {"pass": sent[100] >= 16, "reported": f"{sent[100]} frames sent for cycle 100 (the set re-sent)"},
+        "corrupt@200": {"pass": bad(199, 200) >= 1 and sent[200] >= 16, "reported": f"rx_bad_frame +{bad(199, 200)} (CRC)"},
+        "stale@300": {"pass": bad(299, 300) >= 1, "reported": f"rx_bad_frame +{bad(299, 300)} (alive counter)"},
+        "duplicate@400": {"pass": sent[400] >= 16 and 400 in set(cm["cycle"]), "reported": "duplicates absorbed"},
+        "truncate@420": {"pass": bad(419, 420) >= 1, "reported": f"rx_bad_frame +{bad(419, 420)} (DLC 6)"},
+        "nan@450": {"pass": first(cm, 450, "status")[0] == -20 and first(cm, 450, "bad_index")[0] == 1,
+                    "reported": f"status {first(cm, 450, 'status')[0]}, bad_index {first(cm, 450, 'bad_index')[0]} "
+                                "(sent as signal-not-available)"},
+    }
+    for v in res.values():
+        v["pass"] = bool(v["pass"] and complete)
+    return res
+
+
+def sigkill_host() -> dict:
+    """The plant host killed with SIGKILL mid-run: the log stays readable and
+    holds a contiguous prefix of cycles."""
+    out = OUT / "sigkill"
+    cmd = [PY, "-m", "dualarm_vdc.hil", "--transport", "lcm", "--out", str(out), "--no-figures", "--cycles", "20000"]
+    p = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    time.sleep(4.0)
+    os.killpg(p.pid, signal.SIGKILL)   # the plant host, its netns wrapper and the controller it started
+    p.wait()
+    try:
+        L = logs.read(out / "algorithm_1.lcmlog")
+        cyc = L["TRUTH"]["cycle"]
+        ok = len(cyc) > 100 and np.array_equal(cyc, np.arange(len(cyc)))
+        return {"pass": bool(ok), "reported": f"log readable after SIGKILL: {len(cyc)} cycles, contiguous; "
+                                              f"undecodable tail events: {L['_undecodable']}"}
+    except Exception as e:  # noqa: BLE001
+        return {"pass": False, "reported": f"log not readable: {e}"}
+
+
+def fuzz(seconds: int) -> dict:
+    r = subprocess.run([str(ROOT / "tools" / "fuzz.sh"), str(seconds)], capture_output=True, text=True, cwd=ROOT)
+    rep = json.loads((ROOT / "build" / "fuzz" / "report.json").read_text())
+    return {"targets": rep, "pass": r.returncode == 0}
+
+
+def sanitizers() -> dict:
+    r = subprocess.run(["make", "-s", "test-sanitizers"], capture_output=True, text=True, cwd=ROOT)
+    tail = (r.stdout + r.stderr).strip().splitlines()[-3:]
+    findings = (r.stdout + r.stderr).count("ERROR: AddressSanitizer") + (r.stdout + r.stderr).count("runtime error:")
+    return {"pass": r.returncode == 0, "findings": findings, "summary": tail}
+
+
+def analysers() -> dict:
+    r = subprocess.run([PY, str(ROOT / "tools" / "analyze.py")], capture_output=True, text=True, cwd=ROOT)
+    return {"pass": r.returncode == 0, "findings": json.loads((ROOT / "build" / "analysis" / "summary.json").read_text()),
+            "rationale": "docs/static-analysis.md", "output": r.stdout.strip().splitlines()[:1]}
+
+
+def soak_summary(out: pathlib.Path) -> dict:
+    """Figures of a soak run from its log, read channel by channel with fixed offsets (millions of events)."""
+    import lcm
+    T = logs.types()
+    dsize = len(T["DIAG"]().encode())
+    f_int, f_int_d, lk_last, n_truth, cyc_prev, gaps = [], [], None, 0, -1, 0
+    d0 = T["DIAG"]()
+    # byte offset of f_int in diagnostics_t: 8 (fingerprint) + utime 8 + cycle 8 + t 4 + 3 x 3 floats
+    off = 8 + 8 + 8 + 4 + 9 * 4
+    log = lcm.EventLog(str(out / "algorithm_1.lcmlog"), "r")
+    for ev in log:
+        ch = ev.channel
+        if ch.endswith("DIAG") and len(ev.data) == dsize:
+            a = np.frombuffer(ev.data, dtype=">f4", count=24, offset=off).reshape(2, 6)
+            b = np.frombuffer(ev.data, dtype=">f4", count=24, offset=off + 2 * 24 * 4).reshape(2, 6)
+            f_int.append(a[:, :2].copy())
+            f_int_d.append(b[:, :2].copy())
+        elif ch.endswith("TRUTH"):
+            c = int.from_bytes(ev.data[16:24], "big", signed=True)
+            gaps += c != cyc_prev + 1
+            cyc_prev = c
+            n_truth += 1
+        elif ch.endswith("LINK"):
+            lk_last = ev.data
+    log.close()
+    del d0
+    f_int, f_int_d = np.array(f_int), np.array(f_int_d)
+    err = np.abs(f_int - f_int_d)
+    t = json.loads((out / "transport.json").read_text())
+    after = err[1000:] if len(err) > 1000 else err
+    ls = T["LINK"].decode(lk_last) if lk_last else None
+    return {
+        "cycles": n_truth, "truth_cycles_contiguous": gaps == 0,
+        "internal_force_error_max_N_after_1s": float(after.max()),
+        "internal_force_error_rms_N": float(np.sqrt(np.mean(after ** 2))),
+        "internal_force_max_N": float(np.linalg.norm(f_int, axis=2).max()),
+        "object_grasped": bool(np.linalg.norm(f_int[1000:], axis=2).min() > 10.0),
+        "states_lost_on_purpose": t.get("states_lost_on_purpose"), "deadline_misses": t["deadline_misses"],
+        "round_trips_per_s": t["round_trips_per_s"], "latency_us_p50": t["latency_us_p50"],
+        "latency_us_p99": t["latency_us_p99"], "latency_us_max": t["latency_us_max"],
+        "controller_timeouts": int(ls.timeouts) if ls else None,
+        "controller_safety_state": int(ls.state) if ls else None,
+        "controller_rx_ok": int(ls.rx_ok) if ls else None,
+    }
+
+
+def soak(seconds: int) -> dict:
+    out = OUT / "soak"
+    if seconds > 0:
+        rc, _, err = hil("lcm", out, int(seconds * 1000), [], extra=["--realtime", "--loss", "0.01",
+                                                                       "--set", f"run.duration={float(seconds)}",
+                                                                       "--give-up-s", "30"])
+        if rc != 0:
+            return {"pass": False, "reported": err[-500:]}
+    if not (out / "transport.json").exists():
+        return {"pass": False, "reported": "no soak run"}
+    s = soak_summary(out)
+    s["pass"] = bool(s["truth_cycles_contiguous"] and s["object_grasped"] and s["internal_force_max_N"] < 200.0)
+    return s
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--fuzz-seconds", type=int, default=60)
+    ap.add_argument("--soak-seconds", type=int, default=600, help="0: summarise an existing soak run")
+    ap.add_argument("--skip", default="", help="comma-separated: faults,sigkill,fuzz,sanitizers,analysers,soak")
+    a = ap.parse_args(argv)
+    skip = set(filter(None, a.skip.split(",")))
+    OUT.mkdir(parents=True, exist_ok=True)
+    report = {}
+    steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults()}), ("sigkill", sigkill_host),
+             ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
+             ("soak", lambda: soak(a.soak_seconds))]
+    for name, fn in steps:
+        if name in skip:
+            continue
+        t0 = time.time()
+        print(f"robustness: {name} ...", flush=True)
+        report[name] = fn()
+        report[name + "_seconds"] = round(time.time() - t0, 1)
+    ok = True
+    for name in ("faults",):
+        if name in report:
+            for tr, cases in report[name].items():
+                for case, v in cases.items():
+                    ok &= v["pass"]
+                    print(f"  {tr:3s} {case:34s} {'pass' if v['pass'] else 'FAIL'}: {v['reported']}")
+    for name in ("sigkill", "fuzz", "sanitizers", "analysers", "soak"):
+        if name in report:
+            ok &= report[name]["pass"]
+            print(f"  {name:38s} {'pass' if report[name]['pass'] else 'FAIL'}")
+    report["pass"] = bool(ok)
+    (OUT / "report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+    print(f"written: {OUT / 'report.json'} ({'all pass' if ok else 'FAILURES'})")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
