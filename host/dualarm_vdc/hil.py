@@ -197,6 +197,7 @@ def run(args, sc) -> int:
     history: dict[int, bytes] = {}
     loss_rng = np.random.default_rng(args.loss_seed)
     lost = 0
+    frozen, frozen_until, bias = None, -1, 0.0
     tau = np.zeros((2, n))
     lat, misses, resends, waits = [], 0, 0, 0
     t_start = time.perf_counter()
@@ -211,6 +212,19 @@ def run(args, sc) -> int:
                 m = dict(m)
                 m["q"] = m["q"].copy()
                 m["q"][0, 1] = float("nan")
+            if f and f[0] == "spike":        # one reading of arm a's wrist f_x off by ARG newtons
+                m = dict(m)
+                m["wrench"] = m["wrench"].copy()
+                m["wrench"][0, 0] += f[1]
+            if f and f[0] == "freeze":       # every sensor stuck at this cycle's values for ARG cycles
+                frozen_until, frozen = k + int(f[1]), m
+            if frozen is not None and k < frozen_until:
+                m = dict(frozen)
+            if f and f[0] == "bias":         # the contact-force sensor reads ARG newtons too much from now on
+                bias += f[1]
+            if bias:
+                m = dict(m)
+                m["f_contact"] = m["f_contact"] + bias
             state = msgs.state(k, utime, m)
             history[k] = state
             if f and f[0] == "pause":        # the plant stops for a while
@@ -317,7 +331,8 @@ def run(args, sc) -> int:
     return 0
 
 
-FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart")
+FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
+          "spike", "freeze", "bias")
 
 
 def parse_faults(specs) -> dict:
@@ -368,7 +383,8 @@ def main(argv=None) -> int:
     ap.add_argument("--loss", type=float, default=0.0, help="drop this fraction of the state messages (LCM)")
     ap.add_argument("--loss-seed", type=int, default=7)
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
-                    help="inject a fault (lockstep): " + ", ".join(FAULTS) + "; pause:MS, restart:MS")
+                    help="inject a fault (lockstep): " + ", ".join(FAULTS) +
+                         "; pause:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(ROOT / "runs" / f"hil-{args.transport}")

@@ -77,6 +77,37 @@ def lcm_faults() -> dict:
     return res
 
 
+def sensor_faults() -> dict:
+    """Sensor faults over LCM: a 400 N spike on a wrist reading, every sensor frozen
+    for 200 cycles, a +30 N bias on the contact force sensor from 3 s on."""
+    out = OUT / "faults-sensors"
+    faults = ["spike@1500:400", "freeze@2500:200", "bias@3000:30"]
+    rc, _, err = hil("lcm", out, 5000, faults)
+    if rc != 0:
+        return {f: {"pass": False, "reported": err[-500:]} for f in faults}
+    L = logs.read(out / "algorithm_1.lcmlog")
+    cm, g, d = L["COMMAND"], L["TRUTH"], L["DIAG"]
+    complete = bool(np.array_equal(np.unique(g["cycle"]), np.arange(5000)))
+    fi = np.linalg.norm(d["f_int"][:, :, :2], axis=2).max(axis=1)
+    st = cm["status"]
+    # spike: the Kalman filter absorbs a single 400 N reading (no safety trip); the grasp holds
+    spike_ok = bool(np.all(st[1500:1600] == 0) and fi[1500:1600].max() < 200)
+    # freeze: 0.2 s of stale readings: the law keeps running on them; the object stays grasped
+    freeze_ok = bool(np.linalg.norm(g["wrench"][2500:2800, :, :2], axis=2).min() > 5.0)
+    # bias: the contact force reads 30 N too high: the outer loop backs off (true force falls below the desired)
+    f_true = g["f_contact"]
+    bias_ok = bool(f_true[3400:3900].mean() < f_true[2600:2900].mean() + 1.0)
+    return {
+        "spike@1500:400": {"pass": spike_ok and complete,
+                           "reported": f"statuses 0, peak filtered internal force {fi[1500:1600].max():.1f} N"},
+        "freeze@2500:200": {"pass": freeze_ok and complete,
+                            "reported": "readings frozen for 0.2 s: the law ran on them, the object stayed grasped"},
+        "bias@3000:30": {"pass": bias_ok and complete,
+                         "reported": f"true contact force {f_true[3400:3900].mean():.2f} N with the bias against "
+                                     f"{f_true[2600:2900].mean():.2f} N before (the controller believes the biased sensor)"},
+    }
+
+
 def can_faults() -> dict:
     faults = ["drop@100", "corrupt@200", "stale@300", "duplicate@400", "truncate@420", "nan@450"]
     out = OUT / "faults-can"
@@ -154,8 +185,8 @@ def soak_summary(out: pathlib.Path) -> dict:
     for ev in log:
         ch = ev.channel
         if ch.endswith("DIAG") and len(ev.data) == dsize:
-            a = np.frombuffer(ev.data, dtype=">f4", count=24, offset=off).reshape(2, 6)
-            b = np.frombuffer(ev.data, dtype=">f4", count=24, offset=off + 2 * 24 * 4).reshape(2, 6)
+            a = np.frombuffer(ev.data, dtype=">f4", count=12, offset=off).reshape(2, 6)
+            b = np.frombuffer(ev.data, dtype=">f4", count=12, offset=off + 2 * 12 * 4).reshape(2, 6)
             f_int.append(a[:, :2].copy())
             f_int_d.append(b[:, :2].copy())
         elif ch.endswith("TRUTH"):
@@ -169,6 +200,7 @@ def soak_summary(out: pathlib.Path) -> dict:
     del d0
     f_int, f_int_d = np.array(f_int), np.array(f_int_d)
     err = np.abs(f_int - f_int_d)
+    _soak_figure(out, f_int, err)
     t = json.loads((out / "transport.json").read_text())
     after = err[1000:] if len(err) > 1000 else err
     ls = T["LINK"].decode(lk_last) if lk_last else None
@@ -185,6 +217,29 @@ def soak_summary(out: pathlib.Path) -> dict:
         "controller_safety_state": int(ls.state) if ls else None,
         "controller_rx_ok": int(ls.rx_ok) if ls else None,
     }
+
+
+def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t = np.arange(len(err)) * 1e-3
+    fig, ax = plt.subplots(2, 1, figsize=(12, 6), sharex=True)
+    step = max(1, len(err) // 20000)
+    for k in range(2):
+        ax[0].plot(t[::step], np.linalg.norm(f_int[::step, k], axis=1), lw=0.6, label=f"arm {'ab'[k]}")
+        ax[1].plot(t[::step], err[::step, k].max(axis=1), lw=0.6, label=f"arm {'ab'[k]}")
+    ax[0].axhline(200, color="r", ls="--", lw=0.8, label="safety bound f_int_max")
+    ax[0].set_ylabel("|F_I| filtered [N]")
+    ax[1].set_ylabel("max |F_I - F_Id| [N]")
+    ax[1].set_xlabel("t [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8, loc="upper right")
+    fig.suptitle(f"Soak: real-time HIL over LCM, 1 % of the states lost, sensor noise (every {step}-th sample)")
+    fig.tight_layout()
+    fig.savefig(out / "soak_internal_force.png", dpi=100)
+    plt.close(fig)
 
 
 def soak(seconds: int) -> dict:
@@ -211,7 +266,8 @@ def main(argv=None) -> int:
     skip = set(filter(None, a.skip.split(",")))
     OUT.mkdir(parents=True, exist_ok=True)
     report = {}
-    steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults()}), ("sigkill", sigkill_host),
+    steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults(), "sensors": sensor_faults()}),
+             ("sigkill", sigkill_host),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
              ("soak", lambda: soak(a.soak_seconds))]
     for name, fn in steps:
