@@ -67,7 +67,7 @@ def main(argv):
             if n > allowed:
                 bad.append(f"{tool} {check}: {n} findings, {allowed} with a rationale (docs/static-analysis.md)")
     total = sum(sum(c.values()) for c in now.values())
-    print(f"static analysis: {total} findings, all of checks with a written rationale" if not bad else
+    print(f"static analysis: {total} findings, each of a check with a written rationale" if not bad else
           "static analysis: new findings:\n  " + "\n  ".join(bad))
     for tool, checks in now.items():
         print(f"  {tool}: " + (", ".join(f"{k} {v}" for k, v in checks.items()) or "none"))
