@@ -51,6 +51,91 @@ static int in_range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vd
     return 0;
 }
 
+/* After a failed init: find the first parameter outside its allowed range and
+ * name it (c->param_error, param_lo, param_hi), whatever block refused it. The
+ * blocks keep their own status codes; this only adds the name and the range. */
+#define BIG VDC_R(1e9)
+static int row_ok(vdc_ctrl_t *c, const char *name, const vdc_real *v, int n, vdc_real lo, vdc_real hi, int lo_open)
+{
+    int i;
+    for (i = 0; i < n; ++i) {
+        if (!in_range(c, name, v[i], lo, hi, lo_open)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static void name_bad_param(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    int k, i;
+    const int m = (int)p->arm[0].m;
+    const vdc_real bound = vdc_outer_alpha_bound(&p->outer);
+    if (!in_range(c, "algorithm", (vdc_real)p->algorithm, VDC_R(1.0), VDC_R(4.0), 0) ||
+        !in_range(c, "reference_source", (vdc_real)p->reference_source, VDC_R(0.0), VDC_R(1.0), 0)) {
+        return;
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        const vdc_arm_params_t *a = &p->arm[k];
+        const int n = (int)a->n_dof;
+        if (!in_range(c, "arm.n_dof", (vdc_real)a->n_dof, VDC_R(1.0), (vdc_real)VDC_MAX_DOF, 0) ||
+            !in_range(c, "arm.m", (vdc_real)a->m, VDC_R(1.0), (vdc_real)(n < VDC_TASK_MAX ? n : VDC_TASK_MAX), 0) ||
+            !in_range(c, "arm.w_min", a->w_min, VDC_R(0.0), BIG, 1) ||
+            !in_range(c, "arm.lambda_max", a->lambda_max, VDC_R(0.0), BIG, 0) ||
+            !row_ok(c, "arm.q_min", a->q_min, n, VDC_R(-2.0) * VDC_PI, VDC_R(2.0) * VDC_PI, 0) ||
+            !row_ok(c, "arm.q_max", a->q_max, n, VDC_R(-2.0) * VDC_PI, VDC_R(2.0) * VDC_PI, 0)) {
+            return;
+        }
+        for (i = 0; i < n; ++i) {
+            const int np = vdc_link_nparam(p->link[k].form);
+            if (!row_ok(c, "link.KD", p->link[k].KD[i], VDC_TWIST_DIM, VDC_R(0.0), BIG, 0) ||
+                !row_ok(c, "link.P", p->link[k].P[i], np, VDC_R(0.0), BIG, 0) ||
+                !row_ok(c, "joint.P", p->joint[k].P[i], VDC_JOINT_NP, VDC_R(0.0), BIG, 0) ||
+                !in_range(c, "joint.kd", p->joint[k].kd[i], VDC_R(0.0), BIG, 0) ||
+                !in_range(c, "tau_max", p->tau_max[k][i], VDC_R(0.0), BIG, 1) ||
+                !in_range(c, "qd_max", p->qd_max[k][i], VDC_R(0.0), BIG, 1)) {
+                return;
+            }
+        }
+        if (!in_range(c, "joint.sgn_eps", p->joint[k].sgn_eps, VDC_R(0.0), BIG, 1) ||
+            !row_ok(c, "inner.H", p->inner.H[k], m, VDC_R(0.0), BIG, 1) ||
+            !row_ok(c, "inner.D", p->inner.D[k], m, VDC_R(0.0), BIG, 0) ||
+            !row_ok(c, "inner.K", p->inner.K[k], m, VDC_R(0.0), BIG, 0) ||
+            !row_ok(c, "inner.e_max", p->inner.e_max[k], m, VDC_R(0.0), BIG, 1) ||
+            !row_ok(c, "ifc.Kp", p->ifc.Kp[k], m, VDC_R(0.0), BIG, 0) ||
+            !row_ok(c, "ifc.Ki", p->ifc.Ki[k], m, VDC_R(0.0), BIG, 0) ||
+            !row_ok(c, "ifc.z_max", p->ifc.z_max[k], m, VDC_R(0.0), BIG, 1)) {
+            return;
+        }
+    }
+    if (!in_range(c, "outer.H", p->outer.H, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "outer.K", p->outer.K, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "outer.beta", p->outer.beta, VDC_R(0.0), BIG, 0) ||
+        !in_range(c, "outer.d0", p->outer.d0, VDC_R(1.0), BIG, 0) ||
+        !in_range(c, "outer.dt_nominal", p->outer.dt_nominal, VDC_R(0.0), VDC_R(1.0), 1) ||
+        !in_range(c, "outer.env_stiffness_max", p->outer.env_stiffness_max, VDC_R(0.0), BIG, 0) ||
+        !in_range(c, "outer.e_max", p->outer.e_max, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "outer.psi_max", p->outer.psi_max, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "outer.release_rate", p->outer.release_rate, VDC_R(0.0), BIG, 0) ||
+        !in_range(c, "outer.free_threshold", p->outer.free_threshold, VDC_R(0.0), BIG, 0) ||
+        (p->outer.adapt_psi != 0u && p->algorithm != 3u &&
+         !(p->outer.alpha > VDC_R(0.0) && p->outer.alpha < bound) &&
+         !in_range(c, "outer.alpha (Eq. (66))", p->outer.alpha, VDC_R(0.0), bound, 1)) ||
+        !in_range(c, "kf.n_ch", (vdc_real)p->kf.n_ch, VDC_R(1.0), (vdc_real)VDC_KF_MAX_CH, 0) ||
+        !row_ok(c, "kf.q", p->kf.q, (int)p->kf.n_ch, VDC_R(0.0), BIG, 1) ||
+        !row_ok(c, "kf.r", p->kf.r, (int)p->kf.n_ch, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "kf.p0_rate", p->kf.p0_rate, VDC_R(0.0), BIG, 1) ||
+        !row_ok(c, "lambda", p->lambda, m, VDC_R(0.0), BIG, 0) ||
+        !row_ok(c, "wrench_max", p->wrench_max, VDC_TWIST_DIM, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "f_contact_max", p->f_contact_max, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "contact_threshold", p->contact_threshold, VDC_R(0.0), BIG, 0) ||
+        !in_range(c, "safe_ramp_rate", p->safe_ramp_rate, VDC_R(0.0), BIG, 1) ||
+        !in_range(c, "dt_max", p->dt_max, VDC_R(0.0), VDC_R(1.0), 1)) {
+        return;
+    }
+    c->param_error = NULL; /* not a range: a structural error (rotation, rows, schedule), named by the status */
+}
+
 static vdc_status_t check_safety(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     const vdc_safety_params_t *s = &p->safety;
@@ -117,7 +202,18 @@ static vdc_status_t safety_violation(const vdc_ctrl_params_t *p, const vdc_meas_
     return VDC_OK;
 }
 
+static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound);
+
 vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound)
+{
+    const vdc_status_t st = init_blocks(p, c, alpha_bound);
+    if (st != VDC_OK && st != VDC_ERR_NULL && st != VDC_ERR_SAFETY_PARAM) {
+        name_bad_param(p, c);
+    }
+    return st;
+}
+
+static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound)
 {
     vdc_status_t st;
     int k, i;

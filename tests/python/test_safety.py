@@ -125,3 +125,31 @@ def test_every_safety_parameter_is_range_checked_by_name(vd, name, setter):
 def test_scenario_names_the_bad_safety_parameter():
     with pytest.raises(SimError, match=r"safety.tau_rate_max must lie in \[0, 1e\+07\]"):
         Sim(S.load(sets=["safety.tau_rate_max=-5.0"]), 1)
+
+
+@pytest.mark.parametrize("name,setter,status", [
+    ("inner.K", lambda v, p: v.arr(p.inner.K, (2, 6)).__setitem__((1, 0), -1.0), "VDC_ERR_GAIN_NEGATIVE"),
+    ("outer.alpha (Eq. (66))", lambda v, p: setattr(p.outer, "alpha", 0.03), "VDC_ERR_ALPHA_BOUND"),
+    ("kf.r", lambda v, p: v.arr(p.kf.r).__setitem__(3, 0.0), None),
+    ("link.P", lambda v, p: v.arr(p.link[0].P, (7, 10)).__setitem__((1, 2), -0.5), None),
+    ("dt_max", lambda v, p: setattr(p, "dt_max", 0.0), None),
+    ("outer.d0", lambda v, p: setattr(p.outer, "d0", 0.5), "VDC_ERR_GAIN_NEGATIVE"),
+    ("arm.w_min", lambda v, p: setattr(p.arm[1], "w_min", float("nan")), None),
+])
+def test_every_parameter_is_named_with_its_range(vd, name, setter, status):
+    """The blocks keep their own status codes; vdc_ctrl_init names the first
+    parameter outside its allowed range, and gives the range."""
+    c = Ctrl(vd, modify=setter)
+    assert c.init_status != 0
+    if status:
+        assert c.init_status == getattr(vd.lib, status)
+    assert c.c.param_error != vd.ffi.NULL
+    assert vd.ffi.string(c.c.param_error).decode() == name
+    assert c.c.param_lo <= c.c.param_hi
+    if name.startswith("outer.alpha"):
+        assert c.c.param_hi == pytest.approx(0.0203431, rel=1e-5)
+
+
+def test_a_valid_configuration_names_nothing(vd):
+    c = Ctrl(vd)
+    assert c.init_status == 0 and c.c.param_error == vd.ffi.NULL

@@ -168,7 +168,7 @@ typedef struct {
     int32_t safety_bad_index;
     uint32_t safety_good;                        /**< consecutive cycles inside every limit while latched */
     uint32_t safety_trips;                       /**< violations since init */
-    const char *param_error;                     /**< after a failed init: the parameter out of range (safety block), else NULL */
+    const char *param_error;                     /**< after a failed init: the first parameter outside its allowed range (e.g. "inner.K", "outer.alpha (Eq. (66))"), NULL for a structural error */
     vdc_real param_lo, param_hi;                 /**< its allowed range */
     uint32_t cycles;                             /**< cycles run */
     uint32_t faults;                             /**< cycles that ended in the safe output */
