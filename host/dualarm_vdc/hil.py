@@ -227,7 +227,7 @@ def run(args, sc) -> int:
                 m["f_contact"] = m["f_contact"] + bias
             state = msgs.state(k, utime, m)
             history[k] = state
-            if f and f[0] == "pause":        # the plant stops for a while
+            if f and f[0] in ("pause", "delay"):   # the plant stops for a while / the state leaves late
                 t_end = time.perf_counter() + f[1] * 1e-3
                 while time.perf_counter() < t_end:
                     link.poll(0.01)
@@ -332,7 +332,7 @@ def run(args, sc) -> int:
 
 
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias")
+          "spike", "freeze", "bias", "delay")
 
 
 def parse_faults(specs) -> dict:

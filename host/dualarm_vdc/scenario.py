@@ -31,6 +31,8 @@ def apply_set(sc: dict, assignment: str) -> None:
     if "=" not in assignment:
         raise ScenarioError(f"--set needs key=value, got {assignment!r}")
     key, text = assignment.split("=", 1)
+    if not key.strip():
+        raise ScenarioError(f"--set needs key=value, got {assignment!r}")
     parts = key.strip().split(".")
     node = sc
     for i, p in enumerate(parts[:-1]):
@@ -41,25 +43,80 @@ def apply_set(sc: dict, assignment: str) -> None:
     if leaf not in node:
         known = ", ".join(sorted(k for k in node if not isinstance(node[k], dict)))
         raise ScenarioError(f"--set {key}: unknown key {leaf!r} (known here: {known})")
+    if isinstance(node[leaf], dict):
+        raise ScenarioError(f"--set {key}: {key!r} is a section, not a value")
     value = parse_value(text.strip())
     old = node[leaf]
     if isinstance(old, float) and isinstance(value, int) and not isinstance(value, bool):
         value = float(value)
     if type(old) is not type(value) and not (isinstance(old, list) and isinstance(value, list)):
         raise ScenarioError(f"--set {key}: expected {type(old).__name__}, got {text!r}")
+    if isinstance(old, list) and not (_shape(old) == _shape(value) or (_flat_numeric(old) and _flat_numeric(value))):
+        raise ScenarioError(f"--set {key}: expected a list like {old!r}, got {text!r}")
     node[leaf] = value
+
+
+def _shape(v):
+    """The type skeleton of a TOML value: 'num', 'str', 'bool', ('list', element skeletons)."""
+    if isinstance(v, bool):
+        return "bool"
+    if isinstance(v, (int, float)):
+        return "num"
+    if isinstance(v, str):
+        return "str"
+    if isinstance(v, list):
+        return ("list", tuple(sorted({_shape(x) for x in v}, key=str)))
+    if isinstance(v, dict):
+        return "table"
+    return type(v).__name__
+
+
+def check_schema(sc: dict, ref: dict, where: str = "") -> None:
+    """Every section and key of the reference scenario, with values of the same kind."""
+    for k, rv in ref.items():
+        name = f"{where}{k}"
+        if k not in sc:
+            raise ScenarioError(f"missing {'section' if isinstance(rv, dict) else 'key'} {name!r}")
+        v = sc[k]
+        if isinstance(rv, dict):
+            if not isinstance(v, dict):
+                raise ScenarioError(f"{name!r} must be a section")
+            check_schema(v, rv, name + ".")
+        elif _shape(v) != _shape(rv) and not (isinstance(rv, list) and isinstance(v, list) and
+                                               _flat_numeric(v) and _flat_numeric(rv)):
+            raise ScenarioError(f"{name!r}: expected a value like {rv!r}, got {v!r}")
+    for k in sc:
+        if k not in ref and not k.startswith("_"):
+            raise ScenarioError(f"unknown {'section' if isinstance(sc[k], dict) else 'key'} {where}{k!r}")
+
+
+def _flat_numeric(v) -> bool:
+    if isinstance(v, list):
+        return all(_flat_numeric(x) for x in v)
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _reference() -> dict:
+    return tomllib.loads(PAPER.read_text())
 
 
 def load(path=None, sets=()) -> dict:
     path = pathlib.Path(path) if path else PAPER
     try:
-        sc = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as e:
+        sc = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise ScenarioError(f"{path}: {e}") from e
     sc = copy.deepcopy(sc)
+    check_schema(sc, _reference())
     for s in sets:
         apply_set(sc, s)
-    check(sc)
+    try:
+        check(sc)
+        arms(sc), grasp(sc)   # the geometry must compute
+    except ScenarioError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, ZeroDivisionError, OverflowError) as e:
+        raise ScenarioError(f"{path}: malformed value ({type(e).__name__}: {e})") from e
     sc["_path"] = str(path)
     sc["_sets"] = list(sets)
     return sc
