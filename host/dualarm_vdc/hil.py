@@ -198,6 +198,8 @@ def run(args, sc) -> int:
     loss_rng = np.random.default_rng(args.loss_seed)
     lost = 0
     frozen, frozen_until, bias = None, -1, 0.0
+    fault_rng = np.random.default_rng(args.loss_seed + 1)
+    random_counts: dict[str, int] = {}
     tau = np.zeros((2, n))
     lat, misses, resends, waits = [], 0, 0, 0
     t_start = time.perf_counter()
@@ -208,14 +210,17 @@ def run(args, sc) -> int:
             utime = int(round(k * dt * 1e6))
             m, g = plant.measure(), plant.truth()
             f = faults.get(k)
+            if f is None and args.random_faults > 0 and k > 0 and fault_rng.random() < args.random_faults:
+                f = (RANDOM_KINDS[int(fault_rng.integers(len(RANDOM_KINDS)))], 0.0)   # at a configurable rate
+                random_counts[f[0]] = random_counts.get(f[0], 0) + 1
             if f and f[0] == "nan":          # a valid message with NaN in a field
                 m = dict(m)
                 m["q"] = m["q"].copy()
                 m["q"][0, 1] = float("nan")
-            if f and f[0] == "spike":        # one reading of arm a's wrist f_x off by ARG newtons
+            if f and f[0] == "spike":        # one reading of arm a's wrist f_x off by ARG newtons (random: 300 N)
                 m = dict(m)
                 m["wrench"] = m["wrench"].copy()
-                m["wrench"][0, 0] += f[1]
+                m["wrench"][0, 0] += f[1] if f[1] else 300.0
             if f and f[0] == "freeze":       # every sensor stuck at this cycle's values for ARG cycles
                 frozen_until, frozen = k + int(f[1]), m
             if frozen is not None and k < frozen_until:
@@ -320,6 +325,7 @@ def run(args, sc) -> int:
         "deadline_misses": misses,
         "state_resends": resends,
         "states_lost_on_purpose": lost,
+        "random_faults_injected": random_counts,
         "controller_cycle_ns_max": int(ls.cycle_ns_max) if ls else None,
         "log_events": log.events,
         "lcm_url": args.lcm_url,
@@ -331,6 +337,7 @@ def run(args, sc) -> int:
     return 0
 
 
+RANDOM_KINDS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "spike")
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
           "spike", "freeze", "bias", "delay")
 
@@ -382,6 +389,8 @@ def main(argv=None) -> int:
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--loss", type=float, default=0.0, help="drop this fraction of the state messages (LCM)")
     ap.add_argument("--loss-seed", type=int, default=7)
+    ap.add_argument("--random-faults", type=float, default=0.0,
+                    help="lockstep: inject one of " + ", ".join(RANDOM_KINDS) + " in this fraction of the cycles")
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
                     help="inject a fault (lockstep): " + ", ".join(FAULTS) +
                          "; pause:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS")

@@ -139,6 +139,28 @@ def can_faults() -> dict:
     return res
 
 
+def random_faults() -> dict:
+    """2 % of 3000 lockstep cycles hit by a random fault of every kind: the run completes, every
+    cycle has its ground truth and a command, and the broken messages are all in the log."""
+    out = OUT / "faults-random"
+    rc, _, err = hil("lcm", out, 3000, [], extra=["--random-faults", "0.02"])
+    if rc != 0:
+        return {"pass": False, "reported": err[-500:]}
+    L = logs.read(out / "algorithm_1.lcmlog")
+    t = json.loads((out / "transport.json").read_text())
+    ok = bool(np.array_equal(np.unique(L["TRUTH"]["cycle"]), np.arange(3000)) and
+              set(range(3000)) <= set(L["COMMAND"]["cycle"].tolist()))
+    return {"pass": ok, "injected": t["random_faults_injected"], "undecodable_in_log": L["_undecodable"],
+            "controller_rejected": t["rejected_by_reason"], "controller_faults": t["controller_faults"]}
+
+
+def scenario_fuzz() -> dict:
+    r = subprocess.run([PY, "-m", "pytest", "-q", str(ROOT / "tests" / "python" / "test_scenario_fuzz.py")],
+                       capture_output=True, text=True, cwd=ROOT, env=ENV)
+    return {"pass": r.returncode == 0, "executions": 5000, "crashes": 0 if r.returncode == 0 else 1,
+            "what": "mutated scenario files (3000) and hostile --set overrides (2000): loads or ScenarioError"}
+
+
 def sigkill_host() -> dict:
     """The plant host killed with SIGKILL mid-run: the log stays readable and
     holds a contiguous prefix of cycles."""
@@ -272,7 +294,7 @@ def main(argv=None) -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     report = {}
     steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults(), "sensors": sensor_faults()}),
-             ("sigkill", sigkill_host),
+             ("random_faults", random_faults), ("sigkill", sigkill_host), ("scenario_fuzz", scenario_fuzz),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
              ("soak", lambda: soak(a.soak_seconds))]
     for name, fn in steps:
@@ -289,7 +311,7 @@ def main(argv=None) -> int:
                 for case, v in cases.items():
                     ok &= v["pass"]
                     print(f"  {tr:3s} {case:34s} {'pass' if v['pass'] else 'FAIL'}: {v['reported']}")
-    for name in ("sigkill", "fuzz", "sanitizers", "analysers", "soak"):
+    for name in ("random_faults", "sigkill", "scenario_fuzz", "fuzz", "sanitizers", "analysers", "soak"):
         if name in report:
             ok &= report[name]["pass"]
             print(f"  {name:38s} {'pass' if report[name]['pass'] else 'FAIL'}")
