@@ -198,6 +198,7 @@ def run(args, sc) -> int:
     loss_rng = np.random.default_rng(args.loss_seed)
     lost = 0
     frozen, frozen_until, bias = None, -1, 0.0
+    offset = 0
     fault_rng = np.random.default_rng(args.loss_seed + 1)
     random_counts: dict[str, int] = {}
     tau = np.zeros((2, n))
@@ -230,7 +231,13 @@ def run(args, sc) -> int:
             if bias:
                 m = dict(m)
                 m["f_contact"] = m["f_contact"] + bias
-            state = msgs.state(k, utime, m)
+            if f and f[0] == "plant_restart":   # the plant process starts over: initial state, cycle counter 0
+                plant.reset()
+                m, g = plant.measure(), plant.truth()
+                offset = k
+                link.commands.clear()
+            w = k - offset                        # the cycle counter on the wire
+            state = msgs.state(w, int(round(w * dt * 1e6)), m)
             history[k] = state
             if f and f[0] in ("pause", "delay"):   # the plant stops for a while / the state leaves late
                 t_end = time.perf_counter() + f[1] * 1e-3
@@ -264,18 +271,18 @@ def run(args, sc) -> int:
                 next_tick += dt
                 while time.perf_counter() < next_tick:
                     link.poll(max(0.0, next_tick - time.perf_counter()))
-                if k in link.commands:
-                    tau = link.commands[k][0][:, :n]
-                    lat.append((link.rx_time[k] - t_sent) * 1e6)
+                if w in link.commands:
+                    tau = link.commands[w][0][:, :n]
+                    lat.append((link.rx_time[w] - t_sent) * 1e6)
                 else:
                     misses += 1
             else:
                 deadline = t_sent + args.resend_ms * 1e-3
-                while k not in link.commands:
+                while w not in link.commands:
                     if ctrl.poll() is not None and not args.keep_waiting:
                         raise RuntimeError(f"the controller process exited ({ctrl.returncode}) at cycle {k}")
                     link.poll(max(0.0, deadline - time.perf_counter()))
-                    if k not in link.commands and time.perf_counter() >= deadline:
+                    if w not in link.commands and time.perf_counter() >= deadline:
                         link.send("STATE", state)   # lost on the way, or the controller is away: again
                         resends += 1
                         deadline = time.perf_counter() + args.resend_ms * 1e-3
@@ -283,8 +290,8 @@ def run(args, sc) -> int:
                         if waits * args.resend_ms * 1e-3 > args.give_up_s:
                             raise RuntimeError(f"no command for cycle {k} after {args.give_up_s} s")
                 waits = 0
-                lat.append((link.rx_time[k] - t_sent) * 1e6)
-                tau = link.commands[k][0][:, :n]
+                lat.append((link.rx_time[w] - t_sent) * 1e6)
+                tau = link.commands[w][0][:, :n]
                 link.poll(0.0)   # the diagnostics that follow the command
             log.write(args.prefix + "TRUTH", msgs.truth(k, utime, g, tau), None)
             log.write(args.prefix + "SETPOINT", msgs.setpoint(k, utime, k * dt), None)
@@ -339,7 +346,7 @@ def run(args, sc) -> int:
 
 RANDOM_KINDS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "spike")
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias", "delay")
+          "spike", "freeze", "bias", "delay", "plant_restart")
 
 
 def parse_faults(specs) -> dict:
@@ -361,6 +368,10 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     """metrics.json and the figures, from the log, as `make run` does."""
     L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
     fill = bool(getattr(args, "realtime", False))   # real time: a cycle the controller never saw holds the last command
+    if any(f.startswith("plant_restart") for f in getattr(args, "fault", [])):
+        # two runs in one log (the wire's cycle counter started over): no scenario metrics
+        (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")
+        return
     m = metrics.compute(L, sc["run"]["dt"], fill)
     (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
     if not args.no_figures:

@@ -126,6 +126,10 @@ class Plant:
         self._m = self.pl.new("dp_meas_t")
         self._g = self.pl.new("dp_truth_t")
 
+    def reset(self) -> None:
+        """Back to the initial state (and the noise generator to its seed)."""
+        self.pl.lib.dp_plant_reset(self.h)
+
     def step(self, tau, dt=1e-3) -> int:
         t = self.pl.arr(self._tau, (2, 7))
         t[:] = 0.0

@@ -77,6 +77,19 @@ def lcm_faults() -> dict:
     return res
 
 
+def plant_restart() -> dict:
+    out = OUT / "faults-plant-restart"
+    rc, _, err = hil("lcm", out, 1200, ["plant_restart@600"])
+    if rc != 0:
+        return {"plant_restart@600": {"pass": False, "reported": err[-500:]}}
+    L = logs.read(out / "algorithm_1.lcmlog")
+    lk = L["LINK"]
+    ok = bool(lk["restarts"][-1] == 1 and lk["rx_ok"][-1] == 1200 and
+              np.array_equal(L["TRUTH"]["cycle"], np.arange(1200)))
+    return {"plant_restart@600": {"pass": ok, "reported": f"controller restarts {int(lk['restarts'][-1])}, "
+                                                          f"states accepted {int(lk['rx_ok'][-1])} of 1200"}}
+
+
 def sensor_faults() -> dict:
     """Sensor faults over LCM: a 400 N spike on a wrist reading, every sensor frozen
     for 200 cycles, a +30 N bias on the contact force sensor from 3 s on."""
@@ -293,7 +306,8 @@ def main(argv=None) -> int:
     skip = set(filter(None, a.skip.split(",")))
     OUT.mkdir(parents=True, exist_ok=True)
     report = {}
-    steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults(), "sensors": sensor_faults()}),
+    steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults(), "sensors": sensor_faults(),
+                                    "processes": plant_restart()}),
              ("random_faults", random_faults), ("sigkill", sigkill_host), ("scenario_fuzz", scenario_fuzz),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
              ("soak", lambda: soak(a.soak_seconds))]

@@ -176,3 +176,15 @@ def test_realtime_mode_runs_and_reports(tmp_path):
     assert t["mode"] == "realtime" and t["cycles"] == 500 and t["deadline_misses"] >= 0
     assert np.array_equal(L["TRUTH"]["cycle"], np.arange(500))
     assert t["latency_us_p50"] > 0
+
+
+def test_plant_restart(tmp_path):
+    """The plant process starts over mid-run (initial state, cycle counter 0): the
+    controller sees the counter jump back to 0, starts over too (estimates,
+    integrators, clock) and counts a restart; the run goes on."""
+    L = hil(tmp_path, "--cycles", "1200", "--fault", "plant_restart@600")
+    lk = L["LINK"]
+    i = int(np.nonzero(lk["restarts"] > 0)[0][0])
+    assert lk["cycle"][i] == 0 and lk["restarts"][-1] == 1 and lk["rx_ok"][-1] == 1200
+    assert np.array_equal(L["TRUTH"]["cycle"], np.arange(1200))
+    assert np.count_nonzero(L["COMMAND"]["status"]) == 0
