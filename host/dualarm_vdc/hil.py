@@ -366,6 +366,8 @@ def parse_faults(specs) -> dict:
 
 def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     """metrics.json and the figures, from the log, as `make run` does."""
+    if getattr(args, "no_metrics", False):
+        return
     L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
     fill = bool(getattr(args, "realtime", False))   # real time: a cycle the controller never saw holds the last command
     if any(f.startswith("plant_restart") for f in getattr(args, "fault", [])):
@@ -397,6 +399,7 @@ def main(argv=None) -> int:
     ap.add_argument("--can-interface", default="slcan", help="python-can interface (slcan: the controller's pseudo-terminals)")
     ap.add_argument("--can-channels", default="can0,can1", help="channels of buses a and b for other interfaces")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--no-metrics", action="store_true", help="skip metrics.json (long soak runs: millions of events)")
     ap.add_argument("--progress", action="store_true")
     ap.add_argument("--loss", type=float, default=0.0, help="drop this fraction of the state messages (LCM)")
     ap.add_argument("--loss-seed", type=int, default=7)

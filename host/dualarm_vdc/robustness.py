@@ -285,7 +285,7 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
 def soak(seconds: int) -> dict:
     out = OUT / "soak"
     if seconds > 0:
-        rc, _, err = hil("lcm", out, int(seconds * 1000), [], extra=["--realtime", "--loss", "0.01",
+        rc, _, err = hil("lcm", out, int(seconds * 1000), [], extra=["--realtime", "--loss", "0.01", "--no-metrics",
                                                                        "--set", f"run.duration={float(seconds)}",
                                                                        "--give-up-s", "30"])
         if rc != 0:
