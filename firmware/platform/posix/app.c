@@ -149,3 +149,17 @@ void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out)
     out->flags = (int32_t)VDC_FLAG_SAFE_STATE;
     out->bad_index = -1;
 }
+
+int app_check_timeout(app_t *a, int64_t now_us, int64_t last_valid_us, int64_t *last_timeout_us, int timeout_ms,
+                      app_cmd_t *out)
+{
+    const int64_t period = (int64_t)timeout_ms * 1000;
+    double elapsed;
+    if (a->link.mode == APP_WAITING || now_us - last_valid_us < period || now_us - *last_timeout_us < period) {
+        return 0;
+    }
+    elapsed = (double)(now_us - (*last_timeout_us > last_valid_us ? *last_timeout_us : last_valid_us)) * 1e-6;
+    app_on_timeout(a, elapsed, out);
+    *last_timeout_us = now_us;
+    return 1;
+}

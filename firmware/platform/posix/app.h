@@ -68,6 +68,14 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt);
 int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out);
 /** No valid state for the timeout: advance the safe ramp by elapsed_s, produce the safe command. */
 void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out);
+/**
+ * The input-stream watchdog of both links: when no valid state has come for
+ * timeout_ms (and again every timeout_ms after that), produce the safe
+ * command (app_on_timeout) and return 1; otherwise 0. *last_timeout_us is
+ * the link's memory of the last safe command.
+ */
+int app_check_timeout(app_t *a, int64_t now_us, int64_t last_valid_us, int64_t *last_timeout_us, int timeout_ms,
+                      app_cmd_t *out);
 int64_t app_now_us(void);
 
 #endif

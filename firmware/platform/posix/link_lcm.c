@@ -91,14 +91,11 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
             fprintf(stderr, "vdc_ctrl_app: lcm_handle_timeout failed; retrying\n");
             continue;
         }
-        if (now - x.last_valid_us >= (int64_t)o->timeout_ms * 1000 && now - last_timeout_us >= (int64_t)o->timeout_ms * 1000 &&
-            a->link.mode != APP_WAITING) {
+        {
             app_cmd_t c;
-            const double elapsed = last_timeout_us > x.last_valid_us ? (double)(now - last_timeout_us) * 1e-6
-                                                                     : (double)(now - x.last_valid_us) * 1e-6;
-            app_on_timeout(a, elapsed, &c);
-            publish_cmd(&x, &c, 0);
-            last_timeout_us = now;
+            if (app_check_timeout(a, now, x.last_valid_us, &last_timeout_us, o->timeout_ms, &c)) {
+                publish_cmd(&x, &c, 0);
+            }
         }
         if (o->idle_exit_s > 0.0 && (double)(now - x.last_valid_us) * 1e-6 > o->idle_exit_s) {
             break;
