@@ -82,3 +82,15 @@ add_executable(can_codec_tool ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/can_codec_t
                ${CAN_GEN_DIR}/dualarm_vdc.c)
 target_include_directories(can_codec_tool PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
 target_compile_options(can_codec_tool PRIVATE -Wall -Wextra -Werror)
+
+# The plant host of host-in-the-loop (host/hil): the plant, one transport
+# (LCM with the lcm-gen C++ types, or CAN over slcan / SocketCAN with the
+# cantools codec), the real-time clock, fault injection and the log.
+find_package(Threads REQUIRED)
+add_executable(dp_hil hil/dp_hil.cpp hil/faults.cpp hil/log_ring.cpp hil/rt.cpp hil/transport_lcm.cpp
+               hil/transport_can.cpp ${POSIX_DIR}/params_file.c ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c)
+target_include_directories(dp_hil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil ${LCM_GEN_DIR}/cpp ${POSIX_DIR} ${CAN_GEN_DIR})
+target_include_directories(dp_hil SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
+target_link_libraries(dp_hil PRIVATE dp_plant_obj vdc_f ${LCM_LIB} Threads::Threads)
+set_target_properties(dp_hil PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
+target_compile_options(dp_hil PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${DP_WARN}> -O2)

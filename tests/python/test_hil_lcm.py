@@ -12,7 +12,7 @@ import pytest
 
 from dualarm_vdc import logs
 from dualarm_vdc import scenario as S
-from dualarm_vdc.hil import write_params
+from dualarm_vdc.hil_setup import write_params
 from dualarm_vdc.lib import ROOT, build_dir, load
 from dualarm_vdc.sim import Sim
 

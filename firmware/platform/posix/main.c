@@ -3,12 +3,20 @@
  *
  *   vdc_ctrl_app --params FILE [--transport lcm|can] [--dt 0.001] [--timeout-ms 100]
  *                [--lcm-url URL] [--prefix DUALARM_] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
+ *                [--rt-priority P] [--cpu N]
+ *
+ * --rt-priority P (1-99) asks for SCHED_FIFO at P and locks the process's
+ * memory (mlockall); --cpu N pins it to CPU N. What was granted and what was
+ * refused is printed on stderr at the start; a refusal is not an error.
  *
  * LCM: subscribes <prefix>STATE, publishes <prefix>COMMAND, <prefix>DIAG and
  * <prefix>LINK for every accepted state. CAN: see link_can.c. Stops on
  * SIGINT/SIGTERM or after --idle-exit-s seconds without any valid state.
  */
+#define _GNU_SOURCE /* sched_setaffinity */
+#include <sched.h>
 #include <signal.h>
+#include <sys/mman.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,11 +34,32 @@ static void on_signal(int s)
 static void usage(void)
 {
     fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS]\n"
-                    "                    [--lcm-url URL] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n");
+                    "                    [--lcm-url URL] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
+                    "                    [--rt-priority P] [--cpu N]\n");
+}
+
+/* Real-time scheduling where the system grants it; reports what it got. */
+static void rt_setup(int priority, int cpu)
+{
+    if (cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(cpu, &set);
+        fprintf(stderr, "vdc_ctrl_app: CPU %d %s\n", cpu, sched_setaffinity(0, sizeof set, &set) == 0 ? "pinned" : "refused");
+    }
+    if (priority > 0) {
+        struct sched_param sp;
+        memset(&sp, 0, sizeof sp);
+        sp.sched_priority = priority;
+        fprintf(stderr, "vdc_ctrl_app: mlockall %s, SCHED_FIFO %d %s\n",
+                mlockall(MCL_CURRENT | MCL_FUTURE) == 0 ? "granted" : "refused", priority,
+                sched_setscheduler(0, SCHED_FIFO, &sp) == 0 ? "granted" : "refused");
+    }
 }
 
 int main(int argc, char **argv)
 {
+    int rt_priority = 0, cpu = -1;
     static app_t app;
     link_opts_t o;
     const char *params = NULL, *transport = "lcm";
@@ -57,6 +86,8 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--can-link") == 0) o.can_dir = v;
         else if (strcmp(a, "--idle-exit-s") == 0) o.idle_exit_s = atof(v);
         else if (strcmp(a, "--diag-log") == 0) o.diag_log = v;
+        else if (strcmp(a, "--rt-priority") == 0) rt_priority = atoi(v);
+        else if (strcmp(a, "--cpu") == 0) cpu = atoi(v);
         else {
             usage();
             return 2;
@@ -70,6 +101,7 @@ int main(int argc, char **argv)
     if (app_init(&app, params, dt) != 0) {
         return 2;
     }
+    rt_setup(rt_priority, cpu);
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     if (strcmp(transport, "lcm") == 0) {

@@ -1,0 +1,80 @@
+"""What every host-in-the-loop run needs around its plant host: the
+parameter files of the controller and the plant, the private network
+namespace for LCM multicast, merging the controller's own log into the run's,
+and metrics and figures from the log (as `make run`)."""
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import zlib
+
+import numpy as np
+
+from . import figures, logs, metrics
+
+NETNS_ENV = "DUALARM_IN_NETNS"
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+def _header(magic: bytes, payload: bytes, scalar: int) -> bytes:
+    return magic + (1).to_bytes(4, "little") + len(payload).to_bytes(4, "little") + scalar.to_bytes(4, "little") + \
+        zlib.crc32(payload).to_bytes(4, "little") + bytes(4)
+
+
+def write_params(path: pathlib.Path, vdc, cp) -> None:
+    """The controller's parameter file: header (magic, version, size, scalar size, CRC-32) + struct."""
+    payload = bytes(vdc.ffi.buffer(cp))
+    path.write_bytes(_header(b"VDCP", payload, np.dtype(vdc.dtype).itemsize) + payload)
+
+
+def write_plant_params(path: pathlib.Path, pl, pp) -> None:
+    """The plant's parameter file for dp_hil: the same header ("DPPP") + dp_plant_params_t."""
+    payload = bytes(pl.ffi.buffer(pp))
+    path.write_bytes(_header(b"DPPP", payload, 8) + payload)
+
+
+def netns_argv(argv: list[str]) -> list[str]:
+    """argv re-run inside a fresh network namespace with multicast on loopback."""
+    setup = "ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo && exec \"$@\""
+    base = ["unshare", "--net"] if os.geteuid() == 0 else ["unshare", "--net", "--map-root-user"]
+    return base + ["--", "sh", "-c", setup, "sh"] + argv
+
+
+def in_netns() -> bool:
+    return os.environ.get(NETNS_ENV) == "1"
+
+
+def merge_logs(main_path: pathlib.Path, other: pathlib.Path) -> None:
+    """The controller's own log (CAN runs: DIAG and LINK) joins the run's, in time order."""
+    import lcm
+    if not other.exists():
+        return
+    events = []
+    for p in (main_path, other):
+        lg = lcm.EventLog(str(p), "r")
+        events += [(ev.timestamp, ev.channel, ev.data) for ev in lg]
+        lg.close()
+    events.sort(key=lambda e: e[0])
+    tmp = main_path.with_suffix(".merging")
+    out = lcm.EventLog(str(tmp), "w", overwrite=True)
+    for ts, ch, data in events:
+        out.write_event(ts, ch, data)
+    out.close()
+    tmp.replace(main_path)
+
+
+def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
+    """metrics.json and the figures, from the log, as `make run` does."""
+    if getattr(args, "no_metrics", False):
+        return
+    L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
+    fill = bool(getattr(args, "realtime", False))   # real time: a cycle the controller never saw holds the last command
+    if any(f.startswith("plant_restart") for f in getattr(args, "fault", [])):
+        # two runs in one log (the wire's cycle counter started over): no scenario metrics
+        (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")
+        return
+    m = metrics.compute(L, sc["run"]["dt"], fill)
+    (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
+    if not args.no_figures:
+        figures.paper_figures(out, {alg: metrics.series(L, fill)})

@@ -1,0 +1,601 @@
+// dp_hil: the plant host of host-in-the-loop, in C++.
+//
+//   dp_hil --plant FILE --ctrl FILE --transport lcm|can --log FILE --report FILE
+//          [--cycles N] [--dt S] [--realtime] [--faults ...] [-- CONTROLLER ARGV...]
+//
+// One run skeleton for every transport (docs/hil.md):
+//   cycle k (wire counter w = k, or k - offset after a plant restart):
+//     real time: sleep until the absolute deadline T_k = T_0 + k dt
+//     1. read the sensors (once: the noise is drawn per cycle), apply sensor faults
+//     2. send the state, with the cycle's wire fault
+//     3. lockstep: wait for the answer of w, re-sending every --resend-ms;
+//        real time: wait for it until T_{k+1}; if it has not come, that is a
+//        deadline miss: counted, logged, and the newest command is held
+//     4. log ground truth and setpoint of cycle k, integrate the plant over [t_k, t_k + dt]
+// The log holds every message or frame sent or received, as it happens.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "dualarm/ground_truth_t.hpp"
+#include "dualarm/hil_event_t.hpp"
+#include "dualarm/setpoint_t.hpp"
+#include "dp_plant.h"
+#include "faults.hpp"
+#include "json.hpp"
+#include "log_ring.hpp"
+#include "rt.hpp"
+#include "transport.hpp"
+extern "C" {
+#include "params_file.h"
+#include "vdc/vdc.h"
+}
+
+extern char **environ;
+
+namespace {
+
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+struct Args {
+    std::string plant, ctrl, transport = "lcm", log, report;
+    int64_t cycles = 10000;
+    double dt = 1e-3;
+    bool realtime = false;
+    double resend_ms = 20.0, give_up_s = 10.0;
+    bool keep_waiting = false;
+    int rt_priority = 80, cpu = -1;
+    int64_t floor_cycles = 0;
+    std::vector<std::string> faults;
+    double loss = 0.0, random_faults = 0.0;
+    uint64_t seed = 7;
+    dp::LinkOpts link;
+    std::string controller_log;
+    std::vector<std::string> controller;   // argv of the controller process this host starts (may be empty)
+    double start_wait_s = 0.2;             // LCM: time for a started controller to subscribe
+    bool progress = false;
+};
+
+void usage() {
+    std::fprintf(stderr,
+                 "usage: dp_hil --plant FILE --ctrl FILE --log FILE --report FILE [--transport lcm|can]\n"
+                 "              [--cycles N] [--dt S] [--realtime] [--rt-priority P] [--cpu N] [--floor-cycles N]\n"
+                 "              [--resend-ms MS] [--give-up-s S] [--keep-waiting]\n"
+                 "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
+                 "              [--lcm-url URL] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
+                 "              [--controller-log FILE] [--progress] [-- CONTROLLER ARGV...]\n");
+}
+
+bool parse(int argc, char **argv, Args &a, std::string &err) {
+    for (int i = 1; i < argc; ++i) {
+        const std::string k = argv[i];
+        if (k == "--") {
+            for (++i; i < argc; ++i) a.controller.emplace_back(argv[i]);
+            break;
+        }
+        if (k == "--realtime") {
+            a.realtime = true;
+            continue;
+        }
+        if (k == "--keep-waiting") {
+            a.keep_waiting = true;
+            continue;
+        }
+        if (k == "--progress") {
+            a.progress = true;
+            continue;
+        }
+        if (i + 1 >= argc) {
+            err = k + " needs a value";
+            return false;
+        }
+        const std::string v = argv[++i];
+        char *end = nullptr;
+        auto num = [&](double lo, double hi) {
+            const double x = std::strtod(v.c_str(), &end);
+            if (v.empty() || *end != '\0' || !(x >= lo && x <= hi)) {
+                err = k + " " + v + ": a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+                return std::nan("");
+            }
+            return x;
+        };
+        double x = 0;
+        if (k == "--plant") a.plant = v;
+        else if (k == "--ctrl") a.ctrl = v;
+        else if (k == "--transport") a.transport = v;
+        else if (k == "--log") a.log = v;
+        else if (k == "--report") a.report = v;
+        else if (k == "--controller-log") a.controller_log = v;
+        else if (k == "--lcm-url") a.link.lcm_url = v;
+        else if (k == "--prefix") a.link.prefix = v;
+        else if (k == "--can-interface") a.link.can_interface = v;
+        else if (k == "--can-channels") a.link.can_channels = v;
+        else if (k == "--fault") a.faults.push_back(v);
+        else if (k == "--cycles") { if (std::isnan(x = num(1, 1e10))) return false; a.cycles = int64_t(x); }
+        else if (k == "--dt") { if (std::isnan(x = num(1e-5, 0.01))) return false; a.dt = x; }
+        else if (k == "--resend-ms") { if (std::isnan(x = num(0.1, 1e4))) return false; a.resend_ms = x; }
+        else if (k == "--give-up-s") { if (std::isnan(x = num(0.01, 1e5))) return false; a.give_up_s = x; }
+        else if (k == "--rt-priority") { if (std::isnan(x = num(0, 99))) return false; a.rt_priority = int(x); }
+        else if (k == "--cpu") { if (std::isnan(x = num(-1, 1023))) return false; a.cpu = int(x); }
+        else if (k == "--floor-cycles") { if (std::isnan(x = num(0, 1e9))) return false; a.floor_cycles = int64_t(x); }
+        else if (k == "--loss") { if (std::isnan(x = num(0, 1))) return false; a.loss = x; }
+        else if (k == "--random-faults") { if (std::isnan(x = num(0, 1))) return false; a.random_faults = x; }
+        else if (k == "--seed") { if (std::isnan(x = num(0, 1e18))) return false; a.seed = uint64_t(x); }
+        else if (k == "--start-wait-s") { if (std::isnan(x = num(0, 60))) return false; a.start_wait_s = x; }
+        else {
+            err = "unknown option " + k;
+            return false;
+        }
+    }
+    if (a.plant.empty() || a.ctrl.empty() || a.log.empty() || a.report.empty()) {
+        err = "--plant, --ctrl, --log and --report are required";
+        return false;
+    }
+    if (a.transport != "lcm" && a.transport != "can") {
+        err = "--transport " + a.transport + ": lcm or can";
+        return false;
+    }
+    if (a.link.lcm_url.empty()) a.link.lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+    return true;
+}
+
+bool read_file(const std::string &path, std::vector<uint8_t> &out) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) return false;
+    out.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    return true;
+}
+
+uint32_t rd32(const uint8_t *p) { return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24; }
+
+// The plant's parameter file: "DPPP", version 1, payload size, 8, CRC-32, reserved; then dp_plant_params_t.
+bool read_plant(const std::string &path, dp_plant_params_t &p, std::string &err) {
+    std::vector<uint8_t> b;
+    if (!read_file(path, b)) {
+        err = "cannot read " + path;
+        return false;
+    }
+    if (b.size() < 24 || std::memcmp(b.data(), "DPPP", 4) != 0 || rd32(b.data() + 4) != 1) {
+        err = path + ": not a version-1 plant parameter file";
+        return false;
+    }
+    if (rd32(b.data() + 8) != sizeof p || rd32(b.data() + 12) != 8 || b.size() != 24 + sizeof p) {
+        err = path + ": holds " + std::to_string(rd32(b.data() + 8)) + " bytes; this build needs " +
+              std::to_string(sizeof p);
+        return false;
+    }
+    if (params_crc32(b.data() + 24, sizeof p) != rd32(b.data() + 16)) {
+        err = path + ": CRC-32 mismatch";
+        return false;
+    }
+    std::memcpy(&p, b.data() + 24, sizeof p);
+    return true;
+}
+
+// The controller process this host starts (and restarts, for the restart fault).
+struct Controller {
+    std::vector<std::string> argv;
+    std::string log;
+    pid_t pid = -1;
+    int status = 0;
+    bool start(std::string &err) {
+        if (argv.empty()) return true;
+        posix_spawn_file_actions_t fa;
+        posix_spawn_file_actions_init(&fa);
+        if (!log.empty()) {
+            posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+            posix_spawn_file_actions_adddup2(&fa, 1, 2);
+        }
+        std::vector<char *> av;
+        for (auto &s : argv) av.push_back(const_cast<char *>(s.c_str()));
+        av.push_back(nullptr);
+        const int r = posix_spawn(&pid, av[0], &fa, nullptr, av.data(), environ);
+        posix_spawn_file_actions_destroy(&fa);
+        if (r != 0) {
+            err = "cannot start the controller " + argv[0] + ": " + std::strerror(r);
+            pid = -1;
+            return false;
+        }
+        return true;
+    }
+    // true while it runs (or when this host does not own one)
+    bool running() {
+        if (pid <= 0) return true;
+        if (waitpid(pid, &status, WNOHANG) == pid) {
+            pid = -1;
+            return false;
+        }
+        return true;
+    }
+    void stop(int sig, double wait_s) {
+        if (pid <= 0) return;
+        kill(pid, sig);
+        const int64_t t_end = dp::mono_ns() + int64_t(wait_s * 1e9);
+        while (waitpid(pid, &status, WNOHANG) != pid) {
+            if (dp::mono_ns() > t_end) {
+                kill(pid, SIGKILL);
+                waitpid(pid, &status, 0);
+                break;
+            }
+            usleep(2000);
+        }
+        pid = -1;
+    }
+    int exit_code() const { return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status); }
+};
+
+template <class A, class B>
+void copy_n(A *dst, const B *src, int n) {
+    for (int i = 0; i < n; ++i) dst[i] = static_cast<A>(src[i]);
+}
+
+int fault_index(dp::Fault f) {
+    const auto &v = dp::all_faults();
+    for (size_t i = 0; i < v.size(); ++i)
+        if (v[i] == f) return int(i) + 1;
+    return 0;
+}
+
+dp::Json dist_json(const dp::Dist &d) {
+    dp::Json j;
+    j.i("n", d.n).fix("p50", d.p50, 1).fix("p99", d.p99, 1).fix("p999", d.p999, 1).fix("max", d.max, 1)
+        .fix("mean", d.mean, 2);
+    return j;
+}
+
+}  // namespace
+
+int main(int argc, char **argv) {
+    Args a;
+    std::string err;
+    if (!parse(argc, argv, a, err)) {
+        std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
+        usage();
+        return 2;
+    }
+    // ---- the fault plan: every kind implemented on this transport, or refused here with the reason
+    dp::FaultPlan plan;
+    for (const auto &s : a.faults) {
+        if (!plan.add(s, err)) {
+            std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
+            return 2;
+        }
+    }
+    for (const auto &kv : plan.scheduled()) {
+        const std::string why = dp::kind_refused(kv.second.kind, a.transport, !a.controller.empty());
+        if (!why.empty()) {
+            std::fprintf(stderr, "dp_hil: --fault %s@%lld refused on %s: %s\n", dp::fault_name(kv.second.kind),
+                         static_cast<long long>(kv.first), a.transport.c_str(), why.c_str());
+            return 2;
+        }
+    }
+    plan.set_random(a.random_faults, a.transport, a.seed + 1);
+    plan.set_loss(a.loss, a.seed);
+
+    // ---- plant and the controller's parameters (the setpoint channel recomputes its reference)
+    dp_plant_params_t pp;
+    if (!read_plant(a.plant, pp, err)) {
+        std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
+        return 2;
+    }
+    static vdc_ctrl_params_t cp;
+    if (params_file_read(a.ctrl.c_str(), &cp, sizeof cp, uint32_t(sizeof(vdc_real))) != 0) return 2;
+    dp_plant_t *plant = nullptr;
+    int32_t st = dp_plant_create(&pp, &plant);
+    if (st != DP_OK) {
+        std::fprintf(stderr, "dp_hil: the plant refuses its parameters: %s\n", dp_status_str(st));
+        return 2;
+    }
+    const int n = pp.arm[0].n_dof;
+    if (a.transport == "can" && n != 3) {
+        std::fprintf(stderr, "dp_hil: the DBC's frame set carries 3 joints per arm, the plant has %d\n", n);
+        return 2;
+    }
+    if (a.transport == "can" && a.link.can_channels.empty()) a.link.can_channels = "can0,can1";
+
+    // ---- log, transport, controller
+    dp::LogRing log;
+    if (!log.open(a.log, err)) {
+        std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
+        return 2;
+    }
+    int64_t saturated = 0, not_available = 0;
+    std::unique_ptr<dp::Transport> link(a.transport == "lcm" ? dp::make_lcm_transport(log, a.link)
+                                                             : dp::make_can_transport(log, a.link, &saturated, &not_available));
+    Controller ctrl;
+    ctrl.argv = a.controller;
+    ctrl.log = a.controller_log;
+    const bool slcan_links = a.transport == "can" && a.link.can_interface == "slcan" && !a.controller.empty();
+    auto drop_links = [&] {   // a started controller makes its slcan links anew
+        if (!slcan_links) return;
+        const size_t c = a.link.can_channels.find(',');
+        unlink(a.link.can_channels.substr(0, c).c_str());
+        unlink(a.link.can_channels.substr(c + 1).c_str());
+    };
+    signal(SIGINT, on_signal);
+    signal(SIGTERM, on_signal);
+    signal(SIGPIPE, SIG_IGN);
+    // real-time set-up first, so that threads made afterwards (LCM's) inherit it
+    const dp::RtGrant grant = dp::rt_setup(a.realtime, a.rt_priority, a.cpu);
+    dp::Floor floor;
+    if (a.floor_cycles > 0) floor = dp::measure_floor(a.floor_cycles, int64_t(std::llround(a.dt * 1e9)));
+    drop_links();
+    if (!ctrl.start(err) || !link->open(err)) {
+        std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
+        ctrl.stop(SIGTERM, 2.0);
+        log.close();
+        return 1;
+    }
+    if (!a.controller.empty() && a.transport == "lcm") usleep(useconds_t(a.start_wait_s * 1e6));
+
+    const std::string P = a.link.prefix;
+    const std::string ch_truth = P + "TRUTH", ch_sp = P + "SETPOINT", ch_ev = P + "HIL";
+    const int64_t dt_ns = int64_t(std::llround(a.dt * 1e9));
+    const int64_t resend_ns = int64_t(a.resend_ms * 1e6);
+    std::vector<double> latency_us, wake_us;
+    latency_us.reserve(size_t(a.cycles));
+    wake_us.reserve(size_t(a.cycles));
+    std::vector<int64_t> miss_cycles;
+    int64_t misses = 0, resends = 0, restarts = 0, offset = 0, k = 0;
+    double tau[DP_NARMS][DP_MAX_DOF] = {};
+    int64_t held_cycle = -1;
+    dp_meas_t frozen{};
+    int64_t frozen_until = -1;
+    double bias = 0.0;
+    bool ok = true;
+    std::string error;
+    int64_t t0 = 0, wall_start = dp::mono_ns();
+    auto event = [&](int32_t kind, int32_t fault, int64_t value_ns, int64_t held) {
+        dualarm::hil_event_t e{};
+        e.utime = dp::now_us();
+        e.cycle = k;
+        e.kind = kind;
+        e.fault = fault;
+        e.value_ns = value_ns;
+        e.held_cycle = held;
+        log.write_msg(e.utime, ch_ev, e);
+    };
+
+    for (k = 0; k < a.cycles && !g_stop; ++k) {
+        // the clock: cycle 0 is a handshake (lockstep), the real-time clock starts when its answer is in
+        if (a.realtime && k > 0) {
+            const int64_t T = t0 + (k - 1) * dt_ns;
+            dp::sleep_until_ns(T);
+            wake_us.push_back(double(dp::mono_ns() - T) * 1e-3);
+        }
+        link->set_cycle(k);
+        dp::FaultAt f = plan.at(k);
+        if (f.kind != dp::Fault::None) event(3, fault_index(f.kind), 0, -1);
+        dp_meas_t m;
+        dp_plant_measure(plant, &m);
+        dp_truth_t g;
+        dp_plant_truth(plant, &g);
+        switch (f.kind) {
+        case dp::Fault::Nan:      // a valid message with NaN in a field (CAN: sent as not available)
+            m.q[0][1] = NAN;
+            break;
+        case dp::Fault::Spike:    // one reading of arm a's wrist f_x off by ARG newtons
+            m.wrench[0][0] += f.has_arg ? f.arg : 300.0;
+            break;
+        case dp::Fault::Freeze:   // every sensor stuck at this cycle's values for ARG cycles
+            frozen = m;
+            frozen_until = k + int64_t(f.has_arg ? f.arg : 200.0);
+            break;
+        case dp::Fault::Bias:     // the contact-force sensor reads ARG newtons too much from now on
+            bias += f.arg;
+            break;
+        case dp::Fault::PlantRestart:   // the plant starts over: initial state, cycle counter 0
+            dp_plant_reset(plant);
+            dp_plant_measure(plant, &m);
+            dp_plant_truth(plant, &g);
+            offset = k;
+            break;
+        default:
+            break;
+        }
+        if (k < frozen_until) {
+            const double t = m.t;
+            m = frozen;
+            m.t = t;
+        }
+        m.f_contact += bias;
+        dp::WireState s;
+        s.k = k;
+        s.w = k - offset;
+        s.utime = std::llround(double(s.w) * a.dt * 1e6);
+        s.n_dof = n;
+        s.m = m;
+        if (f.kind == dp::Fault::Pause || f.kind == dp::Fault::Delay) {   // the plant stops / the state leaves late
+            const double ms = f.has_arg ? f.arg : (f.kind == dp::Fault::Pause ? 300.0 : 20.0);
+            link->pump(dp::mono_ns() + int64_t(ms * 1e6));
+        }
+        if (f.kind == dp::Fault::Restart) {   // the controller dies and comes back
+            ctrl.stop(SIGKILL, 1.0);
+            if (a.transport == "can") link->close();   // its links went with it (LCM's bus stays)
+            drop_links();
+            usleep(useconds_t((f.has_arg ? f.arg : 300.0) * 1e3));
+            if (!ctrl.start(err) || !link->open(err)) {
+                ok = false;
+                error = err;
+                break;
+            }
+            if (a.transport == "lcm") usleep(useconds_t(a.start_wait_s * 1e6));
+            ++restarts;
+            event(5, 0, 0, -1);
+        }
+        const bool lost = plan.lost();
+        const int64_t t_sent = dp::mono_ns();
+        link->send_state(s, f.kind, lost);
+        const bool lockstep = !a.realtime || k == 0;
+        if (lockstep) {
+            int64_t waited = 0;
+            for (int64_t deadline = t_sent + resend_ns; !link->wait(s.w, deadline, true);
+                 deadline = dp::mono_ns() + resend_ns) {
+                if (g_stop) break;
+                if (!ctrl.running() && !a.keep_waiting) {
+                    error = "the controller process exited (" + std::to_string(ctrl.exit_code()) + ") at cycle " +
+                            std::to_string(k);
+                    break;
+                }
+                waited += resend_ns;
+                if (double(waited) * 1e-9 > a.give_up_s) {
+                    error = "no command for cycle " + std::to_string(k) + " after " + std::to_string(a.give_up_s) + " s";
+                    break;
+                }
+                link->resend();   // lost on the way, or the controller is away: again
+                ++resends;
+                event(4, 0, 0, -1);
+            }
+            if (!error.empty() || g_stop) {
+                ok = error.empty();
+                break;
+            }
+            latency_us.push_back(double(link->answer.rx_ns - t_sent) * 1e-3);
+            copy_n(&tau[0][0], &link->answer.tau[0][0], DP_NARMS * DP_MAX_DOF);
+            held_cycle = link->answer.cycle;
+            if (k == 0) t0 = dp::mono_ns() + dt_ns;
+        } else {
+            const int64_t T_next = t0 + k * dt_ns;
+            if (link->wait(s.w, T_next, false)) {
+                latency_us.push_back(double(link->answer.rx_ns - t_sent) * 1e-3);
+                copy_n(&tau[0][0], &link->answer.tau[0][0], DP_NARMS * DP_MAX_DOF);
+                held_cycle = link->answer.cycle;
+            } else {
+                // a deadline miss: hold the newest command there is, as a drive would
+                ++misses;
+                if (miss_cycles.size() < 1000) miss_cycles.push_back(k);
+                const dp::Command &nw = link->newest;
+                if (nw.cycle >= 0 && nw.cycle != held_cycle) {
+                    copy_n(&tau[0][0], &nw.tau[0][0], DP_NARMS * DP_MAX_DOF);
+                    held_cycle = nw.cycle;
+                }
+                event(1, 0, nw.cycle >= 0 ? dp::mono_ns() - nw.rx_ns : -1, held_cycle);
+            }
+        }
+        // ground truth and setpoint of cycle k; tau is held over [t_k, t_k + dt)
+        dualarm::ground_truth_t gt{};
+        gt.utime = std::llround(double(k) * a.dt * 1e6);
+        gt.cycle = k;
+        gt.t = g.t;
+        for (int arm = 0; arm < 2; ++arm) {
+            copy_n(gt.q[arm], g.q[arm], n);
+            copy_n(gt.qd[arm], g.qd[arm], n);
+            copy_n(gt.wrench[arm], g.wrench[arm], 6);
+            copy_n(gt.tau_applied[arm], tau[arm], n);
+            copy_n(gt.tau_disturbance[arm], g.tau_disturbance[arm], n);
+        }
+        copy_n(gt.obj_p, g.obj_p, 3);
+        copy_n(gt.obj_R, g.obj_R, 9);
+        copy_n(gt.obj_v, g.obj_v, 3);
+        copy_n(gt.obj_w, g.obj_w, 3);
+        gt.f_contact = g.f_contact;
+        copy_n(gt.f_disturbance, g.f_disturbance, 3);
+        gt.constraint_violation = g.violation_pos;
+        log.write_msg(dp::now_us(), ch_truth, gt);
+        vdc_setpoint_t sp;
+        vdc_ctrl_internal_setpoint(&cp, vdc_real(double(k) * a.dt), &sp);
+        dualarm::setpoint_t sm{};
+        sm.utime = gt.utime;
+        sm.cycle = k;
+        copy_n(sm.p, sp.p, 3);
+        copy_n(sm.v, sp.v, 3);
+        copy_n(sm.a, sp.a, 3);
+        copy_n(sm.R, sp.R, 9);
+        copy_n(sm.w, sp.w, 3);
+        copy_n(sm.wd, sp.wd, 3);
+        sm.f_env_d = float(sp.f_env_d);
+        for (int arm = 0; arm < 2; ++arm) copy_n(sm.f_int_d[arm], sp.f_int_d[arm], 6);
+        log.write_msg(dp::now_us(), ch_sp, sm);
+        for (int arm = 0; arm < 2; ++arm)
+            for (int i = n; i < DP_MAX_DOF; ++i) tau[arm][i] = 0.0;
+        st = dp_plant_step(plant, tau, a.dt);
+        if (st != DP_OK) {
+            ok = false;
+            error = "the plant failed at cycle " + std::to_string(k) + ": " + dp_status_str(st);
+            ++k;
+            break;
+        }
+        if (a.progress && k % 500 == 0) {
+            std::fprintf(stderr, "\r%s: cycle %lld/%lld", a.transport.c_str(), static_cast<long long>(k),
+                         static_cast<long long>(a.cycles));
+        }
+    }
+    const int64_t wall_ns = dp::mono_ns() - wall_start;
+    const int64_t cycles_run = k;
+    if (a.progress) std::fprintf(stderr, "\n");
+    if (g_stop && error.empty()) error = "stopped by a signal at cycle " + std::to_string(k);
+    // the last diagnostics; shorter than the controller's timeout
+    link->pump(dp::mono_ns() + 50000000LL);
+    ctrl.stop(SIGTERM, 5.0);
+    link->close();
+    log.close();
+    dp_plant_destroy(plant);
+
+    // ---- transport.json: every figure counted in this run
+    const dp::Dist lat = dp::dist_of(latency_us), wake = dp::dist_of(wake_us);
+    dp::Json j;
+    j.s("transport", a.transport).s("mode", a.realtime ? "realtime" : "lockstep").s("host", "dp_hil (C++)");
+    j.i("cycles", cycles_run).i("cycles_asked", a.cycles).b("completed", ok && error.empty() && cycles_run == a.cycles);
+    if (!error.empty()) j.s("error", error);
+    j.fix("wall_s", double(wall_ns) * 1e-9, 3);
+    j.fix("round_trips_per_s", double(cycles_run) / (double(wall_ns) * 1e-9), 1);
+    j.fix("latency_us_p50", lat.p50, 1).fix("latency_us_p99", lat.p99, 1).fix("latency_us_p999", lat.p999, 1)
+        .fix("latency_us_max", lat.max, 1).i("latency_samples", lat.n);
+    j.i("deadline_misses", misses);
+    {
+        std::string mc = "[";
+        for (size_t i = 0; i < miss_cycles.size() && i < 50; ++i) mc += (i ? ", " : "") + std::to_string(miss_cycles[i]);
+        j.raw("deadline_miss_cycles_first", mc + "]");
+    }
+    j.i("late_commands", link->late_commands);
+    j.obj("wake_lateness_us", dist_json(wake));
+    j.i("state_resends", resends).i("controller_restarts_by_host", restarts);
+    j.i("states_lost_on_purpose", plan.lost_count);
+    {
+        dp::Json inj, rnd;
+        for (const auto &kv : plan.injected) inj.i(kv.first, kv.second);
+        for (const auto &kv : plan.injected_random) rnd.i(kv.first, kv.second);
+        j.obj("faults_injected", inj).obj("random_faults_injected", rnd);
+    }
+    j.i("messages_sent", link->tx_messages).i("messages_received", link->rx_messages)
+        .i("received_undecodable", link->rx_undecodable);
+    if (a.transport == "can") j.i("saturated_on_encode", saturated).i("sent_as_not_available", not_available);
+    link->report(j);
+    {
+        dp::Json r;
+        r.b("asked", grant.asked).b("sched_fifo", grant.sched_fifo).i("priority", grant.priority)
+            .b("mlockall", grant.mlockall).i("cpu", grant.cpu).s("refused", grant.notes);
+        j.obj("scheduling", r);
+        j.b("sched_fifo", grant.sched_fifo).b("mlockall", grant.mlockall);
+    }
+    if (a.floor_cycles > 0) {
+        dp::Json fl;
+        fl.i("cycles", floor.cycles).i("misses", floor.misses).obj("lateness_us", dist_json(floor.lateness_us));
+        j.obj("floor", fl);
+        j.i("floor_deadline_misses", floor.misses).fix("floor_latency_us_p999", floor.lateness_us.p999, 1);
+    }
+    j.i("log_events", int64_t(log.events())).i("log_bytes", int64_t(log.bytes()))
+        .i("log_producer_waits", int64_t(log.producer_waits())).i("log_write_errors", int64_t(log.write_errors()));
+    {
+        std::ofstream out(a.report);
+        out << j.str() << "\n";
+    }
+    if (!error.empty()) {
+        std::fprintf(stderr, "dp_hil: %s\n", error.c_str());
+        return 1;
+    }
+    return 0;
+}

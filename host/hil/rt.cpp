@@ -1,0 +1,98 @@
+#include "rt.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+namespace dp {
+
+int64_t mono_ns() {
+    timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+void sleep_until_ns(int64_t t_ns) {
+    timespec ts;
+    ts.tv_sec = time_t(t_ns / 1000000000LL);
+    ts.tv_nsec = long(t_ns % 1000000000LL);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+}
+
+RtGrant rt_setup(bool realtime, int priority, int cpu) {
+    RtGrant g;
+    if (!realtime) return g;
+    g.asked = true;
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+        g.mlockall = true;
+    } else {
+        g.notes += std::string("mlockall: ") + std::strerror(errno) + "; ";
+    }
+    if (cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(cpu, &set);
+        if (pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0) {
+            g.cpu = cpu;
+        } else {
+            g.notes += "affinity to CPU " + std::to_string(cpu) + " refused; ";
+        }
+    }
+    if (priority > 0) {
+        sched_param sp{};
+        sp.sched_priority = priority;
+        const int r = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+        if (r == 0) {
+            g.sched_fifo = true;
+            g.priority = priority;
+        } else {
+            g.notes += std::string("SCHED_FIFO: ") + std::strerror(r) + "; ";
+        }
+    }
+    return g;
+}
+
+Dist dist_of(std::vector<double> v) {
+    Dist d;
+    d.n = int64_t(v.size());
+    if (v.empty()) return d;
+    std::sort(v.begin(), v.end());
+    auto q = [&](double p) {   // linear interpolation between order statistics (numpy's default)
+        const double x = p * double(v.size() - 1);
+        const size_t i = size_t(std::floor(x));
+        const size_t j = std::min(i + 1, v.size() - 1);
+        return v[i] + (v[j] - v[i]) * (x - double(i));
+    };
+    d.p50 = q(0.50);
+    d.p99 = q(0.99);
+    d.p999 = q(0.999);
+    d.max = v.back();
+    double s = 0;
+    for (double x : v) s += x;
+    d.mean = s / double(v.size());
+    return d;
+}
+
+Floor measure_floor(int64_t cycles, int64_t dt_ns) {
+    Floor f;
+    std::vector<double> late;
+    late.reserve(size_t(cycles));
+    int64_t t = mono_ns() + dt_ns;
+    for (int64_t k = 0; k < cycles; ++k, t += dt_ns) {
+        sleep_until_ns(t);
+        const int64_t l = mono_ns() - t;
+        late.push_back(double(l) * 1e-3);
+        if (l > dt_ns) ++f.misses;
+    }
+    f.cycles = cycles;
+    f.lateness_us = dist_of(std::move(late));
+    return f;
+}
+
+}  // namespace dp

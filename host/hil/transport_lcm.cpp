@@ -1,0 +1,202 @@
+// LCM transport: liblcm (UDP multicast), the lcm-gen C++ types.
+// Subscribes <prefix>COMMAND, DIAG and LINK; publishes <prefix>STATE. Every
+// message sent or received goes into the log as it happens, broken ones too.
+#include <poll.h>
+
+#include <cstring>
+#include <vector>
+
+#include <lcm/lcm.h>
+
+#include "dualarm/command_t.hpp"
+#include "dualarm/link_status_t.hpp"
+#include "dualarm/plant_state_t.hpp"
+#include "rt.hpp"
+#include "transport.hpp"
+
+namespace dp {
+
+int64_t now_us() { return mono_ns() / 1000; }
+
+void Transport::on_command(const Command &c) {
+    if (c.cycle > newest.cycle || newest.cycle < 0) newest = c;
+    if (c.cycle == waiting_for_ && !got_) {
+        answer = c;
+        got_ = true;
+    } else if (c.cycle > highest_seen_ && c.cycle < waiting_for_) {
+        ++late_commands;   // the first answer to a cycle whose deadline has passed
+    }
+    if (c.cycle > highest_seen_) highest_seen_ = c.cycle;
+}
+
+namespace {
+
+class LcmTransport final : public Transport {
+public:
+    LcmTransport(LogRing &log, const LinkOpts &o) : Transport(log, o) {}
+    ~LcmTransport() override { close(); }
+    const char *name() const override { return "lcm"; }
+
+    bool open(std::string &err) override {
+        if (lc_) return true;
+        lc_ = lcm_create(o_.lcm_url.c_str());
+        if (!lc_) {
+            err = "cannot open LCM at " + o_.lcm_url;
+            return false;
+        }
+        ch_state_ = o_.prefix + "STATE";
+        for (const char *s : {"COMMAND", "DIAG", "LINK"}) lcm_subscribe(lc_, (o_.prefix + s).c_str(), &on_msg, this);
+        return true;
+    }
+    void close() override {
+        if (lc_) lcm_destroy(lc_);
+        lc_ = nullptr;
+    }
+
+    void send_state(const WireState &s, Fault f, bool lost) override {
+        dualarm::plant_state_t ps{};
+        ps.utime = s.utime;
+        ps.cycle = s.w;
+        ps.n_dof = static_cast<int8_t>(s.n_dof);
+        for (int a = 0; a < DP_NARMS; ++a) {
+            for (int i = 0; i < DP_MAX_DOF; ++i) {
+                ps.q[a][i] = static_cast<float>(s.m.q[a][i]);
+                ps.qd[a][i] = static_cast<float>(s.m.qd[a][i]);
+            }
+            for (int i = 0; i < 6; ++i) ps.wrench[a][i] = static_cast<float>(s.m.wrench[a][i]);
+        }
+        ps.f_contact = static_cast<float>(s.m.f_contact);
+        const int n = ps.getEncodedSize();
+        std::vector<uint8_t> &cur = hist_[size_t(s.k % kHist)];
+        cur.resize(size_t(n));
+        ps.encode(cur.data(), 0, n);
+        hist_k_[size_t(s.k % kHist)] = s.k;
+        last_ = cur;
+        if (lost || f == Fault::Drop) {      // lost on the wire: sent (logged), never delivered
+            log_.write(now_us(), ch_state_, cur.data(), uint32_t(cur.size()));
+            return;
+        }
+        switch (f) {
+        case Fault::Duplicate:
+            pub(cur);
+            pub(cur);
+            break;
+        case Fault::Stale: {                 // an old state (k - 3) arrives late, then the right one
+            const int64_t old = s.k >= 3 ? s.k - 3 : 0;
+            const auto &h = hist_[size_t(old % kHist)];
+            pub(hist_k_[size_t(old % kHist)] == old ? h : cur);
+            pub(cur);
+            break;
+        }
+        case Fault::Truncate:
+            pub(std::vector<uint8_t>(cur.begin(), cur.end() - 7));
+            break;
+        case Fault::Corrupt: {               // a bit flipped in the fingerprint
+            std::vector<uint8_t> b = cur;
+            b[0] ^= 0x10;
+            pub(b);
+            break;
+        }
+        case Fault::Overlong: {
+            std::vector<uint8_t> b = cur;
+            b.insert(b.end(), 4, 0);
+            pub(b);
+            break;
+        }
+        default:
+            pub(cur);
+        }
+    }
+    void resend() override { pub(last_); }
+
+    bool wait(int64_t w, int64_t deadline_ns, bool) override {
+        if (waiting_for_ != w) {
+            waiting_for_ = w;
+            got_ = false;
+        }
+        while (!got_) {
+            const int64_t left = deadline_ns - mono_ns();
+            if (left <= 0) break;
+            receive(left);
+        }
+        return got_;
+    }
+    void pump(int64_t t_ns) override {
+        for (int64_t left; (left = t_ns - mono_ns()) > 0;) receive(left);
+    }
+
+    void report(Json &j) const override {
+        j.s("lcm_url", o_.lcm_url);
+        Json r;
+        if (have_link_) {
+            j.i("rejected", link_.rx_bad_decode + link_.rx_bad_dof + link_.rx_stale + link_.rx_bad_frame);
+            r.i("decode", link_.rx_bad_decode).i("n_dof", link_.rx_bad_dof).i("stale_or_repeated", link_.rx_stale)
+                .i("frame", link_.rx_bad_frame);
+            j.obj("rejected_by_reason", r);
+            j.i("controller_faults", link_.ctrl_faults).i("timeouts", link_.timeouts)
+                .i("controller_restarts", link_.restarts).i("controller_cycle_ns_max", link_.cycle_ns_max);
+        } else {
+            j.raw("rejected", "null").raw("rejected_by_reason", "null").raw("controller_faults", "null")
+                .raw("timeouts", "null");
+        }
+    }
+
+private:
+    static constexpr int64_t kHist = 8;
+    void pub(const std::vector<uint8_t> &b) {
+        lcm_publish(lc_, ch_state_.c_str(), b.data(), unsigned(b.size()));
+        log_.write(now_us(), ch_state_, b.data(), uint32_t(b.size()));
+        ++tx_messages;
+    }
+    void receive(int64_t left_ns) {
+        pollfd p{lcm_get_fileno(lc_), POLLIN, 0};
+        timespec ts{time_t(left_ns / 1000000000LL), long(left_ns % 1000000000LL)};
+        if (ppoll(&p, 1, &ts, nullptr) > 0 && (p.revents & POLLIN)) lcm_handle(lc_);
+    }
+    static void on_msg(const lcm_recv_buf_t *rb, const char *channel, void *user) {
+        auto *x = static_cast<LcmTransport *>(user);
+        const int64_t t = mono_ns();
+        x->log_.write(t / 1000, channel, rb->data, rb->data_size);
+        ++x->rx_messages;
+        const std::string ch(channel);
+        const std::string suffix = ch.substr(x->o_.prefix.size());
+        const int n = int(rb->data_size);
+        if (suffix == "COMMAND") {
+            dualarm::command_t c;
+            if (c.decode(rb->data, 0, n) != n) {
+                ++x->rx_undecodable;
+                return;
+            }
+            Command cm;
+            cm.cycle = c.cycle;
+            for (int a = 0; a < DP_NARMS; ++a)
+                for (int i = 0; i < DP_MAX_DOF; ++i) cm.tau[a][i] = double(c.tau[a][i]);
+            cm.status = c.status;
+            cm.flags = c.flags;
+            cm.bad_index = c.bad_index;
+            cm.rx_ns = t;
+            x->on_command(cm);
+        } else if (suffix == "LINK") {
+            dualarm::link_status_t l;
+            if (l.decode(rb->data, 0, n) == n) {
+                x->link_ = l;
+                x->have_link_ = true;
+            } else {
+                ++x->rx_undecodable;
+            }
+        }
+    }
+
+    lcm_t *lc_ = nullptr;
+    std::string ch_state_;
+    std::vector<uint8_t> hist_[kHist], last_;
+    int64_t hist_k_[kHist] = {-1, -1, -1, -1, -1, -1, -1, -1};
+    dualarm::link_status_t link_{};
+    bool have_link_ = false;
+};
+
+}  // namespace
+
+Transport *make_lcm_transport(LogRing &log, const LinkOpts &o) { return new LcmTransport(log, o); }
+
+}  // namespace dp
