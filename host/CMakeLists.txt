@@ -94,3 +94,11 @@ target_include_directories(dp_hil SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 target_link_libraries(dp_hil PRIVATE dp_plant_obj vdc_f ${LCM_LIB} Threads::Threads)
 set_target_properties(dp_hil PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(dp_hil PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${DP_WARN}> -O2)
+
+# cmocka: the controller's CAN frame-set assembly (float build, as the controller process)
+add_executable(test_can_rx ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_can_rx.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_crc.c
+               ${CAN_GEN_DIR}/dualarm_vdc.c)
+target_include_directories(test_can_rx PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
+target_link_libraries(test_can_rx PRIVATE vdc_f cmocka)
+target_compile_options(test_can_rx PRIVATE -Wall -Wextra -Werror)
+add_test(NAME test_can_rx COMMAND test_can_rx)

@@ -22,7 +22,7 @@ CHANNELS = {  # suffix -> type
 }
 
 
-EXTRA = {"CAN": "can_frame_t"}   # read when asked for by name
+EXTRA = {"CAN": "can_frame_t", "HIL": "hil_event_t"}   # read when asked for by name
 
 
 def types():

@@ -71,8 +71,11 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
     s->have |= 1u << slot;
     if (r->set[0].have != 0xFu || r->set[1].have != 0xFu) return 0;
     if (r->set[0].alive != r->set[1].alive || r->set[0].cycle != r->set[1].cycle) {
-        drop(r, link, 0);
-        drop(r, link, 1);
+        /* The buses are out of step (a burst after a late cycle, a frame lost on one bus): the older set
+         * goes and the newer one waits for its partner. Dropping both would keep them out of step for
+         * good: the bus read first would always complete a cycle ahead of the other. */
+        const int older = (int32_t)(r->set[0].cycle - r->set[1].cycle) < 0 ? 0 : 1;
+        drop(r, link, older);
         return 0;
     }
     memset(st, 0, sizeof(*st));

@@ -1,0 +1,102 @@
+/* The controller's CAN frame set assembly (can_rx.c): complete sets, and the
+ * buses falling out of step after a burst (a late cycle, then two cycles at once). */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+#include <cmocka.h>
+
+#include "can_crc.h"
+#include "can_rx.h"
+#include "dualarm_vdc.h"
+
+typedef struct {
+    uint32_t id;
+    uint8_t d[8];
+} fr_t;
+
+/* the 4 frames of one bus for cycle k (zero readings) */
+static void bus_frames(int b, uint32_t k, fr_t f[4])
+{
+    const uint32_t base = b == 0 ? 0x100u : 0x200u;
+    struct dualarm_vdc_sync_a_t s = {0};
+    struct dualarm_vdc_jq_a_t q = {0};
+    struct dualarm_vdc_jqd_a_t qd = {0};
+    struct dualarm_vdc_wrist_a_t w = {0};
+    int i;
+    s.cycle = k;
+    s.alive = q.alive = qd.alive = w.alive = (uint8_t)(k & 0xF);
+    f[0].id = base;
+    dualarm_vdc_sync_a_pack(f[0].d, &s, 8);
+    f[1].id = base + 0x20u;
+    dualarm_vdc_jq_a_pack(f[1].d, &q, 8);
+    f[2].id = base + 0x21u;
+    dualarm_vdc_jqd_a_pack(f[2].d, &qd, 8);
+    f[3].id = base + 0x30u;
+    dualarm_vdc_wrist_a_pack(f[3].d, &w, 8);
+    for (i = 0; i < 4; ++i) f[i].d[7] = can_crc8(f[i].id, f[i].d);
+}
+
+/* feed bus b's frames of cycle k; returns how many completed a set (and the last cycle completed) */
+static int feed(can_rx_t *r, app_link_t *l, int b, uint32_t k, int64_t *done)
+{
+    fr_t f[4];
+    app_state_t s;
+    int i, n = 0;
+    bus_frames(b, k, f);
+    for (i = 0; i < 4; ++i) {
+        if (can_rx_frame(r, l, b, f[i].id, f[i].d, 8, &s)) {
+            ++n;
+            *done = s.cycle;
+        }
+    }
+    return n;
+}
+
+static void test_a_set_completes(void **st)
+{
+    can_rx_t r;
+    app_link_t l;
+    int64_t done = -1;
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    assert_int_equal(feed(&r, &l, 0, 5, &done), 0);
+    assert_int_equal(feed(&r, &l, 1, 5, &done), 1);
+    assert_int_equal(done, 5);
+    assert_int_equal(l.rx_bad_frame, 0);
+}
+
+static void test_buses_out_of_step_recover(void **st)
+{
+    /* The controller reads bus a before bus b. After a late cycle the host sends cycles 186 and 187 at
+     * once: bus a completes 186, then 187; bus b then completes 186 against a's 187. From 188 on every
+     * cycle must complete again (before the fix, both sets were dropped every cycle from then on). */
+    can_rx_t r;
+    app_link_t l;
+    int64_t done = -1;
+    uint32_t k;
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    assert_int_equal(feed(&r, &l, 0, 186, &done), 0);
+    assert_int_equal(feed(&r, &l, 0, 187, &done), 0);   /* 186 of bus a gives way to 187 */
+    assert_int_equal(feed(&r, &l, 1, 186, &done), 0);   /* out of step: the older set (b's 186) goes */
+    assert_int_equal(feed(&r, &l, 1, 187, &done), 1);   /* 187 completes */
+    assert_int_equal(done, 187);
+    for (k = 188; k < 200; ++k) {
+        assert_int_equal(feed(&r, &l, 0, k, &done) + feed(&r, &l, 1, k, &done), 1);
+        assert_int_equal(done, (int64_t)k);
+    }
+    assert_true(l.rx_bad_frame >= 2 && l.rx_bad_frame <= 3);
+}
+
+int main(void)
+{
+    const struct CMUnitTest t[] = {
+        cmocka_unit_test(test_a_set_completes),
+        cmocka_unit_test(test_buses_out_of_step_recover),
+    };
+    return cmocka_run_group_tests(t, NULL, NULL);
+}
