@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
 
 all: build
 
@@ -57,8 +57,9 @@ test: build firmware-check test-c test-py timing-check test-sanitizers fuzz-smok
 run: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
 
-# Host-in-the-loop: controller and plant as separate processes, algorithm 1 of
-# the paper's scenario, lockstep (ARGS="--realtime" for the 1 kHz wall clock).
+# Host-in-the-loop: controller (vdc_ctrl_app) and plant host (dp_hil, C++) as separate
+# processes, algorithm 1 of the paper's scenario, lockstep (ARGS="--realtime" for the
+# 1 kHz wall clock with absolute deadlines).
 # LCM multicast stays inside a private network namespace (unshare --net).
 hil-lcm: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil --transport lcm --progress $(ARGS)
@@ -111,16 +112,29 @@ fuzz-smoke: build
 
 # Fault injection, SIGKILL of the host, fuzzing (FUZZ_SECONDS per target), sanitizers,
 # analysers and a real-time soak (SOAK_SECONDS, 1 % message loss) -> runs/robustness/report.json
-SOAK_SECONDS ?= 600
+# (SOAK_SECONDS: 600 here, 60 for make hil-bench; ROBUSTNESS_SKIP: steps to leave out)
 robustness: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.robustness --fuzz-seconds $(FUZZ_SECONDS) --soak-seconds $(SOAK_SECONDS)
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.robustness --fuzz-seconds $(FUZZ_SECONDS) --soak-seconds $(or $(SOAK_SECONDS),600) \
+	  --skip "$(ROBUSTNESS_SKIP)"
+
+# The plant host measured (runs/hil-bench/bench.json): lockstep cycles/s over LCM and
+# CAN-slcan (C++ host, and the Python host for comparison), the LCM ping-pong floor, and
+# real-time runs of SOAK_SECONDS (60) per transport beside the machine's own floor.
+HIL_BENCH_ARGS ?=
+hil-bench: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil_bench --seconds $(or $(SOAK_SECONDS),60) $(HIL_BENCH_ARGS)
+
+# Every command the README documents, in a short form, on this checkout (.ci/run runs it
+# after make test, so a command that is broken on a fresh clone cannot land).
+smoke: build
+	@tools/smoke.sh
 
 # Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
 # headers and MuJoCo's library from the pinned wheels (about a minute, once).
 SITE = $(shell .venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])" 2>/dev/null)
 bench: build
 	@cmake -S host -B $(BUILD)/bench -G Ninja -DCMAKE_BUILD_TYPE=Release -DVDC_BUILD_TESTS=OFF \
-	  -DLCM_INCLUDE_DIR=$(LCM_INC) -DDP_BENCH=ON -DPIN_INCLUDE_DIR=$(SITE)/cmeel.prefix/include \
+	  -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib -DDP_BENCH=ON -DPIN_INCLUDE_DIR=$(SITE)/cmeel.prefix/include \
 	  -DMUJOCO_DIR=$(SITE)/mujoco >/dev/null
 	@cmake --build $(BUILD)/bench --target dp_bench
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.bench

@@ -17,11 +17,9 @@ this command makes (`unshare --net`, loopback only) unless --no-netns.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pathlib
-import shutil
 import signal
 import subprocess
 import sys
@@ -30,10 +28,10 @@ import time
 import numpy as np
 
 from . import logs
-from .can_codec import BASE, ID_CMD, ID_STATUS, Codec, as_seen, state_frames
+from .can_codec import BASE, BITS_NOMINAL, BITS_WORST, ID_CMD, ID_STATUS, Codec, as_seen, state_frames
 from .hil_setup import in_netns, write_params
 from . import scenario as S
-from .lib import ROOT, build_dir, load as load_vdc
+from .lib import build_dir, load as load_vdc
 from .plant import Plant
 
 APP = "vdc_ctrl_app"

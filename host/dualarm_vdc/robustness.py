@@ -252,7 +252,9 @@ def soak_summary(out: pathlib.Path) -> dict:
         "object_grasped": bool(np.linalg.norm(f_int[1000:], axis=2).min() > 10.0),
         "states_lost_on_purpose": t.get("states_lost_on_purpose"), "deadline_misses": t["deadline_misses"],
         "round_trips_per_s": t["round_trips_per_s"], "latency_us_p50": t["latency_us_p50"],
-        "latency_us_p99": t["latency_us_p99"], "latency_us_max": t["latency_us_max"],
+        "latency_us_p99": t["latency_us_p99"], "latency_us_p999": t.get("latency_us_p999"),
+        "latency_us_max": t["latency_us_max"], "late_commands": t.get("late_commands"),
+        "sched_fifo": t.get("sched_fifo"), "mlockall": t.get("mlockall"), "host": t.get("host"),
         "controller_timeouts": int(ls.timeouts) if ls else None,
         "controller_safety_state": int(ls.state) if ls else None,
         "controller_rx_ok": int(ls.rx_ok) if ls else None,
@@ -276,25 +278,32 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc="upper right")
-    fig.suptitle(f"Soak: real-time HIL over LCM, 1 % of the states lost, sensor noise (every {step}-th sample)")
+    fig.suptitle(f"Soak: real-time HIL over {out.name[5:].upper()}, 1 % of the states lost, sensor noise (every {step}-th sample)")
     fig.tight_layout()
     fig.savefig(out / "soak_internal_force.png", dpi=100)
     plt.close(fig)
 
 
 def soak(seconds: int) -> dict:
-    out = OUT / "soak"
-    if seconds > 0:
-        rc, _, err = hil("lcm", out, int(seconds * 1000), [], extra=["--realtime", "--loss", "0.01", "--no-metrics",
-                                                                       "--set", f"run.duration={float(seconds)}",
-                                                                       "--give-up-s", "30"])
-        if rc != 0:
-            return {"pass": False, "reported": err[-500:]}
-    if not (out / "transport.json").exists():
-        return {"pass": False, "reported": "no soak run"}
-    s = soak_summary(out)
-    s["pass"] = bool(s["truth_cycles_contiguous"] and s["object_grasped"] and s["internal_force_max_N"] < 200.0)
-    return s
+    """The real-time soak on the C++ plant host, over LCM and over CAN (slcan), 1 % of the states lost."""
+    res = {}
+    for tr in ("lcm", "can"):
+        out = OUT / f"soak-{tr}"
+        if seconds > 0:
+            rc, _, err = hil(tr, out, int(seconds * 1000), [], extra=["--realtime", "--loss", "0.01", "--no-metrics",
+                                                                      "--set", f"run.duration={float(max(seconds, 10))}",
+                                                                      "--give-up-s", "30", "--quiet"])
+            if rc != 0:
+                res[tr] = {"pass": False, "reported": err[-500:]}
+                continue
+        if not (out / "transport.json").exists():
+            res[tr] = {"pass": False, "reported": "no soak run"}
+            continue
+        s = soak_summary(out)
+        s["pass"] = bool(s["truth_cycles_contiguous"] and s["object_grasped"] and s["internal_force_max_N"] < 200.0)
+        res[tr] = s
+    res["pass"] = all(v["pass"] for v in res.values() if isinstance(v, dict))
+    return res
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,131 @@
+"""`make hil-bench`: the host-in-the-loop plant host measured on this machine
+-> runs/hil-bench/bench.json.
+
+- lockstep cycles/s over LCM and over CAN-slcan with the C++ host (median of
+  --repeats runs of --cycles cycles), and the Python host of issue #4 in the
+  same run for comparison;
+- the LCM transport's own floor: a bare two-process ping-pong (no plant, no
+  controller, no log);
+- real time at 1 kHz over both transports for --seconds (SOAK_SECONDS): the
+  deadline misses and the latency (state sent -> command in) p50 / p99 /
+  p99.9 / max, and, measured by the same process under the same scheduling
+  just before, the machine's floor: an empty loop with absolute deadlines,
+  its wake-ups later than one period ("misses") and its lateness p99.9.
+
+    python -m dualarm_vdc.hil_bench [--cycles 10000] [--repeats 3] [--seconds 60] [--floor-seconds 30]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+from .hil_setup import LCM_URL, netns_argv
+from .lib import ROOT, build_dir
+
+OUT = ROOT / "runs" / "hil-bench"
+ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+
+
+def hil(transport: str, out: pathlib.Path, *extra: str) -> dict:
+    cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", transport, "--out", str(out), "--no-figures",
+           "--no-metrics", "--quiet", *extra]
+    r = subprocess.run(cmd, env=ENV, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr[-2000:]}")
+    return json.loads((out / "transport.json").read_text())
+
+
+def lockstep(transport: str, host: str, cycles: int, repeats: int) -> dict:
+    rates = []
+    for i in range(repeats):
+        t = hil(transport, OUT / f"{transport}-{host}-lockstep", "--host", host, "--cycles", str(cycles))
+        rates.append(t["round_trips_per_s"])
+    return {"median": round(statistics.median(rates), 1), "runs": rates, "cycles": cycles}
+
+
+def lcm_floor(n: int) -> dict:
+    pp = str(build_dir() / "lcm_pingpong")
+    script = f"{pp} echo '{LCM_URL}' & P=$!; {pp} ping '{LCM_URL}' {n} 300; kill $P"
+    r = subprocess.run(netns_argv(["sh", "-c", script]), capture_output=True, text=True, timeout=300)
+    rate, p50, p99 = (float(x) for x in r.stdout.split()[:3])
+    return {"round_trips_per_s": rate, "round_trip_us_p50": p50, "round_trip_us_p99": p99, "round_trips": n,
+            "message_bytes": 300}
+
+
+def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
+    cycles, floor_cycles = int(seconds * 1000), int(floor_seconds * 1000)
+    t = hil(transport, OUT / f"{transport}-realtime", "--realtime", "--cycles", str(cycles),
+            "--floor-cycles", str(floor_cycles), "--set", f"run.duration={max(seconds, 10.0)}")
+    fl = t.get("floor", {})
+    r = {k: t[k] for k in ("cycles", "deadline_misses", "latency_us_p50", "latency_us_p99", "latency_us_p999",
+                           "latency_us_max", "sched_fifo", "mlockall", "floor_deadline_misses", "floor_latency_us_p999")}
+    r["late_commands"] = t.get("late_commands")
+    r["wake_lateness_us"] = t["wake_lateness_us"]
+    r["floor_cycles"] = fl.get("cycles")
+    r["floor_lateness_us"] = fl.get("lateness_us")
+    r["scheduling"] = t["scheduling"]
+    r["controller_timeouts"] = t.get("timeouts")
+    r["completed"] = t["completed"]
+    per100k = lambda m, c: round(m * 1e5 / max(1, c), 2)   # noqa: E731
+    r["misses_per_100k"] = per100k(t["deadline_misses"], t["cycles"])
+    r["floor_misses_per_100k"] = per100k(fl.get("misses", 0), fl.get("cycles", 1))
+    # the host's own share: what it adds above the machine's floor
+    r["host_share"] = {
+        "misses_per_100k_above_floor": round(r["misses_per_100k"] - r["floor_misses_per_100k"], 2),
+        "latency_us_p999_above_floor": round(t["latency_us_p999"] - t["floor_latency_us_p999"], 1),
+    }
+    return r
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cycles", type=int, default=10000, help="lockstep cycles per run (C++ host)")
+    ap.add_argument("--python-cycles", type=int, default=3000, help="lockstep cycles per run (Python host)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=60.0, help="length of each real-time run")
+    ap.add_argument("--floor-seconds", type=float, default=30.0, help="length of each floor measurement")
+    a = ap.parse_args(argv)
+    OUT.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    res: dict = {}
+    for tr in ("lcm", "can"):
+        print(f"hil-bench: {tr} lockstep ...", flush=True)
+        cpp = lockstep(tr, "cpp", a.cycles, a.repeats)
+        py = lockstep(tr, "python", a.python_cycles, a.repeats)
+        res[tr] = {"lockstep_cycles_per_s": cpp["median"], "lockstep_runs": cpp["runs"],
+                   "python_host_lockstep_cycles_per_s": py["median"], "python_host_lockstep_runs": py["runs"],
+                   "speedup_over_python_host": round(cpp["median"] / py["median"], 2)}
+    print("hil-bench: lcm ping-pong floor ...", flush=True)
+    res["lcm"]["transport_floor"] = lcm_floor(max(2000, a.cycles))
+    for tr in ("lcm", "can"):
+        print(f"hil-bench: {tr} real time, {a.seconds:g} s (floor {a.floor_seconds:g} s first) ...", flush=True)
+        res[tr]["realtime"] = realtime(tr, a.seconds, a.floor_seconds)
+    res["machine"] = {"uname": subprocess.run(["uname", "-srm"], capture_output=True, text=True).stdout.strip(),
+                      "cpus": os.cpu_count()}
+    res["seconds"] = round(time.time() - t0, 1)
+    (OUT / "bench.json").write_text(json.dumps(res, indent=2) + "\n")
+    print(f"{'':26s}{'lcm':>14s}{'can':>14s}")
+    rows = [("lockstep cycles/s (C++)", lambda t: t["lockstep_cycles_per_s"]),
+            ("lockstep cycles/s (Python)", lambda t: t["python_host_lockstep_cycles_per_s"]),
+            ("real time: cycles", lambda t: t["realtime"]["cycles"]),
+            ("  deadline misses", lambda t: t["realtime"]["deadline_misses"]),
+            ("  floor misses", lambda t: f'{t["realtime"]["floor_deadline_misses"]} / {t["realtime"]["floor_cycles"]}'),
+            ("  latency p50 [us]", lambda t: t["realtime"]["latency_us_p50"]),
+            ("  latency p99.9 [us]", lambda t: t["realtime"]["latency_us_p999"]),
+            ("  floor p99.9 [us]", lambda t: t["realtime"]["floor_latency_us_p999"]),
+            ("  latency max [us]", lambda t: t["realtime"]["latency_us_max"])]
+    for name, f in rows:
+        print(f"{name:26s}{str(f(res['lcm'])):>14s}{str(f(res['can'])):>14s}")
+    print(f"LCM ping-pong floor: {res['lcm']['transport_floor']['round_trips_per_s']:.0f} round trips/s")
+    print(f"written: {OUT / 'bench.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# make smoke: every command the README documents, in a short form (fewer cycles,
+# seconds of fuzzing and soak), each checked for the output it promises.
+# .ci/run calls this after `make test` on a fresh clone.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+S=runs/smoke
+rm -rf "$S" && mkdir -p "$S"
+step() {   # step NAME OUTPUT-FILE COMMAND...
+    local name=$1 want=$2
+    shift 2
+    local t0=$SECONDS
+    echo "smoke: $name: $*"
+    if ! "$@" >"$S/$name.log" 2>&1; then
+        tail -40 "$S/$name.log"
+        echo "smoke: FAILED: $name ($*)"
+        exit 1
+    fi
+    if [ ! -s "$want" ]; then
+        tail -20 "$S/$name.log"
+        echo "smoke: FAILED: $name wrote no $want"
+        exit 1
+    fi
+    echo "smoke: $name ok ($((SECONDS - t0)) s)"
+}
+step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
+step hil-lcm runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --no-figures"
+step hil-can runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --no-figures"
+step hil-lcm-realtime runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --realtime --no-figures"
+step hil-can-realtime runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --realtime --no-figures"
+step firmware runs/firmware/agreement.json make firmware
+step timing runs/timing/timing.json make timing
+step bench runs/bench/bench.json make bench
+step robustness runs/robustness/report.json make robustness FUZZ_SECONDS=2 SOAK_SECONDS=3 ROBUSTNESS_SKIP=sanitizers,analysers
+step hil-bench runs/hil-bench/bench.json make hil-bench SOAK_SECONDS=2 \
+    HIL_BENCH_ARGS="--cycles 1000 --python-cycles 300 --repeats 1 --floor-seconds 1"
+step canlog "$S/hil-can.asc" .venv/bin/python tools/canlog.py convert runs/hil-can/algorithm_1.lcmlog "$S/hil-can.asc"
+echo "smoke: every README command ran"
