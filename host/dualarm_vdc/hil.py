@@ -28,7 +28,7 @@ import sys
 from . import logs
 from . import scenario as S
 from .can_codec import BITS_NOMINAL, BITS_WORST
-from .hil_setup import LCM_URL, NETNS_ENV, finish, in_netns, merge_logs, netns_argv, write_params, write_plant_params
+from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, finish, in_netns, merge_logs, netns_argv, write_params, write_plant_params
 from .lib import ROOT, build_dir, load as load_vdc
 
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
@@ -41,7 +41,7 @@ def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) ->
     cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", args.transport,
            "--timeout-ms", str(args.timeout_ms), "--dt", str(dt), "--prefix", args.prefix]
     if args.transport == "lcm":
-        cmd += ["--lcm-url", args.lcm_url]
+        cmd += ["--lcm-url", args.lcm_url, "--lcm-url-out", args.lcm_url_in]
     else:
         cmd += ["--can-link", str(out / "can"), "--diag-log", str(out / "controller_diag.lcmlog")]
     if args.realtime:
@@ -68,7 +68,7 @@ def run_cpp(args, sc) -> int:
            "--transport", args.transport, "--log", str(log), "--report", str(report), "--cycles", str(N),
            "--dt", str(dt), "--prefix", args.prefix, "--resend-ms", str(args.resend_ms), "--give-up-s", str(args.give_up_s),
            "--seed", str(args.loss_seed), "--loss", str(args.loss), "--random-faults", str(args.random_faults),
-           "--controller-log", str(out / "controller.log"), "--lcm-url", args.lcm_url,
+           "--controller-log", str(out / "controller.log"), "--lcm-url", args.lcm_url, "--lcm-url-in", args.lcm_url_in,
            "--floor-cycles", str(args.floor_cycles)]
     if args.realtime:
         cmd += ["--realtime", "--rt-priority", str(args.rt_priority), "--cpu", str(args.cpu)]
@@ -158,7 +158,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--out", default=None)
     ap.add_argument("--cycles", type=int, default=None, help="run only this many cycles")
-    ap.add_argument("--lcm-url", default=LCM_URL)
+    ap.add_argument("--lcm-url", default=LCM_URL, help="LCM group of the states (plant -> controller)")
+    ap.add_argument("--lcm-url-in", default=LCM_URL_IN,
+                    help="LCM group of commands, DIAG and LINK (controller -> plant); the same as --lcm-url for one group")
     ap.add_argument("--prefix", default="DUALARM_")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")
     ap.add_argument("--resend-ms", type=float, default=20.0, help="lockstep: re-send a state after this wait")

@@ -14,7 +14,8 @@ import numpy as np
 from . import figures, logs, metrics
 
 NETNS_ENV = "DUALARM_IN_NETNS"
-LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+LCM_URL = "udpm://239.255.76.67:7667?ttl=0"       # plant -> controller (STATE)
+LCM_URL_IN = "udpm://239.255.76.68:7668?ttl=0"    # controller -> plant (COMMAND, DIAG, LINK)
 
 
 def _header(magic: bytes, payload: bytes, scalar: int) -> bytes:

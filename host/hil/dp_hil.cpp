@@ -65,6 +65,7 @@ struct Args {
     dp::LinkOpts link;
     std::string controller_log;
     std::vector<std::string> controller;   // argv of the controller process this host starts (may be empty)
+    double spin_us = -1;                   // -1: 100 in lockstep, 0 in real time
     double start_wait_s = 0.2;             // LCM: time for a started controller to subscribe
     bool progress = false;
 };
@@ -73,9 +74,9 @@ void usage() {
     std::fprintf(stderr,
                  "usage: dp_hil --plant FILE --ctrl FILE --log FILE --report FILE [--transport lcm|can]\n"
                  "              [--cycles N] [--dt S] [--realtime] [--rt-priority P] [--cpu N] [--floor-cycles N]\n"
-                 "              [--resend-ms MS] [--give-up-s S] [--keep-waiting]\n"
+                 "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
-                 "              [--lcm-url URL] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
+                 "              [--lcm-url URL] [--lcm-url-in URL] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
                  "              [--controller-log FILE] [--progress] [-- CONTROLLER ARGV...]\n");
 }
 
@@ -120,6 +121,7 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         else if (k == "--report") a.report = v;
         else if (k == "--controller-log") a.controller_log = v;
         else if (k == "--lcm-url") a.link.lcm_url = v;
+        else if (k == "--lcm-url-in") a.link.lcm_url_in = v;
         else if (k == "--prefix") a.link.prefix = v;
         else if (k == "--can-interface") a.link.can_interface = v;
         else if (k == "--can-channels") a.link.can_channels = v;
@@ -134,6 +136,7 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         else if (k == "--loss") { if (std::isnan(x = num(0, 1))) return false; a.loss = x; }
         else if (k == "--random-faults") { if (std::isnan(x = num(0, 1))) return false; a.random_faults = x; }
         else if (k == "--seed") { if (std::isnan(x = num(0, 1e18))) return false; a.seed = uint64_t(x); }
+        else if (k == "--spin-us") { if (std::isnan(x = num(0, 1e6))) return false; a.spin_us = x; }
         else if (k == "--start-wait-s") { if (std::isnan(x = num(0, 60))) return false; a.start_wait_s = x; }
         else {
             err = "unknown option " + k;
@@ -149,6 +152,12 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         return false;
     }
     if (a.link.lcm_url.empty()) a.link.lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+    // Lockstep spins up to 100 us for the answer before it sleeps. Real time never spins: the cycle
+    // thread runs SCHED_FIFO, and LCM's receive thread, at the same priority on the same CPU, could
+    // not run while it spins.
+    if (a.spin_us < 0) a.spin_us = a.realtime ? 0.0 : 100.0;
+    if (a.realtime) a.spin_us = 0.0;
+    a.link.spin_ns = int64_t(a.spin_us * 1e3);
     return true;
 }
 
@@ -345,8 +354,11 @@ int main(int argc, char **argv) {
     const std::string ch_truth = P + "TRUTH", ch_sp = P + "SETPOINT", ch_ev = P + "HIL";
     const int64_t dt_ns = int64_t(std::llround(a.dt * 1e9));
     const int64_t resend_ns = int64_t(a.resend_ms * 1e6);
-    std::vector<double> latency_us, wake_us;
+    std::vector<double> latency_us, wake_us, host_us, step_us;
     latency_us.reserve(size_t(a.cycles));
+    host_us.reserve(size_t(a.cycles));
+    step_us.reserve(size_t(a.cycles));
+    int64_t t_answer = -1;   // when the last answer came in: host_us = from there to the next state sent
     wake_us.reserve(size_t(a.cycles));
     std::vector<int64_t> miss_cycles;
     int64_t misses = 0, resends = 0, restarts = 0, offset = 0, k = 0;
@@ -438,6 +450,7 @@ int main(int argc, char **argv) {
         }
         const bool lost = plan.lost();
         const int64_t t_sent = dp::mono_ns();
+        if (t_answer > 0 && f.kind == dp::Fault::None && !a.realtime) host_us.push_back(double(t_sent - t_answer) * 1e-3);
         link->send_state(s, f.kind, lost);
         const bool lockstep = !a.realtime || k == 0;
         if (lockstep) {
@@ -466,6 +479,7 @@ int main(int argc, char **argv) {
             latency_us.push_back(double(link->answer.rx_ns - t_sent) * 1e-3);
             copy_n(&tau[0][0], &link->answer.tau[0][0], DP_NARMS * DP_MAX_DOF);
             held_cycle = link->answer.cycle;
+            t_answer = dp::mono_ns();
             if (k == 0) t0 = dp::mono_ns() + dt_ns;
         } else {
             const int64_t T_next = t0 + k * dt_ns;
@@ -521,7 +535,9 @@ int main(int argc, char **argv) {
         log.write_msg(dp::now_us(), ch_sp, sm);
         for (int arm = 0; arm < 2; ++arm)
             for (int i = n; i < DP_MAX_DOF; ++i) tau[arm][i] = 0.0;
+        const int64_t t_step = dp::mono_ns();
         st = dp_plant_step(plant, tau, a.dt);
+        step_us.push_back(double(dp::mono_ns() - t_step) * 1e-3);
         if (st != DP_OK) {
             ok = false;
             error = "the plant failed at cycle " + std::to_string(k) + ": " + dp_status_str(st);
@@ -562,6 +578,8 @@ int main(int argc, char **argv) {
     }
     j.i("late_commands", link->late_commands);
     j.obj("wake_lateness_us", dist_json(wake));
+    j.obj("plant_step_us", dist_json(dp::dist_of(step_us)));
+    if (!a.realtime) j.obj("host_turnaround_us", dist_json(dp::dist_of(host_us)));
     j.i("state_resends", resends).i("controller_restarts_by_host", restarts);
     j.i("states_lost_on_purpose", plan.lost_count);
     {

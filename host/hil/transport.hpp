@@ -29,10 +29,12 @@ struct WireState {
 
 struct LinkOpts {
     std::string prefix = "DUALARM_";
-    std::string lcm_url;
+    std::string lcm_url;                   // the states go out here
+    std::string lcm_url_in;                // commands, DIAG, LINK come in here (empty: lcm_url)
     std::string can_interface = "slcan";   // slcan | socketcan
     std::string can_channels;              // slcan: two paths (DIR/can0,DIR/can1); socketcan: can0,can1
     int64_t open_timeout_ns = 5000000000LL;
+    int64_t spin_ns = 0;                   // poll without sleeping this long before blocking (lockstep)
 };
 
 class Transport {

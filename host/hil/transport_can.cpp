@@ -509,8 +509,19 @@ private:
     void receive(int64_t left_ns) {
         pollfd p[2];
         for (int b = 0; b < 2; ++b) p[b] = pollfd{port_[b] ? port_[b]->fd() : -1, POLLIN, 0};
-        timespec ts{time_t(left_ns / 1000000000LL), long(left_ns % 1000000000LL)};
-        if (ppoll(p, 2, &ts, nullptr) <= 0) return;
+        // spin a while first (lockstep): a thread asleep in ppoll wakes tens of microseconds late
+        const int64_t spin = o_.spin_ns < left_ns ? o_.spin_ns : left_ns;
+        const int64_t t_spin = mono_ns() + spin;
+        timespec zero{0, 0};
+        int r = 0;
+        while ((r = ppoll(p, 2, &zero, nullptr)) == 0 && mono_ns() < t_spin) {
+        }
+        if (r == 0) {
+            left_ns -= spin;
+            if (left_ns <= 0) return;
+            timespec ts{time_t(left_ns / 1000000000LL), long(left_ns % 1000000000LL)};
+            if (ppoll(p, 2, &ts, nullptr) <= 0) return;
+        }
         for (int b = 0; b < 2; ++b) {
             if (!(p[b].revents & (POLLIN | POLLHUP | POLLERR))) continue;
             rx_.clear();

@@ -44,13 +44,22 @@ public:
             err = "cannot open LCM at " + o_.lcm_url;
             return false;
         }
+        in_ = lc_;
+        if (!o_.lcm_url_in.empty() && o_.lcm_url_in != o_.lcm_url) {
+            in_ = lcm_create(o_.lcm_url_in.c_str());
+            if (!in_) {
+                err = "cannot open LCM at " + o_.lcm_url_in;
+                return false;
+            }
+        }
         ch_state_ = o_.prefix + "STATE";
-        for (const char *s : {"COMMAND", "DIAG", "LINK"}) lcm_subscribe(lc_, (o_.prefix + s).c_str(), &on_msg, this);
+        for (const char *s : {"COMMAND", "DIAG", "LINK"}) lcm_subscribe(in_, (o_.prefix + s).c_str(), &on_msg, this);
         return true;
     }
     void close() override {
+        if (in_ && in_ != lc_) lcm_destroy(in_);
         if (lc_) lcm_destroy(lc_);
-        lc_ = nullptr;
+        lc_ = in_ = nullptr;
     }
 
     void send_state(const WireState &s, Fault f, bool lost) override {
@@ -126,7 +135,7 @@ public:
     }
 
     void report(Json &j) const override {
-        j.s("lcm_url", o_.lcm_url);
+        j.s("lcm_url", o_.lcm_url).s("lcm_url_in", o_.lcm_url_in.empty() ? o_.lcm_url : o_.lcm_url_in);
         Json r;
         if (have_link_) {
             j.i("rejected", link_.rx_bad_decode + link_.rx_bad_dof + link_.rx_stale + link_.rx_bad_frame);
@@ -149,9 +158,21 @@ private:
         ++tx_messages;
     }
     void receive(int64_t left_ns) {
-        pollfd p{lcm_get_fileno(lc_), POLLIN, 0};
+        pollfd p{lcm_get_fileno(in_), POLLIN, 0};
+        // spin a while first: a thread asleep in ppoll wakes tens of microseconds after its message
+        const int64_t spin = o_.spin_ns < left_ns ? o_.spin_ns : left_ns;
+        const int64_t t_spin = mono_ns() + spin;
+        timespec zero{0, 0};
+        while (mono_ns() < t_spin) {
+            if (ppoll(&p, 1, &zero, nullptr) > 0 && (p.revents & POLLIN)) {
+                lcm_handle(in_);
+                return;
+            }
+        }
+        left_ns -= spin;
+        if (left_ns <= 0) return;
         timespec ts{time_t(left_ns / 1000000000LL), long(left_ns % 1000000000LL)};
-        if (ppoll(&p, 1, &ts, nullptr) > 0 && (p.revents & POLLIN)) lcm_handle(lc_);
+        if (ppoll(&p, 1, &ts, nullptr) > 0 && (p.revents & POLLIN)) lcm_handle(in_);
     }
     static void on_msg(const lcm_recv_buf_t *rb, const char *channel, void *user) {
         auto *x = static_cast<LcmTransport *>(user);
@@ -187,7 +208,8 @@ private:
         }
     }
 
-    lcm_t *lc_ = nullptr;
+    lcm_t *lc_ = nullptr;   // publishes the states
+    lcm_t *in_ = nullptr;   // receives (lc_, or a second group)
     std::string ch_state_;
     std::vector<uint8_t> hist_[kHist], last_;
     int64_t hist_k_[kHist] = {-1, -1, -1, -1, -1, -1, -1, -1};

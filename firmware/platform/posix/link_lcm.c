@@ -1,4 +1,8 @@
-/* LCM transport: lcm-gen's C types (no pub/sub code in them) and liblcm. */
+/* LCM transport: lcm-gen's C types (no pub/sub code in them) and liblcm.
+ * The states come in on --lcm-url; commands, diagnostics and link status go
+ * out on --lcm-url-out when it names another group (by default the same
+ * one). Two groups spare each process the multicast loopback of its own
+ * messages: with one group every process receives everything it publishes. */
 #include <lcm/lcm.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -10,6 +14,7 @@
 typedef struct {
     app_t *a;
     lcm_t *lcm;
+    lcm_t *out; /* publishing: lcm, or a second group */
     char ch_cmd[64], ch_diag[64], ch_link[64];
     int64_t last_valid_us;
     uint8_t buf[8192];
@@ -22,17 +27,17 @@ static void publish_cmd(lcm_ctx_t *x, const app_cmd_t *c, int with_diag)
     int n;
     app_cmd_to_msg(c, &cm);
     n = dualarm_command_t_encode(x->buf, 0, (int)sizeof x->buf, &cm);
-    if (n > 0) lcm_publish(x->lcm, x->ch_cmd, x->buf, (unsigned)n);
+    if (n > 0) lcm_publish(x->out, x->ch_cmd, x->buf, (unsigned)n);
     if (with_diag) {
         static dualarm_diagnostics_t dm;
         app_diag_to_msg(x->a, c->cycle, &dm);
         n = dualarm_diagnostics_t_encode(x->buf, 0, (int)sizeof x->buf, &dm);
-        if (n > 0) lcm_publish(x->lcm, x->ch_diag, x->buf, (unsigned)n);
+        if (n > 0) lcm_publish(x->out, x->ch_diag, x->buf, (unsigned)n);
     }
     app_link_to_msg(x->a, &ls);
     ls.utime = c->cycle * x->a->dt_us;
     n = dualarm_link_status_t_encode(x->buf, 0, (int)sizeof x->buf, &ls);
-    if (n > 0) lcm_publish(x->lcm, x->ch_link, x->buf, (unsigned)n);
+    if (n > 0) lcm_publish(x->out, x->ch_link, x->buf, (unsigned)n);
 }
 
 static void on_state(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
@@ -74,6 +79,15 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         fprintf(stderr, "vdc_ctrl_app: cannot open LCM at %s\n", o->lcm_url);
         return 1;
     }
+    x.out = x.lcm;
+    if (o->lcm_url_out != NULL && strcmp(o->lcm_url_out, o->lcm_url) != 0) {
+        x.out = lcm_create(o->lcm_url_out);
+        if (x.out == NULL) {
+            fprintf(stderr, "vdc_ctrl_app: cannot open LCM at %s\n", o->lcm_url_out);
+            lcm_destroy(x.lcm);
+            return 1;
+        }
+    }
     snprintf(ch_state, sizeof ch_state, "%sSTATE", o->prefix);
     snprintf(x.ch_cmd, sizeof x.ch_cmd, "%sCOMMAND", o->prefix);
     snprintf(x.ch_diag, sizeof x.ch_diag, "%sDIAG", o->prefix);
@@ -101,6 +115,7 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
             break;
         }
     }
+    if (x.out != x.lcm) lcm_destroy(x.out);
     lcm_destroy(x.lcm);
     return 0;
 }
