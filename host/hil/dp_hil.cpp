@@ -354,7 +354,7 @@ int main(int argc, char **argv) {
     const std::string ch_truth = P + "TRUTH", ch_sp = P + "SETPOINT", ch_ev = P + "HIL";
     const int64_t dt_ns = int64_t(std::llround(a.dt * 1e9));
     const int64_t resend_ns = int64_t(a.resend_ms * 1e6);
-    std::vector<double> latency_us, wake_us, host_us, step_us;
+    std::vector<double> latency_us, wake_us, host_us, step_us, send_us;
     latency_us.reserve(size_t(a.cycles));
     host_us.reserve(size_t(a.cycles));
     step_us.reserve(size_t(a.cycles));
@@ -381,6 +381,8 @@ int main(int argc, char **argv) {
         log.write_msg(e.utime, ch_ev, e);
     };
 
+    // DP_HIL_TRACE=FILE: one line per cycle (k, wake lateness, send, latency [us], misses so far), for diagnosis
+    std::FILE *trace = std::getenv("DP_HIL_TRACE") ? std::fopen(std::getenv("DP_HIL_TRACE"), "w") : nullptr;
     for (k = 0; k < a.cycles && !g_stop; ++k) {
         // the clock: cycle 0 is a handshake (lockstep), the real-time clock starts when its answer is in
         if (a.realtime && k > 0) {
@@ -452,6 +454,7 @@ int main(int argc, char **argv) {
         const int64_t t_sent = dp::mono_ns();
         if (t_answer > 0 && f.kind == dp::Fault::None && !a.realtime) host_us.push_back(double(t_sent - t_answer) * 1e-3);
         link->send_state(s, f.kind, lost);
+        send_us.push_back(double(dp::mono_ns() - t_sent) * 1e-3);
         const bool lockstep = !a.realtime || k == 0;
         if (lockstep) {
             int64_t waited = 0;
@@ -544,12 +547,18 @@ int main(int argc, char **argv) {
             ++k;
             break;
         }
+        if (trace) {
+            std::fprintf(trace, "%lld %.1f %.1f %.1f %d\n", static_cast<long long>(k),
+                         wake_us.empty() ? 0.0 : wake_us.back(), send_us.back(),
+                         latency_us.empty() ? 0.0 : latency_us.back(), int(misses));
+        }
         if (a.progress && k % 500 == 0) {
             std::fprintf(stderr, "\r%s: cycle %lld/%lld", a.transport.c_str(), static_cast<long long>(k),
                          static_cast<long long>(a.cycles));
         }
     }
     const int64_t wall_ns = dp::mono_ns() - wall_start;
+    if (trace) std::fclose(trace);
     const int64_t cycles_run = k;
     if (a.progress) std::fprintf(stderr, "\n");
     if (g_stop && error.empty()) error = "stopped by a signal at cycle " + std::to_string(k);
@@ -579,6 +588,7 @@ int main(int argc, char **argv) {
     j.i("late_commands", link->late_commands);
     j.obj("wake_lateness_us", dist_json(wake));
     j.obj("plant_step_us", dist_json(dp::dist_of(step_us)));
+    j.obj("send_us", dist_json(dp::dist_of(send_us)));
     if (!a.realtime) j.obj("host_turnaround_us", dist_json(dp::dist_of(host_us)));
     j.i("state_resends", resends).i("controller_restarts_by_host", restarts);
     j.i("states_lost_on_purpose", plan.lost_count);
