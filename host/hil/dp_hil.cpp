@@ -76,7 +76,7 @@ void usage() {
                  "              [--cycles N] [--dt S] [--realtime] [--rt-priority P] [--cpu N] [--floor-cycles N]\n"
                  "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
-                 "              [--lcm-url URL] [--lcm-url-in URL] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
+                 "              [--lcm-url URL] [--lcm-url-in URL] [--lcm-rx direct|liblcm] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
                  "              [--controller-log FILE] [--progress] [-- CONTROLLER ARGV...]\n");
 }
 
@@ -122,6 +122,7 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         else if (k == "--controller-log") a.controller_log = v;
         else if (k == "--lcm-url") a.link.lcm_url = v;
         else if (k == "--lcm-url-in") a.link.lcm_url_in = v;
+        else if (k == "--lcm-rx") a.link.lcm_rx = v;
         else if (k == "--prefix") a.link.prefix = v;
         else if (k == "--can-interface") a.link.can_interface = v;
         else if (k == "--can-channels") a.link.can_channels = v;

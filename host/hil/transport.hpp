@@ -30,6 +30,7 @@ struct WireState {
 struct LinkOpts {
     std::string prefix = "DUALARM_";
     std::string lcm_url;                   // the states go out here
+    std::string lcm_rx = "direct";          // direct: the cycle thread reads the UDP packets; liblcm: lcm_handle
     std::string lcm_url_in;                // commands, DIAG, LINK come in here (empty: lcm_url)
     std::string can_interface = "slcan";   // slcan | socketcan
     std::string can_channels;              // slcan: two paths (DIR/can0,DIR/can1); socketcan: can0,can1
