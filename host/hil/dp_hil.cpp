@@ -65,7 +65,8 @@ struct Args {
     dp::LinkOpts link;
     std::string controller_log;
     std::vector<std::string> controller;   // argv of the controller process this host starts (may be empty)
-    double spin_us = -1;                   // -1: 100 in lockstep, 0 in real time
+    double spin_us = -1;                   // wait for an answer spinning this long before sleeping (-1: 100)
+    double wake_early_us = 0;              // real time: sleep to this long before a deadline, then spin
     double start_wait_s = 0.2;             // LCM: time for a started controller to subscribe
     bool progress = false;
 };
@@ -74,7 +75,7 @@ void usage() {
     std::fprintf(stderr,
                  "usage: dp_hil --plant FILE --ctrl FILE --log FILE --report FILE [--transport lcm|can]\n"
                  "              [--cycles N] [--dt S] [--realtime] [--rt-priority P] [--cpu N] [--floor-cycles N]\n"
-                 "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US]\n"
+                 "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US] [--wake-early-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
                  "              [--lcm-url URL] [--lcm-url-in URL] [--lcm-rx direct|liblcm] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
                  "              [--controller-log FILE] [--progress] [-- CONTROLLER ARGV...]\n");
@@ -137,6 +138,7 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         else if (k == "--loss") { if (std::isnan(x = num(0, 1))) return false; a.loss = x; }
         else if (k == "--random-faults") { if (std::isnan(x = num(0, 1))) return false; a.random_faults = x; }
         else if (k == "--seed") { if (std::isnan(x = num(0, 1e18))) return false; a.seed = uint64_t(x); }
+        else if (k == "--wake-early-us") { if (std::isnan(x = num(0, 900))) return false; a.wake_early_us = x; }
         else if (k == "--spin-us") { if (std::isnan(x = num(0, 1e6))) return false; a.spin_us = x; }
         else if (k == "--start-wait-s") { if (std::isnan(x = num(0, 60))) return false; a.start_wait_s = x; }
         else {
@@ -153,12 +155,13 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         return false;
     }
     if (a.link.lcm_url.empty()) a.link.lcm_url = "udpm://239.255.76.67:7667?ttl=0";
-    // Lockstep spins up to 100 us for the answer before it sleeps. Real time never spins: the cycle
-    // thread runs SCHED_FIFO, and LCM's receive thread, at the same priority on the same CPU, could
-    // not run while it spins.
-    if (a.spin_us < 0) a.spin_us = a.realtime ? 0.0 : 100.0;
-    if (a.realtime) a.spin_us = 0.0;
+    // The cycle thread spins up to spin_us for an answer before it sleeps (in real time too: it has no
+    // helper thread to starve, it reads its packets and frames itself; with --lcm-rx liblcm in real
+    // time it must not spin, LCM's receive thread runs at its priority on its CPU).
+    if (a.spin_us < 0) a.spin_us = 100.0;
+    if (a.realtime && a.link.lcm_rx == "liblcm" && a.transport == "lcm") a.spin_us = 0.0;
     a.link.spin_ns = int64_t(a.spin_us * 1e3);
+    if (!a.realtime) a.wake_early_us = 0;
     return true;
 }
 
@@ -341,7 +344,7 @@ int main(int argc, char **argv) {
     // real-time set-up first, so that threads made afterwards (LCM's) inherit it
     const dp::RtGrant grant = dp::rt_setup(a.realtime, a.rt_priority, a.cpu);
     dp::Floor floor;
-    if (a.floor_cycles > 0) floor = dp::measure_floor(a.floor_cycles, int64_t(std::llround(a.dt * 1e9)));
+    if (a.floor_cycles > 0) floor = dp::measure_floor(a.floor_cycles, int64_t(std::llround(a.dt * 1e9)), int64_t(a.wake_early_us * 1e3));
     drop_links();
     if (!ctrl.start(err) || !link->open(err)) {
         std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
@@ -388,7 +391,7 @@ int main(int argc, char **argv) {
         // the clock: cycle 0 is a handshake (lockstep), the real-time clock starts when its answer is in
         if (a.realtime && k > 0) {
             const int64_t T = t0 + (k - 1) * dt_ns;
-            dp::sleep_until_ns(T);
+            dp::wait_until_ns(T, int64_t(a.wake_early_us * 1e3));
             wake_us.push_back(double(dp::mono_ns() - T) * 1e-3);
         }
         link->set_cycle(k);
@@ -605,6 +608,7 @@ int main(int argc, char **argv) {
     link->report(j);
     {
         dp::Json r;
+        r.fix("spin_us", a.spin_us, 0).fix("wake_early_us", a.wake_early_us, 0);
         r.b("asked", grant.asked).b("sched_fifo", grant.sched_fifo).i("priority", grant.priority)
             .b("mlockall", grant.mlockall).i("cpu", grant.cpu).s("refused", grant.notes);
         j.obj("scheduling", r);

@@ -25,6 +25,13 @@ void sleep_until_ns(int64_t t_ns) {
     }
 }
 
+void wait_until_ns(int64_t t_ns, int64_t early_ns) {
+    if (early_ns > 0) sleep_until_ns(t_ns - early_ns);
+    else sleep_until_ns(t_ns);
+    while (mono_ns() < t_ns) {
+    }
+}
+
 RtGrant rt_setup(bool realtime, int priority, int cpu) {
     RtGrant g;
     if (!realtime) return g;
@@ -79,13 +86,13 @@ Dist dist_of(std::vector<double> v) {
     return d;
 }
 
-Floor measure_floor(int64_t cycles, int64_t dt_ns) {
+Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns) {
     Floor f;
     std::vector<double> late;
     late.reserve(size_t(cycles));
     int64_t t = mono_ns() + dt_ns;
     for (int64_t k = 0; k < cycles; ++k, t += dt_ns) {
-        sleep_until_ns(t);
+        wait_until_ns(t, early_ns);
         const int64_t l = mono_ns() - t;
         late.push_back(double(l) * 1e-3);
         if (l > dt_ns) ++f.misses;

@@ -8,6 +8,9 @@ namespace dp {
 
 int64_t mono_ns();                       // CLOCK_MONOTONIC [ns]
 void sleep_until_ns(int64_t t_ns);       // clock_nanosleep(TIMER_ABSTIME), retried on EINTR
+// Sleep until early_ns before t_ns, then spin to t_ns: the wake-up lateness of a sleeping thread
+// (tens of microseconds on a VM) no longer lands on the deadline. early_ns = 0: sleep only.
+void wait_until_ns(int64_t t_ns, int64_t early_ns);
 
 // What the system granted (each tried only when asked for).
 struct RtGrant {
@@ -34,6 +37,6 @@ struct Floor {
     int64_t cycles = 0, misses = 0;
     Dist lateness_us;
 };
-Floor measure_floor(int64_t cycles, int64_t dt_ns);
+Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns);
 
 }  // namespace dp
