@@ -74,6 +74,10 @@ def run_cpp(args, sc) -> int:
         cmd += ["--realtime", "--rt-priority", str(args.rt_priority), "--cpu", str(args.cpu)]
     if args.keep_waiting:
         cmd.append("--keep-waiting")
+    if args.transport == "lcm":
+        cmd += ["--lcm-rx", args.lcm_rx]
+    if args.spin_us is not None:
+        cmd += ["--spin-us", str(args.spin_us)]
     if args.progress:
         cmd.append("--progress")
     for f in args.fault:
@@ -161,6 +165,9 @@ def main(argv=None) -> int:
     ap.add_argument("--lcm-url", default=LCM_URL, help="LCM group of the states (plant -> controller)")
     ap.add_argument("--lcm-url-in", default=LCM_URL_IN,
                     help="LCM group of commands, DIAG and LINK (controller -> plant); the same as --lcm-url for one group")
+    ap.add_argument("--lcm-rx", choices=("direct", "liblcm"), default="direct",
+                    help="how the plant host receives LCM: its own socket in the cycle thread, or liblcm's lcm_handle")
+    ap.add_argument("--spin-us", type=float, default=None, help="wait for an answer spinning this long before sleeping (100)")
     ap.add_argument("--prefix", default="DUALARM_")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")
     ap.add_argument("--resend-ms", type=float, default=20.0, help="lockstep: re-send a state after this wait")

@@ -15,11 +15,13 @@
 // The log holds every message or frame sent or received, as it happens.
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sched.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -42,8 +44,6 @@ extern "C" {
 #include "params_file.h"
 #include "vdc/vdc.h"
 }
-
-extern char **environ;
 
 namespace {
 
@@ -206,21 +206,34 @@ struct Controller {
     int status = 0;
     bool start(std::string &err) {
         if (argv.empty()) return true;
-        posix_spawn_file_actions_t fa;
-        posix_spawn_file_actions_init(&fa);
-        if (!log.empty()) {
-            posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-            posix_spawn_file_actions_adddup2(&fa, 1, 2);
-        }
         std::vector<char *> av;
         for (auto &s : argv) av.push_back(const_cast<char *>(s.c_str()));
         av.push_back(nullptr);
-        const int r = posix_spawn(&pid, av[0], &fa, nullptr, av.data(), environ);
-        posix_spawn_file_actions_destroy(&fa);
-        if (r != 0) {
-            err = "cannot start the controller " + argv[0] + ": " + std::strerror(r);
-            pid = -1;
+        const pid_t parent = getpid();
+        pid = fork();
+        if (pid < 0) {
+            err = std::string("cannot start the controller: fork: ") + std::strerror(errno);
             return false;
+        }
+        if (pid == 0) {   // the child: it dies with this host (SIGTERM), normal scheduling, its own output
+            prctl(PR_SET_PDEATHSIG, SIGTERM);
+            if (getppid() != parent) _exit(127);
+            sched_param sp{};
+            sched_setscheduler(0, SCHED_OTHER, &sp);
+            cpu_set_t all;
+            CPU_ZERO(&all);
+            for (int c = 0; c < CPU_SETSIZE; ++c) CPU_SET(c, &all);
+            sched_setaffinity(0, sizeof all, &all);
+            if (!log.empty()) {
+                const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+                if (fd >= 0) {
+                    dup2(fd, 1);
+                    dup2(fd, 2);
+                }
+            }
+            execv(av[0], av.data());
+            std::fprintf(stderr, "dp_hil: cannot start the controller %s: %s\n", av[0], std::strerror(errno));
+            _exit(127);
         }
         return true;
     }

@@ -10,7 +10,7 @@ typedef struct {
     const char *lcm_url_out; /**< commands, DIAG and LINK go out here (NULL: lcm_url) */
     const char *prefix;
     const char *can_dir;     /**< directory for the CAN pseudo-terminal links (can0, can1) */
-    const char *diag_log;    /**< CAN: write DIAG and LINK to this LCM log file (NULL: none) */
+    const char *diag_log;    /**< CAN: append DIAG and LINK to this LCM log file (NULL: none); a restarted process adds to it */
     int timeout_ms;
     double idle_exit_s;      /**< 0: run until a signal */
 } link_opts_t;

@@ -144,6 +144,9 @@ static void write_diag(can_ctx_t *x, int64_t cycle, int with_diag)
             lcm_eventlog_write_event(x->diag_log, &ev);
         }
     }
+    /* whole events on disk every cycle: a killed process (the restart fault) leaves no torn event
+     * for the next one to append after */
+    fflush(x->diag_log->f);
 }
 
 static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
@@ -231,7 +234,7 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         if (slcan_open(&x.bus[b], path) != 0) return 1;
     }
     if (o->diag_log != NULL) {
-        x.diag_log = lcm_eventlog_create(o->diag_log, "w");
+        x.diag_log = lcm_eventlog_create(o->diag_log, "a");
         if (x.diag_log == NULL) {
             fprintf(stderr, "vdc_ctrl_app: cannot write %s\n", o->diag_log);
             return 1;
