@@ -10,6 +10,7 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
     local name=$1 want=$2
     shift 2
     local t0=$SECONDS
+    rm -f "$want"      # it must be this run that writes it
     echo "smoke: $name: $*"
     if ! "$@" >"$S/$name.log" 2>&1; then
         tail -40 "$S/$name.log"
@@ -28,8 +29,8 @@ step hil-lcm runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --no-fi
 step hil-can runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --no-figures"
 step hil-lcm-realtime runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --realtime --no-figures"
 step hil-can-realtime runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --realtime --no-figures"
-step firmware runs/firmware/agreement.json make firmware
-step timing runs/timing/timing.json make timing
+step firmware build/fw/cortex-m4/replay.elf make firmware
+step timing build/timing/cortex-m4.json make timing
 step bench runs/bench/bench.json make bench
 step robustness runs/robustness/report.json make robustness FUZZ_SECONDS=2 SOAK_SECONDS=3 ROBUSTNESS_SKIP=sanitizers,analysers
 step hil-bench runs/hil-bench/bench.json make hil-bench SOAK_SECONDS=2 \

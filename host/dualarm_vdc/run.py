@@ -80,6 +80,9 @@ def table(results: dict) -> str:
         row = f"{name:<22s}"
         for key, _, fmt in TABLE:
             v = m[key]
+            if v is None:          # a window the run is too short for (e.g. --set run.duration=1)
+                row += f"{'n/a':>15s}"
+                continue
             if key.endswith("_m") or key.endswith("_m_free"):
                 v = 1e3 * v
             row += f"{fmt.format(v):>15s}"
