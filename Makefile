@@ -87,7 +87,7 @@ SAN_TESTS := tests/python/test_plant.py tests/python/test_cycle.py tests/python/
   tests/python/test_fastmath.py tests/python/test_hil_lcm.py::test_lcm_faults \
   tests/python/test_hil_lcm.py::test_controller_refuses_a_bad_parameter_file \
   tests/python/test_hil_can.py::test_can_faults tests/python/test_hil_can.py::test_round_trips_python_c_and_across \
-  tests/python/test_hil_host.py::test_every_fault_kind_runs_on_can tests/python/test_hil_host.py::test_transport_json_is_counted_from_the_run \
+  tests/python/test_hil_host.py::test_every_fault_kind_runs tests/python/test_hil_host.py::test_transport_json_is_counted_from_the_run \
   tests/python/test_hil_host.py::test_realtime_over_can
 test-sanitizers: build
 	@cmake -S host -B $(BUILD)/asan -G Ninja -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_C_FLAGS=$(SAN)" \

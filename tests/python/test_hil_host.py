@@ -59,35 +59,40 @@ def test_the_python_host_refuses_what_it_does_not_implement(tmp_path):
     assert r.returncode == 2 and "--realtime" in r.stderr
 
 
-def test_every_fault_kind_runs_on_can(tmp_path):
-    """The kinds the CAN host of issue #4 ignored, on CAN, lockstep, each with its documented effect."""
+@pytest.mark.parametrize("transport_", ["lcm", "can"])
+def test_every_fault_kind_runs(tmp_path, transport_):
+    """The process and sensor kinds on both transports (the CAN host of issue #4 ignored them), lockstep,
+    each with its documented effect; the wire kinds have their own tests (test_hil_lcm, test_hil_can)."""
     faults = ["pause@100:300", "delay@500:30", "spike@700:400", "freeze@800:50", "bias@900:20",
               "restart@1000:200", "plant_restart@1300"]
-    hil(tmp_path, "can", "--cycles", "1600", *sum((["--fault", f] for f in faults), []))
+    hil(tmp_path, transport_, "--cycles", "1600", *sum((["--fault", f] for f in faults), []))
     L, t = read(tmp_path, "HIL", "CAN"), transport(tmp_path)
     assert t["completed"] and t["faults_injected"] == {f.split("@")[0]: 1 for f in faults}
     ev = L["HIL"]
     assert sorted(ev["cycle"][ev["kind"] == 3].tolist()) == sorted(int(f.split("@")[1].split(":")[0]) for f in faults)
-    lk, cm = L["LINK"], L["COMMAND"]
-    # pause: the controller times out while the plant stands still, sends safe commands (CMD Mode 1), recovers
-    fr = L["CAN"]
-    safe = (fr["direction"] == 1) & (fr["id"] == 0x110) & (np.array([bytes(d).ljust(8, b"\0")[6] & 0x0F for d in fr["data"]]) == 1)
-    assert lk["timeouts"].max() >= 1 and np.any(safe & (fr["cycle"] == 100))
-    assert cm["status"][list(cm["cycle"]).index(101)] == 0
-    # restart: a new controller process took over (its own counters start again) and the run went on
-    assert ev["kind"].tolist().count(5) == 1 and lk["rx_ok"][-1] < 1000
-    # plant_restart: the wire's counter went back to 0, the controller counted a restart
-    assert lk["restarts"][-1] == 1
+    lk, cm, st, tr = L["LINK"], L["COMMAND"], L["STATE"], L["TRUTH"]
+    # pause: the controller times out while the plant stands still, sends safe commands, recovers
+    if transport_ == "can":   # CMD frames with Mode 1
+        fr = L["CAN"]
+        mode = np.array([bytes(d).ljust(8, b"\0")[6] & 0x0F for d in fr["data"]])
+        assert np.any((fr["direction"] == 1) & (fr["id"] == 0x110) & (mode == 1) & (fr["cycle"] == 100))
+    else:                     # COMMAND with status -100 (APP_ERR_TIMEOUT), still for cycle 99
+        assert np.count_nonzero((cm["cycle"] == 99) & (cm["status"] == -100)) >= 2
+    assert lk["timeouts"].max() >= 1 and cm["status"][list(cm["cycle"]).index(101)] == 0
+    # delay: the state of cycle 500 left at least 30 ms after that of 499
+    first = {c: i for i, c in reversed(list(enumerate(st["cycle"].tolist())))}
+    assert st["_log_utime"][first[500]] - st["_log_utime"][first[499]] >= 30000
     # spike: arm a's wrist f_x on the wire reads 400 N more than the truth at cycle 700
-    st, tr = L["STATE"], L["TRUTH"]
-    i = list(st["cycle"]).index(700)
-    assert st["wrench"][i, 0, 0] - tr["wrench"][700, 0, 0] > 350
+    assert st["wrench"][first[700], 0, 0] - tr["wrench"][700, 0, 0] > 350
     # freeze: 50 cycles of identical joint readings on the wire
-    j = list(st["cycle"]).index(800)
-    assert np.all(st["q"][j:j + 50] == st["q"][j])
-    # bias: the contact force reads 20 N above the truth from 900 on (the noise is 0.5 N)
-    k = list(st["cycle"]).index(950)
-    assert abs(st["f_contact"][k] - tr["f_contact"][950] - 20.0) < 3.0
+    assert all(np.array_equal(st["q"][first[800 + i]], st["q"][first[800]]) for i in range(50))
+    assert not np.array_equal(st["q"][first[850]], st["q"][first[800]])
+    # bias: the contact force reads 20 N above the truth from 900 on (the sensor noise is 0.5 N)
+    assert abs(st["f_contact"][first[950]] - tr["f_contact"][950] - 20.0) < 3.0
+    # restart: a new controller process took over (its counters started again) and the run went on
+    assert ev["kind"].tolist().count(5) == 1 and lk["rx_ok"][-1] < 1000
+    # plant_restart: the wire's counter went back to 0 and the controller counted a restart
+    assert lk["restarts"][-1] == 1 and st["cycle"][-1] == 299
 
 
 def test_transport_json_is_counted_from_the_run(tmp_path):
