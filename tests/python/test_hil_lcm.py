@@ -142,19 +142,20 @@ def test_lcm_logplayer_replays_the_log(lockstep, tmp_path):
     """lcm-logplayer publishes the HIL log and lcm-logger records it again,
     inside a private network namespace. UDP multicast is best effort (a
     replay of the whole run at full speed lost from 1 to 350 of 2000 states
-    here, depending on the machine's load), so: the first 0.3 s, at a fifth of
-    the speed; at least 99 % of each channel comes back, and what comes back
+    here, depending on the machine's load), so: the first 0.1 s of the log
+    (500-1500 cycles: the C++ host runs lockstep at 5-15 kHz), at a fiftieth of
+    its speed (100-300 cycles/s); at least 99 % of each channel comes back, and what comes back
     is identical to the original. (The run's own log does not depend on the network: the plant
     host writes every message it sends or receives.)"""
     _, out = lockstep
     bindir = ROOT / ".venv" / "bin"
-    src = tmp_path / "first.lcmlog"   # the first 0.3 s of the run, replayed at a fifth of the speed
-    subprocess.run([str(bindir / "lcm-logfilter"), "-c", ".*", "-e", "0.3", str(out / "algorithm_1.lcmlog"), str(src)],
+    src = tmp_path / "first.lcmlog"   # the first 0.1 s of the run, replayed at a fiftieth of the speed
+    subprocess.run([str(bindir / "lcm-logfilter"), "-c", ".*", "-e", "0.1", str(out / "algorithm_1.lcmlog"), str(src)],
                    check=True, capture_output=True)
     dst = tmp_path / "replayed.lcmlog"
     script = (f"ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo && "
               f"({bindir}/lcm-logger -q -l {URL} -f {dst} & echo $! > {tmp_path}/pid) && sleep 0.5 && "
-              f"{bindir}/lcm-logplayer -s 0.2 -l {URL} {src} && sleep 0.5 && kill -INT $(cat {tmp_path}/pid) && sleep 0.3")
+              f"{bindir}/lcm-logplayer -s 0.02 -l {URL} {src} && sleep 0.5 && kill -INT $(cat {tmp_path}/pid) && sleep 0.3")
     base = ["unshare", "--net"] if os.geteuid() == 0 else ["unshare", "--net", "--map-root-user"]
     subprocess.run(base + ["sh", "-c", script], check=True, timeout=120)
     A, B = logs.read(src), logs.read(dst)
