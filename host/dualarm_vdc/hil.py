@@ -41,7 +41,7 @@ def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) ->
     cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", args.transport,
            "--timeout-ms", str(args.timeout_ms), "--dt", str(dt), "--prefix", args.prefix]
     if args.transport == "lcm":
-        cmd += ["--lcm-url", args.lcm_url, "--lcm-url-out", args.lcm_url_in]
+        cmd += ["--lcm-url", args.lcm_url, "--lcm-url-out", args.lcm_url_in, "--lcm-rx", args.ctrl_lcm_rx]
     else:
         cmd += ["--can-link", str(out / "can"), "--diag-log", str(out / "controller_diag.lcmlog")]
     if args.realtime:
@@ -167,6 +167,8 @@ def main(argv=None) -> int:
                     help="LCM group of commands, DIAG and LINK (controller -> plant); the same as --lcm-url for one group")
     ap.add_argument("--lcm-rx", choices=("direct", "liblcm"), default="direct",
                     help="how the plant host receives LCM: its own socket in the cycle thread, or liblcm's lcm_handle")
+    ap.add_argument("--ctrl-lcm-rx", choices=("direct", "liblcm"), default="direct",
+                    help="how the controller receives the states: its own socket, or liblcm's receive thread")
     ap.add_argument("--spin-us", type=float, default=None, help="wait for an answer spinning this long before sleeping (100)")
     ap.add_argument("--prefix", default="DUALARM_")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")

@@ -302,7 +302,7 @@ def run_lcm(args, sc) -> int:
                                "frame": ls.rx_bad_frame} if ls else None,
         "controller_faults": int(ls.ctrl_faults) if ls else None,
         "timeouts": int(ls.timeouts) if ls else None,
-        "deadline_misses": misses,
+        "deadline_misses": misses if args.realtime else None,   # lockstep has no deadline
         "state_resends": resends,
         "states_lost_on_purpose": lost,
         "random_faults_injected": random_counts,
@@ -423,7 +423,7 @@ def run_can(args, sc) -> int:
     link = CanLink(args.can_interface, channels, log, args.prefix, types)
     faults = parse_faults(args.fault)
     tau, status, bad_index = np.zeros((2, 3)), 0, -1
-    lat, resends, misses = [], 0, 0
+    lat, resends = [], 0
     rejected_host = 0
     t0 = time.perf_counter()
     try:
@@ -545,7 +545,7 @@ def run_can(args, sc) -> int:
                                "frame": int(ls["rx_bad_frame"])} if ls else None,
         "rejected_by_host": rejected_host,
         "timeouts": int(ls["timeouts"]) if ls else None,
-        "deadline_misses": misses,
+        "deadline_misses": None,   # lockstep only: no deadline
         "state_resends": resends,
         "saturated_on_encode": codec.saturated,
         "sent_as_not_available": codec.not_available,

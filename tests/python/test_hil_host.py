@@ -124,9 +124,12 @@ def test_realtime_over_can(tmp_path):
 
 
 def test_both_lcm_receive_paths_give_the_same_run(tmp_path):
-    """The host's own socket (default) and liblcm's lcm_handle: lockstep is deterministic, so the same bits."""
+    """Each process's own socket (default) and liblcm's receive path (host and controller): lockstep is
+    deterministic, so the same bits."""
     hil(tmp_path / "a", "lcm", "--cycles", "600")
-    hil(tmp_path / "b", "lcm", "--cycles", "600", "--lcm-rx", "liblcm")
+    hil(tmp_path / "b", "lcm", "--cycles", "600", "--lcm-rx", "liblcm", "--ctrl-lcm-rx", "liblcm")
+    assert "receives the states with liblcm" in (tmp_path / "b" / "controller.log").read_text()
+    assert "receives the states directly" in (tmp_path / "a" / "controller.log").read_text()
     A, B = read(tmp_path / "a"), read(tmp_path / "b")
     assert transport(tmp_path / "b")["lcm_rx"] == "liblcm"
     assert np.array_equal(A["COMMAND"]["tau"], B["COMMAND"]["tau"]) and np.array_equal(A["TRUTH"]["q"], B["TRUTH"]["q"])

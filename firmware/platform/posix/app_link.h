@@ -8,6 +8,7 @@
 typedef struct {
     const char *lcm_url;     /**< the states come in here */
     const char *lcm_url_out; /**< commands, DIAG and LINK go out here (NULL: lcm_url) */
+    const char *lcm_rx;      /**< "liblcm" (NULL) or "direct": how the states are received */
     const char *prefix;
     const char *can_dir;     /**< directory for the CAN pseudo-terminal links (can0, can1) */
     const char *diag_log;    /**< CAN: append DIAG and LINK to this LCM log file (NULL: none); a restarted process adds to it */

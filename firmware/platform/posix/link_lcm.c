@@ -2,11 +2,23 @@
  * The states come in on --lcm-url; commands, diagnostics and link status go
  * out on --lcm-url-out when it names another group (by default the same
  * one). Two groups spare each process the multicast loopback of its own
- * messages: with one group every process receives everything it publishes. */
+ * messages: with one group every process receives everything it publishes.
+ *
+ * Receiving (--lcm-rx): liblcm (default: lcm_handle, behind liblcm's receive
+ * thread and its notify pipe, two thread wake-ups per message), or direct:
+ * this thread reads the group's UDP packets itself (LCM's short-message
+ * format LC02: magic, sequence number, channel, NUL, payload), one wake-up.
+ * Publishing always goes through liblcm. */
+#include <arpa/inet.h>
+#include <errno.h>
 #include <lcm/lcm.h>
+#include <netinet/in.h>
+#include <poll.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include "app_msgs.h"
 #include "app_link.h"
@@ -18,6 +30,9 @@ typedef struct {
     char ch_cmd[64], ch_diag[64], ch_link[64];
     int64_t last_valid_us;
     uint8_t buf[8192];
+    int sock;             /* --lcm-rx direct: the state group's socket, -1 otherwise */
+    char ch_state[64];
+    uint8_t pkt[65536];
 } lcm_ctx_t;
 
 static void publish_cmd(lcm_ctx_t *x, const app_cmd_t *c, int with_diag)
@@ -40,15 +55,13 @@ static void publish_cmd(lcm_ctx_t *x, const app_cmd_t *c, int with_diag)
     if (n > 0) lcm_publish(x->out, x->ch_link, x->buf, (unsigned)n);
 }
 
-static void on_state(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+static void on_state_bytes(lcm_ctx_t *x, const void *data, int size)
 {
-    lcm_ctx_t *x = (lcm_ctx_t *)user;
     dualarm_plant_state_t msg;
     app_state_t s;
     app_cmd_t c;
-    (void)channel;
     /* wrong fingerprint, truncated or over-long data: decode fails or does not consume everything */
-    if (dualarm_plant_state_t_decode(rbuf->data, 0, (int)rbuf->data_size, &msg) != (int)rbuf->data_size) {
+    if (dualarm_plant_state_t_decode(data, 0, size, &msg) != size) {
         x->a->link.rx_bad_decode++;
         return;
     }
@@ -65,6 +78,73 @@ static void on_state(const lcm_recv_buf_t *rbuf, const char *channel, void *user
     default:
         break;
     }
+}
+
+static void on_state(const lcm_recv_buf_t *rbuf, const char *channel, void *user)
+{
+    (void)channel;
+    on_state_bytes((lcm_ctx_t *)user, rbuf->data, (int)rbuf->data_size);
+}
+
+/* "udpm://A.B.C.D:PORT?..." -> a non-blocking socket bound to the port and joined to the group */
+static int open_group(const char *url)
+{
+    char host[64];
+    const char *p = strstr(url, "://"), *c;
+    struct sockaddr_in addr;
+    struct ip_mreq mreq;
+    int fd, one = 1, rcvbuf = 4 << 20;
+    size_t n;
+    if (strncmp(url, "udpm", 4) != 0 || p == NULL || (c = strchr(p + 3, ':')) == NULL) return -1;
+    n = (size_t)(c - (p + 3));
+    if (n == 0 || n >= sizeof host) return -1;
+    memcpy(host, p + 3, n);
+    host[n] = '\0';
+    memset(&addr, 0, sizeof addr);
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons((uint16_t)atoi(c + 1));
+    if (inet_pton(AF_INET, host, &addr.sin_addr) != 1) return -1;
+    fd = socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    if (fd < 0) return -1;
+    setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+    mreq.imr_multiaddr = addr.sin_addr;
+    mreq.imr_interface.s_addr = htonl(INADDR_ANY);
+    if (bind(fd, (struct sockaddr *)&addr, sizeof addr) != 0 ||
+        setsockopt(fd, IPPROTO_IP, IP_ADD_MEMBERSHIP, &mreq, sizeof mreq) != 0) {
+        close(fd);
+        return -1;
+    }
+    return fd;
+}
+
+/* --lcm-rx direct: wait up to timeout_ms for packets and handle all that are there; 1 if any, 0 if none */
+static int direct_handle(lcm_ctx_t *x, int timeout_ms)
+{
+    struct pollfd p;
+    int got = 0;
+    p.fd = x->sock;
+    p.events = POLLIN;
+    p.revents = 0;
+    if (poll(&p, 1, timeout_ms) <= 0) return 0;
+    for (;;) {
+        const ssize_t n = recv(x->sock, x->pkt, sizeof x->pkt - 1, MSG_DONTWAIT);
+        const uint8_t *b = x->pkt;
+        const char *nul;
+        size_t off;
+        if (n < 0) break;
+        got = 1;
+        x->pkt[n] = 0;
+        nul = n > 8 ? memchr(b + 8, 0, (size_t)n - 8) : NULL;
+        if (n < 8 || nul == NULL || b[0] != 'L' || b[1] != 'C' || b[2] != '0' || b[3] != '2') {
+            x->a->link.rx_bad_decode++; /* not an LCM short message (or a fragment: none of ours is one) */
+            continue;
+        }
+        if (strcmp((const char *)(b + 8), x->ch_state) != 0) continue; /* another channel */
+        off = (size_t)((const uint8_t *)nul - b) + 1u;
+        on_state_bytes(x, b + off, (int)((size_t)n - off));
+    }
+    return got;
 }
 
 int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
@@ -89,14 +169,29 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         }
     }
     snprintf(ch_state, sizeof ch_state, "%sSTATE", o->prefix);
+    snprintf(x.ch_state, sizeof x.ch_state, "%sSTATE", o->prefix);
+    x.sock = -1;
+    if (o->lcm_rx != NULL && strcmp(o->lcm_rx, "direct") == 0) {
+        x.sock = open_group(o->lcm_url);
+        if (x.sock < 0) {
+            fprintf(stderr, "vdc_ctrl_app: --lcm-rx direct cannot join the group of %s: %s\n", o->lcm_url, strerror(errno));
+            return 1;
+        }
+    } else if (o->lcm_rx != NULL && strcmp(o->lcm_rx, "liblcm") != 0) {
+        fprintf(stderr, "vdc_ctrl_app: --lcm-rx %s: direct or liblcm\n", o->lcm_rx);
+        return 2;
+    }
     snprintf(x.ch_cmd, sizeof x.ch_cmd, "%sCOMMAND", o->prefix);
     snprintf(x.ch_diag, sizeof x.ch_diag, "%sDIAG", o->prefix);
     snprintf(x.ch_link, sizeof x.ch_link, "%sLINK", o->prefix);
-    lcm_subscribe(x.lcm, ch_state, on_state, &x);
+    if (x.sock < 0) lcm_subscribe(x.lcm, ch_state, on_state, &x);
+    fprintf(stderr, "vdc_ctrl_app: LCM: receives the states %s on %s, publishes on %s\n",
+            x.sock >= 0 ? "directly (its own socket)" : "with liblcm", o->lcm_url,
+            o->lcm_url_out != NULL ? o->lcm_url_out : o->lcm_url);
     start_us = app_now_us();
     x.last_valid_us = start_us;
     while (!*stop) {
-        const int r = lcm_handle_timeout(x.lcm, o->timeout_ms);
+        const int r = x.sock >= 0 ? direct_handle(&x, o->timeout_ms) : lcm_handle_timeout(x.lcm, o->timeout_ms);
         const int64_t now = app_now_us();
         if (r < 0) {
             if (*stop) {
@@ -115,6 +210,7 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
             break;
         }
     }
+    if (x.sock >= 0) close(x.sock);
     if (x.out != x.lcm) lcm_destroy(x.out);
     lcm_destroy(x.lcm);
     return 0;

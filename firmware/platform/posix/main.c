@@ -2,7 +2,7 @@
  * vdc_ctrl_app: the controller as its own process (host-in-the-loop).
  *
  *   vdc_ctrl_app --params FILE [--transport lcm|can] [--dt 0.001] [--timeout-ms 100]
- *                [--lcm-url URL] [--lcm-url-out URL] [--prefix DUALARM_] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
+ *                [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix DUALARM_] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
  *                [--rt-priority P] [--cpu N]
  *
  * --rt-priority P (1-99) asks for SCHED_FIFO at P and locks the process's
@@ -34,7 +34,7 @@ static void on_signal(int s)
 static void usage(void)
 {
     fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS]\n"
-                    "                    [--lcm-url URL] [--lcm-url-out URL] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
+                    "                    [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
                     "                    [--rt-priority P] [--cpu N]\n");
 }
 
@@ -83,6 +83,7 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--timeout-ms") == 0) o.timeout_ms = atoi(v);
         else if (strcmp(a, "--lcm-url") == 0) o.lcm_url = v;
         else if (strcmp(a, "--lcm-url-out") == 0) o.lcm_url_out = v;
+        else if (strcmp(a, "--lcm-rx") == 0) o.lcm_rx = v;
         else if (strcmp(a, "--prefix") == 0) o.prefix = v;
         else if (strcmp(a, "--can-link") == 0) o.can_dir = v;
         else if (strcmp(a, "--idle-exit-s") == 0) o.idle_exit_s = atof(v);
