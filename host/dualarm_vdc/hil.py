@@ -46,6 +46,8 @@ def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) ->
         cmd += ["--can-link", str(out / "can"), "--diag-log", str(out / "controller_diag.lcmlog")]
     if args.realtime:
         cmd += ["--rt-priority", str(args.ctrl_rt_priority), "--cpu", str(args.ctrl_cpu)]
+        if args.transport == "lcm" and args.ctrl_lcm_rx == "direct":
+            cmd += ["--expect-spin-us", str(args.ctrl_expect_spin_us)]
     return cmd
 
 
@@ -157,7 +159,8 @@ def main(argv=None) -> int:
     ap.add_argument("--ctrl-rt-priority", type=int, default=70, help="real time: SCHED_FIFO priority of the controller")
     ap.add_argument("--ctrl-cpu", type=int, default=1, help="real time: pin the controller to this CPU (-1: no)")
     ap.add_argument("--floor-cycles", type=int, default=0,
-                    help="measure the machine's floor first: an empty loop of this many cycles, same scheduling")
+                    help="measure the machine's floor: an empty loop of this many cycles under the same scheduling, "
+                         "half before the run and half after it")
     ap.add_argument("--scenario", default=str(S.PAPER))
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--out", default=None)
@@ -169,6 +172,8 @@ def main(argv=None) -> int:
                     help="how the plant host receives LCM: its own socket in the cycle thread, or liblcm's lcm_handle")
     ap.add_argument("--ctrl-lcm-rx", choices=("direct", "liblcm"), default="direct",
                     help="how the controller receives the states: its own socket, or liblcm's receive thread")
+    ap.add_argument("--ctrl-expect-spin-us", type=int, default=150,
+                    help="real time, LCM: the controller spins this long either side of the next state's expected arrival")
     ap.add_argument("--spin-us", type=float, default=None, help="wait for an answer spinning this long before sleeping (100)")
     ap.add_argument("--prefix", default="DUALARM_")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")

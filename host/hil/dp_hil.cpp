@@ -356,8 +356,10 @@ int main(int argc, char **argv) {
     signal(SIGPIPE, SIG_IGN);
     // real-time set-up first, so that threads made afterwards (LCM's) inherit it
     const dp::RtGrant grant = dp::rt_setup(a.realtime, a.rt_priority, a.cpu);
-    dp::Floor floor;
-    if (a.floor_cycles > 0) floor = dp::measure_floor(a.floor_cycles, int64_t(std::llround(a.dt * 1e9)), int64_t(a.wake_early_us * 1e3));
+    // The machine's floor, half before the run and half after it (the noise of a shared VM drifts)
+    dp::Floor floor_before, floor_after;
+    const int64_t floor_ns = int64_t(std::llround(a.dt * 1e9)), early_ns = int64_t(a.wake_early_us * 1e3);
+    if (a.floor_cycles > 0) floor_before = dp::measure_floor(a.floor_cycles - a.floor_cycles / 2, floor_ns, early_ns);
     drop_links();
     if (!ctrl.start(err) || !link->open(err)) {
         std::fprintf(stderr, "dp_hil: %s\n", err.c_str());
@@ -585,6 +587,15 @@ int main(int argc, char **argv) {
     link->close();
     log.close();
     dp_plant_destroy(plant);
+    if (a.floor_cycles > 1) floor_after = dp::measure_floor(a.floor_cycles / 2, floor_ns, early_ns);
+    dp::Floor floor;
+    floor.cycles = floor_before.cycles + floor_after.cycles;
+    floor.misses = floor_before.misses + floor_after.misses;
+    floor.lateness_us = dp::dist_of([&] {
+        std::vector<double> v = floor_before.samples;
+        v.insert(v.end(), floor_after.samples.begin(), floor_after.samples.end());
+        return v;
+    }());
 
     // ---- transport.json: every figure counted in this run
     const dp::Dist lat = dp::dist_of(latency_us), wake = dp::dist_of(wake_us);
@@ -630,6 +641,8 @@ int main(int argc, char **argv) {
     if (a.floor_cycles > 0) {
         dp::Json fl;
         fl.i("cycles", floor.cycles).i("misses", floor.misses).obj("lateness_us", dist_json(floor.lateness_us));
+        fl.i("misses_before_run", floor_before.misses).i("misses_after_run", floor_after.misses);
+        fl.fix("p999_us_before_run", floor_before.lateness_us.p999, 1).fix("p999_us_after_run", floor_after.lateness_us.p999, 1);
         j.obj("floor", fl);
         j.i("floor_deadline_misses", floor.misses).fix("floor_latency_us_p999", floor.lateness_us.p999, 1);
     }

@@ -98,7 +98,8 @@ Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns) {
         if (l > dt_ns) ++f.misses;
     }
     f.cycles = cycles;
-    f.lateness_us = dist_of(std::move(late));
+    f.lateness_us = dist_of(late);
+    f.samples = std::move(late);
     return f;
 }
 

@@ -36,6 +36,7 @@ Dist dist_of(std::vector<double> v);
 struct Floor {
     int64_t cycles = 0, misses = 0;
     Dist lateness_us;
+    std::vector<double> samples;         // lateness of each cycle [us]
 };
 Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns);
 

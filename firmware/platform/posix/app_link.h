@@ -13,6 +13,7 @@ typedef struct {
     const char *can_dir;     /**< directory for the CAN pseudo-terminal links (can0, can1) */
     const char *diag_log;    /**< CAN: append DIAG and LINK to this LCM log file (NULL: none); a restarted process adds to it */
     int timeout_ms;
+    int expect_spin_us;      /**< LCM direct: spin this long either side of the next state's expected arrival (0: never) */
     double idle_exit_s;      /**< 0: run until a signal */
 } link_opts_t;
 

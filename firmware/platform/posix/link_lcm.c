@@ -9,6 +9,7 @@
  * this thread reads the group's UDP packets itself (LCM's short-message
  * format LC02: magic, sequence number, channel, NUL, payload), one wake-up.
  * Publishing always goes through liblcm. */
+#define _GNU_SOURCE /* ppoll */
 #include <arpa/inet.h>
 #include <errno.h>
 #include <lcm/lcm.h>
@@ -18,6 +19,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "app_msgs.h"
@@ -31,6 +33,7 @@ typedef struct {
     int64_t last_valid_us;
     uint8_t buf[8192];
     int sock;             /* --lcm-rx direct: the state group's socket, -1 otherwise */
+    int64_t last_rx_ns;   /* when the last state came in (CLOCK_MONOTONIC) */
     char ch_state[64];
     uint8_t pkt[65536];
 } lcm_ctx_t;
@@ -118,15 +121,39 @@ static int open_group(const char *url)
     return fd;
 }
 
-/* --lcm-rx direct: wait up to timeout_ms for packets and handle all that are there; 1 if any, 0 if none */
-static int direct_handle(lcm_ctx_t *x, int timeout_ms)
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+/* --lcm-rx direct: wait up to timeout_ms for packets and handle all that are there; 1 if any, 0 if none.
+ * With --expect-spin-us S the next state is expected one period after the last: sleep until S before
+ * that, then poll without sleeping until S after it (a sleeping thread wakes late on a busy machine). */
+static int direct_handle(lcm_ctx_t *x, int timeout_ms, int expect_spin_us)
 {
     struct pollfd p;
-    int got = 0;
+    int got = 0, ready = 0;
     p.fd = x->sock;
     p.events = POLLIN;
     p.revents = 0;
-    if (poll(&p, 1, timeout_ms) <= 0) return 0;
+    if (expect_spin_us > 0 && x->last_rx_ns > 0) {
+        const int64_t spin = (int64_t)expect_spin_us * 1000;
+        const int64_t t_spin = x->last_rx_ns + x->a->dt_us * 1000 - spin;
+        int64_t now = mono_ns();
+        if (now < t_spin) {
+            struct timespec ts;
+            ts.tv_sec = (time_t)((t_spin - now) / 1000000000);
+            ts.tv_nsec = (long)((t_spin - now) % 1000000000);
+            ready = ppoll(&p, 1, &ts, NULL) > 0;
+        }
+        while (!ready && (now = mono_ns()) < t_spin + 2 * spin) {
+            struct timespec zero = {0, 0};
+            ready = ppoll(&p, 1, &zero, NULL) > 0;
+        }
+    }
+    if (!ready && poll(&p, 1, timeout_ms) <= 0) return 0;
     for (;;) {
         const ssize_t n = recv(x->sock, x->pkt, sizeof x->pkt - 1, MSG_DONTWAIT);
         const uint8_t *b = x->pkt;
@@ -142,6 +169,7 @@ static int direct_handle(lcm_ctx_t *x, int timeout_ms)
         }
         if (strcmp((const char *)(b + 8), x->ch_state) != 0) continue; /* another channel */
         off = (size_t)((const uint8_t *)nul - b) + 1u;
+        x->last_rx_ns = mono_ns();
         on_state_bytes(x, b + off, (int)((size_t)n - off));
     }
     return got;
@@ -191,7 +219,7 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
     start_us = app_now_us();
     x.last_valid_us = start_us;
     while (!*stop) {
-        const int r = x.sock >= 0 ? direct_handle(&x, o->timeout_ms) : lcm_handle_timeout(x.lcm, o->timeout_ms);
+        const int r = x.sock >= 0 ? direct_handle(&x, o->timeout_ms, o->expect_spin_us) : lcm_handle_timeout(x.lcm, o->timeout_ms);
         const int64_t now = app_now_us();
         if (r < 0) {
             if (*stop) {

@@ -2,12 +2,17 @@
  * vdc_ctrl_app: the controller as its own process (host-in-the-loop).
  *
  *   vdc_ctrl_app --params FILE [--transport lcm|can] [--dt 0.001] [--timeout-ms 100]
- *                [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix DUALARM_] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
- *                [--rt-priority P] [--cpu N]
+ *                [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix DUALARM_]
+ *                [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
+ *                [--rt-priority P] [--cpu N] [--expect-spin-us US]
  *
  * --rt-priority P (1-99) asks for SCHED_FIFO at P and locks the process's
  * memory (mlockall); --cpu N pins it to CPU N. What was granted and what was
  * refused is printed on stderr at the start; a refusal is not an error.
+ * --lcm-rx direct reads the state group's packets in this thread (see
+ * link_lcm.c); --expect-spin-us US (with it) sleeps until US before the next
+ * state is due (one period after the last) and polls without sleeping until
+ * US after: on a busy PC a sleeping thread wakes tens of microseconds late.
  *
  * LCM: subscribes <prefix>STATE, publishes <prefix>COMMAND, <prefix>DIAG and
  * <prefix>LINK for every accepted state. CAN: see link_can.c. Stops on
@@ -35,7 +40,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS]\n"
                     "                    [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
-                    "                    [--rt-priority P] [--cpu N]\n");
+                    "                    [--rt-priority P] [--cpu N] [--expect-spin-us US]\n");
 }
 
 /* Real-time scheduling where the system grants it; reports what it got. */
@@ -84,6 +89,7 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--lcm-url") == 0) o.lcm_url = v;
         else if (strcmp(a, "--lcm-url-out") == 0) o.lcm_url_out = v;
         else if (strcmp(a, "--lcm-rx") == 0) o.lcm_rx = v;
+        else if (strcmp(a, "--expect-spin-us") == 0) o.expect_spin_us = atoi(v);
         else if (strcmp(a, "--prefix") == 0) o.prefix = v;
         else if (strcmp(a, "--can-link") == 0) o.can_dir = v;
         else if (strcmp(a, "--idle-exit-s") == 0) o.idle_exit_s = atof(v);
