@@ -243,11 +243,13 @@ def soak_summary(out: pathlib.Path) -> dict:
     _soak_figure(out, f_int, err)
     t = json.loads((out / "transport.json").read_text())
     after = err[1000:] if len(err) > 1000 else err
+    over = np.nonzero(after.max(axis=(1, 2)) > SOAK_F_INT_ERROR_MAX)[0]
     ls = T["LINK"].decode(lk_last) if lk_last else None
     return {
         "cycles": n_truth, "truth_cycles_contiguous": gaps == 0,
         "internal_force_error_max_N_after_1s": float(after.max()),
         "internal_force_error_rms_N": float(np.sqrt(np.mean(after ** 2))),
+        "internal_force_error_first_over_cycle": int(over[0]) + (1000 if len(err) > 1000 else 0) if len(over) else None,
         "internal_force_max_N": float(np.linalg.norm(f_int, axis=2).max()),
         "object_grasped": bool(np.linalg.norm(f_int[1000:], axis=2).min() > 10.0),
         "states_lost_on_purpose": t.get("states_lost_on_purpose"), "deadline_misses": t["deadline_misses"],
@@ -271,7 +273,8 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
     for k in range(2):
         ax[0].plot(t[::step], np.linalg.norm(f_int[::step, k], axis=1), lw=0.6, label=f"arm {'ab'[k]}")
         ax[1].plot(t[::step], err[::step, k].max(axis=1), lw=0.6, label=f"arm {'ab'[k]}")
-    ax[0].axhline(200, color="r", ls="--", lw=0.8, label="safety bound f_int_max")
+    from . import scenario as S
+    ax[0].axhline(float(S.load()["safety"]["f_int_max"]), color="r", ls="--", lw=0.8, label="safety bound f_int_max")
     ax[0].set_ylabel("|F_I| filtered [N]")
     ax[1].set_ylabel("max |F_I - F_Id| [N]")
     ax[1].set_xlabel("t [s]")
@@ -282,6 +285,35 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
     fig.tight_layout()
     fig.savefig(out / "soak_internal_force.png", dpi=100)
     plt.close(fig)
+
+
+SOAK_F_INT_ERROR_MAX = 5.0   # [N] after the first second (issue #11's bound for the soak)
+
+
+def res_verdict(s: dict, out: pathlib.Path) -> None:
+    """The soak's verdict from what happened in every cycle: the ground truth is contiguous, the
+    controller answered no cycle with an error status (its own count), the filtered internal force stays
+    under the safety monitor's bound of the scenario and its error under 5 N after the first second.
+    A failure names its first cycle."""
+    from . import scenario as S
+    bound = float(S.load()["safety"]["f_int_max"])
+    t = json.loads((out / "transport.json").read_text())
+    fails = []
+    if not s["truth_cycles_contiguous"]:
+        fails.append("ground truth not contiguous")
+    if t.get("controller_faults"):
+        fails.append(f"the controller answered {t['controller_faults']} cycles with an error status")
+    if s["internal_force_max_N"] >= bound:
+        fails.append(f"internal force {s['internal_force_max_N']:.1f} N over the bound {bound:g} N")
+    if s["internal_force_error_max_N_after_1s"] > SOAK_F_INT_ERROR_MAX:
+        fails.append(f"internal-force error {s['internal_force_error_max_N_after_1s']:.1f} N after 1 s, first over "
+                     f"{SOAK_F_INT_ERROR_MAX:g} N at cycle {s['internal_force_error_first_over_cycle']}")
+    if not s["object_grasped"]:
+        fails.append("object not grasped")
+    s["controller_faults"] = t.get("controller_faults")
+    s["internal_force_bound_N"] = bound
+    s["fails"] = fails
+    s["pass"] = not fails
 
 
 def soak(seconds: int) -> dict:
@@ -300,7 +332,7 @@ def soak(seconds: int) -> dict:
             res[tr] = {"pass": False, "reported": "no soak run"}
             continue
         s = soak_summary(out)
-        s["pass"] = bool(s["truth_cycles_contiguous"] and s["object_grasped"] and s["internal_force_max_N"] < 200.0)
+        res_verdict(s, out)
         res[tr] = s
     res["pass"] = all(v["pass"] for v in res.values() if isinstance(v, dict))
     return res

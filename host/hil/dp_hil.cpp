@@ -232,7 +232,8 @@ struct Controller {
                 }
             }
             execv(av[0], av.data());
-            std::fprintf(stderr, "dp_hil: cannot start the controller %s: %s\n", av[0], std::strerror(errno));
+            static const char msg[] = "dp_hil: cannot execute the controller\n";   // async-signal-safe only here
+            (void)!::write(2, msg, sizeof msg - 1);
             _exit(127);
         }
         return true;

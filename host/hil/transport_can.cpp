@@ -477,7 +477,7 @@ public:
     }
     void report(Json &j) const override {
         j.s("interface", o_.can_interface).s("channels", o_.can_channels);
-        j.i("rejected_by_host", rejected_host_).i("frames_unparsed", unparsed_);
+        j.i("rejected_by_host", rejected_host_).i("frames_unparsed", unparsed_).i("late_command_frames", late_frames_);
         j.i("frames_bus_a", count_[0]).i("frames_bus_b", count_[1]);
     }
     int64_t count_[2] = {0, 0};
