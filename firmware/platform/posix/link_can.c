@@ -17,8 +17,7 @@
  * another cycle while a set is incomplete, is rejected (rx_bad_frame) and
  * the incomplete set is dropped.
  */
-#define _DEFAULT_SOURCE /* cfmakeraw */
-#define _XOPEN_SOURCE 700
+#define _GNU_SOURCE /* cfmakeraw, ppoll */
 #include <errno.h>
 #include <fcntl.h>
 #include <lcm/eventlog.h>
@@ -28,6 +27,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <termios.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "app_link.h"
@@ -50,7 +50,15 @@ typedef struct {
     lcm_eventlog_t *diag_log;
     char ch_diag[64], ch_link[64];
     int64_t last_valid_us;
+    int64_t last_set_ns; /* when the last complete frame set came in (CLOCK_MONOTONIC) */
 } can_ctx_t;
+
+static int64_t mono_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
 
 /* ------------------------------------------------------------ slcan */
 static int slcan_open(slcan_t *s, const char *link_path)
@@ -169,6 +177,7 @@ static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t *d, int dlc
     switch (app_on_state(x->a, &s, &c)) {
     case 1:
         x->last_valid_us = app_now_us();
+        x->last_set_ns = mono_ns();
         send_cmd(x, &c);
         write_diag(x, c.cycle, 1);
         break;
@@ -216,6 +225,28 @@ static void pump(can_ctx_t *x, int b)
     }
 }
 
+/* --expect-spin-us S: the next frame set is due one period after the last; sleep until S before that,
+ * then poll without sleeping until S after it (a sleeping thread wakes late on a busy PC). 1 if a bus
+ * became readable meanwhile (p[].revents set), 0 to fall back to poll(). */
+static int expect_spin(can_ctx_t *x, struct pollfd *p, int spin_us)
+{
+    const int64_t spin = (int64_t)spin_us * 1000;
+    const int64_t t_spin = x->last_set_ns + x->a->dt_us * 1000 - spin;
+    int64_t now = mono_ns();
+    if (spin_us <= 0 || x->last_set_ns == 0) return 0;
+    if (now < t_spin) {
+        struct timespec ts;
+        ts.tv_sec = (time_t)((t_spin - now) / 1000000000);
+        ts.tv_nsec = (long)((t_spin - now) % 1000000000);
+        if (ppoll(p, NBUS, &ts, NULL) > 0) return 1;
+    }
+    while (mono_ns() < t_spin + 2 * spin) {
+        struct timespec zero = {0, 0};
+        if (ppoll(p, NBUS, &zero, NULL) > 0) return 1;
+    }
+    return 0;
+}
+
 int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
 {
     static can_ctx_t x;
@@ -251,7 +282,7 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
             p[b].events = POLLIN;
             p[b].revents = 0;
         }
-        if (poll(p, NBUS, o->timeout_ms) < 0 && errno != EINTR) break;
+        if (!expect_spin(&x, p, o->expect_spin_us) && poll(p, NBUS, o->timeout_ms) < 0 && errno != EINTR) break;
         for (b = 0; b < NBUS; ++b) {
             if (p[b].revents & POLLIN) pump(&x, b);
         }
