@@ -32,9 +32,9 @@ from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, finish, in_netns, merge_l
 from .lib import ROOT, build_dir, load as load_vdc
 
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias", "delay", "plant_restart")
+          "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst")
 # what the Python comparison host implements (it is kept for `make hil-bench` only)
-PY_HOST_FAULTS = {"lcm": set(FAULTS), "can": {"drop", "duplicate", "stale", "truncate", "corrupt", "nan"}}
+PY_HOST_FAULTS = {"lcm": set(FAULTS[:14]), "can": {"drop", "duplicate", "stale", "truncate", "corrupt", "nan"}}
 
 
 def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) -> list[str]:
@@ -199,7 +199,8 @@ def main(argv=None) -> int:
                     help="inject a random wire or sensor fault in this fraction of the cycles")
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
                     help="inject a fault: " + ", ".join(FAULTS) +
-                         "; pause:MS, delay:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS")
+                         "; pause:MS, delay:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS, stall:CYCLES, "
+                         "stall_burst:CYCLES")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(ROOT / "runs" / f"hil-{args.transport}")

@@ -70,7 +70,8 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     if getattr(args, "no_metrics", False):
         return
     L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
-    fill = bool(getattr(args, "realtime", False))   # real time: a cycle the controller never saw holds the last command
+    # real time, or a stall: a cycle the controller never saw (or answered late) holds the last command
+    fill = bool(getattr(args, "realtime", False)) or any(f.startswith("stall") for f in getattr(args, "fault", []))
     if any(f.startswith("plant_restart") for f in getattr(args, "fault", [])):
         # two runs in one log (the wire's cycle counter started over): no scenario metrics
         (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")

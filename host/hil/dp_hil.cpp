@@ -387,6 +387,9 @@ int main(int argc, char **argv) {
     dp_meas_t frozen{};
     int64_t frozen_until = -1;
     double bias = 0.0;
+    int64_t stall_until = -1;          // stall: no state leaves before this cycle
+    bool stall_burst = false;
+    std::vector<dp::WireState> held_back;   // stall_burst: the states held back, sent at once afterwards
     bool ok = true;
     std::string error;
     int64_t t0 = 0, wall_start = dp::mono_ns();
@@ -431,6 +434,12 @@ int main(int argc, char **argv) {
         case dp::Fault::Bias:     // the contact-force sensor reads ARG newtons too much from now on
             bias += f.arg;
             break;
+        case dp::Fault::Stall:          // ARG cycles on the held command, no state sent
+        case dp::Fault::StallBurst:     // ... and then the held-back states all at once
+            stall_until = k + int64_t(f.has_arg ? f.arg : 20.0);
+            stall_burst = f.kind == dp::Fault::StallBurst;
+            held_back.clear();
+            break;
         case dp::Fault::PlantRestart:   // the plant starts over: initial state, cycle counter 0
             dp_plant_reset(plant);
             dp_plant_measure(plant, &m);
@@ -470,6 +479,25 @@ int main(int argc, char **argv) {
             ++restarts;
             event(5, 0, 0, -1);
         }
+        if (k < stall_until) {
+            // the link is stalled: the plant runs this cycle on the held command, nothing goes out
+            if (stall_burst) held_back.push_back(s);
+            if (a.realtime) {
+                ++misses;
+                if (miss_cycles.size() < 1000) miss_cycles.push_back(k);
+                const int64_t T_next = t0 + k * dt_ns;
+                event(1, fault_index(dp::Fault::Stall), -1, held_cycle);
+                link->pump(T_next);
+            } else {
+                link->pump(dp::mono_ns());
+            }
+            goto integrate;
+        }
+        if (!held_back.empty()) {   // the end of a stall_burst: the held-back states, oldest first, at once
+            for (const auto &h : held_back) link->send_state(h, dp::Fault::None, false);
+            held_back.clear();
+        }
+        {
         const bool lost = plan.lost();
         const int64_t t_sent = dp::mono_ns();
         if (t_answer > 0 && f.kind == dp::Fault::None && !a.realtime) host_us.push_back(double(t_sent - t_answer) * 1e-3);
@@ -522,7 +550,10 @@ int main(int argc, char **argv) {
                 event(1, 0, nw.cycle >= 0 ? dp::mono_ns() - nw.rx_ns : -1, held_cycle);
             }
         }
+        }
+    integrate:
         // ground truth and setpoint of cycle k; tau is held over [t_k, t_k + dt)
+        {
         dualarm::ground_truth_t gt{};
         gt.utime = std::llround(double(k) * a.dt * 1e6);
         gt.cycle = k;
@@ -566,6 +597,7 @@ int main(int argc, char **argv) {
             error = "the plant failed at cycle " + std::to_string(k) + ": " + dp_status_str(st);
             ++k;
             break;
+        }
         }
         if (trace) {
             std::fprintf(trace, "%lld %.1f %.1f %.1f %d\n", static_cast<long long>(k),

@@ -14,7 +14,8 @@ const Name kNames[] = {
     {Fault::Truncate, "truncate"}, {Fault::Corrupt, "corrupt"},     {Fault::Overlong, "overlong"},
     {Fault::Nan, "nan"},           {Fault::Pause, "pause"},         {Fault::Restart, "restart"},
     {Fault::Spike, "spike"},       {Fault::Freeze, "freeze"},       {Fault::Bias, "bias"},
-    {Fault::Delay, "delay"},       {Fault::PlantRestart, "plant_restart"},
+    {Fault::Delay, "delay"},       {Fault::PlantRestart, "plant_restart"}, {Fault::Stall, "stall"},
+    {Fault::StallBurst, "stall_burst"},
 };
 }  // namespace
 

@@ -26,6 +26,8 @@ enum class Fault {
     Freeze,        // every sensor holds this cycle's reading for ARG cycles (default 200)
     Bias,          // the contact-force sensor reads ARG N too much from now on
     PlantRestart,  // the plant starts over: initial state, wire cycle counter 0
+    Stall,         // ARG cycles (default 20) go by on the held command with no state sent; then the next state
+    StallBurst,    // the same, then the held-back states arrive all at once before the next one
 };
 
 struct FaultAt {

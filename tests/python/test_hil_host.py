@@ -171,3 +171,26 @@ def test_canlog_writes_asc_and_blf_that_python_can_reads(tmp_path):
         assert len(msgs) == len(frames["id"])
         assert [m.arbitration_id for m in msgs] == frames["id"].tolist()
         assert bytes(msgs[5].data) == bytes(frames["data"][5]).ljust(8, b"\0")[:frames["dlc"][5]]
+
+
+@pytest.mark.parametrize("transport_", ["lcm", "can"])
+def test_stall_and_stall_burst(tmp_path, transport_):
+    """stall@K:N: N cycles go by on the held command and no state leaves; stall_burst@K:N then sends the
+    held-back states all at once before the next one (issue #11's gap, made reproducible)."""
+    for kind in ("stall", "stall_burst"):
+        out = tmp_path / kind
+        hil(out, transport_, "--cycles", "3200", "--fault", f"{kind}@3000:50")
+        L, t = read(out), transport(out)
+        st, tr = L["STATE"]["cycle"], L["TRUTH"]
+        assert t["completed"] and t["faults_injected"] == {kind: 1}
+        assert np.array_equal(tr["cycle"], np.arange(3200))
+        # the plant ran the stalled cycles on the command held from cycle 2999
+        assert np.all(tr["tau_applied"][3000:3050] == tr["tau_applied"][2999])
+        sent = np.count_nonzero((st >= 3000) & (st < 3050))
+        if kind == "stall":
+            assert sent == 0
+        else:   # all 50 sent in a burst, then 3050, the whole burst within a few milliseconds
+            assert sent == 50
+            stamps = L["STATE"]["_log_utime"][(st >= 3000) & (st <= 3050)]
+            assert stamps.max() - stamps.min() < 20000
+        assert (out / "metrics.json").exists()
