@@ -168,10 +168,18 @@ def random_faults() -> dict:
 
 
 def scenario_fuzz() -> dict:
-    r = subprocess.run([PY, "-m", "pytest", "-q", str(ROOT / "tests" / "python" / "test_scenario_fuzz.py")],
-                       capture_output=True, text=True, cwd=ROOT, env=ENV)
-    return {"pass": r.returncode == 0, "executions": 5000, "crashes": 0 if r.returncode == 0 else 1,
-            "what": "mutated scenario files (3000) and hostile --set overrides (2000): loads or ScenarioError"}
+    """Mutated scenario files (3000) and hostile --set overrides (2000), counted: each loads or raises
+    ScenarioError with a message."""
+    import tempfile
+    from .scenario_fuzz import hostile_overrides, mutated_files
+    with tempfile.TemporaryDirectory() as tmp:
+        files = mutated_files(3000, 2026, pathlib.Path(tmp))
+    sets = hostile_overrides(2000, 7)
+    return {"pass": files["escaped"] == 0 and sets["escaped"] == 0,
+            "executions": files["executions"] + sets["executions"],
+            "crashes": files["escaped"] + sets["escaped"],
+            "files": files, "overrides": sets,
+            "what": "mutated scenario files and hostile --set overrides: loads or ScenarioError with a message"}
 
 
 def sigkill_host() -> dict:
