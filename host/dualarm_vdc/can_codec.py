@@ -1,12 +1,9 @@
 """The CAN frames of firmware/can/dualarm_vdc.dbc on the Python side
 (cantools): encode and decode with range checks, the signal-not-available
-value, alive counter and CRC-8; the frame set of a cycle; merging the
-controller's own log into a run's. The plant host itself is C++ (host/hil);
-this module serves the tests, tools/canlog.py and the Python comparison host
-(pyhost.py)."""
+value, alive counter and CRC-8; the frame set of a cycle. The plant host
+itself is C++ (host/hil); this module serves the tests, tools/canlog.py and
+the Python comparison host (pyhost.py)."""
 from __future__ import annotations
-
-import pathlib
 
 import numpy as np
 
@@ -113,19 +110,3 @@ def as_seen(codec: Codec, frames) -> dict:
         elif off == ID_WRIST:
             m["wrench"][b, [0, 1, 5]] = [v["Fx"], v["Fy"], v["Mz"]]
     return m
-
-
-def merge_logs(main_path: pathlib.Path, other: pathlib.Path) -> None:
-    import lcm
-    if not other.exists():
-        return
-    events = []
-    for p in (main_path, other):
-        lg = lcm.EventLog(str(p), "r")
-        events += [(ev.timestamp, ev.channel, ev.data) for ev in lg]
-        lg.close()
-    events.sort(key=lambda e: e[0])
-    out = lcm.EventLog(str(main_path), "w", overwrite=True)
-    for ts, ch, data in events:
-        out.write_event(ts, ch, data)
-    out.close()

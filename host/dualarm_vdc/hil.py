@@ -28,8 +28,8 @@ import sys
 from . import logs
 from . import scenario as S
 from .can_codec import BITS_NOMINAL, BITS_WORST
-from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, finish, in_netns, merge_logs, netns_argv, write_params, write_plant_params
-from .lib import ROOT, build_dir, load as load_vdc
+from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, RunSetup, finish, in_netns, merge_logs, netns_argv, write_plant_params
+from .lib import ROOT, build_dir
 
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
           "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst")
@@ -53,13 +53,8 @@ def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) ->
 
 
 def run_cpp(args, sc) -> int:
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    alg = sc["run"]["algorithms"][0]
-    dt = sc["run"]["dt"]
-    N = int(round(sc["run"]["duration"] / dt)) if args.cycles is None else args.cycles
-    vdc = load_vdc("f")
-    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
+    r = RunSetup(args, sc)
+    out, alg, dt, N = r.out, r.alg, r.dt, r.N
     from .plant import load as load_plant
     pl = load_plant()
     write_plant_params(out / "plant_params.bin", pl, S.plant_params(pl, sc))

@@ -35,6 +35,24 @@ def write_plant_params(path: pathlib.Path, pl, pp) -> None:
     path.write_bytes(_header(b"DPPP", payload, 8) + payload)
 
 
+class RunSetup:
+    """What every host-in-the-loop run starts from: its folder, algorithm, period and length, and the
+    controller's parameters (float build) written to ctrl_params.bin."""
+
+    def __init__(self, args, sc: dict):
+        from . import scenario as S
+        from .lib import load as load_vdc
+        self.out = pathlib.Path(args.out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.alg = sc["run"]["algorithms"][0]
+        self.dt = sc["run"]["dt"]
+        self.N = int(round(sc["run"]["duration"] / self.dt)) if args.cycles is None else args.cycles
+        self.vdc = load_vdc("f")
+        self.cp = S.ctrl_params(self.vdc, sc, self.alg)
+        self.params = self.out / "ctrl_params.bin"
+        write_params(self.params, self.vdc, self.cp)
+
+
 def netns_argv(argv: list[str]) -> list[str]:
     """argv re-run inside a fresh network namespace with multicast on loopback."""
     setup = "ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo && exec \"$@\""

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import pathlib
 import signal
 import subprocess
 import sys
@@ -29,9 +28,8 @@ import numpy as np
 
 from . import logs
 from .can_codec import BASE, BITS_NOMINAL, BITS_WORST, ID_CMD, ID_STATUS, Codec, as_seen, state_frames
-from .hil_setup import in_netns, write_params
-from . import scenario as S
-from .lib import build_dir, load as load_vdc
+from .hil_setup import RunSetup, in_netns
+from .lib import build_dir
 from .plant import Plant
 
 APP = "vdc_ctrl_app"
@@ -146,17 +144,10 @@ class LcmLink:
 
 # ------------------------------------------------------------------ the run
 def run_lcm(args, sc) -> int:
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    alg = sc["run"]["algorithms"][0]
-    vdc = load_vdc("f")
-    cp = S.ctrl_params(vdc, sc, alg)
-    params = out / "ctrl_params.bin"
-    write_params(params, vdc, cp)
+    r = RunSetup(args, sc)
+    out, alg, vdc, cp, params, dt, N = r.out, r.alg, r.vdc, r.cp, r.params, r.dt, r.N
     plant = Plant(sc)
     n = plant.n
-    dt = sc["run"]["dt"]
-    N = int(round(sc["run"]["duration"] / dt)) if args.cycles is None else args.cycles
     log = LogWriter(out / f"algorithm_{alg}.lcmlog")
     msgs = Messages(vdc, cp, n)
     link = LcmLink(args.lcm_url, args.prefix, log)
@@ -381,18 +372,11 @@ class CanLink:
 
 
 def run_can(args, sc) -> int:
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    alg = sc["run"]["algorithms"][0]
-    vdc = load_vdc("f")
-    cp = S.ctrl_params(vdc, sc, alg)
-    params = out / "ctrl_params.bin"
-    write_params(params, vdc, cp)
+    r = RunSetup(args, sc)
+    out, alg, vdc, cp, params, dt, N = r.out, r.alg, r.vdc, r.cp, r.params, r.dt, r.N
     plant = Plant(sc)
     if plant.n != 3:
         raise SystemExit("error: the DBC's frame set carries 3 joints per arm")
-    dt = sc["run"]["dt"]
-    N = int(round(sc["run"]["duration"] / dt)) if args.cycles is None else args.cycles
     types = dict(logs.types())
     types["CAN"] = logs.can_frame_type()
     log = LogWriter(out / f"algorithm_{alg}.lcmlog")
