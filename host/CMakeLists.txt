@@ -89,7 +89,7 @@ target_compile_options(can_codec_tool PRIVATE -Wall -Wextra -Werror)
 find_package(Threads REQUIRED)
 add_executable(dp_hil hil/dp_hil.cpp hil/faults.cpp hil/log_ring.cpp hil/rt.cpp hil/transport_lcm.cpp
                hil/transport_can.cpp ${POSIX_DIR}/params_file.c ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c)
-target_include_directories(dp_hil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil ${LCM_GEN_DIR}/cpp ${POSIX_DIR} ${CAN_GEN_DIR})
+target_include_directories(dp_hil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil ${CMAKE_CURRENT_SOURCE_DIR}/sim ${LCM_GEN_DIR}/cpp ${POSIX_DIR} ${CAN_GEN_DIR})
 target_include_directories(dp_hil SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 target_link_libraries(dp_hil PRIVATE dp_plant_obj vdc_f ${LCM_LIB} Threads::Threads)
 set_target_properties(dp_hil PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})

@@ -1,5 +1,7 @@
 #include "log_ring.hpp"
 
+#include "lcm_log.hpp"
+
 #include <cerrno>
 #include <cstring>
 #include <ctime>
@@ -7,13 +9,6 @@
 #include <unistd.h>
 
 namespace dp {
-
-static void put32(uint8_t *p, uint32_t v) {
-    for (int i = 0; i < 4; ++i) p[i] = static_cast<uint8_t>(v >> (24 - 8 * i));
-}
-static void put64(uint8_t *p, uint64_t v) {
-    for (int i = 0; i < 8; ++i) p[i] = static_cast<uint8_t>(v >> (56 - 8 * i));
-}
 
 LogRing::LogRing(size_t capacity) : buf_(capacity, 0), scratch_(16384, 0) {}
 
@@ -55,11 +50,7 @@ void LogRing::put(const void *p, size_t n) {
 void LogRing::write(int64_t utime, const std::string &channel, const void *data, uint32_t len) {
     if (fd_ < 0) return;
     uint8_t h[28];
-    put32(h, 0xEDA1DA01u);
-    put64(h + 4, events_);
-    put64(h + 12, static_cast<uint64_t>(utime));
-    put32(h + 20, static_cast<uint32_t>(channel.size()));
-    put32(h + 24, len);
+    lcm_event_header(h, events_, utime, static_cast<uint32_t>(channel.size()), len);
     put(h, sizeof h);
     put(channel.data(), channel.size());
     put(data, len);

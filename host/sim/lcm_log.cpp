@@ -2,13 +2,6 @@
 
 namespace dp {
 
-static void put32(uint8_t *p, uint32_t v) {
-    for (int i = 0; i < 4; ++i) p[i] = static_cast<uint8_t>(v >> (24 - 8 * i));
-}
-static void put64(uint8_t *p, uint64_t v) {
-    for (int i = 0; i < 8; ++i) p[i] = static_cast<uint8_t>(v >> (56 - 8 * i));
-}
-
 bool LcmLogWriter::open(const std::string &path) {
     close();
     f_ = std::fopen(path.c_str(), "wb");
@@ -27,11 +20,7 @@ void LcmLogWriter::close() {
 bool LcmLogWriter::write_raw(const std::string &channel, int64_t utime, const void *data, uint32_t len) {
     if (!f_) return false;
     uint8_t h[28];
-    put32(h, 0xEDA1DA01u);
-    put64(h + 4, events_);
-    put64(h + 12, static_cast<uint64_t>(utime));
-    put32(h + 20, static_cast<uint32_t>(channel.size()));
-    put32(h + 24, len);
+    lcm_event_header(h, events_, utime, static_cast<uint32_t>(channel.size()), len);
     const bool ok = std::fwrite(h, 1, sizeof h, f_) == sizeof h &&
                     std::fwrite(channel.data(), 1, channel.size(), f_) == channel.size() &&
                     std::fwrite(data, 1, len, f_) == len;

@@ -13,6 +13,19 @@
 
 namespace dp {
 
+// The 28-byte header of one lcm-logger event (sync word, event number, timestamp [us], channel
+// length, data length; big-endian, lcm/eventlog.c). Shared by this writer and host/hil's log ring.
+inline void lcm_event_header(uint8_t h[28], uint64_t eventnum, int64_t utime, uint32_t channel_len, uint32_t len) {
+    auto put = [](uint8_t *p, uint64_t v, int bytes) {
+        for (int i = 0; i < bytes; ++i) p[i] = static_cast<uint8_t>(v >> (8 * (bytes - 1 - i)));
+    };
+    put(h, 0xEDA1DA01u, 4);
+    put(h + 4, eventnum, 8);
+    put(h + 12, static_cast<uint64_t>(utime), 8);
+    put(h + 20, channel_len, 4);
+    put(h + 24, len, 4);
+}
+
 class LcmLogWriter {
 public:
     LcmLogWriter() = default;
