@@ -38,12 +38,15 @@
 #include "faults.hpp"
 #include "json.hpp"
 #include "log_ring.hpp"
+#include "log_msgs.hpp"
 #include "rt.hpp"
 #include "transport.hpp"
 extern "C" {
 #include "params_file.h"
 #include "vdc/vdc.h"
 }
+
+using dp::copy_n;
 
 namespace {
 
@@ -264,10 +267,6 @@ struct Controller {
     int exit_code() const { return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status); }
 };
 
-template <class A, class B>
-void copy_n(A *dst, const B *src, int n) {
-    for (int i = 0; i < n; ++i) dst[i] = static_cast<A>(src[i]);
-}
 
 int fault_index(dp::Fault f) {
     const auto &v = dp::all_faults();
@@ -554,38 +553,12 @@ int main(int argc, char **argv) {
     integrate:
         // ground truth and setpoint of cycle k; tau is held over [t_k, t_k + dt)
         {
-        dualarm::ground_truth_t gt{};
-        gt.utime = std::llround(double(k) * a.dt * 1e6);
-        gt.cycle = k;
-        gt.t = g.t;
-        for (int arm = 0; arm < 2; ++arm) {
-            copy_n(gt.q[arm], g.q[arm], n);
-            copy_n(gt.qd[arm], g.qd[arm], n);
-            copy_n(gt.wrench[arm], g.wrench[arm], 6);
-            copy_n(gt.tau_applied[arm], tau[arm], n);
-            copy_n(gt.tau_disturbance[arm], g.tau_disturbance[arm], n);
-        }
-        copy_n(gt.obj_p, g.obj_p, 3);
-        copy_n(gt.obj_R, g.obj_R, 9);
-        copy_n(gt.obj_v, g.obj_v, 3);
-        copy_n(gt.obj_w, g.obj_w, 3);
-        gt.f_contact = g.f_contact;
-        copy_n(gt.f_disturbance, g.f_disturbance, 3);
-        gt.constraint_violation = g.violation_pos;
+        const int64_t utime_k = std::llround(double(k) * a.dt * 1e6);
+        const dualarm::ground_truth_t gt = dp::truth_msg(k, utime_k, g, tau, n);
         log.write_msg(dp::now_us(), ch_truth, gt);
         vdc_setpoint_t sp;
         vdc_ctrl_internal_setpoint(&cp, vdc_real(double(k) * a.dt), &sp);
-        dualarm::setpoint_t sm{};
-        sm.utime = gt.utime;
-        sm.cycle = k;
-        copy_n(sm.p, sp.p, 3);
-        copy_n(sm.v, sp.v, 3);
-        copy_n(sm.a, sp.a, 3);
-        copy_n(sm.R, sp.R, 9);
-        copy_n(sm.w, sp.w, 3);
-        copy_n(sm.wd, sp.wd, 3);
-        sm.f_env_d = float(sp.f_env_d);
-        for (int arm = 0; arm < 2; ++arm) copy_n(sm.f_int_d[arm], sp.f_int_d[arm], 6);
+        const dualarm::setpoint_t sm = dp::setpoint_msg(k, utime_k, sp);
         log.write_msg(dp::now_us(), ch_sp, sm);
         for (int arm = 0; arm < 2; ++arm)
             for (int i = n; i < DP_MAX_DOF; ++i) tau[arm][i] = 0.0;

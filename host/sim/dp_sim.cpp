@@ -15,9 +15,12 @@
 #include "dualarm/plant_state_t.hpp"
 #include "dualarm/setpoint_t.hpp"
 #include "lcm_log.hpp"
+#include "log_msgs.hpp"
 extern "C" {
 #include "vdc/vdc.h"
 }
+
+using dp::copy_n;
 
 namespace {
 int64_t now_ns() {
@@ -30,10 +33,6 @@ int64_t median(std::vector<int64_t> v) {
     const size_t m = v.size() / 2;
     std::nth_element(v.begin(), v.begin() + static_cast<long>(m), v.end());
     return v[m];
-}
-template <class A, class B>
-void copy_n(A *dst, const B *src, int n) {
-    for (int i = 0; i < n; ++i) dst[i] = static_cast<A>(src[i]);
 }
 }  // namespace
 
@@ -141,17 +140,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             cm.bad_index = out.bad_index;
             vdc_setpoint_t sp;
             vdc_ctrl_internal_setpoint(&s->p, dg.t, &sp);
-            dualarm::setpoint_t sm{};
-            sm.utime = utime;
-            sm.cycle = k;
-            copy_n(sm.p, sp.p, 3);
-            copy_n(sm.v, sp.v, 3);
-            copy_n(sm.a, sp.a, 3);
-            copy_n(sm.R, sp.R, 9);
-            copy_n(sm.w, sp.w, 3);
-            copy_n(sm.wd, sp.wd, 3);
-            sm.f_env_d = static_cast<float>(sp.f_env_d);
-            for (int a = 0; a < 2; ++a) copy_n(sm.f_int_d[a], sp.f_int_d[a], 6);
+            const dualarm::setpoint_t sm = dp::setpoint_msg(k, utime, sp);
             dualarm::diagnostics_t d{};
             d.utime = utime;
             d.cycle = k;
@@ -183,24 +172,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             d.D_o = static_cast<float>(dg.D_o);
             d.dx_o = static_cast<float>(dg.dx_o);
             d.cycle_ns = t1 - t0;
-            dualarm::ground_truth_t g{};
-            g.utime = utime;
-            g.cycle = k;
-            g.t = gt.t;
-            for (int a = 0; a < 2; ++a) {
-                copy_n(g.q[a], gt.q[a], 7);
-                copy_n(g.qd[a], gt.qd[a], 7);
-                copy_n(g.wrench[a], gt.wrench[a], 6);
-                copy_n(g.tau_applied[a], s->tau[a], 7);   // held over [t_k, t_k + dt)
-                copy_n(g.tau_disturbance[a], gt.tau_disturbance[a], 7);
-            }
-            copy_n(g.obj_p, gt.obj_p, 3);
-            copy_n(g.obj_R, gt.obj_R, 9);
-            copy_n(g.obj_v, gt.obj_v, 3);
-            copy_n(g.obj_w, gt.obj_w, 3);
-            g.f_contact = gt.f_contact;
-            copy_n(g.f_disturbance, gt.f_disturbance, 3);
-            g.constraint_violation = gt.violation_pos;
+            const dualarm::ground_truth_t g = dp::truth_msg(k, utime, gt, s->tau, DP_MAX_DOF);
             s->log.write(s->prefix + "STATE", utime, ps);
             s->log.write(s->prefix + "COMMAND", utime, cm);
             s->log.write(s->prefix + "SETPOINT", utime, sm);
