@@ -1,6 +1,7 @@
 #include "vdc/vdc_ctrl.h"
 #include "vdc/vdc_prof.h"
 #include "vdc_linalg.h"
+#include "vdc_safety.h"
 
 #define NORMAL_TOL VDC_R(1e-3)
 
@@ -37,6 +38,11 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     c->faults = 0u;
     c->safety_trips = 0u;
     vdc_ctrl_safety_reset(c);
+    vdc_safety_state_reset(c);
+    for (k = 0; k < VDC_NARMS; ++k) { /* a stop froze the adaptation: the parameters' own switches again */
+        c->link_p[k].adapt = (p->algorithm == 4u) ? 0u : p->link[k].adapt;
+        c->joint_p[k].adapt = (p->algorithm == 4u) ? 0u : p->joint[k].adapt;
+    }
 }
 
 /* one named range check: lo <= v <= hi (lo_open: lo < v) */
@@ -143,7 +149,8 @@ static vdc_status_t check_safety(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     if (!in_range(c, "safety.tau_rate_max", s->tau_rate_max, VDC_R(0.0), VDC_R(1e7), 1) ||
         !in_range(c, "safety.f_int_max", s->f_int_max, VDC_R(0.0), p->wrench_max[0], 1) ||
         !in_range(c, "safety.f_contact_limit", s->f_contact_limit, VDC_R(0.0), p->f_contact_max, 1) ||
-        !in_range(c, "safety.recover_cycles", (vdc_real)s->recover_cycles, VDC_R(0.0), VDC_R(1e6), 0)) {
+        !in_range(c, "safety.recover_cycles", (vdc_real)s->recover_cycles, VDC_R(0.0), VDC_R(1e6), 0) ||
+        !vdc_safety_params_ok(p, c)) {
         return VDC_ERR_SAFETY_PARAM;
     }
     for (k = 0; k < VDC_NARMS; ++k) {
@@ -165,6 +172,34 @@ void vdc_ctrl_safety_reset(vdc_ctrl_t *c)
         c->safety_bad_index = -1;
         c->safety_good = 0u;
     }
+}
+
+void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt)
+{
+    const uint64_t dt_us = (uint64_t)(dt * VDC_R(1.0e6) + VDC_R(0.5));
+    if (p == NULL || c == NULL) {
+        return;
+    }
+    if (c->cycles > 0u && dt_us > 0u && t_us >= c->t_us + dt_us) {
+        /* the coming cycle is later than the one expected (c->t_us): periods were lost */
+        const uint64_t lost = (t_us - c->t_us + dt_us / 2u) / dt_us;
+        const uint32_t l = (lost > 0xFFFFFFF0u) ? 0xFFFFFFF0u : (uint32_t)lost;
+        uint32_t len = l + 1u;
+        c->gap_lost = l;
+        c->gaps++;
+        if (l > c->gap_lost_max) {
+            c->gap_lost_max = l;
+        }
+        if (len > p->safety.resync_cycles) {
+            len = p->safety.resync_cycles;
+        }
+        if (p->safety.enabled != 0u && len > c->resync_left) {
+            c->resync_len = len;
+            c->resync_left = len;
+        }
+    }
+    c->t_us = t_us;
+    c->t = (vdc_real)(uint32_t)(t_us / 1000000u) + (vdc_real)(uint32_t)(t_us % 1000000u) * VDC_R(1.0e-6);
 }
 
 /* The monitor's limits; returns the violation (status, bad index) or VDC_OK. */
@@ -511,6 +546,15 @@ static vdc_status_t fail(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real dt,
     out->status = (int32_t)st;
     out->bad_index = bad;
     safe_output(p, c, dt, out);
+    if (p->safety.enabled != 0u && p->safety.stop[VDC_FAULT_LAW] == (uint8_t)VDC_STOP_ZERO) {
+        int k, i;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (i = 0; i < VDC_MAX_DOF; ++i) {
+                out->tau[k][i] = VDC_R(0.0);
+                c->tau_prev[k][i] = VDC_R(0.0);
+            }
+        }
+    }
     if (vdc_isfinite(dt) && dt > VDC_R(0.0) && dt <= p->dt_max) {
         advance_time(c, dt);
     }
@@ -540,7 +584,13 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     vdc_real qd_r[VDC_NARMS][VDC_MAX_DOF], qdd_r[VDC_NARMS][VDC_MAX_DOF];
     vdc_real tl[VDC_NARMS][VDC_MAX_DOF], tj[VDC_NARMS][VDC_MAX_DOF], tf[VDC_NARMS][VDC_MAX_DOF];
     vdc_real xerr[VDC_NARMS][VDC_TASK_MAX];
-    vdc_real f_env;
+    vdc_real f_env, f_used;
+    vdc_real dt_kf;
+    vdc_setpoint_t sp_stop;
+    const vdc_setpoint_t *sp_task;
+    vdc_status_t viol = VDC_OK; /* this cycle's finding of the monitor, VDC_OK if clean */
+    int32_t vbad = -1;
+    uint32_t lost;
     uint32_t flags = 0u;
 
     VDC_PROF(VDC_PROF_BEGIN);
@@ -571,6 +621,24 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     if (st != VDC_OK) {
         return fail(p, c, dt, out, st, bad);
     }
+    sp_task = sp;
+    /* periods lost before this cycle (vdc_ctrl_sync): the filter predicts across them */
+    lost = c->gap_lost;
+    c->gap_lost = 0u;
+    dt_kf = dt * (VDC_R(1.0) + (vdc_real)lost);
+    if (dt_kf > p->dt_max) {
+        dt_kf = p->dt_max;
+    }
+    if (c->safety_latched == 0 && c->stop != (uint8_t)VDC_STOP_NONE) {
+        vdc_safety_begin_return(p, c); /* vdc_ctrl_safety_reset() cleared the latch */
+    }
+    if (p->safety.enabled != 0u) {
+        viol = vdc_safety_plausible(p, c, m, lost, &vbad);
+        if (viol == VDC_OK && lost > p->safety.gap_stop_cycles) {
+            viol = VDC_ERR_SAFETY_GAP;
+            vbad = (lost > 0x7FFFFFFFu) ? 0x7FFFFFFF : (int32_t)lost;
+        }
+    }
 
     VDC_PROF(VDC_PROF_CHECK);
     /* 2. kinematics */
@@ -586,7 +654,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         }
     }
     z[2 * mm] = m->f_contact;
-    st = vdc_kf_step(&p->kf, &c->kf, z, dt, z);
+    st = vdc_kf_step(&p->kf, &c->kf, z, dt_kf, z);
     VDC_PROF(VDC_PROF_KF);
     if (st != VDC_OK) {
         return fail(p, c, dt, out, st, -1);
@@ -622,9 +690,32 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         }
     }
 
+    /* plausibility of the contact sensor against the wrists; a finding of this cycle latches now,
+     * so that a controlled stop starts from this cycle's pose */
+    f_used = f_env;
+    if (p->safety.enabled != 0u) {
+        int32_t cbad = -1;
+        const vdc_status_t cv = vdc_safety_contact(p, c, F, f_env, sp_task->a, &f_used, &cbad);
+        if (viol == VDC_OK && cv != VDC_OK) {
+            viol = cv;
+            vbad = cbad;
+        }
+        if (viol != VDC_OK) {
+            vdc_safety_latch(p, c, viol, vbad, x_obj, R_obj, sp_task);
+        }
+        if (c->degraded != 0u) {
+            flags |= VDC_FLAG_DEGRADED;
+        }
+    }
+    if (c->stop_phase != 0u) {
+        vdc_safety_stop_setpoint(p, c, sp_task, &sp_stop); /* hold, or the return from it */
+        sp = &sp_stop;
+        flags |= VDC_FLAG_CONTROLLED_STOP;
+    }
+
     VDC_PROF(VDC_PROF_FSEP);
     /* 5. outer loop (30)-(33): modified object reference X_o,r = X_o,d - e n */
-    st = vdc_outer_step(&c->outer_p, &c->outer, f_env, sp->f_env_d, dt);
+    st = vdc_outer_step(&c->outer_p, &c->outer, f_used, sp->f_env_d, dt);
     VDC_PROF(VDC_PROF_OUTER);
     if (st != VDC_OK) {
         return fail(p, c, dt, out, st, -1);
@@ -741,58 +832,6 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
             }
         }
     }
-    /* the safety monitor: limits checked on this cycle's measurements and filtered forces */
-    if (p->safety.enabled != 0u) {
-        int32_t sbad = -1;
-        const vdc_status_t v = safety_violation(p, m, FI, mm, rows, f_env, &sbad);
-        if (v != VDC_OK) {
-            if (c->safety_latched == 0) {
-                c->safety_trips++;
-            }
-            c->safety_latched = (int32_t)v;
-            c->safety_bad_index = sbad;
-            c->safety_good = 0u;
-        } else if (c->safety_latched != 0) {
-            c->safety_good++;
-            if (p->safety.recover_cycles > 0u && c->safety_good >= p->safety.recover_cycles) {
-                vdc_ctrl_safety_reset(c); /* the automatic way back */
-            }
-        }
-        if (c->safety_latched != 0) {
-            /* the law keeps running (filters and estimates stay current); the output is the safe ramp */
-            out->flags = flags | VDC_FLAG_SAFETY;
-            out->status = c->safety_latched;
-            out->bad_index = c->safety_bad_index;
-            safe_output(p, c, dt, out);
-            advance_time(c, dt);
-            c->cycles++;
-            return (vdc_status_t)c->safety_latched;
-        }
-    }
-    for (k = 0; k < VDC_NARMS; ++k) {
-        const int n = (int)p->arm[k].n_dof;
-        for (i = 0; i < VDC_MAX_DOF; ++i) {
-            vdc_real t = VDC_R(0.0);
-            if (i < n) {
-                const vdc_real lim = p->tau_max[k][i];
-                t = tau[k][i];
-                if (t > lim || t < -lim) {
-                    t = vdc_clamp(t, -lim, lim);
-                    flags |= VDC_FLAG_TORQUE_SAT;
-                }
-                if (p->safety.enabled != 0u) { /* torque-rate limit (also the soft return from the safe state) */
-                    const vdc_real dmax = p->safety.tau_rate_max * dt;
-                    const vdc_real d = t - c->tau_prev[k][i];
-                    if (d > dmax || d < -dmax) {
-                        t = c->tau_prev[k][i] + vdc_clamp(d, -dmax, dmax);
-                        flags |= VDC_FLAG_RATE_LIMIT;
-                    }
-                }
-            }
-            out->tau[k][i] = t;
-            c->tau_prev[k][i] = t;
-        }
-    }
     if (c->ifc.clamped != 0u) {
         flags |= VDC_FLAG_IFC_WINDUP;
     }
@@ -802,11 +841,88 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     if (c->outer.clamped != 0u) {
         flags |= VDC_FLAG_OUTER_CLAMP;
     }
-    if (f_env > p->contact_threshold) {
+    if (f_used > p->contact_threshold) {
         flags |= VDC_FLAG_IN_CONTACT;
     }
-    out->flags = flags;
+    /* the safety monitor: limits checked on this cycle's measurements and filtered forces */
+    if (p->safety.enabled != 0u) {
+        int32_t sbad = -1;
+        const vdc_status_t v = safety_violation(p, m, FI, mm, rows, f_used, &sbad);
+        if (v != VDC_OK) {
+            vdc_safety_latch(p, c, v, sbad, x_obj, R_obj, sp_task);
+            viol = v;
+        } else if (viol == VDC_OK && c->safety_latched != 0) {
+            c->safety_good++;
+            if (p->safety.recover_cycles > 0u && c->safety_good >= p->safety.recover_cycles) {
+                vdc_ctrl_safety_reset(c); /* the automatic way back */
+                vdc_safety_begin_return(p, c);
+            }
+        }
+    }
     out->status = (int32_t)VDC_OK;
+    if (c->stop_phase != 0u) {
+        flags |= VDC_FLAG_CONTROLLED_STOP; /* also in the cycle that latched it */
+    }
+    if (c->safety_latched != 0) {
+        out->status = c->safety_latched;
+        out->bad_index = c->safety_bad_index;
+        flags |= VDC_FLAG_SAFETY;
+    } else if (c->degraded != 0u) {
+        out->bad_index = (int32_t)VDC_IDX_CONTACT; /* the sensor that is not believed */
+    }
+    if (c->safety_latched != 0 && c->stop == (uint8_t)VDC_STOP_RAMP) {
+        /* the law keeps running (filters and estimates stay current); the output is the safe ramp */
+        out->flags = flags;
+        safe_output(p, c, dt, out);
+    } else if (c->safety_latched != 0 && c->stop == (uint8_t)VDC_STOP_ZERO) {
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (i = 0; i < VDC_MAX_DOF; ++i) {
+                out->tau[k][i] = VDC_R(0.0);
+                c->tau_prev[k][i] = VDC_R(0.0);
+            }
+        }
+        out->flags = flags | VDC_FLAG_SAFE_STATE;
+        c->faults++;
+    } else {
+        /* the law's torque (also in a controlled stop): saturation, the blend from the held torque
+         * after a gap or a stop (resync: each cycle covers 1/left of the remaining step), the rate limit */
+        const vdc_real left = (vdc_real)c->resync_left;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            const int n = (int)p->arm[k].n_dof;
+            for (i = 0; i < VDC_MAX_DOF; ++i) {
+                vdc_real t = VDC_R(0.0);
+                if (i < n) {
+                    const vdc_real lim = p->tau_max[k][i];
+                    t = tau[k][i];
+                    if (t > lim || t < -lim) {
+                        t = vdc_clamp(t, -lim, lim);
+                        flags |= VDC_FLAG_TORQUE_SAT;
+                    }
+                    if (c->resync_left > 0u) {
+                        t = c->tau_prev[k][i] + (t - c->tau_prev[k][i]) / left;
+                    }
+                    if (p->safety.enabled != 0u) { /* torque-rate limit */
+                        const vdc_real dmax = p->safety.tau_rate_max * dt;
+                        const vdc_real d = t - c->tau_prev[k][i];
+                        if (d > dmax || d < -dmax) {
+                            t = c->tau_prev[k][i] + vdc_clamp(d, -dmax, dmax);
+                            flags |= VDC_FLAG_RATE_LIMIT;
+                        }
+                    }
+                }
+                out->tau[k][i] = t;
+                c->tau_prev[k][i] = t;
+            }
+        }
+        if (c->resync_left > 0u) {
+            c->resync_left--;
+            flags |= VDC_FLAG_RESYNC;
+        }
+        out->flags = flags;
+    }
+    if (c->stop_phase != 2u) {
+        c->sp_last = *sp; /* a return starts from the setpoint last used */
+    }
 
     if (diag != NULL) {
         diag->t = c->t;
@@ -841,7 +957,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
             }
             diag->manipulability[k] = c->kin[k].w;
         }
-        diag->f_env = f_env;
+        diag->f_env = f_used;
         diag->f_env_d = sp->f_env_d;
         diag->psi = c->outer.psi;
         diag->d = c->outer.d;
@@ -851,5 +967,5 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     advance_time(c, dt);
     c->cycles++;
     VDC_PROF(VDC_PROF_IFC_OUT);
-    return VDC_OK;
+    return (vdc_status_t)out->status;
 }

@@ -203,6 +203,26 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->safety.f_int_max = VDC_R(200.0);       /* [N]: 8 x the squeeze of (75) */
     p->safety.f_contact_limit = VDC_R(200.0); /* [N] */
     p->safety.recover_cycles = 100u;          /* 0.1 s inside every limit */
+    /* stops (docs/safety.md): the law holds the object for limits, sensors and the link; a law that
+     * cannot be trusted (NaN, numeric failure) ramps */
+    p->safety.stop[VDC_FAULT_LIMIT] = (uint8_t)VDC_STOP_CONTROLLED;
+    p->safety.stop[VDC_FAULT_SENSOR] = (uint8_t)VDC_STOP_CONTROLLED;
+    p->safety.stop[VDC_FAULT_LINK] = (uint8_t)VDC_STOP_CONTROLLED;
+    p->safety.stop[VDC_FAULT_LAW] = (uint8_t)VDC_STOP_RAMP;
+    p->safety.stop_time = VDC_R(0.5);         /* [s] */
+    p->safety.lift = VDC_R(0.02);             /* [m]: 4 x the scenario's 5 mm penetration */
+    p->safety.resync_cycles = 20u;            /* 20 ms: a 30 N m step after a gap becomes 1.5 N m per cycle */
+    p->safety.gap_stop_cycles = 100u;         /* 0.1 s without a state: as the watchdog's timeout */
+    /* the plausibility checks depend on the sensors (their noise, the encoder, the payload): off here,
+     * switched on by a configuration that knows them (host/scenarios/paper.toml [safety]) */
+    p->safety.stuck_cycles_wrench = 0u;
+    p->safety.stuck_cycles_contact = 0u;
+    p->safety.encoder_tol = VDC_R(1e-4);      /* [rad] */
+    p->safety.encoder_cycles = 0u;
+    p->safety.obj_mass = VDC_R(0.0);          /* [kg] */
+    p->safety.contact_tol = VDC_R(0.0);       /* [N] */
+    p->safety.contact_cycles = 20u;
+    p->safety.degraded = 1u;
     for (k = 0; k < VDC_NARMS; ++k) {
         for (i = 0; i < VDC_MAX_DOF; ++i) {
             p->safety.q_min[k][i] = VDC_R(-3.0); /* [rad]: the scenario stays within +-2.63 */

@@ -27,6 +27,10 @@ const char *vdc_status_str(vdc_status_t s)
     case VDC_ERR_SAFETY_F_INT: return "safety: the internal force is above its bound (the object could be crushed)";
     case VDC_ERR_SAFETY_F_CONTACT: return "safety: the contact force is above its bound";
     case VDC_ERR_SAFETY_PARAM: return "a safety parameter is outside its allowed range";
+    case VDC_ERR_SAFETY_GAP: return "safety: the state stream stopped for longer than its allowed gap";
+    case VDC_ERR_SENSOR_STUCK: return "sensor: a channel repeats its reading to the bit (stuck or frozen)";
+    case VDC_ERR_SENSOR_ENCODER: return "sensor: a joint's position step disagrees with its velocity";
+    case VDC_ERR_SENSOR_CONTACT: return "sensor: the contact force disagrees with the wrists' estimate";
     default: return "unknown status";
     }
 }

@@ -39,7 +39,7 @@ PY_HOST_FAULTS = {"lcm": set(FAULTS[:14]), "can": {"drop", "duplicate", "stale",
 
 def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) -> list[str]:
     cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", args.transport,
-           "--timeout-ms", str(args.timeout_ms), "--dt", str(dt), "--prefix", args.prefix]
+           "--timeout-ms", str(args.timeout_ms), "--timeout-stop", args.timeout_stop, "--dt", str(dt), "--prefix", args.prefix]
     if args.transport == "lcm":
         cmd += ["--lcm-url", args.lcm_url, "--lcm-url-out", args.lcm_url_in, "--lcm-rx", args.ctrl_lcm_rx]
     else:
@@ -173,6 +173,8 @@ def main(argv=None) -> int:
     ap.add_argument("--spin-us", type=float, default=None, help="wait for an answer spinning this long before sleeping (100)")
     ap.add_argument("--prefix", default="DUALARM_")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")
+    ap.add_argument("--timeout-stop", choices=("hold", "ramp", "zero"), default="hold",
+                    help="what the controller's watchdog sends while no state comes (docs/safety.md)")
     ap.add_argument("--resend-ms", type=float, default=20.0, help="lockstep: re-send a state after this wait")
     ap.add_argument("--give-up-s", type=float, default=10.0)
     ap.add_argument("--keep-waiting", action="store_true", help="keep waiting if the controller exits")

@@ -139,6 +139,11 @@ def check(sc: dict) -> None:
             raise ScenarioError(f"arms.{k}.q0 must have {n} entries")
     if sc["sensors"]["velocity"] not in ("encoder", "true"):
         raise ScenarioError("sensors.velocity must be 'encoder' or 'true'")
+    sf = sc["safety"]
+    for k in ("stop_limit", "stop_sensor", "stop_link", "stop_law"):
+        allowed = ("ramp", "zero") if k == "stop_law" else ("controlled", "ramp", "zero")
+        if sf[k] not in allowed:
+            raise ScenarioError(f"safety.{k} must be one of {', '.join(allowed)}, got {sf[k]!r}")
     ref = sc["reference"]
     if len(ref["f_env_t"]) != len(ref["f_env"]) or len(ref["waypoints"]) != len(ref["periods"]) + 1:
         raise ScenarioError("reference: f_env_t/f_env lengths differ, or waypoints != periods + 1")
@@ -276,6 +281,19 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     vdc.arr(p.safety.qd_limit, (2, 7))[:] = sf["qd_limit"]
     p.safety.f_int_max, p.safety.f_contact_limit = sf["f_int_max"], sf["f_contact_limit"]
     p.safety.recover_cycles = int(sf["recover_cycles"])
+    stops = {"controlled": vdc.lib.VDC_STOP_CONTROLLED, "ramp": vdc.lib.VDC_STOP_RAMP, "zero": vdc.lib.VDC_STOP_ZERO}
+    for cls, key in ((vdc.lib.VDC_FAULT_LIMIT, "stop_limit"), (vdc.lib.VDC_FAULT_SENSOR, "stop_sensor"),
+                     (vdc.lib.VDC_FAULT_LINK, "stop_link"), (vdc.lib.VDC_FAULT_LAW, "stop_law")):
+        p.safety.stop[cls] = stops[sf[key]]
+    p.safety.stop_time, p.safety.lift = sf["stop_time"], sf["lift"]
+    p.safety.resync_cycles, p.safety.gap_stop_cycles = int(sf["resync_cycles"]), int(sf["gap_stop_cycles"])
+    sn = sc["sensors"]   # a channel without noise repeats its reading legitimately: no stuck check on it
+    p.safety.stuck_cycles_wrench = int(sf["stuck_cycles"]) if min(sn["force_noise"], sn["moment_noise"]) > 0 else 0
+    p.safety.stuck_cycles_contact = int(sf["stuck_cycles"]) if sn["contact_noise"] > 0 else 0
+    p.safety.encoder_tol, p.safety.encoder_cycles = sf["encoder_tol"], int(sf["encoder_cycles"])
+    p.safety.obj_mass = sc["object"]["mass"]   # ASSUMPTION: the payload's mass is known to the controller
+    p.safety.contact_tol, p.safety.contact_cycles = sf["contact_tol"], int(sf["contact_cycles"])
+    p.safety.degraded = int(sf["degraded"])
     ref = sc["reference"]
     fid = vdc.arr(p.ref_f_int_d, (2, 6))
     fid[:] = 0.0

@@ -43,7 +43,7 @@ def test_torque_rate_limit(variant, request):
     ("q", (0, 0), 3.1, "VDC_ERR_SAFETY_Q", 0), ("q", (1, 2), -3.2, "VDC_ERR_SAFETY_Q", 9),
     ("qd", (0, 1), 6.0, "VDC_ERR_SAFETY_QD", 101), ("fc", None, 250.0, "VDC_ERR_SAFETY_F_CONTACT", 300)])
 def test_violation_latches_ramps_and_recovers_after_good_cycles(vd, field, index, value, status, bad):
-    c = Ctrl(vd)
+    c = Ctrl(vd, modify=lambda v, p: p.safety.stop.__setitem__(v.lib.VDC_FAULT_LIMIT, v.lib.VDC_STOP_RAMP))
     q, qd, W = rest(vd)
     for _ in range(30):
         tau0, st, _, _ = c.step(q, qd, W, 0.0)

@@ -96,15 +96,40 @@ typedef struct {
     vdc_real manipulability[VDC_NARMS];
 } vdc_diag_t;
 
+/** Stop categories (after IEC 60204-1 stop 0/1/2; docs/safety.md). */
+typedef enum {
+    VDC_STOP_NONE = 0,       /**< no stop in force */
+    VDC_STOP_CONTROLLED = 1, /**< the law keeps running on a stop setpoint: force demand ramped to 0, object lifted off
+                                  by safety.lift along -contact_n, pose held, squeeze kept at F_Id, adaptation frozen */
+    VDC_STOP_RAMP = 2,       /**< torques ramp to zero at safe_ramp_rate (the law is not trusted) */
+    VDC_STOP_ZERO = 3        /**< torques zero at once (a board with brakes) */
+} vdc_stop_t;
+
+/** Fault classes: each has its own configured stop (safety.stop[class]). */
+typedef enum {
+    VDC_FAULT_LIMIT = 0,     /**< a limit of the monitor: q, qd, internal force, contact force */
+    VDC_FAULT_SENSOR = 1,    /**< a sensor found implausible: stuck channel, encoder rate, contact vs wrists (degraded mode off) */
+    VDC_FAULT_LINK = 2,      /**< the state stream stopped longer than gap_stop_cycles */
+    VDC_FAULT_LAW = 3,       /**< the law cannot be trusted: NaN or out-of-range input, numeric failure (ramp or zero only) */
+    VDC_FAULT_CLASSES = 4
+} vdc_fault_class_t;
+
 /**
- * The safety monitor, run every cycle after the control law (docs/safety.md):
+ * The safety monitor, run every cycle around the control law (docs/safety.md):
  *  - torque-rate limit: |tau_k - tau_{k-1}| <= tau_rate_max dt (clamp, VDC_FLAG_RATE_LIMIT);
  *  - joint position and velocity limits, the filtered internal force of each arm
- *    (norm of its force rows) and the filtered contact force: a violation latches
- *    its own status (VDC_ERR_SAFETY_*), the output ramps to zero at safe_ramp_rate
- *    (VDC_FLAG_SAFE_STATE | VDC_FLAG_SAFETY) while the control law keeps running;
- *  - the way back: after recover_cycles consecutive cycles inside every limit
- *    (0: only vdc_ctrl_safety_reset()); the return is rate-limited.
+ *    (norm of its force rows) and the filtered contact force (class LIMIT);
+ *  - plausibility (class SENSOR): a wrist or contact channel repeating its reading to the
+ *    bit for stuck_cycles; a joint's position step against its velocity (encoder_tol,
+ *    encoder_cycles); the contact force against n . (F_a + F_b) + m_o n . (g - a_d) from the
+ *    wrists (contact_tol, contact_cycles): degraded mode (VDC_FLAG_DEGRADED, the outer loop
+ *    runs on that estimate) when `degraded` is set, else a stop;
+ *  - gaps of the state stream (vdc_ctrl_sync): the output blends from the held torque to the
+ *    law's over min(lost + 1, resync_cycles) cycles; a gap over gap_stop_cycles is class LINK;
+ *  - a violation latches its own status (VDC_ERR_SAFETY_*, VDC_ERR_SENSOR_*) and takes the
+ *    stop of its class (vdc_stop_t); the way back: after recover_cycles consecutive clean
+ *    cycles (0: only vdc_ctrl_safety_reset()); a controlled stop returns along a blend of
+ *    stop_time from the hold setpoint to the task's.
  * The watchdog on the input stream lives in the platform layer (app.c: timeout).
  */
 typedef struct {
@@ -116,6 +141,19 @@ typedef struct {
     vdc_real f_int_max;                          /**< bound of |F_I| per arm (force rows) [N], > 0 */
     vdc_real f_contact_limit;                    /**< bound of the filtered contact force [N], in (0, f_contact_max] */
     uint32_t recover_cycles;                     /**< good cycles before the automatic return; 0 = explicit reset only; <= 1e6 */
+    uint8_t stop[VDC_FAULT_CLASSES];             /**< vdc_stop_t per vdc_fault_class_t; LAW: RAMP or ZERO only */
+    vdc_real stop_time;                          /**< controlled stop: force ramp, lift-off and return blend [s], in (0, 10] */
+    vdc_real lift;                               /**< controlled stop: lift-off distance along -contact_n [m], in [0, 0.2] */
+    uint32_t resync_cycles;                      /**< longest blend from the held torque after a gap or a stop [cycles], <= 1e4; 0 = none */
+    uint32_t gap_stop_cycles;                    /**< a gap of more lost periods is a LINK fault, in [1, 1e6] */
+    uint32_t stuck_cycles_wrench;                /**< a wrist channel bit-identical this long is stuck; 0 = off (a sensor without noise) */
+    uint32_t stuck_cycles_contact;               /**< the same for the contact channel; 0 = off */
+    vdc_real encoder_tol;                        /**< |dq - qd dt| above this [rad] is implausible, > 0 */
+    uint32_t encoder_cycles;                     /**< ... for this many consecutive cycles, in [1, 1e4]; 0 = check off */
+    vdc_real obj_mass;                           /**< the object's mass for the wrists' contact estimate [kg], >= 0 */
+    vdc_real contact_tol;                        /**< |f_contact - estimate| above this [N] is implausible; 0 = check off */
+    uint32_t contact_cycles;                     /**< ... for this many consecutive cycles, in [1, 1e4] */
+    uint8_t degraded;                            /**< 1: an implausible contact sensor is replaced by the estimate; 0: stop */
 } vdc_safety_params_t;
 
 typedef struct {
@@ -168,6 +206,28 @@ typedef struct {
     int32_t safety_bad_index;
     uint32_t safety_good;                        /**< consecutive cycles inside every limit while latched */
     uint32_t safety_trips;                       /**< violations since init */
+    uint8_t stop;                                /**< vdc_stop_t in force (VDC_STOP_NONE if none) */
+    uint8_t stop_phase;                          /**< controlled stop: 0 none, 1 stopping/holding, 2 returning */
+    uint64_t stop_t0_us;                         /**< when the phase began (controller clock) [us] */
+    vdc_real stop_p0[3], stop_R0[9], stop_f0;    /**< the object pose and force demand the stop started from */
+    vdc_setpoint_t sp_last;                      /**< the setpoint the law used in the last cycle (the return starts there) */
+    /* gaps (vdc_ctrl_sync) */
+    uint32_t gap_lost;                           /**< periods lost before this cycle, 0 if none */
+    uint32_t gap_lost_max;                       /**< longest gap since init [periods] */
+    uint32_t gaps;                               /**< gaps since init */
+    uint32_t resync_left, resync_len;            /**< blend from the held torque: cycles left, of */
+    /* plausibility monitors */
+    vdc_real z_prev[VDC_KF_MAX_CH];              /**< last raw wrist rows and contact reading */
+    uint32_t stuck_run[VDC_KF_MAX_CH];           /**< cycles each has repeated to the bit */
+    vdc_real q_prev[VDC_NARMS][VDC_MAX_DOF];     /**< last accepted joint positions */
+    uint32_t enc_run[VDC_NARMS][VDC_MAX_DOF];    /**< consecutive implausible position steps */
+    uint8_t prev_ok;                             /**< z_prev, q_prev hold a previous cycle */
+    uint32_t contact_run;                        /**< consecutive cycles the contact sensor disagrees */
+    uint8_t degraded;                            /**< 1: the contact sensor is replaced by the wrists' estimate (latched) */
+    vdc_real f_contact_est;                      /**< the wrists' estimate of the contact force [N] */
+    int32_t monitor_status;                      /**< first plausibility finding since init (VDC_ERR_SENSOR_*), 0 if none */
+    int32_t monitor_bad_index;
+    uint32_t monitor_cycle;                      /**< the cycle (cycles) it was found in */
     const char *param_error;                     /**< after a failed init: the first parameter outside its allowed range (e.g. "inner.K", "outer.alpha (Eq. (66))"), NULL for a structural error */
     vdc_real param_lo, param_hi;                 /**< its allowed range */
     uint32_t cycles;                             /**< cycles run */
@@ -180,8 +240,18 @@ typedef struct {
  * *alpha_bound (if not NULL) holds the bound of (66).
  */
 vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound);
-/** Leave a latched safety state (the explicit way back when recover_cycles = 0). */
+/** Leave a latched safety state (the explicit way back when recover_cycles = 0); a controlled stop returns along its blend. */
 void vdc_ctrl_safety_reset(vdc_ctrl_t *c);
+/**
+ * Set the controller clock to the time of the coming cycle, t_us = k dt from the plant's
+ * cycle counter k. If periods were lost since the last cycle (states dropped, the link
+ * stalled, the controller delayed), the next vdc_ctrl_step knows: the Kalman filter
+ * predicts over the gap, the encoder check skips it, the output blends from the held
+ * torque (tau_prev) to the law's, and a gap over safety.gap_stop_cycles is a LINK fault.
+ * Integrators and adaptation step once with dt: they learn nothing from lost samples.
+ * A t_us not after the last cycle (a new run) only sets the clock.
+ */
+void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt);
 /** Reset all states (time, estimates, integrators) to their initial values. */
 void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c);
 /**

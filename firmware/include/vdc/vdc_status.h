@@ -36,7 +36,11 @@ typedef enum {
     VDC_ERR_SAFETY_QD = -31,         /**< safety monitor: a joint faster than its velocity limit (VDC_IDX_QD + ...) */
     VDC_ERR_SAFETY_F_INT = -32,      /**< safety monitor: filtered internal force above its bound (bad_index: arm) */
     VDC_ERR_SAFETY_F_CONTACT = -33,  /**< safety monitor: filtered contact force above its bound */
-    VDC_ERR_SAFETY_PARAM = -34       /**< a safety parameter outside its range (vdc_ctrl_param_error names it) */
+    VDC_ERR_SAFETY_PARAM = -34,      /**< a safety parameter outside its range (vdc_ctrl_param_error names it) */
+    VDC_ERR_SAFETY_GAP = -35,        /**< the state stream had a gap longer than safety.gap_stop_cycles (bad_index: periods lost) */
+    VDC_ERR_SENSOR_STUCK = -36,      /**< a sensor channel repeated its reading to the bit for safety.stuck_cycles (bad_index: VDC_IDX_WRENCH + ..., VDC_IDX_CONTACT) */
+    VDC_ERR_SENSOR_ENCODER = -37,    /**< a joint's position step disagrees with its velocity (bad_index: VDC_IDX_Q + ...) */
+    VDC_ERR_SENSOR_CONTACT = -38     /**< the contact sensor disagrees with the wrists' estimate of the contact force, degraded mode off (bad_index: VDC_IDX_CONTACT) */
 } vdc_status_t;
 
 /* warning flags (bit mask), reported next to a status; an enum so that bindings see them */
@@ -52,6 +56,9 @@ typedef enum {
     VDC_FLAG_IN_CONTACT = 0x0100, /**< filtered contact force above the contact threshold */
     VDC_FLAG_RATE_LIMIT = 0x0200, /**< at least one torque limited by the torque-rate limit */
     VDC_FLAG_SAFETY = 0x0400,     /**< the safety monitor holds the safe state (latched violation) */
+    VDC_FLAG_CONTROLLED_STOP = 0x0800, /**< a controlled stop: the law holds the object lifted off the surface (or returns from there) */
+    VDC_FLAG_DEGRADED = 0x1000,   /**< degraded mode: the contact sensor was found implausible; the outer loop runs on the wrists' estimate */
+    VDC_FLAG_RESYNC = 0x2000,     /**< after a gap or a stop: the output blends from the held torque to the law's */
 } vdc_flag_t;
 
 /** A short constant English description of a status code. */

@@ -89,9 +89,9 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
             return 0;
         }
     }
-    /* the controller's clock follows the plant's cycle counter: t_k = k dt,
-     * as in the in-process loop, and right again after a gap or a restart */
-    a->c.t_us = (uint64_t)(s->cycle * a->dt_us);
+    /* the controller's clock follows the plant's cycle counter: t_k = k dt, as in the in-process
+     * loop, and right again after a gap or a restart; a jump tells the law that periods were lost */
+    vdc_ctrl_sync(&a->p, &a->c, (uint64_t)(s->cycle * a->dt_us), a->dt);
     t0 = now_ns();
     st = vdc_ctrl_step(&a->p, &a->c, &s->m, NULL, a->dt, &o, &a->diag);
     a->link.cycle_ns = now_ns() - t0;
@@ -120,10 +120,35 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
     return 1;
 }
 
+void app_offer(app_t *a, const app_state_t *s)
+{
+    /* the newest wins: a later cycle, or a cycle 0 (the plant started over) */
+    if (a->has_pending && !(s->cycle > a->pending.cycle || s->cycle == 0)) {
+        a->link.rx_superseded++; /* arrived after a newer one: it would be rejected as stale anyway */
+        return;
+    }
+    if (a->has_pending) {
+        a->link.rx_superseded++;
+    }
+    a->pending = *s;
+    a->has_pending = 1;
+}
+
+int app_run_pending(app_t *a, app_cmd_t *out)
+{
+    if (!a->has_pending) {
+        return 0;
+    }
+    a->has_pending = 0;
+    return app_on_state(a, &a->pending, out);
+}
+
 void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out)
 {
     int k, i;
-    const vdc_real step = a->p.safe_ramp_rate * (vdc_real)elapsed_s;
+    const vdc_real step = (a->timeout_stop == APP_TIMEOUT_HOLD) ? (vdc_real)0
+                          : (a->timeout_stop == APP_TIMEOUT_ZERO) ? (vdc_real)1e30
+                                                                  : a->p.safe_ramp_rate * (vdc_real)elapsed_s;
     if (a->link.mode != APP_SAFE) {
         a->link.timeouts++;
     }

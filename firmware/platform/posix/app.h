@@ -9,9 +9,11 @@
  * control cycle (which rejects NaN and out-of-range fields itself and answers
  * with its safe output), times it, and hands an app_cmd_t back to the
  * transport. When no valid state arrives for timeout_ms, the core enters its
- * safe state: the torques ramp to zero at the controller's safe_ramp_rate,
- * status APP_ERR_TIMEOUT is sent every timeout period, and the link status
- * says so; the first valid state afterwards resumes the control law.
+ * safe state: it holds the last torque (or ramps it to zero at the
+ * controller's safe_ramp_rate, or zeroes it: --timeout-stop), status
+ * APP_ERR_TIMEOUT is sent every timeout period, and the link status says so;
+ * the first valid state afterwards resumes the control law, which knows the
+ * gap (vdc_ctrl_sync) and takes a controlled stop if it was too long.
  */
 #ifndef VDC_APP_H
 #define VDC_APP_H
@@ -22,6 +24,14 @@
 #define APP_ERR_TIMEOUT (-100)     /**< status of the commands sent in the safe state */
 
 typedef enum { APP_RUNNING = 0, APP_SAFE = 1, APP_WAITING = 2 } app_mode_t;
+
+/** What the watchdog sends while no state comes (--timeout-stop). */
+typedef enum {
+    APP_TIMEOUT_HOLD = 0, /**< the last torque, as a drive holds a missed command (default): the plant holds it anyway
+                               if the commands are lost too, so the law's resync starts from the right torque */
+    APP_TIMEOUT_RAMP = 1, /**< ramp to zero at safe_ramp_rate (the arms sink with their load) */
+    APP_TIMEOUT_ZERO = 2  /**< zero at once (a drive with brakes) */
+} app_timeout_stop_t;
 
 typedef struct {
     int64_t utime;
@@ -39,6 +49,7 @@ typedef struct {
 
 typedef struct {
     int64_t rx_ok, rx_bad_decode, rx_bad_dof, rx_stale, rx_bad_frame, ctrl_faults, timeouts, restarts;
+    int64_t rx_superseded;    /**< valid states not run because a newer one came in the same wake-up */
     int64_t last_cycle;
     int32_t mode, last_status;
     int64_t cycle_ns, cycle_ns_max;
@@ -50,9 +61,12 @@ typedef struct {
     vdc_diag_t diag;
     app_link_t link;
     vdc_real dt;              /**< control period [s] */
+    int timeout_stop;         /**< app_timeout_stop_t */
     int64_t dt_us;
     vdc_real tau_last[VDC_NARMS][VDC_MAX_DOF];
     app_cmd_t last_cmd;       /**< the answer to last_cycle, sent again if that state repeats */
+    app_state_t pending;      /**< the newest state of this wake-up (app_offer), not yet run */
+    int has_pending;
 } app_t;
 
 /** Read a parameter file written by the host (header + vdc_ctrl_params_t), init the controller. 0 or -1 (message on stderr). */
@@ -66,6 +80,16 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt);
  * (wrong n_dof, or older than the last accepted cycle).
  */
 int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out);
+/**
+ * The transports drain what has arrived before they run the law: each decoded state of one
+ * wake-up is offered, and only the newest runs (app_run_pending). After a stall a burst of
+ * queued states is therefore one cycle on the newest state, not a quick replay of stale ones
+ * (issue #11: the replay wound the integrators on states already out of date). The ones
+ * passed over are counted in rx_superseded.
+ */
+void app_offer(app_t *a, const app_state_t *s);
+/** Run the pending state, if any: app_on_state's return, 0 if none was pending. */
+int app_run_pending(app_t *a, app_cmd_t *out);
 /** No valid state for the timeout: advance the safe ramp by elapsed_s, produce the safe command. */
 void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out);
 /**

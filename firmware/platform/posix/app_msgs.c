@@ -97,6 +97,9 @@ void app_link_to_msg(const app_t *a, dualarm_link_status_t *msg)
     msg->ctrl_faults = l->ctrl_faults;
     msg->timeouts = l->timeouts;
     msg->restarts = l->restarts;
+    msg->rx_superseded = l->rx_superseded;
+    msg->gaps = (int64_t)a->c.gaps;
+    msg->gap_lost_max = (int64_t)a->c.gap_lost_max;
     msg->last_status = l->last_status;
     msg->cycle_ns = l->cycle_ns;
     msg->cycle_ns_max = l->cycle_ns_max;

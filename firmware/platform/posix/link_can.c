@@ -171,10 +171,15 @@ static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
 static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t *d, int dlc)
 {
     app_state_t s;
-    app_cmd_t c;
     if (!can_rx_frame(&x->rx, &x->a->link, b, id, d, dlc, &s)) return;
     s.utime = s.cycle * x->a->dt_us;
-    switch (app_on_state(x->a, &s, &c)) {
+    app_offer(x->a, &s); /* the newest complete set of this wake-up runs in run_pending */
+}
+
+static void run_pending(can_ctx_t *x)
+{
+    app_cmd_t c;
+    switch (app_run_pending(x->a, &c)) {
     case 1:
         x->last_valid_us = app_now_us();
         x->last_set_ns = mono_ns();
@@ -286,6 +291,7 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         for (b = 0; b < NBUS; ++b) {
             if (p[b].revents & POLLIN) pump(&x, b);
         }
+        run_pending(&x);
         now = app_now_us();
         {
             app_cmd_t c;

@@ -58,18 +58,24 @@ static void publish_cmd(lcm_ctx_t *x, const app_cmd_t *c, int with_diag)
     if (n > 0) lcm_publish(x->out, x->ch_link, x->buf, (unsigned)n);
 }
 
+/* decode one state message and offer it; the newest of a wake-up runs in run_pending */
 static void on_state_bytes(lcm_ctx_t *x, const void *data, int size)
 {
     dualarm_plant_state_t msg;
     app_state_t s;
-    app_cmd_t c;
     /* wrong fingerprint, truncated or over-long data: decode fails or does not consume everything */
     if (dualarm_plant_state_t_decode(data, 0, size, &msg) != size) {
         x->a->link.rx_bad_decode++;
         return;
     }
     app_state_from_msg(&msg, &s);
-    switch (app_on_state(x->a, &s, &c)) {
+    app_offer(x->a, &s);
+}
+
+static void run_pending(lcm_ctx_t *x)
+{
+    app_cmd_t c;
+    switch (app_run_pending(x->a, &c)) {
     case 1:
         x->last_valid_us = app_now_us();
         publish_cmd(x, &c, 1);
@@ -172,6 +178,7 @@ static int direct_handle(lcm_ctx_t *x, int timeout_ms, int expect_spin_us)
         x->last_rx_ns = mono_ns();
         on_state_bytes(x, b + off, (int)((size_t)n - off));
     }
+    run_pending(x);
     return got;
 }
 
@@ -219,7 +226,16 @@ int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
     start_us = app_now_us();
     x.last_valid_us = start_us;
     while (!*stop) {
-        const int r = x.sock >= 0 ? direct_handle(&x, o->timeout_ms, o->expect_spin_us) : lcm_handle_timeout(x.lcm, o->timeout_ms);
+        int r;
+        if (x.sock >= 0) {
+            r = direct_handle(&x, o->timeout_ms, o->expect_spin_us);
+        } else {
+            r = lcm_handle_timeout(x.lcm, o->timeout_ms);
+            while (r > 0 && lcm_handle_timeout(x.lcm, 0) > 0) {
+                /* drain what liblcm has queued: only the newest state runs */
+            }
+            run_pending(&x);
+        }
         const int64_t now = app_now_us();
         if (r < 0) {
             if (*stop) {

@@ -38,7 +38,7 @@ static void on_signal(int s)
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS]\n"
+    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS] [--timeout-stop hold|ramp|zero]\n"
                     "                    [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
                     "                    [--rt-priority P] [--cpu N] [--expect-spin-us US]\n");
 }
@@ -67,7 +67,7 @@ int main(int argc, char **argv)
     int rt_priority = 0, cpu = -1;
     static app_t app;
     link_opts_t o;
-    const char *params = NULL, *transport = "lcm";
+    const char *params = NULL, *transport = "lcm", *timeout_stop = "hold";
     double dt = 0.001;
     int i, rc;
     memset(&o, 0, sizeof o);
@@ -86,6 +86,7 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--transport") == 0) transport = v;
         else if (strcmp(a, "--dt") == 0) dt = atof(v);
         else if (strcmp(a, "--timeout-ms") == 0) o.timeout_ms = atoi(v);
+        else if (strcmp(a, "--timeout-stop") == 0) timeout_stop = v;
         else if (strcmp(a, "--lcm-url") == 0) o.lcm_url = v;
         else if (strcmp(a, "--lcm-url-out") == 0) o.lcm_url_out = v;
         else if (strcmp(a, "--lcm-rx") == 0) o.lcm_rx = v;
@@ -107,6 +108,13 @@ int main(int argc, char **argv)
         return 2;
     }
     if (app_init(&app, params, dt) != 0) {
+        return 2;
+    }
+    if (strcmp(timeout_stop, "hold") == 0) app.timeout_stop = APP_TIMEOUT_HOLD;
+    else if (strcmp(timeout_stop, "ramp") == 0) app.timeout_stop = APP_TIMEOUT_RAMP;
+    else if (strcmp(timeout_stop, "zero") == 0) app.timeout_stop = APP_TIMEOUT_ZERO;
+    else {
+        fprintf(stderr, "vdc_ctrl_app: --timeout-stop %s: hold, ramp or zero\n", timeout_stop);
         return 2;
     }
     rt_setup(rt_priority, cpu);

@@ -1,0 +1,351 @@
+/* The safety monitor's plausibility checks, stop categories and gap handling
+ * (docs/safety.md). vdc_ctrl_step calls these; the limits themselves and the
+ * output stage are in vdc_ctrl.c. */
+#include "vdc_safety.h"
+#include "vdc_linalg.h"
+
+#define STOP_TIME_MAX VDC_R(10.0)   /* [s] */
+#define LIFT_MAX VDC_R(0.2)         /* [m] */
+#define CYCLES_MAX VDC_R(1e4)
+#define GAP_MAX VDC_R(1e6)
+
+static int range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open)
+{
+    if (vdc_isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) {
+        return 1;
+    }
+    c->param_error = name;
+    c->param_lo = lo;
+    c->param_hi = hi;
+    return 0;
+}
+
+int vdc_safety_params_ok(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    const vdc_safety_params_t *s = &p->safety;
+    int k;
+    for (k = 0; k < (int)VDC_FAULT_CLASSES; ++k) {
+        /* every class stops (NONE is not a reaction); the law's own faults cannot be met by the law */
+        const vdc_real lo = (k == (int)VDC_FAULT_LAW) ? (vdc_real)VDC_STOP_RAMP : (vdc_real)VDC_STOP_CONTROLLED;
+        if (!range(c, "safety.stop", (vdc_real)s->stop[k], lo, (vdc_real)VDC_STOP_ZERO, 0)) {
+            return 0;
+        }
+    }
+    return range(c, "safety.stop_time", s->stop_time, VDC_R(0.0), STOP_TIME_MAX, 1) &&
+           range(c, "safety.lift", s->lift, VDC_R(0.0), LIFT_MAX, 0) &&
+           range(c, "safety.resync_cycles", (vdc_real)s->resync_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
+           range(c, "safety.gap_stop_cycles", (vdc_real)s->gap_stop_cycles, VDC_R(1.0), GAP_MAX, 0) &&
+           range(c, "safety.stuck_cycles_wrench", (vdc_real)s->stuck_cycles_wrench, VDC_R(0.0), CYCLES_MAX, 0) &&
+           range(c, "safety.stuck_cycles_contact", (vdc_real)s->stuck_cycles_contact, VDC_R(0.0), CYCLES_MAX, 0) &&
+           range(c, "safety.encoder_tol", s->encoder_tol, VDC_R(0.0), VDC_R(1.0), 1) &&
+           range(c, "safety.encoder_cycles", (vdc_real)s->encoder_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
+           range(c, "safety.obj_mass", s->obj_mass, VDC_R(0.0), VDC_R(1e4), 0) &&
+           range(c, "safety.contact_tol", s->contact_tol, VDC_R(0.0), p->f_contact_max, 0) &&
+           range(c, "safety.contact_cycles", (vdc_real)s->contact_cycles, VDC_R(1.0), CYCLES_MAX, 0) &&
+           range(c, "safety.degraded", (vdc_real)s->degraded, VDC_R(0.0), VDC_R(1.0), 0);
+}
+
+void vdc_safety_state_reset(vdc_ctrl_t *c)
+{
+    int k, i;
+    c->stop = (uint8_t)VDC_STOP_NONE;
+    c->stop_phase = 0u;
+    c->stop_t0_us = 0u;
+    c->gap_lost = 0u;
+    c->gap_lost_max = 0u;
+    c->gaps = 0u;
+    c->resync_left = 0u;
+    c->resync_len = 0u;
+    for (i = 0; i < VDC_KF_MAX_CH; ++i) {
+        c->z_prev[i] = VDC_R(0.0);
+        c->stuck_run[i] = 0u;
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            c->q_prev[k][i] = VDC_R(0.0);
+            c->enc_run[k][i] = 0u;
+        }
+    }
+    c->prev_ok = 0u;
+    c->contact_run = 0u;
+    c->degraded = 0u;
+    c->f_contact_est = VDC_R(0.0);
+    c->monitor_status = 0;
+    c->monitor_bad_index = -1;
+    c->monitor_cycle = 0u;
+}
+
+static void note(vdc_ctrl_t *c, vdc_status_t st, int32_t bad)
+{
+    if (c->monitor_status == 0) { /* the first finding since init, for the record */
+        c->monitor_status = (int32_t)st;
+        c->monitor_bad_index = bad;
+        c->monitor_cycle = c->cycles;
+    }
+}
+
+/* one channel: count cycles whose reading equals the last one to the bit */
+static int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit)
+{
+    if (limit == 0u) {
+        c->stuck_run[ch] = 0u;
+    } else if (c->prev_ok != 0u && z == c->z_prev[ch]) {
+        c->stuck_run[ch]++;
+    } else {
+        c->stuck_run[ch] = 0u;
+    }
+    c->z_prev[ch] = z;
+    return limit > 0u && c->stuck_run[ch] >= limit;
+}
+
+vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, uint32_t lost,
+                                  int32_t *bad)
+{
+    const vdc_safety_params_t *s = &p->safety;
+    const int mm = (int)p->arm[0].m;
+    const vdc_real dt = p->outer.dt_nominal;
+    vdc_status_t found = VDC_OK;
+    int k, i, j;
+    /* stuck-at: a live sensor's noise changes its reading every cycle; a frozen one repeats it to the bit */
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (j = 0; j < mm; ++j) {
+            const int row = (int)p->arm[k].task_rows[j];
+            if (stuck(c, k * mm + j, m->wrench[k][row], s->stuck_cycles_wrench) && found == VDC_OK) {
+                found = VDC_ERR_SENSOR_STUCK;
+                *bad = (int32_t)VDC_IDX_WRENCH + k * 6 + row;
+            }
+        }
+    }
+    if (stuck(c, 2 * mm, m->f_contact, s->stuck_cycles_contact) && found == VDC_OK) {
+        found = VDC_ERR_SENSOR_STUCK;
+        *bad = (int32_t)VDC_IDX_CONTACT;
+    }
+    /* encoder rate: the position step over one period against the velocity, |dq - qd dt| (backward
+     * difference: exact for an encoder-differenced velocity, 0.5 qdd dt^2 for a true one); not
+     * across a gap, where the step spans many periods */
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+            if (s->encoder_cycles > 0u && c->prev_ok != 0u && lost == 0u) {
+                const vdc_real r = m->q[k][i] - c->q_prev[k][i] - m->qd[k][i] * dt;
+                if (vdc_fabs(r) > s->encoder_tol) {
+                    c->enc_run[k][i]++;
+                } else {
+                    c->enc_run[k][i] = 0u;
+                }
+                if (c->enc_run[k][i] >= s->encoder_cycles && found == VDC_OK) {
+                    found = VDC_ERR_SENSOR_ENCODER;
+                    *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
+                }
+            }
+            c->q_prev[k][i] = m->q[k][i];
+        }
+    }
+    c->prev_ok = 1u;
+    if (found != VDC_OK) {
+        note(c, found, *bad);
+    }
+    return found;
+}
+
+vdc_status_t vdc_safety_contact(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real *F, vdc_real f_env,
+                                const vdc_real a_d[3], vdc_real *f_used, int32_t *bad)
+{
+    const vdc_safety_params_t *s = &p->safety;
+    const int mm = (int)p->arm[0].m;
+    const vdc_real *n = p->contact_n, *g = p->link[0].gravity;
+    vdc_real est = VDC_R(0.0);
+    int k, j;
+    /* Newton on the object, along n: m a = F_a + F_b + m g - f n  =>  f = n . (F_a + F_b) + m n . (g - a) */
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (j = 0; j < mm; ++j) {
+            const int row = (int)p->arm[k].task_rows[j];
+            if (row < 3) {
+                est += n[row] * F[k * mm + j];
+            }
+        }
+    }
+    for (j = 0; j < 3; ++j) {
+        est += s->obj_mass * n[j] * (g[j] - a_d[j]);
+    }
+    c->f_contact_est = est;
+    *f_used = (c->degraded != 0u) ? est : f_env;
+    if (s->contact_tol > VDC_R(0.0) && c->degraded == 0u) {
+        if (vdc_fabs(f_env - est) > s->contact_tol) {
+            c->contact_run++;
+        } else {
+            c->contact_run = 0u;
+        }
+        if (c->contact_run >= s->contact_cycles) {
+            note(c, VDC_ERR_SENSOR_CONTACT, (int32_t)VDC_IDX_CONTACT);
+            if (s->degraded != 0u) {
+                c->degraded = 1u; /* latched: a sensor found lying is not believed again before a reset */
+                *f_used = est;
+                return VDC_OK;
+            }
+            *bad = (int32_t)VDC_IDX_CONTACT;
+            return VDC_ERR_SENSOR_CONTACT;
+        }
+    }
+    return VDC_OK;
+}
+
+vdc_fault_class_t vdc_safety_class(vdc_status_t st)
+{
+    switch (st) {
+    case VDC_ERR_SAFETY_Q:
+    case VDC_ERR_SAFETY_QD:
+    case VDC_ERR_SAFETY_F_INT:
+    case VDC_ERR_SAFETY_F_CONTACT:
+        return VDC_FAULT_LIMIT;
+    case VDC_ERR_SENSOR_STUCK:
+    case VDC_ERR_SENSOR_ENCODER:
+    case VDC_ERR_SENSOR_CONTACT:
+        return VDC_FAULT_SENSOR;
+    case VDC_ERR_SAFETY_GAP:
+        return VDC_FAULT_LINK;
+    default:
+        return VDC_FAULT_LAW;
+    }
+}
+
+static void set_adapt(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int on)
+{
+    int k;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        const uint8_t alg4 = (p->algorithm == 4u) ? 1u : 0u; /* algorithm 4 never adapts */
+        c->link_p[k].adapt = (on != 0 && alg4 == 0u) ? p->link[k].adapt : 0u;
+        c->joint_p[k].adapt = (on != 0 && alg4 == 0u) ? p->joint[k].adapt : 0u;
+    }
+}
+
+void vdc_safety_latch(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_status_t st, int32_t bad, const vdc_real x_obj[3],
+                      const vdc_real R_obj[9], const vdc_setpoint_t *sp)
+{
+    const uint8_t want = p->safety.stop[vdc_safety_class(st)];
+    int i;
+    if (c->safety_latched == 0) {
+        c->safety_trips++;
+        c->safety_latched = (int32_t)st;
+        c->safety_bad_index = bad;
+    }
+    c->safety_good = 0u;
+    if (c->stop != (uint8_t)VDC_STOP_NONE && want <= c->stop) {
+        return; /* a stop at least as severe is already in force */
+    }
+    c->stop = want;
+    if (want == (uint8_t)VDC_STOP_CONTROLLED) {
+        /* hold where the object is: the outer loop's offset e n is added back, so that the
+         * reference it offsets starts at the measured pose */
+        for (i = 0; i < 3; ++i) {
+            c->stop_p0[i] = x_obj[i] + c->outer.e * p->contact_n[i];
+        }
+        for (i = 0; i < 9; ++i) {
+            c->stop_R0[i] = R_obj[i];
+        }
+        c->stop_f0 = sp->f_env_d;
+        c->stop_phase = 1u;
+        c->stop_t0_us = c->t_us;
+        set_adapt(p, c, 0); /* hold with the estimates as they are */
+    } else {
+        c->stop_phase = 0u;
+        set_adapt(p, c, 1);
+    }
+}
+
+void vdc_safety_begin_return(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    if (c->stop == (uint8_t)VDC_STOP_NONE) {
+        return;
+    }
+    if (c->stop == (uint8_t)VDC_STOP_CONTROLLED && c->stop_phase == 1u) {
+        c->stop_phase = 2u; /* from sp_last (the hold) back to the task's setpoint */
+        c->stop_t0_us = c->t_us;
+    }
+    set_adapt(p, c, 1);
+    c->stop = (uint8_t)VDC_STOP_NONE;
+    c->resync_len = p->safety.resync_cycles;
+    c->resync_left = c->resync_len;
+}
+
+/* s(tau) = (1 - cos(pi tau / T)) / 2 on [0, T], 1 after: a ramp with zero slope at both ends */
+static void blend(vdc_real tau, vdc_real T, vdc_real *s, vdc_real *sd, vdc_real *sdd)
+{
+    if (tau >= T) {
+        *s = VDC_R(1.0);
+        *sd = VDC_R(0.0);
+        *sdd = VDC_R(0.0);
+    } else {
+        const vdc_real w = VDC_PI / T;
+        *s = VDC_R(0.5) * (VDC_R(1.0) - vdc_cos(w * tau));
+        *sd = VDC_R(0.5) * w * vdc_sin(w * tau);
+        *sdd = VDC_R(0.5) * w * w * vdc_cos(w * tau);
+    }
+}
+
+/* R = exp(s [phi]x) R_a with phi the rotation vector of R_b R_a^T (small-angle vee: both lie near each other) */
+static void rot_blend(const vdc_real Ra[9], const vdc_real Rb[9], vdc_real s, vdc_real out[9])
+{
+    vdc_real D[9], phi[3], E[9], th, a, b;
+    int i;
+    vdc_m3_mul_nt(Rb, Ra, D);
+    vdc_m3_vee_skew(D, phi);
+    for (i = 0; i < 3; ++i) {
+        phi[i] *= s;
+    }
+    th = vdc_sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]);
+    a = (th > VDC_R(1e-9)) ? vdc_sin(th) / th : VDC_R(1.0);
+    b = (th > VDC_R(1e-9)) ? (VDC_R(1.0) - vdc_cos(th)) / (th * th) : VDC_R(0.5);
+    /* Rodrigues: I + a K + b K^2 */
+    E[0] = VDC_R(1.0) - b * (phi[1] * phi[1] + phi[2] * phi[2]);
+    E[4] = VDC_R(1.0) - b * (phi[0] * phi[0] + phi[2] * phi[2]);
+    E[8] = VDC_R(1.0) - b * (phi[0] * phi[0] + phi[1] * phi[1]);
+    E[1] = -a * phi[2] + b * phi[0] * phi[1];
+    E[3] = a * phi[2] + b * phi[0] * phi[1];
+    E[2] = a * phi[1] + b * phi[0] * phi[2];
+    E[6] = -a * phi[1] + b * phi[0] * phi[2];
+    E[5] = -a * phi[0] + b * phi[1] * phi[2];
+    E[7] = a * phi[0] + b * phi[1] * phi[2];
+    vdc_m3_mul(E, Ra, out);
+}
+
+void vdc_safety_stop_setpoint(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_setpoint_t *task,
+                              vdc_setpoint_t *out)
+{
+    const vdc_real tau = (vdc_real)(c->t_us - c->stop_t0_us) * VDC_R(1e-6);
+    const vdc_real L = p->safety.lift;
+    const vdc_real *n = p->contact_n;
+    vdc_real s, sd, sdd;
+    int i;
+    *out = *task; /* f_int_d: the squeeze stays */
+    blend(tau, p->safety.stop_time, &s, &sd, &sdd);
+    if (c->stop_phase == 1u) {
+        /* stop: force demand to zero, lift off along -n, pose held */
+        for (i = 0; i < 3; ++i) {
+            out->p[i] = c->stop_p0[i] - n[i] * L * s;
+            out->v[i] = -n[i] * L * sd;
+            out->a[i] = -n[i] * L * sdd;
+            out->w[i] = VDC_R(0.0);
+            out->wd[i] = VDC_R(0.0);
+        }
+        for (i = 0; i < 9; ++i) {
+            out->R[i] = c->stop_R0[i];
+        }
+        out->f_env_d = c->stop_f0 * (VDC_R(1.0) - s);
+    } else if (c->stop_phase == 2u) {
+        /* return: X = X_hold + (X_task - X_hold) s, differentiated with the task's motion */
+        const vdc_setpoint_t *h = &c->sp_last;
+        for (i = 0; i < 3; ++i) {
+            const vdc_real dp = task->p[i] - h->p[i], dv = task->v[i] - h->v[i];
+            out->p[i] = h->p[i] + dp * s;
+            out->v[i] = h->v[i] + dv * s + dp * sd;
+            out->a[i] = h->a[i] + (task->a[i] - h->a[i]) * s + VDC_R(2.0) * dv * sd + dp * sdd;
+            out->w[i] = task->w[i] * s;
+            out->wd[i] = task->wd[i] * s;
+        }
+        rot_blend(h->R, task->R, s, out->R);
+        out->f_env_d = h->f_env_d + (task->f_env_d - h->f_env_d) * s;
+        if (tau >= p->safety.stop_time) {
+            c->stop_phase = 0u;
+        }
+    }
+}
