@@ -883,6 +883,17 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         }
         out->flags = flags | VDC_FLAG_SAFE_STATE;
         c->faults++;
+    } else if (c->safety_latched != 0 && (viol == VDC_ERR_SENSOR_STUCK || viol == VDC_ERR_SENSOR_ENCODER)) {
+        /* the measurements are stale in this very cycle: the law would act on what is no longer so;
+         * hold the torque (as through a gap) and blend to the law's once fresh data returns */
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (i = 0; i < VDC_MAX_DOF; ++i) {
+                out->tau[k][i] = c->tau_prev[k][i];
+            }
+        }
+        c->resync_len = p->safety.resync_cycles;
+        c->resync_left = c->resync_len;
+        out->flags = flags | VDC_FLAG_RESYNC;
     } else {
         /* the law's torque (also in a controlled stop): saturation, the blend from the held torque
          * after a gap or a stop (resync: each cycle covers 1/left of the remaining step), the rate limit */

@@ -8,9 +8,18 @@ of the scenario. It is computed here in numpy (`reference.force_separation`),
 independently of the firmware's `vdc_fsep_step`. The desired internal force is
 the setpoint the plant host logged for the same cycle (`DUALARM_SETPOINT`).
 
-"Held" (issue #11): the true internal force of each arm along the squeeze is
-above HELD_SQUEEZE_FRACTION of the desired one and the box's speed below
-HELD_SPEED_MAX in every cycle from one second after the event to the end.
+The true constraint forces of the rigid grasp answer a torque at once, so
+they carry a lightly damped mode near 250 Hz that the noise keeps at +-10 N in
+every fault-free run (in-process, paper scenario, after 1 s: instantaneous
+error of the force rows up to 11.6 N; its 20 ms moving average up to 0.72 N).
+The verdicts use the average over WINDOW cycles: the force the object is held
+with, not the ringing of the constraint.
+
+"Held" (issue #11): from the event to the end, in every cycle, the true squeeze
+of each arm (20 ms average, along the grasp's x) has the sign of F_Id and more
+than HELD_SQUEEZE_FRACTION of it; and while a controlled stop holds (status
+latched, VDC_FLAG_CONTROLLED_STOP), from HELD_AFTER_S after it began, the box
+moves slower than HELD_SPEED_MAX.
 """
 from __future__ import annotations
 
@@ -23,6 +32,10 @@ ROWS = (0, 1, 5)                # the planar task rows (f_x, f_y, m_z) of a wren
 HELD_SQUEEZE_FRACTION = 0.5     # issue #11: "internal force > 50 % of F_Id"
 HELD_SPEED_MAX = 0.1            # [m/s] issue #11: "box speed < 0.1 m/s"
 HELD_AFTER_S = 1.0              # [s] after the event
+WINDOW = 20                     # [cycles] the moving average of the true internal force
+FLAG_CONTROLLED_STOP = 0x0800   # vdc_status.h
+FLAG_SAFE_STATE = 0x0080
+FLAG_DEGRADED = 0x1000
 
 
 def _jo(R, r):
@@ -70,6 +83,7 @@ def series(L: dict, sc: dict | None = None) -> dict:
         c = {k: v[metrics._align(L["COMMAND"], cycles, "COMMAND", True)] for k, v in L["COMMAND"].items()}
         out["status"] = c["status"]
         out["flags"] = c["flags"]
+        out["tau_cmd_max"] = np.abs(c["tau"]).max(axis=(1, 2))
     return out
 
 
@@ -78,25 +92,61 @@ def first(mask: np.ndarray, cycles: np.ndarray):
     return int(cycles[i[0]]) if i.size else None
 
 
-def internal_error(s: dict) -> np.ndarray:
-    """(N,) the largest error of the force rows (x, y) of both arms [N]."""
-    return np.abs(s["f_int"][:, :, :2] - s["f_int_d"][:, :, :2]).max(axis=(1, 2))
+def moving_average(x: np.ndarray, w: int = WINDOW) -> np.ndarray:
+    """Causal mean over the last w samples along axis 0 (the first ones over what there is)."""
+    c = np.cumsum(np.concatenate([np.zeros((1,) + x.shape[1:]), x]), axis=0)
+    n = np.minimum(np.arange(1, len(x) + 1), w).reshape((-1,) + (1,) * (x.ndim - 1))
+    return (c[1:] - c[np.maximum(np.arange(1, len(x) + 1) - w, 0)]) / n
 
 
-def held(s: dict, t_event: float, after: float = HELD_AFTER_S) -> dict:
-    """Whether the object is held from t_event + after to the end, in every cycle."""
-    m = s["t"] >= t_event + after
+def internal_error(s: dict, w: int = WINDOW) -> np.ndarray:
+    """(N,) the largest error of the force rows (x, y) of both arms [N], of the w-cycle average."""
+    fi = moving_average(s["f_int"][:, :, :2], w)
+    return np.abs(fi - s["f_int_d"][:, :, :2]).max(axis=(1, 2))
+
+
+def held(s: dict, t_event: float) -> dict:
+    """Whether the object is held from t_event to the end (module doc)."""
+    m = s["t"] >= t_event
     if not m.any():
-        return {"object_held": False, "why": "the run ends before the window"}
-    fd = s["f_int_d"][m][:, :, 0]                       # the squeeze along the grasp's x [N]
-    fi = s["f_int"][m][:, :, 0]
-    squeeze_ok = np.all(np.abs(fi) > HELD_SQUEEZE_FRACTION * np.abs(fd), axis=1) & np.all(fi * fd > 0, axis=1)
-    slow = s["obj_speed"][m] < HELD_SPEED_MAX
-    ok = squeeze_ok & slow
-    cyc = s["cycle"][m]
-    res = {"object_held": bool(ok.all()),
-           "squeeze_min_fraction": float(np.min(np.abs(fi) / np.maximum(np.abs(fd), 1e-9))),
-           "box_speed_max_m_s": float(s["obj_speed"][m].max())}
+        return {"object_held": False, "why": "the run ends before the event"}
+    fd = s["f_int_d"][:, :, 0]
+    fi = moving_average(s["f_int"][:, :, 0])
+    squeeze = np.all((np.abs(fi) > HELD_SQUEEZE_FRACTION * np.abs(fd)) & (fi * fd > 0), axis=1)
+    ok = np.where(m, squeeze, True)
+    res = {"squeeze_min_fraction": float(np.min((np.abs(fi) / np.maximum(np.abs(fd), 1e-9))[m]))}
+    if "flags" in s:
+        holding = (s["status"] != 0) & ((s["flags"] & FLAG_CONTROLLED_STOP) != 0) & m
+        if holding.any():
+            t0 = s["t"][np.flatnonzero(holding)[0]]
+            late = holding & (s["t"] >= t0 + HELD_AFTER_S)
+            slow = np.where(late, s["obj_speed"] < HELD_SPEED_MAX, True)
+            ok &= slow
+            res["hold_s"] = float(holding.sum() * (s["t"][1] - s["t"][0]))
+            res["box_speed_max_in_hold_m_s"] = float(s["obj_speed"][late].max()) if late.any() else None
+    res["object_held"] = bool(ok.all())
     if not ok.all():
-        res["first_unheld_cycle"] = first(~ok, cyc)
+        res["first_unheld_cycle"] = first(~ok, s["cycle"])
     return res
+
+
+def stop_taken(s: dict, since: int) -> str:
+    """The stop the controller took from cycle `since` on, from its command flags and torques:
+    controlled, ramp, zero or none."""
+    m = s["cycle"] >= since
+    f, st = s["flags"][m], s["status"][m]
+    if np.any(((f & FLAG_CONTROLLED_STOP) != 0) & (st != 0)):
+        return "controlled"
+    safe = ((f & FLAG_SAFE_STATE) != 0) & (st != 0)
+    if safe.any():
+        i = np.flatnonzero(m)[np.flatnonzero(safe)]
+        return "zero" if np.all(s["tau_cmd_max"][i] == 0.0) else "ramp"
+    return "none"
+
+
+def detection(s: dict, since: int, statuses=(), flag: int = 0):
+    """The first cycle from `since` on whose command carries one of `statuses` or `flag`; and the
+    number of cycles after `since` (None, None if never)."""
+    m = (s["cycle"] >= since) & (np.isin(s["status"], list(statuses)) | ((s["flags"] & flag) != 0 if flag else False))
+    c = first(m, s["cycle"])
+    return (c, c - since) if c is not None else (None, None)

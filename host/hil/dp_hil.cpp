@@ -385,7 +385,7 @@ int main(int argc, char **argv) {
     int64_t held_cycle = -1;
     dp_meas_t frozen{};
     int64_t frozen_until = -1;
-    double bias = 0.0;
+    double bias = 0.0, drift = 0.0;   // [N], [N per cycle]
     int64_t stall_until = -1;          // stall: no state leaves before this cycle
     bool stall_burst = false;
     std::vector<dp::WireState> held_back;   // stall_burst: the states held back, sent at once afterwards
@@ -433,6 +433,9 @@ int main(int argc, char **argv) {
         case dp::Fault::Bias:     // the contact-force sensor reads ARG newtons too much from now on
             bias += f.arg;
             break;
+        case dp::Fault::Drift:    // ... a bias that grows by ARG newtons per second from now on
+            drift += (f.has_arg ? f.arg : 10.0) * a.dt;
+            break;
         case dp::Fault::Stall:          // ARG cycles on the held command, no state sent
         case dp::Fault::StallBurst:     // ... and then the held-back states all at once
             stall_until = k + int64_t(f.has_arg ? f.arg : 20.0);
@@ -453,6 +456,7 @@ int main(int argc, char **argv) {
             m = frozen;
             m.t = t;
         }
+        bias += drift;
         m.f_contact += bias;
         dp::WireState s;
         s.k = k;

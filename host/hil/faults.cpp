@@ -15,7 +15,7 @@ const Name kNames[] = {
     {Fault::Nan, "nan"},           {Fault::Pause, "pause"},         {Fault::Restart, "restart"},
     {Fault::Spike, "spike"},       {Fault::Freeze, "freeze"},       {Fault::Bias, "bias"},
     {Fault::Delay, "delay"},       {Fault::PlantRestart, "plant_restart"}, {Fault::Stall, "stall"},
-    {Fault::StallBurst, "stall_burst"},
+    {Fault::StallBurst, "stall_burst"}, {Fault::Drift, "drift"},
 };
 }  // namespace
 
@@ -82,7 +82,7 @@ bool FaultPlan::add(const std::string &spec, std::string &err) {
     if (colon != std::string::npos) {
         const std::string a = rest.substr(colon + 1);
         fa.arg = std::strtod(a.c_str(), &end);
-        if (a.empty() || *end != '\0' || !(fa.arg >= 0.0 || f == Fault::Bias || f == Fault::Spike)) {
+        if (a.empty() || *end != '\0' || !(fa.arg >= 0.0 || f == Fault::Bias || f == Fault::Spike || f == Fault::Drift)) {
             err = "--fault '" + spec + "': ARG must be a number (milliseconds, cycles or newtons)";
             return false;
         }

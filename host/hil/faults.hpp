@@ -28,6 +28,7 @@ enum class Fault {
     PlantRestart,  // the plant starts over: initial state, wire cycle counter 0
     Stall,         // ARG cycles (default 20) go by on the held command with no state sent; then the next state
     StallBurst,    // the same, then the held-back states arrive all at once before the next one
+    Drift,         // the contact-force sensor's bias grows by ARG N/s from now on (default 10)
 };
 
 struct FaultAt {

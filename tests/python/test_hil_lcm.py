@@ -104,11 +104,12 @@ def test_lcm_faults(tmp_path):
     assert cm["status"][i] == load("f").lib.VDC_ERR_INPUT_NONFINITE and cm["bad_index"][i] == 1
     assert np.all(np.isfinite(cm["tau"][i]))
     assert cm["status"][by_cycle(cm, 351)[0]] == 0 and link_at(350)["ctrl_faults"] == 1
-    # the plant stops for 300 ms before cycle 400: the controller times out (100 ms), ramps, says so, recovers
+    # the plant stops for 300 ms before cycle 400: the controller times out (100 ms), holds the last torque
+    # (--timeout-stop hold, the default: what a drive does with a missed command), says so, recovers
     safe = [j for j, c in enumerate(cm["cycle"]) if c == 399 and cm["status"][j] == -100]
     assert len(safe) >= 2
-    taus = [np.abs(cm["tau"][j]).max() for j in safe]
-    assert all(b < a for a, b in zip(taus, taus[1:]))        # ramping down
+    last = [j for j, c in enumerate(cm["cycle"]) if c == 399 and cm["status"][j] == 0][0]
+    assert all(np.array_equal(cm["tau"][j], cm["tau"][last]) for j in safe)   # held, not ramped
     assert link_at(400)["state"] == 0 and link_at(400)["timeouts"] == 1
     assert cm["status"][by_cycle(cm, 400)[0]] == 0
     # the controller is killed before 600 and started again: the new one picks up at 600

@@ -1,0 +1,195 @@
+"""Issue #11's cases for `make robustness` (runs/robustness/report.json,
+`safety_cases` and `stall_cases`): a host-in-the-loop run per case on the C++
+plant host, judged from the ground truth of every cycle (truth.py) and the
+commands the controller sent. Each case reports name, pass, detected,
+detection_cycles, stop (controlled, ramp, zero, none) and object_held.
+
+    python -m dualarm_vdc.safety_cases [--only bias,freeze] [--stall] [--out DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+from . import logs, truth
+from .lib import ROOT, load
+
+OUT = ROOT / "runs" / "robustness"
+CONTACT_TOL_N = 1.0          # issue #11: degraded mode keeps the contact force within 1 N of the schedule
+STALL_RECOVERY_N = 1.0       # [N] the 20 ms average internal-force error back under this ... (truth.py: a fault-free run peaks at 0.72 N)
+STALL_RECOVERY_S = 0.5       # ... within this time after the gap
+
+_V = None
+
+
+def lib():
+    global _V
+    if _V is None:
+        _V = load("f").lib
+    return _V
+
+
+def cases() -> dict:
+    """name -> (fault or None, cycles, scenario overrides, expectation). Limits run with
+    recover_cycles = 0, so the stop holds to the end and the hold itself is judged."""
+    v = lib()
+    hold = ["safety.recover_cycles=0"]
+    return {
+        "bias": ("bias@3000:30", 8000, [], dict(flag=truth.FLAG_DEGRADED, within=50, stop="none", contact=True)),
+        "drift": ("drift@3000:10", 8000, [], dict(flag=truth.FLAG_DEGRADED, stop="none", contact=True)),
+        "freeze": ("freeze@2500:200", 5000, [], dict(statuses=[v.VDC_ERR_SENSOR_STUCK, v.VDC_ERR_SENSOR_ENCODER],
+                                                     within=20, stop="controlled")),
+        "spike": ("spike@1500:400", 3000, [], dict(stop="none")),
+        "limit_q": (None, 6000, hold + ["safety.q_limit=2.55"], dict(statuses=[v.VDC_ERR_SAFETY_Q], stop="controlled")),
+        "limit_qd": (None, 6000, hold + ["safety.qd_limit=0.4"], dict(statuses=[v.VDC_ERR_SAFETY_QD], stop="controlled")),
+        "limit_f_int": (None, 6000, hold + ["safety.f_int_max=26.0"],
+                        dict(statuses=[v.VDC_ERR_SAFETY_F_INT], stop="controlled")),
+        "limit_f_contact": (None, 6000, hold + ["safety.f_contact_limit=12.0"],
+                            dict(statuses=[v.VDC_ERR_SAFETY_F_CONTACT], stop="controlled")),
+    }
+
+
+def hil(out: pathlib.Path, cycles: int, faults, sets, extra=(), transport="lcm"):
+    from .robustness import hil as run
+    args = ["--quiet", "--no-metrics", *extra, *sum((["--set", s] for s in sets), [])]
+    return run(transport, out, cycles, list(faults), extra=args)
+
+
+def contact_tracking(s: dict, after_t: float) -> dict:
+    """Mean |F - F_d| of the true contact force over the last 0.5 s of each plateau of the schedule
+    that starts 0.3 s after `after_t` or later."""
+    from .metrics import plateaus
+    res = []
+    for a, b, fd in plateaus(s["t"], s["f_contact_d"]):
+        lo = max(a, b - 0.5)
+        if lo < after_t + 0.3:
+            continue
+        m = (s["t"] >= lo) & (s["t"] <= b)
+        res.append({"t": [round(lo, 3), round(b, 3)], "f_d": fd,
+                    "mean_abs_error_N": float(np.mean(np.abs(s["f_contact"][m] - fd)))})
+    return {"plateaus": res, "max_mean_abs_error_N": max((p["mean_abs_error_N"] for p in res), default=None)}
+
+
+def judge(name: str, s: dict, k_fault: int, exp: dict) -> dict:
+    statuses, flag = exp.get("statuses", []), exp.get("flag", 0)
+    det_cycle, det = truth.detection(s, k_fault, statuses, flag) if (statuses or flag) else (None, None)
+    stop = truth.stop_taken(s, k_fault)
+    h = truth.held(s, float(s["t"][np.searchsorted(s["cycle"], k_fault)]))
+    r = {"name": name, "detected": det is not None, "detection_cycles": det, "stop": stop,
+         "object_held": h["object_held"], "held": h}
+    ok = h["object_held"] and stop == exp["stop"]
+    if statuses or flag:
+        ok &= det is not None and (("within" not in exp) or det <= exp["within"])
+    if exp.get("contact") and det is not None:
+        ct = contact_tracking(s, float(s["t"][np.searchsorted(s["cycle"], det_cycle)]))
+        r["contact_tracking"] = ct
+        ok &= ct["max_mean_abs_error_N"] is not None and ct["max_mean_abs_error_N"] <= CONTACT_TOL_N
+    r["pass"] = bool(ok)
+    return r
+
+
+def run_case(name: str, out_root: pathlib.Path = OUT) -> dict:
+    fault, cycles, sets, exp = cases()[name]
+    out = out_root / f"safety-{name}"
+    rc, _, err = hil(out, cycles, [fault] if fault else [], sets)
+    if rc != 0:
+        return {"name": name, "pass": False, "detected": False, "detection_cycles": None, "stop": "none",
+                "object_held": False, "reported": err[-500:]}
+    L = logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"])
+    s = truth.series(L)
+    if not np.array_equal(s["cycle"], np.arange(cycles)):
+        return {"name": name, "pass": False, "reported": "ground truth not contiguous"}
+    if fault:
+        k = int(fault.split("@")[1].split(":")[0])
+    else:           # a limit: the event is the trip
+        k = truth.detection(s, 0, exp["statuses"])[0]
+        if k is None:
+            return {"name": name, "pass": False, "detected": False, "detection_cycles": None, "stop": "none",
+                    "object_held": None, "reported": "the limit never tripped", "sets": sets}
+    r = judge(name, s, k, exp)
+    r["fault"] = fault
+    r["sets"] = sets
+    if not fault:
+        r["tripped_at_cycle"] = k
+        r["detection_cycles"] = 0   # a limit is its own detection: the cycle it is crossed
+    return r
+
+
+def stall_case(n: int, realtime: bool, transport: str, out_root: pathlib.Path = OUT, k: int = 3000) -> dict:
+    """stall@k:n: goals of issue #11: n <= 50 no safety trip, joints under their limit, the 20 ms average
+    internal-force error back under STALL_RECOVERY_N within STALL_RECOVERY_S; n = 200: a controlled stop,
+    object held."""
+    from . import scenario as S
+    name = f"stall{n}-{'rt' if realtime else 'lockstep'}-{transport}"
+    out = out_root / f"stall-{name}"
+    cycles = k + n + 1500
+    extra = ["--realtime"] if realtime else []
+    rc, _, err = hil(out, cycles, [f"stall@{k}:{n}"], [], extra=extra, transport=transport)
+    if rc != 0:
+        return {"name": name, "pass": False, "reported": err[-500:]}
+    L = logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"])
+    s = truth.series(L)
+    sc = S.load()
+    qd_lim = float(sc["safety"]["qd_limit"])
+    e = truth.internal_error(s)
+    m_after = s["cycle"] >= k + n
+    trips = int(np.count_nonzero((s["status"] != 0) & (s["cycle"] >= k)))
+    over = m_after & (e > STALL_RECOVERY_N)
+    last_over = int(s["cycle"][np.flatnonzero(over)[-1]]) if over.any() else None
+    recovery_s = ((last_over - (k + n) + 1) * 1e-3) if last_over is not None else 0.0
+    stop = truth.stop_taken(s, k)
+    h = truth.held(s, k * 1e-3)
+    r = {"name": name, "stall_cycles": n, "realtime": realtime, "transport": transport,
+         "safety_trip_cycles": trips, "detected": trips > 0,
+         "detection_cycles": truth.detection(s, k, [lib().VDC_ERR_SAFETY_GAP])[1], "stop": stop,
+         "qd_max_rad_s": float(s["qd_max"][s["cycle"] >= k].max()), "qd_limit_rad_s": qd_lim,
+         "internal_force_error_peak_N": float(e[m_after].max()),
+         "internal_force_error_peak_instantaneous_N": float(truth.internal_error(s, 1)[m_after].max()),
+         "recovery_s": recovery_s, "object_held": h["object_held"], "held": h}
+    if n <= 50:
+        ok = trips == 0 and r["qd_max_rad_s"] < qd_lim and recovery_s <= STALL_RECOVERY_S
+    else:
+        ok = stop == "controlled" and h["object_held"]
+    r["pass"] = bool(ok and h["object_held"])
+    return r
+
+
+def stall_cases(out_root: pathlib.Path = OUT, ns=(5, 10, 20, 50, 200)) -> dict:
+    res = {}
+    for tr in ("lcm", "can"):
+        for rt in (False, True):
+            for n in ns:
+                r = stall_case(n, rt, tr, out_root)
+                res[r["name"]] = r
+    return res
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--only", default="", help="comma-separated case names")
+    ap.add_argument("--stall", action="store_true", help="also the stall cases")
+    ap.add_argument("--out", default=str(OUT))
+    a = ap.parse_args(argv)
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    names = [n for n in a.only.split(",") if n] or list(cases())
+    res = {"safety_cases": {n: run_case(n, out) for n in names}}
+    if a.stall:
+        res["stall_cases"] = stall_cases(out)
+    ok = True
+    for group in res.values():
+        for n, r in group.items():
+            ok &= r["pass"]
+            print(f"  {n:28s} {'pass' if r['pass'] else 'FAIL'}  detected {r.get('detected')} "
+                  f"({r.get('detection_cycles')} cycles), stop {r.get('stop')}, held {r.get('object_held')}")
+    print(json.dumps(res, indent=1, default=str)[:0])
+    (out / "safety_cases.json").write_text(json.dumps(res, indent=2, default=str) + "\n")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
