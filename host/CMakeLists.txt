@@ -67,13 +67,14 @@ set(LCM_LIB_DIR "" CACHE PATH "directory holding liblcm.so (the lcm wheel's lib/
 file(GLOB LCM_GEN_C ${LCM_GEN_DIR}/c/*.c)
 set(POSIX_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/platform/posix)
 set(CAN_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/can CACHE PATH "cantools output (make can-codec)")
+find_package(Threads REQUIRED)
 add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
-               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c
+               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_crc.c ${POSIX_DIR}/persist_file.c ${CAN_GEN_DIR}/dualarm_vdc.c
                ${LCM_GEN_C})
 target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c ${CAN_GEN_DIR})
 target_include_directories(vdc_ctrl_app SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 find_library(LCM_LIB lcm PATHS ${LCM_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
-target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB})
+target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB} Threads::Threads)
 set_target_properties(vdc_ctrl_app PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(vdc_ctrl_app PRIVATE -Wall -Wextra -Werror -Wno-unused-parameter)
 
@@ -86,7 +87,6 @@ target_compile_options(can_codec_tool PRIVATE -Wall -Wextra -Werror)
 # The plant host of host-in-the-loop (host/hil): the plant, one transport
 # (LCM with the lcm-gen C++ types, or CAN over slcan / SocketCAN with the
 # cantools codec), the real-time clock, fault injection and the log.
-find_package(Threads REQUIRED)
 add_executable(dp_hil hil/dp_hil.cpp hil/faults.cpp hil/log_ring.cpp hil/rt.cpp hil/transport_lcm.cpp
                hil/transport_can.cpp ${POSIX_DIR}/params_file.c ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c)
 target_include_directories(dp_hil PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil ${CMAKE_CURRENT_SOURCE_DIR}/sim ${LCM_GEN_DIR}/cpp ${POSIX_DIR} ${CAN_GEN_DIR})
@@ -102,6 +102,13 @@ target_include_directories(test_can_rx PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
 target_link_libraries(test_can_rx PRIVATE vdc_f cmocka)
 target_compile_options(test_can_rx PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_can_rx COMMAND test_can_rx)
+
+# issue #11: the A/B state store under SIGKILL (tests/python/test_persist.py): a writer that stores
+# slot after slot in slow pieces, and a loader that checks what survives
+add_executable(persist_stress ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/persist_stress.c ${POSIX_DIR}/persist_file.c)
+target_include_directories(persist_stress PRIVATE ${POSIX_DIR})
+target_link_libraries(persist_stress PRIVATE vdc_f Threads::Threads)
+target_compile_options(persist_stress PRIVATE -Wall -Wextra -Werror)
 
 # make hil-bench: the LCM transport's own round-trip floor (two processes, nothing else)
 add_executable(lcm_pingpong hil/lcm_pingpong.cpp hil/rt.cpp)

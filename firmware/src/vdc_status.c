@@ -31,6 +31,10 @@ const char *vdc_status_str(vdc_status_t s)
     case VDC_ERR_SENSOR_STUCK: return "sensor: a channel repeats its reading to the bit (stuck or frozen)";
     case VDC_ERR_SENSOR_ENCODER: return "sensor: a joint's position step disagrees with its velocity";
     case VDC_ERR_SENSOR_CONTACT: return "sensor: the contact force disagrees with the wrists' estimate";
+    case VDC_ERR_PERSIST_HEADER: return "stored state: not of this build (magic, version, size or scalar)";
+    case VDC_ERR_PERSIST_CRC: return "stored state: fails its CRC (torn or corrupt)";
+    case VDC_ERR_PERSIST_CONFIG: return "stored state: belongs to another configuration";
+    case VDC_ERR_PERSIST_RANGE: return "stored state: an estimate outside its bounds";
     default: return "unknown status";
     }
 }

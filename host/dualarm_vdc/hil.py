@@ -44,6 +44,8 @@ def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) ->
         cmd += ["--lcm-url", args.lcm_url, "--lcm-url-out", args.lcm_url_in, "--lcm-rx", args.ctrl_lcm_rx]
     else:
         cmd += ["--can-link", str(out / "can"), "--diag-log", str(out / "controller_diag.lcmlog")]
+    if args.ctrl_persist:
+        cmd += ["--persist", str(pathlib.Path(args.ctrl_persist).resolve())]
     if args.realtime:
         cmd += ["--rt-priority", str(args.ctrl_rt_priority), "--cpu", str(args.ctrl_cpu)]
         if args.transport == "lcm" and args.ctrl_lcm_rx == "direct":
@@ -173,6 +175,8 @@ def main(argv=None) -> int:
     ap.add_argument("--spin-us", type=float, default=None, help="wait for an answer spinning this long before sleeping (100)")
     ap.add_argument("--prefix", default="DUALARM_")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")
+    ap.add_argument("--ctrl-persist", default=None, metavar="FILE",
+                    help="the controller keeps its adapted estimates in this A/B store and restores them at start")
     ap.add_argument("--timeout-stop", choices=("hold", "ramp", "zero"), default="hold",
                     help="what the controller's watchdog sends while no state comes (docs/safety.md)")
     ap.add_argument("--resend-ms", type=float, default=20.0, help="lockstep: re-send a state after this wait")

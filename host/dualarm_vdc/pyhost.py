@@ -469,7 +469,7 @@ def run_can(args, sc) -> int:
                     rejected_host += 1
                     continue
                 if fid == ID_STATUS:
-                    if v["Cycle"] == (k & 0xFFFFFF):
+                    if v["Cycle"] == (k & 0xFFFF):
                         status_k = (int(v["Status"]), int(v["BadIndex"]))
                     continue
                 if fid - BASE[b] == ID_CMD and v["Alive"] == (k & 0xF):

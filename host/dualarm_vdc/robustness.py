@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from . import logs
+from . import logs, truth
 from .lib import ROOT
 
 OUT = ROOT / "runs" / "robustness"
@@ -298,27 +298,88 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
 SOAK_F_INT_ERROR_MAX = 5.0   # [N] after the first second (issue #11's bound for the soak)
 
 
+def soak_truth(out: pathlib.Path) -> dict:
+    """The soak from the plant's ground truth of every cycle and the commands sent (fixed offsets
+    into the fixed-size LCM types: millions of events). The true internal force is the force
+    separation of the true constraint wrenches (truth.internal_force), averaged over 20 ms
+    (truth.WINDOW: the rigid grasp's 250 Hz ringing is not what the object feels)."""
+    import lcm
+    from . import scenario as S
+    sc = S.load()
+    # ground_truth_t: fingerprint 8, utime 8, cycle 8, t 8, q 14 x 8, qd 14 x 8, obj_p 3, obj_R 9, obj_v 3,
+    # obj_w 3, wrench 12, f_contact 1 (doubles)
+    o_qd, o_R, o_v, o_w, o_fc = 32 + 112, 32 + 224 + 24, 32 + 224 + 24 + 72, 32 + 224 + 24 + 72 + 24 + 24, 0
+    o_fc = o_w + 96
+    # command_t: fingerprint 8, utime 8, cycle 8, tau 14 x 4, status int32
+    o_st = 24 + 56
+    cyc, qd, R, v, W, fc, cmd_cycle, cmd_status = [], [], [], [], [], [], [], []
+    log = lcm.EventLog(str(out / "algorithm_1.lcmlog"), "r")
+    for ev in log:
+        ch, b = ev.channel, ev.data
+        if ch.endswith("TRUTH"):
+            cyc.append(int.from_bytes(b[16:24], "big", signed=True))
+            qd.append(np.frombuffer(b, ">f8", 14, o_qd))
+            R.append(np.frombuffer(b, ">f8", 9, o_R))
+            v.append(np.frombuffer(b, ">f8", 3, o_v))
+            W.append(np.frombuffer(b, ">f8", 12, o_w))
+            fc.append(np.frombuffer(b, ">f8", 1, o_fc)[0])
+        elif ch.endswith("COMMAND") and len(b) >= o_st + 4:
+            cmd_cycle.append(int.from_bytes(b[16:24], "big", signed=True))
+            cmd_status.append(int.from_bytes(b[o_st:o_st + 4], "big", signed=True))
+    log.close()
+    cyc = np.array(cyc)
+    n = int(sc["arms"]["lengths"].__len__())
+    fi = truth.internal_force(np.array(R), np.array(W).reshape(-1, 2, 6), sc)
+    fid = np.zeros((len(cyc), 2, 3))
+    fid[:] = np.asarray(sc["reference"]["f_int_d"], float)
+    err = np.abs(truth.moving_average(fi[:, :, :2]) - fid[:, :, :2]).max(axis=(1, 2))
+    qdm = np.abs(np.array(qd).reshape(-1, 2, 7)[:, :, :n]).max(axis=(1, 2))
+    fc = np.array(fc)
+    cmd_cycle, cmd_status = np.array(cmd_cycle), np.array(cmd_status)
+    bad_cmd = cmd_cycle[cmd_status != 0]
+    after = cyc >= 1000
+    sf = sc["safety"]
+
+    def first_over(mask):
+        i = np.flatnonzero(mask)
+        return int(cyc[i[0]]) if i.size else None
+    return {
+        "truth_internal_force_error_max_N_after_1s": float(err[after].max()) if after.any() else None,
+        "truth_internal_force_error_first_over_cycle": first_over(after & (err > SOAK_F_INT_ERROR_MAX)),
+        "truth_qd_max_rad_s": float(qdm.max()), "qd_limit_rad_s": float(sf["qd_limit"]),
+        "truth_qd_first_over_cycle": first_over(qdm > float(sf["qd_limit"])),
+        "truth_contact_force_max_N": float(fc.max()), "f_contact_limit_N": float(sf["f_contact_limit"]),
+        "truth_contact_first_over_cycle": first_over(fc > float(sf["f_contact_limit"])),
+        "commands_with_error_status": int(len(bad_cmd)),
+        "first_error_status_cycle": int(bad_cmd.min()) if len(bad_cmd) else None,
+        "_err": err,
+    }
+
+
 def res_verdict(s: dict, out: pathlib.Path) -> None:
-    """The soak's verdict from what happened in every cycle: the ground truth is contiguous, the
-    controller answered no cycle with an error status (its own count), the filtered internal force stays
-    under the safety monitor's bound of the scenario and its error under 5 N after the first second.
-    A failure names its first cycle."""
+    """The soak's verdict from the ground truth of every cycle (soak_truth) and every command: the
+    ground truth is contiguous; no command carried an error status (any safety trip); no joint over
+    its speed limit; the true internal-force error (20 ms average) under 5 N after the first second;
+    the true contact force under its limit. Limits are read from the scenario. A failure names its
+    first cycle."""
     from . import scenario as S
     bound = float(S.load()["safety"]["f_int_max"])
-    t = json.loads((out / "transport.json").read_text())
+    tt = soak_truth(out)
+    tt.pop("_err")
+    s.update(tt)
     fails = []
     if not s["truth_cycles_contiguous"]:
         fails.append("ground truth not contiguous")
-    if t.get("controller_faults"):
-        fails.append(f"the controller answered {t['controller_faults']} cycles with an error status")
-    if s["internal_force_max_N"] >= bound:
-        fails.append(f"internal force {s['internal_force_max_N']:.1f} N over the bound {bound:g} N")
-    if s["internal_force_error_max_N_after_1s"] > SOAK_F_INT_ERROR_MAX:
-        fails.append(f"internal-force error {s['internal_force_error_max_N_after_1s']:.1f} N after 1 s, first over "
-                     f"{SOAK_F_INT_ERROR_MAX:g} N at cycle {s['internal_force_error_first_over_cycle']}")
-    if not s["object_grasped"]:
-        fails.append("object not grasped")
-    s["controller_faults"] = t.get("controller_faults")
+    if tt["commands_with_error_status"]:
+        fails.append(f"{tt['commands_with_error_status']} commands with an error status (a safety trip or a rejected "
+                     f"input), the first at cycle {tt['first_error_status_cycle']}")
+    if tt["truth_qd_first_over_cycle"] is not None:
+        fails.append(f"a joint over {tt['qd_limit_rad_s']:g} rad/s at cycle {tt['truth_qd_first_over_cycle']}")
+    if tt["truth_internal_force_error_first_over_cycle"] is not None:
+        fails.append(f"true internal-force error {tt['truth_internal_force_error_max_N_after_1s']:.1f} N after 1 s, first "
+                     f"over {SOAK_F_INT_ERROR_MAX:g} N at cycle {tt['truth_internal_force_error_first_over_cycle']}")
+    if tt["truth_contact_first_over_cycle"] is not None:
+        fails.append(f"true contact force over {tt['f_contact_limit_N']:g} N at cycle {tt['truth_contact_first_over_cycle']}")
     s["internal_force_bound_N"] = bound
     s["fails"] = fails
     s["pass"] = not fails
@@ -346,11 +407,24 @@ def soak(seconds: int) -> dict:
     return res
 
 
+def safety_cases() -> dict:
+    """Issue #11's cases (dualarm_vdc/safety_cases.py), each judged from ground truth."""
+    from . import safety_cases as SC
+    return {n: SC.run_case(n) for n in SC.cases()}
+
+
+def stall_cases() -> dict:
+    """stall@3000:N for N = 5, 10, 20, 50, 200, lockstep and real time, LCM and CAN."""
+    from . import safety_cases as SC
+    return SC.stall_cases()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fuzz-seconds", type=int, default=60)
     ap.add_argument("--soak-seconds", type=int, default=600, help="0: summarise an existing soak run")
-    ap.add_argument("--skip", default="", help="comma-separated: faults,sigkill,fuzz,sanitizers,analysers,soak")
+    ap.add_argument("--skip", default="", help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
+                         "safety_cases,stall_cases,soak")
     a = ap.parse_args(argv)
     skip = set(filter(None, a.skip.split(",")))
     OUT.mkdir(parents=True, exist_ok=True)
@@ -359,6 +433,7 @@ def main(argv=None) -> int:
                                     "processes": plant_restart()}),
              ("random_faults", random_faults), ("sigkill", sigkill_host), ("scenario_fuzz", scenario_fuzz),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
+             ("safety_cases", safety_cases), ("stall_cases", stall_cases),
              ("soak", lambda: soak(a.soak_seconds))]
     for name, fn in steps:
         if name in skip:
@@ -368,6 +443,13 @@ def main(argv=None) -> int:
         report[name] = fn()
         report[name + "_seconds"] = round(time.time() - t0, 1)
     ok = True
+    for name in ("safety_cases", "stall_cases"):
+        if name in report:
+            for case, v in report[name].items():
+                if isinstance(v, dict):
+                    ok &= v["pass"]
+                    print(f"  {name[:6]} {case:30s} {'pass' if v['pass'] else 'FAIL'}: detected {v.get('detected')} "
+                          f"({v.get('detection_cycles')} cycles), stop {v.get('stop')}, held {v.get('object_held')}")
     for name in ("faults",):
         if name in report:
             for tr, cases in report[name].items():

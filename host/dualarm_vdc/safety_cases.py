@@ -22,6 +22,7 @@ OUT = ROOT / "runs" / "robustness"
 CONTACT_TOL_N = 1.0          # issue #11: degraded mode keeps the contact force within 1 N of the schedule
 STALL_RECOVERY_N = 1.0       # [N] the 20 ms average internal-force error back under this ... (truth.py: a fault-free run peaks at 0.72 N)
 STALL_RECOVERY_S = 0.5       # ... within this time after the gap
+STALL_SETTLED_CYCLES = 100   # ... and stays there this long (settled)
 
 _V = None
 
@@ -119,6 +120,19 @@ def run_case(name: str, out_root: pathlib.Path = OUT) -> dict:
     return r
 
 
+def settling(cycles: np.ndarray, e: np.ndarray, k0: int, hold: int = STALL_SETTLED_CYCLES):
+    """Seconds from cycle k0 until the error is under STALL_RECOVERY_N for `hold` cycles in a row
+    (None if it never is): a settling time, which later real-time misses of the run do not move."""
+    i0 = int(np.searchsorted(cycles, k0))
+    under = e[i0:] <= STALL_RECOVERY_N
+    run = 0
+    for j, u in enumerate(under):
+        run = run + 1 if u else 0
+        if run >= hold:
+            return (j - hold + 1) * 1e-3
+    return None
+
+
 def stall_case(n: int, realtime: bool, transport: str, out_root: pathlib.Path = OUT, k: int = 3000) -> dict:
     """stall@k:n: goals of issue #11: n <= 50 no safety trip, joints under their limit, the 20 ms average
     internal-force error back under STALL_RECOVERY_N within STALL_RECOVERY_S; n = 200: a controlled stop,
@@ -138,9 +152,7 @@ def stall_case(n: int, realtime: bool, transport: str, out_root: pathlib.Path = 
     e = truth.internal_error(s)
     m_after = s["cycle"] >= k + n
     trips = int(np.count_nonzero((s["status"] != 0) & (s["cycle"] >= k)))
-    over = m_after & (e > STALL_RECOVERY_N)
-    last_over = int(s["cycle"][np.flatnonzero(over)[-1]]) if over.any() else None
-    recovery_s = ((last_over - (k + n) + 1) * 1e-3) if last_over is not None else 0.0
+    recovery_s = settling(s["cycle"], e, k + n)
     stop = truth.stop_taken(s, k)
     h = truth.held(s, k * 1e-3)
     r = {"name": name, "stall_cycles": n, "realtime": realtime, "transport": transport,
@@ -151,7 +163,7 @@ def stall_case(n: int, realtime: bool, transport: str, out_root: pathlib.Path = 
          "internal_force_error_peak_instantaneous_N": float(truth.internal_error(s, 1)[m_after].max()),
          "recovery_s": recovery_s, "object_held": h["object_held"], "held": h}
     if n <= 50:
-        ok = trips == 0 and r["qd_max_rad_s"] < qd_lim and recovery_s <= STALL_RECOVERY_S
+        ok = trips == 0 and r["qd_max_rad_s"] < qd_lim and recovery_s is not None and recovery_s <= STALL_RECOVERY_S
     else:
         ok = stop == "controlled" and h["object_held"]
     r["pass"] = bool(ok and h["object_held"])

@@ -541,7 +541,7 @@ private:
         if (f.id == kStatus) {
             dualarm_vdc_status_a_t s;
             dualarm_vdc_status_a_unpack(&s, f.d, 8);
-            if (int64_t(s.cycle) == (w_ & 0xFFFFFF)) {
+            if (int64_t(s.cycle) == (w_ & 0xFFFF)) {
                 status_ok_ = true;
                 cmd_.status = s.status;
                 cmd_.flags = s.flags;

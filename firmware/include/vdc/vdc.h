@@ -17,6 +17,7 @@
 #include "vdc_kf.h"
 #include "vdc_ref.h"
 #include "vdc_ctrl.h"
+#include "vdc_persist.h"
 #include "vdc_paper.h"
 #include "vdc_fastmath.h"
 

@@ -40,7 +40,12 @@ typedef enum {
     VDC_ERR_SAFETY_GAP = -35,        /**< the state stream had a gap longer than safety.gap_stop_cycles (bad_index: periods lost) */
     VDC_ERR_SENSOR_STUCK = -36,      /**< a sensor channel repeated its reading to the bit for safety.stuck_cycles (bad_index: VDC_IDX_WRENCH + ..., VDC_IDX_CONTACT) */
     VDC_ERR_SENSOR_ENCODER = -37,    /**< a joint's position step disagrees with its velocity (bad_index: VDC_IDX_Q + ...) */
-    VDC_ERR_SENSOR_CONTACT = -38     /**< the contact sensor disagrees with the wrists' estimate of the contact force, degraded mode off (bad_index: VDC_IDX_CONTACT) */
+    VDC_ERR_SENSOR_CONTACT = -38,    /**< the contact sensor disagrees with the wrists' estimate of the contact force, degraded mode off (bad_index: VDC_IDX_CONTACT) */
+    /* persistent state (vdc_persist.h) */
+    VDC_ERR_PERSIST_HEADER = -40,    /**< a stored slot is not one of this build (magic, version, size, scalar) */
+    VDC_ERR_PERSIST_CRC = -41,       /**< a stored slot fails its CRC (torn by a reset in mid-write, or corrupt) */
+    VDC_ERR_PERSIST_CONFIG = -42,    /**< a stored slot belongs to another configuration */
+    VDC_ERR_PERSIST_RANGE = -43      /**< a stored estimate lies outside its projection bounds */
 } vdc_status_t;
 
 /* warning flags (bit mask), reported next to a status; an enum so that bindings see them */

@@ -101,6 +101,13 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
     if (st != VDC_OK) {
         a->link.ctrl_faults++;
     }
+    if (a->persist_hook != NULL && vdc_persist_due(&a->c, (int32_t)st, a->persist_last_us, a->persist_period_us)) {
+        static vdc_persist_slot_t slot; /* a safe point: the store's writer thread takes a copy */
+        vdc_persist_capture(&a->p, &a->c, ++a->persist_seq, &slot);
+        a->persist_hook(a->persist_ctx, &slot);
+        a->persist_last_us = a->c.t_us;
+        a->persist_offered++;
+    }
     a->link.rx_ok++;
     a->link.last_cycle = s->cycle;
     a->link.last_status = (int32_t)st;

@@ -66,6 +66,12 @@ typedef struct {
     vdc_real tau_last[VDC_NARMS][VDC_MAX_DOF];
     app_cmd_t last_cmd;       /**< the answer to last_cycle, sent again if that state repeats */
     app_state_t pending;      /**< the newest state of this wake-up (app_offer), not yet run */
+    /* persistent state (--persist): at a safe point, at most every persist_period_us, the slot is handed to the store */
+    void (*persist_hook)(void *ctx, const vdc_persist_slot_t *s);
+    void *persist_ctx;
+    uint64_t persist_period_us, persist_last_us;
+    uint32_t persist_seq;     /**< the last sequence number stored */
+    int64_t persist_offered;
     int has_pending;
 } app_t;
 

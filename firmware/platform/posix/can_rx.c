@@ -135,9 +135,9 @@ int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[
         struct dualarm_vdc_status_a_t m;
         id[n] = 0x1F0u;
         bus[n] = 0;
-        m.cycle = (uint32_t)(c->cycle & 0xFFFFFF);
+        m.cycle = (uint16_t)(c->cycle & 0xFFFF);
         m.status = (int8_t)(c->status < -128 ? -128 : (c->status > 127 ? 127 : c->status));
-        m.flags = (uint8_t)(c->flags & 0xFF);
+        m.flags = (uint16_t)(c->flags & 0xFFFF);
         m.bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
         m.alive = (uint8_t)alive;
         m.crc = 0;

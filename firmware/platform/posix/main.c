@@ -19,6 +19,7 @@
  * SIGINT/SIGTERM or after --idle-exit-s seconds without any valid state.
  */
 #define _GNU_SOURCE /* sched_setaffinity */
+#include <errno.h>
 #include <sched.h>
 #include <signal.h>
 #include <sys/mman.h>
@@ -28,6 +29,7 @@
 
 #include "app.h"
 #include "app_link.h"
+#include "persist_file.h"
 
 static volatile sig_atomic_t g_stop = 0;
 static void on_signal(int s)
@@ -38,7 +40,7 @@ static void on_signal(int s)
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS] [--timeout-stop hold|ramp|zero]\n"
+    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS] [--timeout-stop hold|ramp|zero] [--persist FILE]\n"
                     "                    [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
                     "                    [--rt-priority P] [--cpu N] [--expect-spin-us US]\n");
 }
@@ -62,12 +64,18 @@ static void rt_setup(int priority, int cpu)
     }
 }
 
+static void on_persist(void *ctx, const vdc_persist_slot_t *s)
+{
+    persist_file_offer((persist_file_t *)ctx, s);
+}
+
 int main(int argc, char **argv)
 {
     int rt_priority = 0, cpu = -1;
     static app_t app;
     link_opts_t o;
-    const char *params = NULL, *transport = "lcm", *timeout_stop = "hold";
+    const char *params = NULL, *transport = "lcm", *timeout_stop = "hold", *persist_path = NULL;
+    static persist_file_t store;
     double dt = 0.001;
     int i, rc;
     memset(&o, 0, sizeof o);
@@ -87,6 +95,7 @@ int main(int argc, char **argv)
         else if (strcmp(a, "--dt") == 0) dt = atof(v);
         else if (strcmp(a, "--timeout-ms") == 0) o.timeout_ms = atoi(v);
         else if (strcmp(a, "--timeout-stop") == 0) timeout_stop = v;
+        else if (strcmp(a, "--persist") == 0) persist_path = v;
         else if (strcmp(a, "--lcm-url") == 0) o.lcm_url = v;
         else if (strcmp(a, "--lcm-url-out") == 0) o.lcm_url_out = v;
         else if (strcmp(a, "--lcm-rx") == 0) o.lcm_rx = v;
@@ -117,6 +126,23 @@ int main(int argc, char **argv)
         fprintf(stderr, "vdc_ctrl_app: --timeout-stop %s: hold, ramp or zero\n", timeout_stop);
         return 2;
     }
+    if (persist_path != NULL) {
+        char msg[256];
+        if (persist_file_open(&store, persist_path, &app.p) != 0) {
+            fprintf(stderr, "vdc_ctrl_app: cannot open the state store %s: %s\n", persist_path, strerror(errno));
+            return 2;
+        }
+        persist_file_restore(&store, &app.p, &app.c, msg, sizeof msg);
+        fprintf(stderr, "vdc_ctrl_app: %s: %s\n", persist_path, msg);
+        if (persist_file_start(&store) != 0) {
+            fprintf(stderr, "vdc_ctrl_app: cannot start the state store's writer\n");
+            return 2;
+        }
+        app.persist_hook = on_persist;
+        app.persist_ctx = &store;
+        app.persist_period_us = 1000000u; /* at most once per second */
+        app.persist_seq = store.seq;
+    }
     rt_setup(rt_priority, cpu);
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
@@ -135,5 +161,9 @@ int main(int argc, char **argv)
             (long long)app.link.rx_bad_decode, (long long)app.link.rx_bad_dof, (long long)app.link.rx_stale,
             (long long)app.link.rx_bad_frame, (long long)app.link.ctrl_faults, (long long)app.link.timeouts,
             (long long)app.link.restarts, (long long)app.link.cycle_ns_max);
+    if (persist_path != NULL) {
+        persist_file_close(&store);
+        fprintf(stderr, "vdc_ctrl_app: %s: %lld states stored (%lld failed)\n", persist_path, store.stores, store.store_errors);
+    }
     return rc;
 }

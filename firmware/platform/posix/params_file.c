@@ -3,20 +3,11 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "vdc/vdc_persist.h"
+
 uint32_t params_crc32(const void *data, size_t n)
 {
-    /* CRC-32 (IEEE 802.3, reflected, poly 0xEDB88320), as zlib.crc32 */
-    const uint8_t *p = (const uint8_t *)data;
-    uint32_t c = 0xFFFFFFFFu;
-    size_t i;
-    int b;
-    for (i = 0; i < n; ++i) {
-        c ^= p[i];
-        for (b = 0; b < 8; ++b) {
-            c = (c >> 1) ^ (0xEDB88320u & (0u - (c & 1u)));
-        }
-    }
-    return c ^ 0xFFFFFFFFu;
+    return vdc_crc32(data, (uint32_t)n); /* CRC-32 (IEEE 802.3, reflected, poly 0xEDB88320), as zlib.crc32 */
 }
 
 static uint32_t rd32(const uint8_t *p)
