@@ -410,7 +410,15 @@ def soak(seconds: int) -> dict:
 def safety_cases() -> dict:
     """Issue #11's cases (dualarm_vdc/safety_cases.py), each judged from ground truth."""
     from . import safety_cases as SC
-    return {n: SC.run_case(n) for n in SC.cases()}
+    res = {n: SC.run_case(n) for n in SC.cases()}
+    res["restart_persisted"] = SC.restart_persisted()
+    return res
+
+
+def persistence(kills: int = 1000) -> dict:
+    """The A/B store killed with SIGKILL in mid-write `kills` times (dualarm_vdc/persist_kill.py)."""
+    from . import persist_kill
+    return persist_kill.run(kills=kills)
 
 
 def stall_cases() -> dict:
@@ -424,7 +432,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fuzz-seconds", type=int, default=60)
     ap.add_argument("--soak-seconds", type=int, default=600, help="0: summarise an existing soak run")
     ap.add_argument("--skip", default="", help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
-                         "safety_cases,stall_cases,soak")
+                         "safety_cases,stall_cases,persistence,soak")
     a = ap.parse_args(argv)
     skip = set(filter(None, a.skip.split(",")))
     OUT.mkdir(parents=True, exist_ok=True)
@@ -433,7 +441,7 @@ def main(argv=None) -> int:
                                     "processes": plant_restart()}),
              ("random_faults", random_faults), ("sigkill", sigkill_host), ("scenario_fuzz", scenario_fuzz),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
-             ("safety_cases", safety_cases), ("stall_cases", stall_cases),
+             ("safety_cases", safety_cases), ("stall_cases", stall_cases), ("persistence", persistence),
              ("soak", lambda: soak(a.soak_seconds))]
     for name, fn in steps:
         if name in skip:
@@ -456,7 +464,7 @@ def main(argv=None) -> int:
                 for case, v in cases.items():
                     ok &= v["pass"]
                     print(f"  {tr:3s} {case:34s} {'pass' if v['pass'] else 'FAIL'}: {v['reported']}")
-    for name in ("random_faults", "sigkill", "scenario_fuzz", "fuzz", "sanitizers", "analysers", "soak"):
+    for name in ("random_faults", "sigkill", "scenario_fuzz", "fuzz", "sanitizers", "analysers", "persistence", "soak"):
         if name in report:
             ok &= report[name]["pass"]
             print(f"  {name:38s} {'pass' if report[name]['pass'] else 'FAIL'}")

@@ -133,6 +133,46 @@ def settling(cycles: np.ndarray, e: np.ndarray, k0: int, hold: int = STALL_SETTL
     return None
 
 
+def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5000, cycles: int = 6000) -> dict:
+    """The controller is killed at cycle k and started again after 300 ms, once with its A/B store
+    (--ctrl-persist) and once cold. Pass: the restarted process restored a slot, and its first 100
+    cycles have a smaller true internal-force error (20 ms average, mean) than the cold start's;
+    the object held in both."""
+    res = {"name": "restart_persisted", "stop": "none"}
+    errs = {}
+    for mode in ("persisted", "cold"):
+        out = out_root / f"safety-restart-{mode}"
+        store = out_root / "safety-restart-state.bin"
+        if mode == "persisted" and store.exists():
+            store.unlink()
+        extra = ["--ctrl-persist", str(store)] if mode == "persisted" else []
+        rc, _, err = hil(out, cycles, [f"restart@{k}:300"], [], extra=extra)
+        if rc != 0:
+            return {**res, "pass": False, "detected": False, "detection_cycles": None, "object_held": False,
+                    "reported": err[-500:]}
+        s = truth.series(logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"]))
+        m = (s["cycle"] >= k) & (s["cycle"] < k + 100)
+        e = truth.internal_error(s)
+        fc = np.abs(s["f_contact"] - s["f_contact_d"])
+        h = truth.held(s, k * 1e-3)
+        errs[mode] = {"internal_force_error_mean_N_first_100": float(e[m].mean()),
+                      "internal_force_error_max_N_first_100": float(e[m].max()),
+                      "contact_force_error_mean_N_first_100": float(fc[m].mean()), "object_held": h["object_held"]}
+        if mode == "persisted":
+            log = (out / "controller.log").read_text()
+            res["restored"] = "restored slot" in log
+            res["controller_said"] = [ln for ln in log.splitlines() if "state" in ln and "persist" not in ln
+                                      and ("restored" in ln or "cold start" in ln)][-2:]
+    res.update(errs)
+    res["detected"] = bool(res.get("restored"))          # the stored state was found and restored
+    res["detection_cycles"] = 0 if res["detected"] else None
+    res["object_held"] = errs["persisted"]["object_held"] and errs["cold"]["object_held"]
+    res["pass"] = bool(res["detected"] and res["object_held"] and
+                       errs["persisted"]["internal_force_error_mean_N_first_100"] <
+                       errs["cold"]["internal_force_error_mean_N_first_100"])
+    return res
+
+
 def stall_case(n: int, realtime: bool, transport: str, out_root: pathlib.Path = OUT, k: int = 3000) -> dict:
     """stall@k:n: goals of issue #11: n <= 50 no safety trip, joints under their limit, the 20 ms average
     internal-force error back under STALL_RECOVERY_N within STALL_RECOVERY_S; n = 200: a controlled stop,
@@ -188,8 +228,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = [n for n in a.only.split(",") if n] or list(cases())
-    res = {"safety_cases": {n: run_case(n, out) for n in names}}
+    names = [n for n in a.only.split(",") if n] or [*cases(), "restart_persisted"]
+    res = {"safety_cases": {n: (restart_persisted(out) if n == "restart_persisted" else run_case(n, out))
+                            for n in names}}
     if a.stall:
         res["stall_cases"] = stall_cases(out)
     ok = True
