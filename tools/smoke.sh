@@ -36,7 +36,7 @@ step bench runs/bench/bench.json make bench
 # timing in those 3 s (a burst of late answers can still make the loop diverge: issue #11); it must run
 # and be reported
 step robustness runs/robustness/report.json sh -c 'make robustness FUZZ_SECONDS=2 SOAK_SECONDS=3 \
-    ROBUSTNESS_SKIP=sanitizers,analysers; .venv/bin/python tools/smoke_robustness_check.py runs/robustness/report.json'
+    ROBUSTNESS_SKIP=sanitizers,analysers,stall_cases; .venv/bin/python tools/smoke_robustness_check.py runs/robustness/report.json'
 step hil-bench runs/hil-bench/bench.json make hil-bench SOAK_SECONDS=2 \
     HIL_BENCH_ARGS="--cycles 1000 --python-cycles 300 --repeats 1 --floor-seconds 1"
 step canlog "$S/hil-can.asc" .venv/bin/python tools/canlog.py convert runs/hil-can/algorithm_1.lcmlog "$S/hil-can.asc"

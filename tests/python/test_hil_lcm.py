@@ -96,7 +96,9 @@ def test_lcm_faults(tmp_path):
         return {k: v[i] for k, v in lk.items()}
     before, after = link_at(149), link_at(150)
     assert after["rx_stale"] - before["rx_stale"] == 1       # the duplicate answered, not run twice
-    assert len(by_cycle(cm, 150)) == 2 and np.array_equal(cm["tau"][by_cycle(cm, 150)[0]], cm["tau"][by_cycle(cm, 150)[1]])
+    # answered again if the copy came in a wake-up of its own; passed over if both came in one (app_offer)
+    c150 = by_cycle(cm, 150)
+    assert len(c150) in (1, 2) and all(np.array_equal(cm["tau"][c150[0]], cm["tau"][j]) for j in c150)
     assert link_at(200)["rx_stale"] - link_at(199)["rx_stale"] == 1   # 197 after 199: rejected
     assert link_at(320)["rx_bad_decode"] - link_at(249)["rx_bad_decode"] == 3   # truncated, fingerprint, over-long
     # NaN in q[a][1]: the control law answers with its safe output and names the field

@@ -131,7 +131,7 @@ void app_offer(app_t *a, const app_state_t *s)
 {
     /* the newest wins: a later cycle, or a cycle 0 (the plant started over) */
     if (a->has_pending && !(s->cycle > a->pending.cycle || s->cycle == 0)) {
-        a->link.rx_superseded++; /* arrived after a newer one: it would be rejected as stale anyway */
+        a->link.rx_stale++; /* a repeat of the pending state, or an older one after it: repeated or reordered */
         return;
     }
     if (a->has_pending) {
