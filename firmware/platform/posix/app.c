@@ -135,7 +135,11 @@ void app_offer(app_t *a, const app_state_t *s)
         return;
     }
     if (a->has_pending) {
-        a->link.rx_superseded++;
+        if (a->link.last_cycle >= 0 && a->pending.cycle <= a->link.last_cycle && a->pending.cycle != 0) {
+            a->link.rx_stale++; /* older than the last one run: rejected as stale, as it would have been */
+        } else {
+            a->link.rx_superseded++;
+        }
     }
     a->pending = *s;
     a->has_pending = 1;
