@@ -7,9 +7,10 @@
 #include "vdc_linalg.h"
 
 /* the CRC register over more bytes (no final xor) */
-static uint32_t crc_run(uint32_t c, const void *data, size_t n)
+static uint32_t crc_run(uint32_t c0, const void *data, size_t n)
 {
-    const uint8_t *b = (const uint8_t *)data;
+    const uint8_t *b = (const uint8_t *)data; /* MISRA 11.5: a CRC reads any object as bytes */
+    uint32_t c = c0;
     size_t i;
     int k;
     for (i = 0; i < n; ++i) {
@@ -118,7 +119,8 @@ vdc_status_t vdc_persist_check(const vdc_ctrl_params_t *p, const vdc_persist_slo
 
 int vdc_persist_newest(const vdc_ctrl_params_t *p, const vdc_persist_slot_t *a, const vdc_persist_slot_t *b)
 {
-    const int va = vdc_persist_check(p, a) == VDC_OK, vb = vdc_persist_check(p, b) == VDC_OK;
+    const int va = (vdc_persist_check(p, a) == VDC_OK) ? 1 : 0;
+    const int vb = (vdc_persist_check(p, b) == VDC_OK) ? 1 : 0;
     if (va && vb) {
         return ((int32_t)(b->seq - a->seq) > 0) ? 1 : 0; /* wrap-around: the one ahead by less than 2^31 */
     }

@@ -87,9 +87,7 @@ static void note(vdc_ctrl_t *c, vdc_status_t st, int32_t bad)
 /* one channel: count cycles whose reading equals the last one to the bit */
 static int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit)
 {
-    if (limit == 0u) {
-        c->stuck_run[ch] = 0u;
-    } else if (c->prev_ok != 0u && z == c->z_prev[ch]) {
+    if (limit > 0u && c->prev_ok != 0u && z == c->z_prev[ch]) {
         c->stuck_run[ch]++;
     } else {
         c->stuck_run[ch] = 0u;
@@ -222,7 +220,6 @@ void vdc_safety_latch(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_status_t st
                       const vdc_real R_obj[9], const vdc_setpoint_t *sp)
 {
     const uint8_t want = p->safety.stop[vdc_safety_class(st)];
-    int i;
     if (c->safety_latched == 0) {
         c->safety_trips++;
         c->safety_latched = (int32_t)st;
@@ -234,6 +231,7 @@ void vdc_safety_latch(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_status_t st
     }
     c->stop = want;
     if (want == (uint8_t)VDC_STOP_CONTROLLED) {
+        int i;
         /* hold where the object is: the outer loop's offset e n is added back, so that the
          * reference it offsets starts at the measured pose */
         for (i = 0; i < 3; ++i) {
