@@ -27,6 +27,7 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
 step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
 step hil-lcm runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --no-figures"
 step hil-can runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --no-figures"
+step hil-lcm-persist runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 1500 --ctrl-persist $S/state.bin --fault restart@1200:100 --no-figures"
 step hil-lcm-realtime runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --realtime --no-figures"
 step hil-can-realtime runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --realtime --no-figures"
 step firmware build/fw/cortex-m4/replay.elf make firmware

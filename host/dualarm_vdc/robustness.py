@@ -57,8 +57,9 @@ def lcm_faults() -> dict:
     res["drop@100"] = {"pass": len(first(st, 100, "cycle")) == 2 and 100 in set(cm["cycle"]),
                        "reported": "state re-sent after 20 ms; command for cycle 100 arrived"}
     n150 = len(first(cm, 150, "cycle"))
-    res["duplicate@150"] = {"pass": d(149, 150, "rx_stale") == 1 and n150 in (1, 2),
-                            "reported": f"rx_stale +{d(149, 150, 'rx_stale')}, the command sent "
+    # the copy is counted when it is read: with cycle 150's answer, or in the wake-up that also brings 151
+    res["duplicate@150"] = {"pass": d(149, 151, "rx_stale") == 1 and n150 in (1, 2),
+                            "reported": f"rx_stale +{d(149, 151, 'rx_stale')}, the command sent "
                                         f"{'twice' if n150 == 2 else 'once (both copies came in one wake-up)'}"}
     res["stale@200"] = {"pass": d(199, 200, "rx_stale") == 1, "reported": f"rx_stale +{d(199, 200, 'rx_stale')}"}
     res["truncate/corrupt/overlong@250-320"] = {"pass": d(249, 320, "rx_bad_decode") == 3 and

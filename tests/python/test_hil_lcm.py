@@ -94,8 +94,9 @@ def test_lcm_faults(tmp_path):
     def link_at(cycle):
         i = [j for j, c in enumerate(lk["cycle"]) if c == cycle][-1]
         return {k: v[i] for k, v in lk.items()}
-    before, after = link_at(149), link_at(150)
-    assert after["rx_stale"] - before["rx_stale"] == 1       # the duplicate answered, not run twice
+    before = link_at(149)
+    # the duplicate: counted when it is read (with 150's answer, or in the wake-up that brings 151 too), not run twice
+    assert link_at(151)["rx_stale"] - before["rx_stale"] == 1
     # answered again if the copy came in a wake-up of its own; passed over if both came in one (app_offer)
     c150 = by_cycle(cm, 150)
     assert len(c150) in (1, 2) and all(np.array_equal(cm["tau"][c150[0]], cm["tau"][j]) for j in c150)
