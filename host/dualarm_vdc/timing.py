@@ -162,7 +162,7 @@ def parse(out: str) -> dict:
             d["ticks"].append(int(f[8]))
         elif f[0] == "PROF":
             res["forms"][form]["prof"][int(f[1])] = int(f[2])
-        elif f[0] in ("STACK", "RAM_CTRL", "CYCLES", "INSNS_PER_TICK"):
+        elif f[0] in ("STACK", "RAM_CTRL", "CYCLES", "INSNS_PER_TICK", "PERSIST_OK", "PERSIST_SLOT_BYTES"):
             res[f[0]] = int(f[1])
     return res
 
@@ -232,6 +232,9 @@ def timing(ref=None) -> dict:
             "stack_bytes": main["STACK"],
             "stack_note": "high-water mark of the painted stack over the whole program (the cycle is its deepest call)",
             "image_memory_usage": sz["image_memory_usage"],
+            # issue #11: the A/B store's slots on a RAM-backed page (erased, torn, restored, both whole)
+            "persist_selftest_ok": bool(main.get("PERSIST_OK") == 1),
+            "persist_slot_bytes": main.get("PERSIST_SLOT_BYTES"),
         })
         (OUT / f"{name}.json").write_text(json.dumps(doc, indent=2) + "\n")
         results[name] = doc
@@ -249,6 +252,8 @@ def check(results) -> int:
                            f"{lim['instructions_per_cycle_mean']}")
             if d["max_abs_error_vs_host"] > budget[name]["max_abs_error_vs_host"] or not d["status_matches_host"]:
                 bad.append(f"{name} {form}: disagrees with the host ({d['max_abs_error_vs_host']} N m)")
+        if not doc.get("persist_selftest_ok", False):
+            bad.append(f"{name}: the A/B store's self-test on the RAM-backed page failed")
         if doc["stack_bytes"] > budget[name]["stack_bytes"]:
             bad.append(f"{name}: stack {doc['stack_bytes']} > budget {budget[name]['stack_bytes']}")
     for name, doc in results.items():

@@ -44,4 +44,8 @@ def test_budget_guard_fails_on_a_regression(results, capsys):
     wrong = copy.deepcopy(results)
     wrong["cortex-m7"]["forms"]["spatial"]["max_abs_error_vs_host"] = 1e-3
     assert timing.check(wrong) == 1
+    torn = copy.deepcopy(results)
+    torn["cortex-m4"]["persist_selftest_ok"] = False                 # the store's self-test on the target
+    assert timing.check(torn) == 1
+    assert all(d["persist_selftest_ok"] for d in results.values())
     assert "FAIL" in capsys.readouterr().err

@@ -5,7 +5,9 @@
  * per cycle the status, the torques (as IEEE-754 bit patterns, so the host
  * compares exactly) and the timer ticks of vdc_ctrl_step alone. Then the
  * stack high-water mark and the static RAM of the controller. Built with
- * VDC_PROFILE it prints the ticks per block instead of the outputs.
+ * VDC_PROFILE it prints the ticks per block instead of the outputs. Last, the
+ * A/B state store's slot code (vdc_persist.h) on a RAM-backed page: erased,
+ * one slot whole and one torn, then both whole (PERSIST_OK).
  */
 #include <stdint.h>
 #include <string.h>
@@ -153,6 +155,38 @@ static int run_form(int form)
     return 0;
 }
 
+/* issue #11: the slots of the A/B store on the target, over a RAM-backed "flash page". Erased flash
+ * reads 0xFF; a reset in mid-program leaves a slot half written. */
+static vdc_persist_slot_t PAGE[2];
+static vdc_ctrl_t C2;
+
+static void persist_selftest(void)
+{
+    static vdc_persist_slot_t s;
+    uint32_t ok = 1u, same = 1u;
+    int k, i, j;
+    memset(PAGE, 0xFF, sizeof PAGE);
+    ok &= (vdc_persist_newest(&P, &PAGE[0], &PAGE[1]) == -1) ? 1u : 0u;     /* erased: nothing to restore */
+    vdc_persist_capture(&P, &C, 1u, &s);
+    memcpy(&PAGE[0], &s, sizeof s);                                          /* slot A: seq 1, whole */
+    vdc_persist_capture(&P, &C, 2u, &s);
+    memcpy(&PAGE[1], &s, sizeof s / 2u);                                     /* slot B: seq 2, torn */
+    ok &= (vdc_persist_newest(&P, &PAGE[0], &PAGE[1]) == 0) ? 1u : 0u;
+    ok &= (vdc_persist_check(&P, &PAGE[1]) == VDC_ERR_PERSIST_CRC) ? 1u : 0u;
+    ok &= (vdc_ctrl_init(&P, &C2, NULL) == VDC_OK && vdc_persist_restore(&P, &C2, &PAGE[0]) == VDC_OK) ? 1u : 0u;
+    for (k = 0; k < VDC_NARMS; ++k) {                                        /* what the replay learnt, restored */
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            for (j = 0; j < VDC_LINK_NP_MAX; ++j) {
+                same &= (C2.link[k].theta[i][j] == C.link[k].theta[i][j]) ? 1u : 0u;
+            }
+        }
+    }
+    memcpy(&PAGE[1], &s, sizeof s);                                          /* slot B completed */
+    ok &= (vdc_persist_newest(&P, &PAGE[0], &PAGE[1]) == 1) ? 1u : 0u;
+    put_kv("PERSIST_OK", ok & same);
+    put_kv("PERSIST_SLOT_BYTES", (uint32_t)sizeof s);
+}
+
 int main(void)
 {
     int form;
@@ -165,6 +199,7 @@ int main(void)
             return 1;
         }
     }
+    persist_selftest();
     put_kv("STACK", stack_used());
     put_kv("RAM_CTRL", (uint32_t)(sizeof(vdc_ctrl_params_t) + sizeof(vdc_ctrl_t) + sizeof(vdc_output_t)));
     plat_puts("END\n");
