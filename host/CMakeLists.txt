@@ -68,7 +68,7 @@ file(GLOB LCM_GEN_C ${LCM_GEN_DIR}/c/*.c)
 set(POSIX_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/platform/posix)
 set(CAN_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/can CACHE PATH "cantools output (make can-codec)")
 find_package(Threads REQUIRED)
-add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
+add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_posix.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
                ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_crc.c ${POSIX_DIR}/persist_file.c ${CAN_GEN_DIR}/dualarm_vdc.c
                ${LCM_GEN_C})
 target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c ${CAN_GEN_DIR})

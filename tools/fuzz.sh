@@ -14,7 +14,7 @@ POSIX=firmware/platform/posix
 LCM_INC=$(.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include')")
 FLAGS=(-g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
        -Ifirmware/include -I$POSIX -Ibuild/lcm/c -Ibuild/can -I"$LCM_INC" -Itests/fuzz)
-LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_msgs.c $POSIX/params_file.c $POSIX/can_rx.c $POSIX/can_crc.c
+LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_posix.c $POSIX/app_msgs.c $POSIX/params_file.c $POSIX/can_rx.c $POSIX/can_crc.c
      build/can/dualarm_vdc.c build/lcm/c/*.c)
 echo "{" > "$out/report.json.tmp"
 first=1

@@ -1,32 +1,17 @@
+/* The controller's core, portable: no I/O, no clock but app_clock_ns() of the
+ * platform (app_posix.c on a PC; the target's timer in a board's image). */
 #include "app.h"
 
-#include <stdio.h>
 #include <string.h>
-#include <time.h>
-
-#include "params_file.h"
-
-int64_t app_now_us(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000 + ts.tv_nsec / 1000;
-}
 
 static int64_t now_ns(void)
 {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+    return app_clock_ns();
 }
 
-int app_init(app_t *a, const char *params_path, double dt)
+int64_t app_now_us(void)
 {
-    static vdc_ctrl_params_t p;
-    if (params_file_read(params_path, &p, sizeof(p), (uint32_t)sizeof(vdc_real)) != 0) {
-        return -1;
-    }
-    return app_init_params(a, &p, dt);
+    return app_clock_ns() / 1000;
 }
 
 int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
@@ -36,19 +21,13 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
     memset(a, 0, sizeof(*a));
     a->p = *p;
     st = vdc_ctrl_init(&a->p, &a->c, &bound);
+    a->init_status = (int32_t)st;
+    a->init_bound = bound;
     if (st != VDC_OK) {
-        fprintf(stderr, "vdc_ctrl_app: the configuration is rejected: %s (%d)", vdc_status_str(st), (int)st);
-        if (st == VDC_ERR_ALPHA_BOUND) {
-            fprintf(stderr, "; alpha must be below %g (Eq. (66))", (double)bound);
-        }
-        if (a->c.param_error != NULL) {
-            fprintf(stderr, "; %s must lie in [%g, %g]", a->c.param_error, (double)a->c.param_lo, (double)a->c.param_hi);
-        }
-        fprintf(stderr, "\n");
-        return -1;
+        return -1; /* the reason: init_status, c.param_error / param_lo / param_hi, init_bound */
     }
     if (!(dt > 0.0 && dt <= (double)a->p.dt_max)) {
-        fprintf(stderr, "vdc_ctrl_app: --dt %g outside (0, dt_max = %g] s\n", dt, (double)a->p.dt_max);
+        a->init_status = (int32_t)VDC_ERR_DT;
         return -1;
     }
     a->dt = (vdc_real)dt;

@@ -61,6 +61,8 @@ typedef struct {
     vdc_diag_t diag;
     app_link_t link;
     vdc_real dt;              /**< control period [s] */
+    int32_t init_status;      /**< app_init_params: vdc_status_t of the refusal (VDC_ERR_DT: dt outside (0, dt_max]) */
+    vdc_real init_bound;      /**< ... the bound of (66) on VDC_ERR_ALPHA_BOUND */
     int timeout_stop;         /**< app_timeout_stop_t */
     int64_t dt_us;
     vdc_real tau_last[VDC_NARMS][VDC_MAX_DOF];
@@ -77,7 +79,8 @@ typedef struct {
 
 /** Read a parameter file written by the host (header + vdc_ctrl_params_t), init the controller. 0 or -1 (message on stderr). */
 int app_init(app_t *a, const char *params_path, double dt);
-/** Initialise from parameters in memory (tests, fuzzing, a board with compiled-in parameters). */
+/** Initialise from parameters in memory (tests, fuzzing, a board). 0, or -1 with the reason in
+ *  init_status (and c.param_error / param_lo / param_hi, init_bound). Prints nothing. */
 int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt);
 /**
  * One received state. Returns 1 if the control law ran and *out is the new
@@ -107,5 +110,7 @@ void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out);
 int app_check_timeout(app_t *a, int64_t now_us, int64_t last_valid_us, int64_t *last_timeout_us, int timeout_ms,
                       app_cmd_t *out);
 int64_t app_now_us(void);
+/** The platform's monotonic clock [ns] (app_posix.c: CLOCK_MONOTONIC; a board: its cycle timer). */
+int64_t app_clock_ns(void);
 
 #endif
