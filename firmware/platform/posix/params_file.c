@@ -15,23 +15,53 @@ static uint32_t rd32(const uint8_t *p)
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
+/* the message of a refusal without stdio (a board's image formats it too): text with %u replaced by
+ * the values in turn */
+static void msg(char *err, size_t errlen, const char *fmt, const uint32_t *v, int nv)
+{
+    size_t o = 0;
+    int k = 0;
+    if (errlen == 0u) {
+        return;
+    }
+    for (; *fmt != '\0' && o + 1u < errlen; ++fmt) {
+        if (fmt[0] == '%' && fmt[1] == 'u' && k < nv) {
+            char t[12];
+            int n = 0;
+            uint32_t x = v[k++];
+            do {
+                t[n++] = (char)('0' + x % 10u);
+                x /= 10u;
+            } while (x != 0u);
+            while (n > 0 && o + 1u < errlen) {
+                err[o++] = t[--n];
+            }
+            ++fmt;
+        } else {
+            err[o++] = *fmt;
+        }
+    }
+    err[o] = '\0';
+}
+
 int params_parse(const uint8_t *buf, size_t n, void *dst, size_t size, uint32_t real_size, char *err, size_t errlen)
 {
     if (n < 24u || memcmp(buf, "VDCP", 4) != 0 || rd32(buf + 4) != 1u) {
-        snprintf(err, errlen, "not a version-1 controller parameter file");
+        msg(err, errlen, "not a version-1 controller parameter file", NULL, 0);
         return -1;
     }
     if (rd32(buf + 8) != (uint32_t)size || rd32(buf + 12) != real_size) {
-        snprintf(err, errlen, "holds %u bytes of %u-byte scalars; this build needs %u bytes of %u-byte scalars",
-                 rd32(buf + 8), rd32(buf + 12), (unsigned)size, real_size);
+        const uint32_t v[4] = {rd32(buf + 8), rd32(buf + 12), (uint32_t)size, real_size};
+        msg(err, errlen, "holds %u bytes of %u-byte scalars; this build needs %u bytes of %u-byte scalars", v, 4);
         return -1;
     }
     if (n != 24u + size) {
-        snprintf(err, errlen, "is truncated or too long (%u bytes, expected %u)", (unsigned)n, (unsigned)(24u + size));
+        const uint32_t v[2] = {(uint32_t)n, (uint32_t)(24u + size)};
+        msg(err, errlen, "is truncated or too long (%u bytes, expected %u)", v, 2);
         return -1;
     }
     if (params_crc32(buf + 24, size) != rd32(buf + 16)) {
-        snprintf(err, errlen, "fails its CRC-32 (corrupted)");
+        msg(err, errlen, "fails its CRC-32 (corrupted)", NULL, 0);
         return -1;
     }
     memcpy(dst, buf + 24, size);

@@ -26,19 +26,27 @@ LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-se
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
 APPSRC := startup.c platform_mps2.c main_replay.c
 
-.PHONY: all
+POSIX := $(ROOT)/firmware/platform/posix
+CANGEN := $(ROOT)/build/can
+# the processor-in-the-loop image (issue #12): the POSIX controller's portable core and CAN code
+PILSRC := startup.c platform_mps2.c uart_cmsdk.c main_pil.c $(POSIX)/app.c $(POSIX)/can_rx.c $(POSIX)/can_crc.c \
+          $(POSIX)/params_file.c $(CANGEN)/dualarm_vdc.c
+
+.PHONY: all pil
 all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
+pil: $(OUT)/pil.elf
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
 	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
 $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
 	$(CC) $(CFLAGS) -DVDC_PROFILE -MMD -MP -c $< -o $@
-$(LIBOBJ) $(PROFOBJ): Makefile
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 
 LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
 PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC))
+# defined above this line, so that a change of the flags rebuilds the objects (issue #13's defect)
+$(LIBOBJ) $(PROFOBJ): Makefile
 
 -include $(LIBOBJ:.o=.d) $(PROFOBJ:.o=.d)
 
@@ -47,3 +55,5 @@ $(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld platform.h Makefile
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
 $(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
+$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(BOARD).ld platform.h uart_cmsdk.h Makefile
+	$(CC) $(CFLAGS) -I$(POSIX) -I$(CANGEN) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory

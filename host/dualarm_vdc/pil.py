@@ -1,0 +1,232 @@
+"""Processor-in-the-loop (issue #12): the Cortex-M controller image
+(firmware/targets/cortex-m/main_pil.c) closes the loop in QEMU against the CAN
+plant host of `make hil-can`, over two UARTs carrying the DBC's two buses as
+slcan text.
+
+    python -m dualarm_vdc.pil [--target cortex-m4|cortex-m7] [--cycles N] [--out DIR] [--set KEY=VALUE ...]
+
+Steps: build the image; start QEMU (-icount shift=0: one instruction per ns,
+so SysTick counts instructions) with a pseudo-terminal per UART; send the
+controller's parameter file over bus a (PARAM_DATA / PARAM_END, docs/targets.md)
+and read the image's answer (PARAM_ACK, and the reason as PARAM_MSG text when it
+refuses); run the CAN plant host in lockstep on the two pseudo-terminals; read
+the image's per-cycle instruction counts (control law, link) from its
+semihosting output; run the same cycles with the POSIX controller (the host's
+float build) and compare every command. Writes DIR/timing.json and the log.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import re
+import select
+import subprocess
+import sys
+import threading
+import time
+import tty
+
+import numpy as np
+
+from . import logs
+from . import scenario as S
+from .hil_setup import write_params
+from .lib import ROOT, load
+
+TARGETS = {"cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4"},
+           "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7"}}
+INSNS_PER_TICK = 40          # SysTick on the 25 MHz clock under -icount shift=0 (platform.h)
+ID_PARAM_DATA, ID_PARAM_END, ID_PARAM_ACK, ID_PARAM_MSG = 0x7E0, 0x7E1, 0x7E2, 0x7E3
+ACK_TEXT = {0: "accepted", 1: "chunks missing", 2: "parameter file refused", 3: "configuration refused"}
+
+
+class PilError(RuntimeError):
+    pass
+
+
+def build(target: str) -> pathlib.Path:
+    out = ROOT / "build" / "fw" / target
+    r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
+                        f"BOARD={TARGETS[target]['board']}", f"OUT={out}", "pil"], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise PilError(f"building the {target} PIL image failed:\n{r.stdout}{r.stderr}")
+    return out / "pil.elf"
+
+
+def param_lines(data: bytes) -> bytes:
+    """The parameter file as slcan lines on bus a: PARAM_DATA (chunk index u16 LE, 6 bytes), then PARAM_END
+    (length u32 LE)."""
+    out = []
+    for k in range(0, len(data), 6):
+        d = (k // 6).to_bytes(2, "little") + data[k:k + 6].ljust(6, b"\0")
+        out.append(f"t{ID_PARAM_DATA:03X}8{d.hex().upper()}\r")
+    out.append(f"t{ID_PARAM_END:03X}8{(len(data).to_bytes(4, 'little') + bytes(4)).hex().upper()}\r")
+    return "".join(out).encode()
+
+
+class Qemu:
+    """The image in QEMU with a pseudo-terminal per UART; its console lines collected."""
+
+    def __init__(self, target: str, image: pathlib.Path):
+        t = TARGETS[target]
+        cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
+               "-chardev", "pty,id=a", "-serial", "chardev:a", "-chardev", "pty,id=b", "-serial", "chardev:b",
+               "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off", "-kernel", str(image)]
+        self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        self.lines: list[str] = []
+        self.ptys: dict[str, str] = {}
+        t0 = time.time()
+        while len(self.ptys) < 2:
+            line = self.p.stdout.readline()
+            if not line:
+                raise PilError(f"QEMU exited before it opened its serial ports: {''.join(self.lines)[-500:]}")
+            self.lines.append(line)
+            m = re.search(r"(/dev/pts/\d+) \(label (\w)\)", line)
+            if m:
+                self.ptys[m.group(2)] = m.group(1)
+            if time.time() - t0 > 30:
+                raise PilError("QEMU opened no serial ports within 30 s")
+        self.th = threading.Thread(target=self._read, daemon=True)
+        self.th.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            self.lines.append(line)
+
+    def wait_for(self, text: str, timeout: float = 30.0):
+        t0 = time.time()
+        while not any(text in ln for ln in self.lines):
+            if time.time() - t0 > timeout or self.p.poll() is not None:
+                raise PilError(f"the image did not say {text!r}: {''.join(self.lines)[-500:]}")
+            time.sleep(0.01)
+
+    def stop(self):
+        self.p.kill()
+        self.p.wait()
+
+
+def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
+    """The parameter file over bus a; returns the image's answer {code, detail, message}."""
+    fd = os.open(q.ptys["a"], os.O_RDWR | os.O_NOCTTY)
+    fdb = os.open(q.ptys["b"], os.O_RDWR | os.O_NOCTTY)
+    try:
+        tty.setraw(fd)
+        tty.setraw(fdb)           # host ptys must be raw (issue #12's pitfalls)
+        t0 = time.time()
+        os.write(fd, param_lines(data))
+        acc = ""
+        ack = re.compile(rf"t{ID_PARAM_ACK:03X}8([0-9A-F]{{16}})\r")
+        msgs = re.compile(rf"t{ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r")
+        while True:
+            m = ack.search(acc)
+            text = b"".join(bytes.fromhex(x) for x in msgs.findall(acc))
+            if m and (m.group(1)[:2] == "00" or b"\0" in text):
+                break               # accepted; or refused and the reason complete (up to its NUL)
+            r, _, _ = select.select([fd], [], [], max(0.0, timeout - (time.time() - t0)))
+            if not r:
+                raise PilError(f"no answer to the parameter set within {timeout:g} s")
+            acc += os.read(fd, 4096).decode(errors="replace")
+        d = bytes.fromhex(m.group(1))
+        msg = b"".join(bytes.fromhex(x) for x in re.findall(rf"t{ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r", acc))
+        return {"code": d[0], "detail": int.from_bytes(d[1:3], "little", signed=True),
+                "message": msg.split(b"\0")[0].decode(errors="replace") or ACK_TEXT.get(d[0], "?"),
+                "seconds": round(time.time() - t0, 3), "bytes": len(param_lines(data))}
+    finally:
+        os.close(fd)
+        os.close(fdb)
+
+
+def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None) -> None:
+    cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", "can", "--cycles", str(cycles), "--out", str(out),
+           "--no-figures", "--no-metrics", "--quiet", *sum((["--set", s] for s in sets), [])]
+    if channels:
+        cmd += ["--external-controller", "--can-channels", channels, "--give-up-s", "30"]
+    r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT / "host")), capture_output=True,
+                       text=True, timeout=3600)
+    if r.returncode != 0:
+        raise PilError(f"the CAN plant host failed ({r.returncode}): {r.stderr[-800:]}")
+
+
+def dist(x: np.ndarray, cycles: np.ndarray) -> dict:
+    i = int(np.argmax(x))
+    return {"mean": round(float(x.mean()), 1), "p99": float(np.percentile(x, 99)), "max": int(x.max()),
+            "max_cycle": int(cycles[i])}
+
+
+def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    sc = S.load(sets=list(sets))
+    vdc = load("f")
+    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
+    image = build(target)
+    q = Qemu(target, image)
+    try:
+        q.wait_for("PIL ready")
+        ack = send_params(q, (out / "ctrl_params.bin").read_bytes())
+        if ack["code"] != 0:
+            raise PilError(f"the image refused the parameters: {ack['message']}")
+        t0 = time.time()
+        hil_can(out, cycles, sets, f"{q.ptys['a']},{q.ptys['b']}")
+        wall = time.time() - t0
+    finally:
+        q.stop()
+    # the image's counts: the first answer to each cycle (a re-sent state is answered again without the law)
+    seen, law, link, cyc = set(), [], [], []
+    for ln in q.lines:
+        f = ln.split()
+        if len(f) == 4 and f[0] == "T" and int(f[1]) not in seen:
+            seen.add(int(f[1]))
+            cyc.append(int(f[1]))
+            law.append(int(f[2]) * INSNS_PER_TICK)
+            link.append(int(f[3]) * INSNS_PER_TICK)
+    cyc, law, link = np.array(cyc), np.array(law), np.array(link)
+    # the host's float build on the same cycles, and every command compared
+    ref = out / "host"
+    hil_can(ref, cycles, sets, None)
+    A = logs.read(out / "algorithm_1.lcmlog", channels=["COMMAND"])["COMMAND"]
+    B = logs.read(ref / "algorithm_1.lcmlog", channels=["COMMAND"])["COMMAND"]
+
+    def first(c):
+        _, i = np.unique(c["cycle"], return_index=True)
+        return {k: v[i] for k, v in c.items()}
+    A, B = first(A), first(B)
+    n = min(len(A["cycle"]), len(B["cycle"]))
+    same = np.all(A["tau"][:n] == B["tau"][:n], axis=(1, 2)) & (A["cycle"][:n] == B["cycle"][:n])
+    doc = {
+        "target": target, "board": TARGETS[target]["board"], "cycles": int(len(cyc)),
+        "commands_compared": int(n), "commands_differing_from_host": int(np.count_nonzero(~same)),
+        "first_differing_cycle": int(A["cycle"][:n][~same][0]) if (~same).any() else None,
+        "instructions_per_cycle": dist(law, cyc), "link_instructions_per_cycle": dist(link, cyc),
+        "cycles_per_s_wall": round(len(cyc) / wall, 1), "wall_s": round(wall, 2),
+        "parameters": ack,
+        "note": "instructions: QEMU -icount shift=0 counts one per ns; SysTick ticks x 40. Control law: app_run_pending "
+                "(vdc_ctrl_step and the core around it); link: slcan line parsing, frame-set assembly (CRC, alive, "
+                "SNA), command encoding and formatting, not the waits on the UART",
+    }
+    (out / "timing.json").write_text(json.dumps(doc, indent=2) + "\n")
+    return doc
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--target", choices=sorted(TARGETS), default="cortex-m4")
+    ap.add_argument("--cycles", type=int, default=10000)
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--set", dest="sets", action="append", default=[])
+    a = ap.parse_args(argv)
+    out = pathlib.Path(a.out) if a.out else ROOT / "runs" / "pil" / a.target
+    try:
+        doc = run(a.target, a.cycles, out, a.sets)
+    except PilError as e:
+        print(f"pil: {e}", file=sys.stderr)
+        return 1
+    print(json.dumps({k: doc[k] for k in ("target", "cycles", "commands_differing_from_host",
+                                          "instructions_per_cycle", "link_instructions_per_cycle",
+                                          "cycles_per_s_wall")}, indent=1))
+    return 0 if doc["commands_differing_from_host"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
