@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can
+.PHONY: smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
 
 all: build
 
@@ -125,6 +125,12 @@ robustness: build
 HIL_BENCH_ARGS ?=
 hil-bench: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil_bench --seconds $(or $(SOAK_SECONDS),60) $(HIL_BENCH_ARGS)
+
+# Processor-in-the-loop (issue #12): the Cortex-M4F and M7 images close the loop in QEMU against the
+# CAN plant host, over two UARTs (runs/pil/<target>/timing.json); PIL_CYCLES (10000) per target.
+pil: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m4 --cycles $(or $(PIL_CYCLES),10000)
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m7 --cycles $(or $(PIL_CYCLES),10000)
 
 # Every command the README documents, in a short form, on this checkout (.ci/run runs it
 # after make test, so a command that is broken on a fresh clone cannot land).

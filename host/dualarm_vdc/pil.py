@@ -39,6 +39,7 @@ TARGETS = {"cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4"},
            "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7"}}
 INSNS_PER_TICK = 40          # SysTick on the 25 MHz clock under -icount shift=0 (platform.h)
 ID_PARAM_DATA, ID_PARAM_END, ID_PARAM_ACK, ID_PARAM_MSG = 0x7E0, 0x7E1, 0x7E2, 0x7E3
+BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "pil_budget.json"
 ACK_TEXT = {0: "accepted", 1: "chunks missing", 2: "parameter file refused", 3: "configuration refused"}
 
 
@@ -205,6 +206,15 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
                 "(vdc_ctrl_step and the core around it); link: slcan line parsing, frame-set assembly (CRC, alive, "
                 "SNA), command encoding and formatting, not the waits on the UART",
     }
+    budget = json.loads(BUDGET.read_text())[target]
+    over = []
+    for key, val in (("law_mean", doc["instructions_per_cycle"]["mean"]), ("law_max", doc["instructions_per_cycle"]["max"]),
+                     ("link_mean", doc["link_instructions_per_cycle"]["mean"]),
+                     ("link_p99", doc["link_instructions_per_cycle"]["p99"])):
+        if val > budget[key]:
+            over.append(f"{key} {val} > {budget[key]}")
+    doc["budget"] = budget
+    doc["over_budget"] = over
     (out / "timing.json").write_text(json.dumps(doc, indent=2) + "\n")
     return doc
 
@@ -225,7 +235,12 @@ def main(argv=None) -> int:
     print(json.dumps({k: doc[k] for k in ("target", "cycles", "commands_differing_from_host",
                                           "instructions_per_cycle", "link_instructions_per_cycle",
                                           "cycles_per_s_wall")}, indent=1))
-    return 0 if doc["commands_differing_from_host"] == 0 else 1
+    for o in doc["over_budget"]:
+        print(f"pil: {a.target}: over the in-loop budget: {o}", file=sys.stderr)
+    if doc["commands_differing_from_host"]:
+        print(f"pil: {a.target}: {doc['commands_differing_from_host']} commands differ from the host's, the first at "
+              f"cycle {doc['first_differing_cycle']}", file=sys.stderr)
+    return 0 if doc["commands_differing_from_host"] == 0 and not doc["over_budget"] else 1
 
 
 if __name__ == "__main__":
