@@ -183,6 +183,7 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
             law.append(int(f[2]) * INSNS_PER_TICK)
             link.append(int(f[3]) * INSNS_PER_TICK)
     cyc, law, link = np.array(cyc), np.array(law), np.array(link)
+    stack = [int(ln.split()[1]) for ln in q.lines if ln.startswith("STACK ")]
     # the host's float build on the same cycles, and every command compared
     ref = out / "host"
     hil_can(ref, cycles, sets, None)
@@ -201,6 +202,8 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
         "first_differing_cycle": int(A["cycle"][:n][~same][0]) if (~same).any() else None,
         "instructions_per_cycle": dist(law, cyc), "link_instructions_per_cycle": dist(link, cyc),
         "cycles_per_s_wall": round(len(cyc) / wall, 1), "wall_s": round(wall, 2),
+        "stack_bytes": max(stack) if stack else None,
+        "stack_note": "high-water mark of the painted stack, read every 1000 cycles (None: a run under 1000 cycles)",
         "parameters": ack,
         "note": "instructions: QEMU -icount shift=0 counts one per ns; SysTick ticks x 40. Control law: app_run_pending "
                 "(vdc_ctrl_step and the core around it); link: slcan line parsing, frame-set assembly (CRC, alive, "

@@ -85,6 +85,15 @@ static void put_u(char **p, uint32_t v)
     }
 }
 
+static void put_kv_stack(void)
+{
+    char line[24] = "STACK ", *p = line + 6;
+    put_u(&p, plat_stack_used());
+    *p++ = '\n';
+    *p = '\0';
+    plat_puts(line);
+}
+
 static void param_reply(int code, int32_t detail, const char *msg)
 {
     uint8_t d[8] = {0};
@@ -168,6 +177,9 @@ static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks)
     *p = '\0';
     plat_puts(line);
     link_ticks = 0u;
+    if (c->cycle % 1000 == 999) {
+        put_kv_stack(); /* outside the counted work */
+    }
 }
 
 static void on_line(int b, const char *l, int n)
@@ -224,6 +236,7 @@ int main(void)
 {
     int b;
     plat_init();
+    plat_stack_paint();
     uart_init(UART0_BASE);
     uart_init(UART1_BASE);
     plat_puts("PIL ready\n");

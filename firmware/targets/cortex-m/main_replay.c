@@ -20,7 +20,6 @@
 static vdc_ctrl_params_t P;
 static vdc_ctrl_t C;
 static vdc_output_t O;
-extern uint32_t _stack_bottom;
 
 __attribute__((unused)) static char *put_hex(char *p, uint32_t v, int digits)
 {
@@ -68,26 +67,6 @@ void vdc_prof_mark(int block)
     prof_last = plat_ticks(); /* the marks' own cost is not charged to the next block */
 }
 #endif
-
-static void paint_stack(void)
-{
-    volatile uint32_t *w = &_stack_bottom;
-    uint32_t sp;
-    __asm__ volatile("mov %0, sp" : "=r"(sp));
-    while ((uint32_t)w < sp - 256u) {
-        *w++ = 0xA5A5A5A5u;
-    }
-}
-
-static uint32_t stack_used(void)
-{
-    const uint32_t *w = &_stack_bottom;
-    extern uint32_t _estack;
-    while (w < &_estack && *w == 0xA5A5A5A5u) {
-        ++w;
-    }
-    return (uint32_t)((uintptr_t)&_estack - (uintptr_t)w);
-}
 
 static int run_form(int form)
 {
@@ -191,7 +170,7 @@ int main(void)
 {
     int form;
     plat_init();
-    paint_stack();
+    plat_stack_paint();
     put_kv("CYCLES", REPLAY_N);
     put_kv("INSNS_PER_TICK", PLAT_INSNS_PER_TICK);
     for (form = 0; form < 2; ++form) {
@@ -200,7 +179,7 @@ int main(void)
         }
     }
     persist_selftest();
-    put_kv("STACK", stack_used());
+    put_kv("STACK", plat_stack_used());
     put_kv("RAM_CTRL", (uint32_t)(sizeof(vdc_ctrl_params_t) + sizeof(vdc_ctrl_t) + sizeof(vdc_output_t)));
     plat_puts("END\n");
     return 0;

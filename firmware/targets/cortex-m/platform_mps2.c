@@ -48,3 +48,24 @@ void plat_exit(int code)
     for (;;) {
     }
 }
+
+extern uint32_t _stack_bottom, _estack;
+
+void plat_stack_paint(void)
+{
+    volatile uint32_t *w = &_stack_bottom;
+    uint32_t sp;
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    while ((uint32_t)w < sp - 256u) {
+        *w++ = 0xA5A5A5A5u;
+    }
+}
+
+uint32_t plat_stack_used(void)
+{
+    const uint32_t *w = &_stack_bottom;
+    while (w < &_estack && *w == 0xA5A5A5A5u) {
+        ++w;
+    }
+    return (uint32_t)((uintptr_t)&_estack - (uintptr_t)w);
+}
