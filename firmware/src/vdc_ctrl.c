@@ -39,14 +39,11 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     c->safety_trips = 0u;
     vdc_ctrl_safety_reset(c);
     vdc_safety_state_reset(c);
-    for (k = 0; k < VDC_NARMS; ++k) { /* a stop froze the adaptation: the parameters' own switches again */
-        c->link_p[k].adapt = (p->algorithm == 4u) ? 0u : p->link[k].adapt;
-        c->joint_p[k].adapt = (p->algorithm == 4u) ? 0u : p->joint[k].adapt;
-    }
+    vdc_safety_set_adapt(p, c, 1); /* a stop froze the adaptation: the parameters' own switches again */
 }
 
-/* one named range check: lo <= v <= hi (lo_open: lo < v) */
-static int in_range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open)
+/* one named range check: lo <= v <= hi (lo_open: lo < v); vdc_safety.c's parameters use it too */
+int vdc_param_in_range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open)
 {
     if (vdc_isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) {
         return 1;
@@ -65,7 +62,7 @@ static int row_ok(vdc_ctrl_t *c, const char *name, const vdc_real *v, int n, vdc
 {
     int i;
     for (i = 0; i < n; ++i) {
-        if (!in_range(c, name, v[i], lo, hi, lo_open)) {
+        if (!vdc_param_in_range(c, name, v[i], lo, hi, lo_open)) {
             return 0;
         }
     }
@@ -77,17 +74,17 @@ static void name_bad_param(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     int k, i;
     const int m = (int)p->arm[0].m;
     const vdc_real bound = vdc_outer_alpha_bound(&p->outer);
-    if (!in_range(c, "algorithm", (vdc_real)p->algorithm, VDC_R(1.0), VDC_R(4.0), 0) ||
-        !in_range(c, "reference_source", (vdc_real)p->reference_source, VDC_R(0.0), VDC_R(1.0), 0)) {
+    if (!vdc_param_in_range(c, "algorithm", (vdc_real)p->algorithm, VDC_R(1.0), VDC_R(4.0), 0) ||
+        !vdc_param_in_range(c, "reference_source", (vdc_real)p->reference_source, VDC_R(0.0), VDC_R(1.0), 0)) {
         return;
     }
     for (k = 0; k < VDC_NARMS; ++k) {
         const vdc_arm_params_t *a = &p->arm[k];
         const int n = (int)a->n_dof;
-        if (!in_range(c, "arm.n_dof", (vdc_real)a->n_dof, VDC_R(1.0), (vdc_real)VDC_MAX_DOF, 0) ||
-            !in_range(c, "arm.m", (vdc_real)a->m, VDC_R(1.0), (vdc_real)(n < VDC_TASK_MAX ? n : VDC_TASK_MAX), 0) ||
-            !in_range(c, "arm.w_min", a->w_min, VDC_R(0.0), BIG, 1) ||
-            !in_range(c, "arm.lambda_max", a->lambda_max, VDC_R(0.0), BIG, 0) ||
+        if (!vdc_param_in_range(c, "arm.n_dof", (vdc_real)a->n_dof, VDC_R(1.0), (vdc_real)VDC_MAX_DOF, 0) ||
+            !vdc_param_in_range(c, "arm.m", (vdc_real)a->m, VDC_R(1.0), (vdc_real)(n < VDC_TASK_MAX ? n : VDC_TASK_MAX), 0) ||
+            !vdc_param_in_range(c, "arm.w_min", a->w_min, VDC_R(0.0), BIG, 1) ||
+            !vdc_param_in_range(c, "arm.lambda_max", a->lambda_max, VDC_R(0.0), BIG, 0) ||
             !row_ok(c, "arm.q_min", a->q_min, n, VDC_R(-2.0) * VDC_PI, VDC_R(2.0) * VDC_PI, 0) ||
             !row_ok(c, "arm.q_max", a->q_max, n, VDC_R(-2.0) * VDC_PI, VDC_R(2.0) * VDC_PI, 0)) {
             return;
@@ -97,13 +94,13 @@ static void name_bad_param(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
             if (!row_ok(c, "link.KD", p->link[k].KD[i], VDC_TWIST_DIM, VDC_R(0.0), BIG, 0) ||
                 !row_ok(c, "link.P", p->link[k].P[i], np, VDC_R(0.0), BIG, 0) ||
                 !row_ok(c, "joint.P", p->joint[k].P[i], VDC_JOINT_NP, VDC_R(0.0), BIG, 0) ||
-                !in_range(c, "joint.kd", p->joint[k].kd[i], VDC_R(0.0), BIG, 0) ||
-                !in_range(c, "tau_max", p->tau_max[k][i], VDC_R(0.0), BIG, 1) ||
-                !in_range(c, "qd_max", p->qd_max[k][i], VDC_R(0.0), BIG, 1)) {
+                !vdc_param_in_range(c, "joint.kd", p->joint[k].kd[i], VDC_R(0.0), BIG, 0) ||
+                !vdc_param_in_range(c, "tau_max", p->tau_max[k][i], VDC_R(0.0), BIG, 1) ||
+                !vdc_param_in_range(c, "qd_max", p->qd_max[k][i], VDC_R(0.0), BIG, 1)) {
                 return;
             }
         }
-        if (!in_range(c, "joint.sgn_eps", p->joint[k].sgn_eps, VDC_R(0.0), BIG, 1) ||
+        if (!vdc_param_in_range(c, "joint.sgn_eps", p->joint[k].sgn_eps, VDC_R(0.0), BIG, 1) ||
             !row_ok(c, "inner.H", p->inner.H[k], m, VDC_R(0.0), BIG, 1) ||
             !row_ok(c, "inner.D", p->inner.D[k], m, VDC_R(0.0), BIG, 0) ||
             !row_ok(c, "inner.K", p->inner.K[k], m, VDC_R(0.0), BIG, 0) ||
@@ -114,29 +111,29 @@ static void name_bad_param(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
             return;
         }
     }
-    if (!in_range(c, "outer.H", p->outer.H, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "outer.K", p->outer.K, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "outer.beta", p->outer.beta, VDC_R(0.0), BIG, 0) ||
-        !in_range(c, "outer.d0", p->outer.d0, VDC_R(1.0), BIG, 0) ||
-        !in_range(c, "outer.dt_nominal", p->outer.dt_nominal, VDC_R(0.0), VDC_R(1.0), 1) ||
-        !in_range(c, "outer.env_stiffness_max", p->outer.env_stiffness_max, VDC_R(0.0), BIG, 0) ||
-        !in_range(c, "outer.e_max", p->outer.e_max, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "outer.psi_max", p->outer.psi_max, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "outer.release_rate", p->outer.release_rate, VDC_R(0.0), BIG, 0) ||
-        !in_range(c, "outer.free_threshold", p->outer.free_threshold, VDC_R(0.0), BIG, 0) ||
+    if (!vdc_param_in_range(c, "outer.H", p->outer.H, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "outer.K", p->outer.K, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "outer.beta", p->outer.beta, VDC_R(0.0), BIG, 0) ||
+        !vdc_param_in_range(c, "outer.d0", p->outer.d0, VDC_R(1.0), BIG, 0) ||
+        !vdc_param_in_range(c, "outer.dt_nominal", p->outer.dt_nominal, VDC_R(0.0), VDC_R(1.0), 1) ||
+        !vdc_param_in_range(c, "outer.env_stiffness_max", p->outer.env_stiffness_max, VDC_R(0.0), BIG, 0) ||
+        !vdc_param_in_range(c, "outer.e_max", p->outer.e_max, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "outer.psi_max", p->outer.psi_max, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "outer.release_rate", p->outer.release_rate, VDC_R(0.0), BIG, 0) ||
+        !vdc_param_in_range(c, "outer.free_threshold", p->outer.free_threshold, VDC_R(0.0), BIG, 0) ||
         (p->outer.adapt_psi != 0u && p->algorithm != 3u &&
          !(p->outer.alpha > VDC_R(0.0) && p->outer.alpha < bound) &&
-         !in_range(c, "outer.alpha (Eq. (66))", p->outer.alpha, VDC_R(0.0), bound, 1)) ||
-        !in_range(c, "kf.n_ch", (vdc_real)p->kf.n_ch, VDC_R(1.0), (vdc_real)VDC_KF_MAX_CH, 0) ||
+         !vdc_param_in_range(c, "outer.alpha (Eq. (66))", p->outer.alpha, VDC_R(0.0), bound, 1)) ||
+        !vdc_param_in_range(c, "kf.n_ch", (vdc_real)p->kf.n_ch, VDC_R(1.0), (vdc_real)VDC_KF_MAX_CH, 0) ||
         !row_ok(c, "kf.q", p->kf.q, (int)p->kf.n_ch, VDC_R(0.0), BIG, 1) ||
         !row_ok(c, "kf.r", p->kf.r, (int)p->kf.n_ch, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "kf.p0_rate", p->kf.p0_rate, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "kf.p0_rate", p->kf.p0_rate, VDC_R(0.0), BIG, 1) ||
         !row_ok(c, "lambda", p->lambda, m, VDC_R(0.0), BIG, 0) ||
         !row_ok(c, "wrench_max", p->wrench_max, VDC_TWIST_DIM, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "f_contact_max", p->f_contact_max, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "contact_threshold", p->contact_threshold, VDC_R(0.0), BIG, 0) ||
-        !in_range(c, "safe_ramp_rate", p->safe_ramp_rate, VDC_R(0.0), BIG, 1) ||
-        !in_range(c, "dt_max", p->dt_max, VDC_R(0.0), VDC_R(1.0), 1)) {
+        !vdc_param_in_range(c, "f_contact_max", p->f_contact_max, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "contact_threshold", p->contact_threshold, VDC_R(0.0), BIG, 0) ||
+        !vdc_param_in_range(c, "safe_ramp_rate", p->safe_ramp_rate, VDC_R(0.0), BIG, 1) ||
+        !vdc_param_in_range(c, "dt_max", p->dt_max, VDC_R(0.0), VDC_R(1.0), 1)) {
         return;
     }
     c->param_error = NULL; /* not a range: a structural error (rotation, rows, schedule), named by the status */
@@ -146,18 +143,18 @@ static vdc_status_t check_safety(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     const vdc_safety_params_t *s = &p->safety;
     int k, i;
-    if (!in_range(c, "safety.tau_rate_max", s->tau_rate_max, VDC_R(0.0), VDC_R(1e7), 1) ||
-        !in_range(c, "safety.f_int_max", s->f_int_max, VDC_R(0.0), p->wrench_max[0], 1) ||
-        !in_range(c, "safety.f_contact_limit", s->f_contact_limit, VDC_R(0.0), p->f_contact_max, 1) ||
-        !in_range(c, "safety.recover_cycles", (vdc_real)s->recover_cycles, VDC_R(0.0), VDC_R(1e6), 0) ||
+    if (!vdc_param_in_range(c, "safety.tau_rate_max", s->tau_rate_max, VDC_R(0.0), VDC_R(1e7), 1) ||
+        !vdc_param_in_range(c, "safety.f_int_max", s->f_int_max, VDC_R(0.0), p->wrench_max[0], 1) ||
+        !vdc_param_in_range(c, "safety.f_contact_limit", s->f_contact_limit, VDC_R(0.0), p->f_contact_max, 1) ||
+        !vdc_param_in_range(c, "safety.recover_cycles", (vdc_real)s->recover_cycles, VDC_R(0.0), VDC_R(1e6), 0) ||
         !vdc_safety_params_ok(p, c)) {
         return VDC_ERR_SAFETY_PARAM;
     }
     for (k = 0; k < VDC_NARMS; ++k) {
         for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
-            if (!in_range(c, "safety.q_min", s->q_min[k][i], VDC_R(-2.0) * VDC_PI, s->q_max[k][i], 0) ||
-                !in_range(c, "safety.q_max", s->q_max[k][i], s->q_min[k][i], VDC_R(2.0) * VDC_PI, 1) ||
-                !in_range(c, "safety.qd_limit", s->qd_limit[k][i], VDC_R(0.0), p->qd_max[k][i], 1)) {
+            if (!vdc_param_in_range(c, "safety.q_min", s->q_min[k][i], VDC_R(-2.0) * VDC_PI, s->q_max[k][i], 0) ||
+                !vdc_param_in_range(c, "safety.q_max", s->q_max[k][i], s->q_min[k][i], VDC_R(2.0) * VDC_PI, 1) ||
+                !vdc_param_in_range(c, "safety.qd_limit", s->qd_limit[k][i], VDC_R(0.0), p->qd_max[k][i], 1)) {
                 return VDC_ERR_SAFETY_PARAM;
             }
         }
@@ -172,6 +169,14 @@ void vdc_ctrl_safety_reset(vdc_ctrl_t *c)
         c->safety_bad_index = -1;
         c->safety_good = 0u;
     }
+}
+
+/* The controller clock, kept as integer microseconds so that the float build sees the same sample
+ * times (and schedule edges) as the double build: t = whole seconds + fraction, each exact to 1 us. */
+static inline void set_time_us(vdc_ctrl_t *c, uint64_t t_us)
+{
+    c->t_us = t_us;
+    c->t = (vdc_real)(uint32_t)(t_us / 1000000u) + (vdc_real)(uint32_t)(t_us % 1000000u) * VDC_R(1.0e-6);
 }
 
 void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt)
@@ -198,8 +203,7 @@ void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc
             c->resync_left = len;
         }
     }
-    c->t_us = t_us;
-    c->t = (vdc_real)(uint32_t)(t_us / 1000000u) + (vdc_real)(uint32_t)(t_us % 1000000u) * VDC_R(1.0e-6);
+    set_time_us(c, t_us);
 }
 
 /* The monitor's limits; returns the violation (status, bad index) or VDC_OK. */
@@ -404,14 +408,11 @@ void vdc_ctrl_internal_setpoint(const vdc_ctrl_params_t *p, vdc_real t, vdc_setp
     }
 }
 
-/* Advance the controller clock by dt, kept as integer microseconds so that
- * the float build sees the same sample times (and schedule edges) as the
- * double build: t = whole seconds + fraction, each exact to 1 us. */
+/* Advance the controller clock by dt (set_time_us). */
 static void advance_time(vdc_ctrl_t *c, vdc_real dt)
 {
     const uint32_t dt_us = (uint32_t)(dt * VDC_R(1.0e6) + VDC_R(0.5));
-    c->t_us += (uint64_t)dt_us;
-    c->t = (vdc_real)(uint32_t)(c->t_us / 1000000u) + (vdc_real)(uint32_t)(c->t_us % 1000000u) * VDC_R(1.0e-6);
+    set_time_us(c, c->t_us + (uint64_t)dt_us);
 }
 
 /* ------------------------------------------------------------ validation */

@@ -9,17 +9,6 @@
 #define CYCLES_MAX VDC_R(1e4)
 #define GAP_MAX VDC_R(1e6)
 
-static int range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open)
-{
-    if (vdc_isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) {
-        return 1;
-    }
-    c->param_error = name;
-    c->param_lo = lo;
-    c->param_hi = hi;
-    return 0;
-}
-
 int vdc_safety_params_ok(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     const vdc_safety_params_t *s = &p->safety;
@@ -27,22 +16,22 @@ int vdc_safety_params_ok(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     for (k = 0; k < (int)VDC_FAULT_CLASSES; ++k) {
         /* every class stops (NONE is not a reaction); the law's own faults cannot be met by the law */
         const vdc_real lo = (k == (int)VDC_FAULT_LAW) ? (vdc_real)VDC_STOP_RAMP : (vdc_real)VDC_STOP_CONTROLLED;
-        if (!range(c, "safety.stop", (vdc_real)s->stop[k], lo, (vdc_real)VDC_STOP_ZERO, 0)) {
+        if (!vdc_param_in_range(c, "safety.stop", (vdc_real)s->stop[k], lo, (vdc_real)VDC_STOP_ZERO, 0)) {
             return 0;
         }
     }
-    return range(c, "safety.stop_time", s->stop_time, VDC_R(0.0), STOP_TIME_MAX, 1) &&
-           range(c, "safety.lift", s->lift, VDC_R(0.0), LIFT_MAX, 0) &&
-           range(c, "safety.resync_cycles", (vdc_real)s->resync_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
-           range(c, "safety.gap_stop_cycles", (vdc_real)s->gap_stop_cycles, VDC_R(1.0), GAP_MAX, 0) &&
-           range(c, "safety.stuck_cycles_wrench", (vdc_real)s->stuck_cycles_wrench, VDC_R(0.0), CYCLES_MAX, 0) &&
-           range(c, "safety.stuck_cycles_contact", (vdc_real)s->stuck_cycles_contact, VDC_R(0.0), CYCLES_MAX, 0) &&
-           range(c, "safety.encoder_tol", s->encoder_tol, VDC_R(0.0), VDC_R(1.0), 1) &&
-           range(c, "safety.encoder_cycles", (vdc_real)s->encoder_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
-           range(c, "safety.obj_mass", s->obj_mass, VDC_R(0.0), VDC_R(1e4), 0) &&
-           range(c, "safety.contact_tol", s->contact_tol, VDC_R(0.0), p->f_contact_max, 0) &&
-           range(c, "safety.contact_cycles", (vdc_real)s->contact_cycles, VDC_R(1.0), CYCLES_MAX, 0) &&
-           range(c, "safety.degraded", (vdc_real)s->degraded, VDC_R(0.0), VDC_R(1.0), 0);
+    return vdc_param_in_range(c, "safety.stop_time", s->stop_time, VDC_R(0.0), STOP_TIME_MAX, 1) &&
+           vdc_param_in_range(c, "safety.lift", s->lift, VDC_R(0.0), LIFT_MAX, 0) &&
+           vdc_param_in_range(c, "safety.resync_cycles", (vdc_real)s->resync_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
+           vdc_param_in_range(c, "safety.gap_stop_cycles", (vdc_real)s->gap_stop_cycles, VDC_R(1.0), GAP_MAX, 0) &&
+           vdc_param_in_range(c, "safety.stuck_cycles_wrench", (vdc_real)s->stuck_cycles_wrench, VDC_R(0.0), CYCLES_MAX, 0) &&
+           vdc_param_in_range(c, "safety.stuck_cycles_contact", (vdc_real)s->stuck_cycles_contact, VDC_R(0.0), CYCLES_MAX, 0) &&
+           vdc_param_in_range(c, "safety.encoder_tol", s->encoder_tol, VDC_R(0.0), VDC_R(1.0), 1) &&
+           vdc_param_in_range(c, "safety.encoder_cycles", (vdc_real)s->encoder_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
+           vdc_param_in_range(c, "safety.obj_mass", s->obj_mass, VDC_R(0.0), VDC_R(1e4), 0) &&
+           vdc_param_in_range(c, "safety.contact_tol", s->contact_tol, VDC_R(0.0), p->f_contact_max, 0) &&
+           vdc_param_in_range(c, "safety.contact_cycles", (vdc_real)s->contact_cycles, VDC_R(1.0), CYCLES_MAX, 0) &&
+           vdc_param_in_range(c, "safety.degraded", (vdc_real)s->degraded, VDC_R(0.0), VDC_R(1.0), 0);
 }
 
 void vdc_safety_state_reset(vdc_ctrl_t *c)
@@ -206,7 +195,7 @@ vdc_fault_class_t vdc_safety_class(vdc_status_t st)
     }
 }
 
-static void set_adapt(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int on)
+void vdc_safety_set_adapt(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int on)
 {
     int k;
     for (k = 0; k < VDC_NARMS; ++k) {
@@ -243,10 +232,10 @@ void vdc_safety_latch(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_status_t st
         c->stop_f0 = sp->f_env_d;
         c->stop_phase = 1u;
         c->stop_t0_us = c->t_us;
-        set_adapt(p, c, 0); /* hold with the estimates as they are */
+        vdc_safety_set_adapt(p, c, 0); /* hold with the estimates as they are */
     } else {
         c->stop_phase = 0u;
-        set_adapt(p, c, 1);
+        vdc_safety_set_adapt(p, c, 1);
     }
 }
 
@@ -259,7 +248,7 @@ void vdc_safety_begin_return(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
         c->stop_phase = 2u; /* from sp_last (the hold) back to the task's setpoint */
         c->stop_t0_us = c->t_us;
     }
-    set_adapt(p, c, 1);
+    vdc_safety_set_adapt(p, c, 1);
     c->stop = (uint8_t)VDC_STOP_NONE;
     c->resync_len = p->safety.resync_cycles;
     c->resync_left = c->resync_len;

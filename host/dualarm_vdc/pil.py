@@ -116,7 +116,8 @@ def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
         tty.setraw(fd)
         tty.setraw(fdb)           # host ptys must be raw (issue #12's pitfalls)
         t0 = time.time()
-        os.write(fd, param_lines(data))
+        lines = param_lines(data)
+        os.write(fd, lines)
         acc = ""
         ack = re.compile(rf"t{ID_PARAM_ACK:03X}8([0-9A-F]{{16}})\r")
         msgs = re.compile(rf"t{ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r")
@@ -133,7 +134,7 @@ def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
         msg = b"".join(bytes.fromhex(x) for x in re.findall(rf"t{ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r", acc))
         return {"code": d[0], "detail": int.from_bytes(d[1:3], "little", signed=True),
                 "message": msg.split(b"\0")[0].decode(errors="replace") or ACK_TEXT.get(d[0], "?"),
-                "seconds": round(time.time() - t0, 3), "bytes": len(param_lines(data))}
+                "seconds": round(time.time() - t0, 3), "bytes": len(lines)}
     finally:
         os.close(fd)
         os.close(fdb)

@@ -148,6 +148,23 @@ int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[
     return n;
 }
 
+int slcan_format_frame(char buf[32], uint32_t id, const uint8_t d[8])
+{
+    static const char hex[] = "0123456789ABCDEF";
+    int i, n = 0;
+    buf[n++] = 't';
+    buf[n++] = hex[(id >> 8) & 0xFu];
+    buf[n++] = hex[(id >> 4) & 0xFu];
+    buf[n++] = hex[id & 0xFu];
+    buf[n++] = '8';
+    for (i = 0; i < 8; ++i) {
+        buf[n++] = hex[d[i] >> 4];
+        buf[n++] = hex[d[i] & 0xFu];
+    }
+    buf[n++] = '\r';
+    return n;
+}
+
 static int hexval(char c)
 {
     if (c >= '0' && c <= '9') return c - '0';

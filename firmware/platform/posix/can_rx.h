@@ -32,6 +32,8 @@ void can_rx_reset(can_rx_t *r);
 int can_rx_frame(can_rx_t *r, app_link_t *link, int bus, uint32_t id, const uint8_t *d, int dlc, app_state_t *s);
 /** The frames that answer a command: CMD_A, CMD_B and, when due, STATUS_A. Returns how many (2 or 3). */
 int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[3][8]);
+/** A standard data frame of 8 bytes as an slcan line with its CR ("tIII8DD...DD\r", 22 characters) into buf. Returns 22. */
+int slcan_format_frame(char buf[32], uint32_t id, const uint8_t d[8]);
 /** One slcan line without its CR: 1 a standard frame (id, dlc, data filled), 0 a command, -1 malformed. */
 int slcan_parse_line(const char *l, int n, uint32_t *id, int *dlc, uint8_t d[8]);
 #endif

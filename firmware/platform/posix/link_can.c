@@ -103,19 +103,8 @@ static void slcan_write(slcan_t *s, const char *str, size_t n)
 
 static void slcan_send(slcan_t *s, uint32_t id, const uint8_t d[8])
 {
-    static const char hex[] = "0123456789ABCDEF";
     char buf[32];
-    int i, n = 0;
-    buf[n++] = 't';
-    buf[n++] = hex[(id >> 8) & 0xF];
-    buf[n++] = hex[(id >> 4) & 0xF];
-    buf[n++] = hex[id & 0xF];
-    buf[n++] = '8';
-    for (i = 0; i < 8; ++i) {
-        buf[n++] = hex[d[i] >> 4];
-        buf[n++] = hex[d[i] & 0xF];
-    }
-    buf[n++] = '\r';
+    const int n = slcan_format_frame(buf, id, d);
     slcan_write(s, buf, (size_t)n);
 }
 

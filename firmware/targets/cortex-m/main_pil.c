@@ -50,48 +50,11 @@ int64_t app_clock_ns(void)
     return (int64_t)plat_ticks() * 40; /* SysTick on the 25 MHz clock */
 }
 
-static char hexd(uint32_t v)
-{
-    return "0123456789ABCDEF"[v & 0xFu];
-}
-
-static void send_frame(int bus, uint32_t id, const uint8_t d[8], int dlc)
+static void send_frame(int bus, uint32_t id, const uint8_t d[8])
 {
     char s[32];
-    int n = 0, i;
-    s[n++] = 't';
-    s[n++] = hexd(id >> 8);
-    s[n++] = hexd(id >> 4);
-    s[n++] = hexd(id);
-    s[n++] = (char)('0' + dlc);
-    for (i = 0; i < dlc; ++i) {
-        s[n++] = hexd((uint32_t)d[i] >> 4);
-        s[n++] = hexd(d[i]);
-    }
-    s[n++] = '\r';
+    const int n = slcan_format_frame(s, id, d);
     uart_write(UART_BASE[bus], s, n);
-}
-
-static void put_u(char **p, uint32_t v)
-{
-    char t[12];
-    int n = 0;
-    do {
-        t[n++] = (char)('0' + v % 10u);
-        v /= 10u;
-    } while (v != 0u);
-    while (n > 0) {
-        *(*p)++ = t[--n];
-    }
-}
-
-static void put_kv_stack(void)
-{
-    char line[24] = "STACK ", *p = line + 6;
-    put_u(&p, plat_stack_used());
-    *p++ = '\n';
-    *p = '\0';
-    plat_puts(line);
 }
 
 static void param_reply(int code, int32_t detail, const char *msg)
@@ -100,14 +63,14 @@ static void param_reply(int code, int32_t detail, const char *msg)
     d[0] = (uint8_t)code;
     d[1] = (uint8_t)(detail & 0xFF);
     d[2] = (uint8_t)((detail >> 8) & 0xFF);
-    send_frame(0, ID_PARAM_ACK, d, 8);
+    send_frame(0, ID_PARAM_ACK, d);
     if (msg != NULL) {
         size_t n = strlen(msg), off;
         for (off = 0; off <= n; off += 8u) {
             uint8_t t[8] = {0};
             size_t k = n + 1u - off < 8u ? n + 1u - off : 8u;
             memcpy(t, msg + off, k);
-            send_frame(0, ID_PARAM_MSG, t, 8);
+            send_frame(0, ID_PARAM_MSG, t);
         }
         plat_puts("PARAMS refused: ");
         plat_puts(msg);
@@ -164,21 +127,21 @@ static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks)
     n = can_tx_command(c, id, bus, d);
     link_ticks += plat_ticks() - t0;
     for (i = 0; i < n; ++i) {
-        send_frame(bus[i], id[i], d[i], 8); /* the UART's waits are not the link's cost: not counted */
+        send_frame(bus[i], id[i], d[i]); /* the UART's waits are not the link's cost: not counted */
     }
     *p++ = 'T';
     *p++ = ' ';
-    put_u(&p, (uint32_t)c->cycle);
+    p = plat_fmt_dec(p, (uint32_t)c->cycle);
     *p++ = ' ';
-    put_u(&p, law_ticks);
+    p = plat_fmt_dec(p, law_ticks);
     *p++ = ' ';
-    put_u(&p, link_ticks);
+    p = plat_fmt_dec(p, link_ticks);
     *p++ = '\n';
     *p = '\0';
     plat_puts(line);
     link_ticks = 0u;
     if (c->cycle % 1000 == 999) {
-        put_kv_stack(); /* outside the counted work */
+        plat_put_kv("STACK", plat_stack_used()); /* outside the counted work */
     }
 }
 

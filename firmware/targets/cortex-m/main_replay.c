@@ -31,31 +31,6 @@ __attribute__((unused)) static char *put_hex(char *p, uint32_t v, int digits)
     return p;
 }
 
-static char *put_dec(char *p, uint32_t v)
-{
-    char tmp[12];
-    int n = 0;
-    do {
-        tmp[n++] = (char)('0' + v % 10u);
-        v /= 10u;
-    } while (v != 0u);
-    while (n > 0) {
-        *p++ = tmp[--n];
-    }
-    return p;
-}
-
-static void put_kv(const char *key, uint32_t v)
-{
-    char line[64], *p = line;
-    while (*key) *p++ = *key++;
-    *p++ = ' ';
-    p = put_dec(p, v);
-    *p++ = '\n';
-    *p = '\0';
-    plat_puts(line);
-}
-
 #ifdef VDC_PROFILE
 static uint32_t prof_last, prof_sum[VDC_PROF_N];
 void vdc_prof_mark(int block)
@@ -113,7 +88,7 @@ static int run_form(int form)
             }
         }
         *p++ = ' ';
-        p = put_dec(p, t1 - t0);
+        p = plat_fmt_dec(p, t1 - t0);
         *p++ = '\n';
         *p = '\0';
         plat_puts(line);
@@ -126,9 +101,9 @@ static int run_form(int form)
 #ifdef VDC_PROFILE
     for (j = 1; j < VDC_PROF_N; ++j) {
         char key[16] = "PROF ", *q = key + 5;
-        q = put_dec(q, (uint32_t)j);
+        q = plat_fmt_dec(q, (uint32_t)j);
         *q = '\0';
-        put_kv(key, prof_sum[j]);
+        plat_put_kv(key, prof_sum[j]);
     }
 #endif
     return 0;
@@ -162,8 +137,8 @@ static void persist_selftest(void)
     }
     memcpy(&PAGE[1], &s, sizeof s);                                          /* slot B completed */
     ok &= (vdc_persist_newest(&P, &PAGE[0], &PAGE[1]) == 1) ? 1u : 0u;
-    put_kv("PERSIST_OK", ok & same);
-    put_kv("PERSIST_SLOT_BYTES", (uint32_t)sizeof s);
+    plat_put_kv("PERSIST_OK", ok & same);
+    plat_put_kv("PERSIST_SLOT_BYTES", (uint32_t)sizeof s);
 }
 
 int main(void)
@@ -171,16 +146,16 @@ int main(void)
     int form;
     plat_init();
     plat_stack_paint();
-    put_kv("CYCLES", REPLAY_N);
-    put_kv("INSNS_PER_TICK", PLAT_INSNS_PER_TICK);
+    plat_put_kv("CYCLES", REPLAY_N);
+    plat_put_kv("INSNS_PER_TICK", PLAT_INSNS_PER_TICK);
     for (form = 0; form < 2; ++form) {
         if (run_form(form) != 0) {
             return 1;
         }
     }
     persist_selftest();
-    put_kv("STACK", plat_stack_used());
-    put_kv("RAM_CTRL", (uint32_t)(sizeof(vdc_ctrl_params_t) + sizeof(vdc_ctrl_t) + sizeof(vdc_output_t)));
+    plat_put_kv("STACK", plat_stack_used());
+    plat_put_kv("RAM_CTRL", (uint32_t)(sizeof(vdc_ctrl_params_t) + sizeof(vdc_ctrl_t) + sizeof(vdc_output_t)));
     plat_puts("END\n");
     return 0;
 }

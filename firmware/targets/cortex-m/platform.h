@@ -18,6 +18,10 @@ void plat_init(void);
 uint32_t plat_ticks(void);
 void plat_puts(const char *s);
 void plat_exit(int code);
+/** v in decimal at p; returns the end (no NUL). */
+char *plat_fmt_dec(char *p, uint32_t v);
+/** One line "KEY value\n" through plat_puts. */
+void plat_put_kv(const char *key, uint32_t v);
 /** Fill the free stack with a pattern (call first in main) ... */
 void plat_stack_paint(void);
 /** ... and the high-water mark since [bytes]. */

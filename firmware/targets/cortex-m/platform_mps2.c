@@ -69,3 +69,30 @@ uint32_t plat_stack_used(void)
     }
     return (uint32_t)((uintptr_t)&_estack - (uintptr_t)w);
 }
+
+char *plat_fmt_dec(char *p, uint32_t v)
+{
+    char tmp[12];
+    int n = 0;
+    do {
+        tmp[n++] = (char)('0' + v % 10u);
+        v /= 10u;
+    } while (v != 0u);
+    while (n > 0) {
+        *p++ = tmp[--n];
+    }
+    return p;
+}
+
+void plat_put_kv(const char *key, uint32_t v)
+{
+    char line[64], *p = line;
+    while (*key != '\0' && p < line + 40) {
+        *p++ = *key++;
+    }
+    *p++ = ' ';
+    p = plat_fmt_dec(p, v);
+    *p++ = '\n';
+    *p = '\0';
+    plat_puts(line);
+}
