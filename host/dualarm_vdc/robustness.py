@@ -187,39 +187,61 @@ def analysers() -> dict:
             "rationale": "docs/static-analysis.md", "output": r.stdout.strip().splitlines()[:1]}
 
 
-def soak_summary(out: pathlib.Path) -> dict:
-    """Figures of a soak run from its log, read channel by channel with fixed offsets (millions of events)."""
+def scan_soak_log(out: pathlib.Path) -> dict:
+    """One pass over a soak's log (millions of events), read with fixed offsets into the fixed-size LCM
+    types: the DIAG internal forces, the ground truth the verdict needs, the command statuses, the last
+    LINK message."""
     import lcm
     T = logs.types()
     dsize = len(T["DIAG"]().encode())
-    f_int, f_int_d, lk_last, n_truth, cyc_prev, gaps = [], [], None, 0, -1, 0
-    d0 = T["DIAG"]()
-    # byte offset of f_int in diagnostics_t: 8 (fingerprint) + utime 8 + cycle 8 + t 4 + 3 x 3 floats
+    # diagnostics_t: fingerprint 8, utime 8, cycle 8, t 4, 3 x 3 floats, then f_int[2][6], f_ext, f_int_d
     off = 8 + 8 + 8 + 4 + 9 * 4
+    # ground_truth_t: fingerprint 8, utime 8, cycle 8, t 8, q 14, qd 14, obj_p 3, obj_R 9, obj_v 3, obj_w 3,
+    # wrench 12, f_contact 1 (doubles)
+    o_qd = 32 + 112
+    o_R = o_qd + 112 + 24
+    o_v = o_R + 72
+    o_W = o_v + 24 + 24
+    o_fc = o_W + 96
+    # command_t: fingerprint 8, utime 8, cycle 8, tau 14 x 4 floats, status int32
+    o_st = 24 + 56
+    k = {n: [] for n in ("f_int", "f_int_d", "cycle", "qd", "R", "v", "W", "fc", "cmd_cycle", "cmd_status")}
+    lk_last = None
     log = lcm.EventLog(str(out / "algorithm_1.lcmlog"), "r")
     for ev in log:
-        ch = ev.channel
-        if ch.endswith("DIAG") and len(ev.data) == dsize:
-            a = np.frombuffer(ev.data, dtype=">f4", count=12, offset=off).reshape(2, 6)
-            b = np.frombuffer(ev.data, dtype=">f4", count=12, offset=off + 2 * 12 * 4).reshape(2, 6)
-            f_int.append(a[:, :2].copy())
-            f_int_d.append(b[:, :2].copy())
+        ch, b = ev.channel, ev.data
+        if ch.endswith("DIAG") and len(b) == dsize:
+            k["f_int"].append(np.frombuffer(b, ">f4", 12, off).reshape(2, 6)[:, :2].copy())
+            k["f_int_d"].append(np.frombuffer(b, ">f4", 12, off + 2 * 12 * 4).reshape(2, 6)[:, :2].copy())
         elif ch.endswith("TRUTH"):
-            c = int.from_bytes(ev.data[16:24], "big", signed=True)
-            gaps += c != cyc_prev + 1
-            cyc_prev = c
-            n_truth += 1
+            k["cycle"].append(int.from_bytes(b[16:24], "big", signed=True))
+            k["qd"].append(np.frombuffer(b, ">f8", 14, o_qd))
+            k["R"].append(np.frombuffer(b, ">f8", 9, o_R))
+            k["v"].append(np.frombuffer(b, ">f8", 3, o_v))
+            k["W"].append(np.frombuffer(b, ">f8", 12, o_W))
+            k["fc"].append(np.frombuffer(b, ">f8", 1, o_fc)[0])
+        elif ch.endswith("COMMAND") and len(b) >= o_st + 4:
+            k["cmd_cycle"].append(int.from_bytes(b[16:24], "big", signed=True))
+            k["cmd_status"].append(int.from_bytes(b[o_st:o_st + 4], "big", signed=True))
         elif ch.endswith("LINK"):
-            lk_last = ev.data
+            lk_last = b
     log.close()
-    del d0
-    f_int, f_int_d = np.array(f_int), np.array(f_int_d)
+    scan = {n: np.array(v) for n, v in k.items()}
+    scan["link_last"] = T["LINK"].decode(lk_last) if lk_last else None
+    return scan
+
+
+def soak_summary(out: pathlib.Path, scan: dict) -> dict:
+    """Figures of a soak run from its log (scan_soak_log)."""
+    f_int, f_int_d = scan["f_int"], scan["f_int_d"]
+    n_truth = len(scan["cycle"])
+    gaps = int(np.count_nonzero(np.diff(np.r_[-1, scan["cycle"]]) != 1))
     err = np.abs(f_int - f_int_d)
     _soak_figure(out, f_int, err)
     t = json.loads((out / "transport.json").read_text())
     after = err[1000:] if len(err) > 1000 else err
     over = np.nonzero(after.max(axis=(1, 2)) > SOAK_F_INT_ERROR_MAX)[0]
-    ls = T["LINK"].decode(lk_last) if lk_last else None
+    ls = scan["link_last"]
     return {
         "cycles": n_truth, "truth_cycles_contiguous": gaps == 0,
         "internal_force_error_max_N_after_1s": float(after.max()),
@@ -265,44 +287,20 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
 SOAK_F_INT_ERROR_MAX = 5.0   # [N] after the first second (issue #11's bound for the soak)
 
 
-def soak_truth(out: pathlib.Path) -> dict:
-    """The soak from the plant's ground truth of every cycle and the commands sent (fixed offsets
-    into the fixed-size LCM types: millions of events). The true internal force is the force
-    separation of the true constraint wrenches (truth.internal_force), averaged over 20 ms
-    (truth.WINDOW: the rigid grasp's 250 Hz ringing is not what the object feels)."""
-    import lcm
+def soak_truth(scan: dict) -> dict:
+    """The soak from the plant's ground truth of every cycle and the commands sent (scan_soak_log). The
+    true internal force is the force separation of the true constraint wrenches (truth.internal_force),
+    averaged over 20 ms (truth.WINDOW: the rigid grasp's 250 Hz ringing is not what the object feels)."""
     from . import scenario as S
     sc = S.load()
-    # ground_truth_t: fingerprint 8, utime 8, cycle 8, t 8, q 14 x 8, qd 14 x 8, obj_p 3, obj_R 9, obj_v 3,
-    # obj_w 3, wrench 12, f_contact 1 (doubles)
-    o_qd, o_R, o_v, o_w, o_fc = 32 + 112, 32 + 224 + 24, 32 + 224 + 24 + 72, 32 + 224 + 24 + 72 + 24 + 24, 0
-    o_fc = o_w + 96
-    # command_t: fingerprint 8, utime 8, cycle 8, tau 14 x 4, status int32
-    o_st = 24 + 56
-    cyc, qd, R, v, W, fc, cmd_cycle, cmd_status = [], [], [], [], [], [], [], []
-    log = lcm.EventLog(str(out / "algorithm_1.lcmlog"), "r")
-    for ev in log:
-        ch, b = ev.channel, ev.data
-        if ch.endswith("TRUTH"):
-            cyc.append(int.from_bytes(b[16:24], "big", signed=True))
-            qd.append(np.frombuffer(b, ">f8", 14, o_qd))
-            R.append(np.frombuffer(b, ">f8", 9, o_R))
-            v.append(np.frombuffer(b, ">f8", 3, o_v))
-            W.append(np.frombuffer(b, ">f8", 12, o_w))
-            fc.append(np.frombuffer(b, ">f8", 1, o_fc)[0])
-        elif ch.endswith("COMMAND") and len(b) >= o_st + 4:
-            cmd_cycle.append(int.from_bytes(b[16:24], "big", signed=True))
-            cmd_status.append(int.from_bytes(b[o_st:o_st + 4], "big", signed=True))
-    log.close()
-    cyc = np.array(cyc)
-    n = int(sc["arms"]["lengths"].__len__())
-    fi = truth.internal_force(np.array(R), np.array(W).reshape(-1, 2, 6), sc)
+    cyc, qd, R, W, fc = scan["cycle"], scan["qd"], scan["R"], scan["W"], scan["fc"]
+    cmd_cycle, cmd_status = scan["cmd_cycle"], scan["cmd_status"]
+    n = len(sc["arms"]["lengths"])
+    fi = truth.internal_force(R, W.reshape(-1, 2, 6), sc)
     fid = np.zeros((len(cyc), 2, 3))
     fid[:] = np.asarray(sc["reference"]["f_int_d"], float)
     err = np.abs(truth.moving_average(fi[:, :, :2]) - fid[:, :, :2]).max(axis=(1, 2))
-    qdm = np.abs(np.array(qd).reshape(-1, 2, 7)[:, :, :n]).max(axis=(1, 2))
-    fc = np.array(fc)
-    cmd_cycle, cmd_status = np.array(cmd_cycle), np.array(cmd_status)
+    qdm = np.abs(qd.reshape(-1, 2, 7)[:, :, :n]).max(axis=(1, 2))
     bad_cmd = cmd_cycle[cmd_status != 0]
     after = cyc >= 1000
     sf = sc["safety"]
@@ -319,11 +317,10 @@ def soak_truth(out: pathlib.Path) -> dict:
         "truth_contact_first_over_cycle": first_over(fc > float(sf["f_contact_limit"])),
         "commands_with_error_status": int(len(bad_cmd)),
         "first_error_status_cycle": int(bad_cmd.min()) if len(bad_cmd) else None,
-        "_err": err,
     }
 
 
-def res_verdict(s: dict, out: pathlib.Path) -> None:
+def res_verdict(s: dict, scan: dict) -> None:
     """The soak's verdict from the ground truth of every cycle (soak_truth) and every command: the
     ground truth is contiguous; no command carried an error status (any safety trip); no joint over
     its speed limit; the true internal-force error (20 ms average) under 5 N after the first second;
@@ -331,8 +328,7 @@ def res_verdict(s: dict, out: pathlib.Path) -> None:
     first cycle."""
     from . import scenario as S
     bound = float(S.load()["safety"]["f_int_max"])
-    tt = soak_truth(out)
-    tt.pop("_err")
+    tt = soak_truth(scan)
     s.update(tt)
     fails = []
     if not s["truth_cycles_contiguous"]:
@@ -367,8 +363,9 @@ def soak(seconds: int) -> dict:
         if not (out / "transport.json").exists():
             res[tr] = {"pass": False, "reported": "no soak run"}
             continue
-        s = soak_summary(out)
-        res_verdict(s, out)
+        scan = scan_soak_log(out)
+        s = soak_summary(out, scan)
+        res_verdict(s, scan)
         res[tr] = s
     res["pass"] = all(v["pass"] for v in res.values() if isinstance(v, dict))
     return res
