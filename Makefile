@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
+.PHONY: svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
 
 all: build
 
@@ -16,7 +16,7 @@ LCM_INC = $(shell .venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(l
 $(HOST)/build.ninja: firmware/CMakeLists.txt host/CMakeLists.txt $(BUILD)/lcm/.stamp $(BUILD)/can/.stamp | deps
 	@cmake -S host -B $(HOST) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib >/dev/null
 
-build: deps lcm-types can-codec $(HOST)/build.ninja
+build: deps lcm-types can-codec svd-header $(HOST)/build.ninja
 	@cmake --build $(HOST)
 
 # LCM types: lcm-gen (from the pinned PyPI wheel) writes C (no pub/sub, so only
@@ -39,7 +39,29 @@ $(BUILD)/can/.stamp: $(DBC) | deps
 	@.venv/bin/python -m cantools generate_c_source --use-float $(DBC) -o $(BUILD)/can >/dev/null
 	@touch $@
 
-can-codec: $(BUILD)/can/.stamp
+can-codec: $(BUILD)/can/.stamp $(BUILD)/can/dbc_rx_ids.h
+
+# The bxCAN acceptance filters of the STM32F405 port: the identifiers the controller receives, per bus.
+$(BUILD)/can/dbc_rx_ids.h: $(DBC) tools/dbc_rx_ids.py $(BUILD)/can/.stamp
+	@.venv/bin/python tools/dbc_rx_ids.py $(DBC) $@
+
+# The STM32F405's register definitions (issue #12), generated from the part's SVD file as shipped in
+# the cmsis-svd 0.4 source distribution on PyPI (both checked by SHA-256); nothing is committed.
+SVD_DIR := $(BUILD)/svd
+SVD_TGZ_SHA256 := b5f439fc6bbc43c9b56dd822f1f764359d503c685a42f913a1cfc2a3c6c42b2c
+SVD_SHA256 := d431218e763d029c46b4d1e54e68b33f6ac7ff01a45d3e40e58858a0cb137e00
+SVD_PERIPHERALS := RCC,FLASH,GPIOA,GPIOB,USART1,USART2,USART3,TIM2,TIM5,CAN1,CAN2,DBG
+$(SVD_DIR)/STM32F40x.svd: | deps
+	@mkdir -p $(SVD_DIR)/dl
+	@test -f $(SVD_DIR)/dl/cmsis-svd-0.4.tar.gz || .venv/bin/python -m pip download -q --no-deps --no-binary :all: \
+	  cmsis-svd==0.4 -d $(SVD_DIR)/dl
+	@echo "$(SVD_TGZ_SHA256)  $(SVD_DIR)/dl/cmsis-svd-0.4.tar.gz" | sha256sum -c --quiet
+	@tar -xzf $(SVD_DIR)/dl/cmsis-svd-0.4.tar.gz -O cmsis-svd-0.4/cmsis_svd/data/STMicro/STM32F40x.svd > $@.tmp
+	@mv $@.tmp $@
+$(SVD_DIR)/stm32f40x.h: $(SVD_DIR)/STM32F40x.svd tools/svd_header.py Makefile
+	@.venv/bin/python tools/svd_header.py $< $@ --peripherals $(SVD_PERIPHERALS) --sha256 $(SVD_SHA256) \
+	  --source "(cmsis-svd 0.4 sdist, PyPI)"
+svd-header: $(SVD_DIR)/stm32f40x.h
 
 test-c: build
 	@cd $(HOST) && ctest --output-on-failure
@@ -131,6 +153,9 @@ hil-bench: build
 pil: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m4 --cycles $(or $(PIL_CYCLES),10000)
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m7 --cycles $(or $(PIL_CYCLES),10000)
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target stm32f405 --cycles $(or $(PIL_CYCLES),10000)
+	@$(MAKE) -s -C firmware/targets/stm32f405 OUT=$(CURDIR)/$(BUILD)/fw/stm32f405 board && \
+	  cat $(BUILD)/fw/stm32f405/board.memory
 
 # Every command the README documents, in a short form, on this checkout (.ci/run runs it
 # after make test, so a command that is broken on a fresh clone cannot land).

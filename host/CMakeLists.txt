@@ -117,3 +117,12 @@ target_include_directories(lcm_pingpong SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 target_link_libraries(lcm_pingpong PRIVATE ${LCM_LIB} Threads::Threads)
 set_target_properties(lcm_pingpong PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(lcm_pingpong PRIVATE ${DP_WARN} -O2)
+
+# cmocka: the STM32F405 port's bxCAN driver against a register-level fake (QEMU models no bxCAN); the
+# register layout generated from the part's SVD (build/svd), the identifiers from the DBC (build/can)
+set(STM32_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/targets/stm32f405)
+add_executable(test_bxcan ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/stm32/test_bxcan.c ${STM32_DIR}/bxcan.c)
+target_include_directories(test_bxcan PRIVATE ${STM32_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../build/svd ${CAN_GEN_DIR})
+target_link_libraries(test_bxcan PRIVATE cmocka)
+target_compile_options(test_bxcan PRIVATE -Wall -Wextra -Werror)
+add_test(NAME test_bxcan COMMAND test_bxcan)

@@ -16,7 +16,9 @@ def _mask(t, a, b):
 
 
 def moving_average(x: np.ndarray, n: int) -> np.ndarray:
-    """Centred moving average over n samples (edges use the samples available)."""
+    """Centred moving average over n samples (edges use the samples available; a series shorter than n is
+    averaged over its own length, as np.convolve's "same" would otherwise return n samples)."""
+    n = max(1, min(n, len(x)))
     k = np.ones(n)
     num = np.convolve(x, k, mode="same")
     den = np.convolve(np.ones_like(x), k, mode="same")

@@ -1,18 +1,23 @@
-"""Processor-in-the-loop (issue #12): the Cortex-M controller image
-(firmware/targets/cortex-m/main_pil.c) closes the loop in QEMU against the CAN
+"""Processor-in-the-loop (issue #12): the controller image
+(firmware/targets/common/main_pil.c) closes the loop in QEMU against the CAN
 plant host of `make hil-can`, over two UARTs carrying the DBC's two buses as
-slcan text.
+slcan text: the MPS2 boards' CMSDK UARTs, or the STM32F405's USART1/USART2.
 
-    python -m dualarm_vdc.pil [--target cortex-m4|cortex-m7] [--cycles N] [--out DIR] [--set KEY=VALUE ...]
+    python -m dualarm_vdc.pil [--target cortex-m4|cortex-m7|stm32f405] [--cycles N] [--out DIR]
+                              [--tick] [--set KEY=VALUE ...]
 
-Steps: build the image; start QEMU (-icount shift=0: one instruction per ns,
-so SysTick counts instructions) with a pseudo-terminal per UART; send the
-controller's parameter file over bus a (PARAM_DATA / PARAM_END, docs/targets.md)
-and read the image's answer (PARAM_ACK, and the reason as PARAM_MSG text when it
-refuses); run the CAN plant host in lockstep on the two pseudo-terminals; read
-the image's per-cycle instruction counts (control law, link) from its
-semihosting output; run the same cycles with the POSIX controller (the host's
-float build) and compare every command. Writes DIR/timing.json and the log.
+Steps: build the image; start QEMU (-icount shift=0: one instruction per ns of
+virtual time, so the image's counter counts instructions: SysTick on MPS2,
+40 a tick; TIM5 on the STM32F405, 1 a tick) with a pseudo-terminal per UART;
+send the controller's parameter file over bus a (PARAM_DATA / PARAM_END,
+docs/targets.md) and read the image's answer (PARAM_ACK, and the reason as
+PARAM_MSG text when it refuses); run the CAN plant host in lockstep on the two
+pseudo-terminals; read the image's per-cycle instruction counts (control law,
+link) from its semihosting output, and its DIAG and LINK messages from the
+host file it writes over semihosting (pil_diag.bin), which join the log as
+`make hil-can`'s controller log does; write metrics.json and the figures from
+that log; run the same cycles with the POSIX controller (the host's float
+build) and compare every command and the metrics. Writes DIR/timing.json.
 """
 from __future__ import annotations
 
@@ -28,16 +33,22 @@ import threading
 import time
 import tty
 
+import types
+
 import numpy as np
 
 from . import logs
 from . import scenario as S
-from .hil_setup import write_params
+from .hil_setup import finish, merge_logs, write_params
 from .lib import ROOT, load
 
-TARGETS = {"cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4"},
-           "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7"}}
-INSNS_PER_TICK = 40          # SysTick on the 25 MHz clock under -icount shift=0 (platform.h)
+TARGETS = {"cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4", "dir": "cortex-m"},
+           "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7", "dir": "cortex-m"},
+           "stm32f405": {"board": "netduinoplus2", "cpu": None, "dir": "stm32f405"}}
+PREFIX = "DUALARM_"
+# metrics that are the image's own by nature, not the law's: the POSIX controller's wall time per cycle
+# against the image's virtual nanoseconds (instructions); every other metric must be equal
+OWN_METRICS = {"controller_cycle_ns_median"}
 ID_PARAM_DATA, ID_PARAM_END, ID_PARAM_ACK, ID_PARAM_MSG = 0x7E0, 0x7E1, 0x7E2, 0x7E3
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "pil_budget.json"
 ACK_TEXT = {0: "accepted", 1: "chunks missing", 2: "parameter file refused", 3: "configuration refused"}
@@ -47,13 +58,17 @@ class PilError(RuntimeError):
     pass
 
 
-def build(target: str) -> pathlib.Path:
+def build(target: str, tick: bool = False) -> pathlib.Path:
     out = ROOT / "build" / "fw" / target
-    r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
-                        f"BOARD={TARGETS[target]['board']}", f"OUT={out}", "pil"], capture_output=True, text=True)
+    t = TARGETS[target]
+    if tick and t["dir"] != "stm32f405":
+        raise PilError("--tick: the cycle tick (TIM2) is the STM32F405 port's")
+    goal = "pil-tick" if tick else "pil"
+    r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / t["dir"]),
+                        f"BOARD={t['board']}", f"OUT={out}", goal], capture_output=True, text=True)
     if r.returncode != 0:
         raise PilError(f"building the {target} PIL image failed:\n{r.stdout}{r.stderr}")
-    return out / "pil.elf"
+    return out / ("pil_tick.elf" if tick else "pil.elf")
 
 
 def param_lines(data: bytes) -> bytes:
@@ -70,12 +85,14 @@ def param_lines(data: bytes) -> bytes:
 class Qemu:
     """The image in QEMU with a pseudo-terminal per UART; its console lines collected."""
 
-    def __init__(self, target: str, image: pathlib.Path):
+    def __init__(self, target: str, image: pathlib.Path, cwd: pathlib.Path):
         t = TARGETS[target]
-        cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
+        cmd = ["qemu-system-arm", "-M", t["board"], *(["-cpu", t["cpu"]] if t["cpu"] else []), "-nographic",
+               "-monitor", "none",
                "-chardev", "pty,id=a", "-serial", "chardev:a", "-chardev", "pty,id=b", "-serial", "chardev:b",
                "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off", "-kernel", str(image)]
-        self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1)
+        # cwd: where the image's semihosting file (pil_diag.bin) lands
+        self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, bufsize=1, cwd=cwd)
         self.lines: list[str] = []
         self.ptys: dict[str, str] = {}
         t0 = time.time()
@@ -142,7 +159,9 @@ def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
 
 def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None) -> None:
     cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", "can", "--cycles", str(cycles), "--out", str(out),
-           "--no-figures", "--no-metrics", "--quiet", *sum((["--set", s] for s in sets), [])]
+           "--no-figures", "--quiet", *sum((["--set", s] for s in sets), [])]
+    if channels:
+        cmd.append("--no-metrics")    # the image's DIAG joins the log afterwards (diag_log); then the metrics
     if channels:
         cmd += ["--external-controller", "--can-channels", channels, "--give-up-s", "30"]
     r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT / "host")), capture_output=True,
@@ -157,13 +176,56 @@ def dist(x: np.ndarray, cycles: np.ndarray) -> dict:
             "max_cycle": int(cycles[i])}
 
 
-def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
+def diag_log(out: pathlib.Path, log: pathlib.Path) -> dict:
+    """The image's DIAG and LINK records (pil_diag.bin: kind 'D' or 'L', 0, length u16 LE, the lcm-gen encoding)
+    as an LCM log beside the run's (out/controller_diag.lcmlog), each event stamped with the log time of the
+    plant's COMMAND event of its cycle, then merged into the run's log, as `make hil-can` merges the POSIX
+    controller's. Returns the counts."""
+    import lcm
+    ty = logs.types()
+    diagnostics_t, link_status_t = ty["DIAG"], ty["LINK"]
+    raw = (out / "pil_diag.bin").read_bytes() if (out / "pil_diag.bin").exists() else b""
+    C = logs.read(log, channels=["COMMAND"])["COMMAND"]
+    stamp = {}
+    for c, ts in zip(C["cycle"], C["_log_utime"]):
+        stamp.setdefault(int(c), int(ts))
+    path = out / "controller_diag.lcmlog"
+    w = lcm.EventLog(str(path), "w", overwrite=True)
+    n = {"D": 0, "L": 0, "bad": 0, "unstamped": 0}
+    i = 0
+    last_ts = 0
+    while i + 4 <= len(raw):
+        kind, ln = chr(raw[i]), int.from_bytes(raw[i + 2:i + 4], "little")
+        body = raw[i + 4:i + 4 + ln]
+        i += 4 + ln
+        if kind not in "DL" or len(body) != ln:
+            n["bad"] += 1
+            continue
+        msg = (diagnostics_t if kind == "D" else link_status_t).decode(body)
+        cyc = int(msg.cycle)
+        ts = stamp.get(cyc)
+        if ts is None:
+            n["unstamped"] += 1
+            ts = last_ts
+        last_ts = ts
+        w.write_event(ts, PREFIX + ("DIAG" if kind == "D" else "LINK"), body)
+        n[kind] += 1
+    if i != len(raw):
+        n["bad"] += 1     # a torn last record (QEMU killed mid-write)
+    w.close()
+    merge_logs(log, path)
+    return {"diag": n["D"], "link": n["L"], "bad_records": n["bad"], "unstamped": n["unstamped"]}
+
+
+def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False, figures: bool = True) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     sc = S.load(sets=list(sets))
     vdc = load("f")
-    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
-    image = build(target)
-    q = Qemu(target, image)
+    alg = sc["run"]["algorithms"][0]
+    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
+    (out / "pil_diag.bin").unlink(missing_ok=True)
+    image = build(target, tick)
+    q = Qemu(target, image, out)
     try:
         q.wait_for("PIL ready")
         ack = send_params(q, (out / "ctrl_params.bin").read_bytes())
@@ -174,6 +236,11 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
         wall = time.time() - t0
     finally:
         q.stop()
+    head = {ln.split()[0]: ln.split()[1] for ln in q.lines if len(ln.split()) == 2 and ln.split()[0] in
+            ("COUNTER", "INSNS_PER_TICK", "CLOCK", "SYSCLK_HZ", "MODE")}
+    per_tick = int(head.get("INSNS_PER_TICK", "0"))
+    if per_tick <= 0:
+        raise PilError(f"the image's counter ({head.get('COUNTER')}) does not count instructions in QEMU")
     # the image's counts: the first answer to each cycle (a re-sent state is answered again without the law)
     seen, law, link, cyc = set(), [], [], []
     for ln in q.lines:
@@ -181,10 +248,14 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
         if len(f) == 4 and f[0] == "T" and int(f[1]) not in seen:
             seen.add(int(f[1]))
             cyc.append(int(f[1]))
-            law.append(int(f[2]) * INSNS_PER_TICK)
-            link.append(int(f[3]) * INSNS_PER_TICK)
+            law.append(int(f[2]) * per_tick)
+            link.append(int(f[3]) * per_tick)
     cyc, law, link = np.array(cyc), np.array(law), np.array(link)
     stack = [int(ln.split()[1]) for ln in q.lines if ln.startswith("STACK ")]
+    log = out / f"algorithm_{alg}.lcmlog"
+    dcount = diag_log(out, log)
+    finish(out, alg, sc, types.SimpleNamespace(prefix=PREFIX, no_metrics=False, no_figures=not figures,
+                                               realtime=False, fault=[]))
     # the host's float build on the same cycles, and every command compared
     ref = out / "host"
     hil_can(ref, cycles, sets, None)
@@ -197,8 +268,16 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
     A, B = first(A), first(B)
     n = min(len(A["cycle"]), len(B["cycle"]))
     same = np.all(A["tau"][:n] == B["tau"][:n], axis=(1, 2)) & (A["cycle"][:n] == B["cycle"][:n])
+    mine = json.loads((out / "metrics.json").read_text())[f"algorithm_{alg}"]
+    theirs = json.loads((ref / "metrics.json").read_text())[f"algorithm_{alg}"]
+    differing = sorted(k for k in set(mine) | set(theirs) if k not in OWN_METRICS and mine.get(k) != theirs.get(k))
     doc = {
         "target": target, "board": TARGETS[target]["board"], "cycles": int(len(cyc)),
+        "mode": head.get("MODE"), "counter": head.get("COUNTER"), "instructions_per_tick": per_tick,
+        "clock": head.get("CLOCK"), "sysclk_hz": int(head["SYSCLK_HZ"]) if "SYSCLK_HZ" in head else None,
+        "metrics_differing_from_host": differing,
+        "metrics_not_compared": sorted(OWN_METRICS),
+        "diag_records": dcount,
         "commands_compared": int(n), "commands_differing_from_host": int(np.count_nonzero(~same)),
         "first_differing_cycle": int(A["cycle"][:n][~same][0]) if (~same).any() else None,
         "instructions_per_cycle": dist(law, cyc), "link_instructions_per_cycle": dist(link, cyc),
@@ -206,16 +285,17 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=()) -> dict:
         "stack_bytes": max(stack) if stack else None,
         "stack_note": "high-water mark of the painted stack, read every 1000 cycles (None: a run under 1000 cycles)",
         "parameters": ack,
-        "note": "instructions: QEMU -icount shift=0 counts one per ns; SysTick ticks x 40. Control law: app_run_pending "
+        "note": "instructions: QEMU -icount shift=0 counts one per ns of virtual time; the image's ticks x "
+                "instructions_per_tick (SysTick on MPS2: 40; TIM5 on the STM32F405: 1). Control law: app_run_pending "
                 "(vdc_ctrl_step and the core around it); link: slcan line parsing, frame-set assembly (CRC, alive, "
                 "SNA), command encoding and formatting, not the waits on the UART",
     }
-    budget = json.loads(BUDGET.read_text())[target]
+    budget = json.loads(BUDGET.read_text())[target + ("-tick" if tick else "")]
     over = []
     for key, val in (("law_mean", doc["instructions_per_cycle"]["mean"]), ("law_max", doc["instructions_per_cycle"]["max"]),
                      ("link_mean", doc["link_instructions_per_cycle"]["mean"]),
                      ("link_p99", doc["link_instructions_per_cycle"]["p99"])):
-        if val > budget[key]:
+        if budget.get(key) is not None and val > budget[key]:
             over.append(f"{key} {val} > {budget[key]}")
     doc["budget"] = budget
     doc["over_budget"] = over
@@ -228,15 +308,18 @@ def main(argv=None) -> int:
     ap.add_argument("--target", choices=sorted(TARGETS), default="cortex-m4")
     ap.add_argument("--cycles", type=int, default=10000)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--tick", action="store_true", help="STM32F405: the law at TIM2's 1 kHz tick (real-time mode)")
+    ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--set", dest="sets", action="append", default=[])
     a = ap.parse_args(argv)
-    out = pathlib.Path(a.out) if a.out else ROOT / "runs" / "pil" / a.target
+    out = pathlib.Path(a.out) if a.out else ROOT / "runs" / "pil" / (a.target + ("-tick" if a.tick else ""))
     try:
-        doc = run(a.target, a.cycles, out, a.sets)
+        doc = run(a.target, a.cycles, out, a.sets, a.tick, not a.no_figures)
     except PilError as e:
         print(f"pil: {e}", file=sys.stderr)
         return 1
-    print(json.dumps({k: doc[k] for k in ("target", "cycles", "commands_differing_from_host",
+    print(json.dumps({k: doc[k] for k in ("target", "mode", "cycles", "commands_differing_from_host",
+                                          "metrics_differing_from_host",
                                           "instructions_per_cycle", "link_instructions_per_cycle",
                                           "cycles_per_s_wall")}, indent=1))
     for o in doc["over_budget"]:
@@ -244,7 +327,11 @@ def main(argv=None) -> int:
     if doc["commands_differing_from_host"]:
         print(f"pil: {a.target}: {doc['commands_differing_from_host']} commands differ from the host's, the first at "
               f"cycle {doc['first_differing_cycle']}", file=sys.stderr)
-    return 0 if doc["commands_differing_from_host"] == 0 and not doc["over_budget"] else 1
+    if doc["metrics_differing_from_host"]:
+        print(f"pil: {a.target}: metrics differ from the host's: {', '.join(doc['metrics_differing_from_host'])}",
+              file=sys.stderr)
+    ok = doc["commands_differing_from_host"] == 0 and not doc["over_budget"] and not doc["metrics_differing_from_host"]
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

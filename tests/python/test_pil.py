@@ -1,8 +1,13 @@
-"""Issue #12: the processor-in-the-loop image in QEMU (firmware/targets/cortex-m/main_pil.c,
-dualarm_vdc/pil.py): a short closed loop on the Cortex-M4F against the CAN plant host, every
-command equal to the host float build's, the in-loop cost inside its budget; and the
-parameters over the link refused with the reason when they are corrupt or of another build."""
+"""Issue #12: the processor-in-the-loop image in QEMU (firmware/targets/common/main_pil.c,
+dualarm_vdc/pil.py): a short closed loop on the Cortex-M4F and on the STM32F405 port against the
+CAN plant host, every command and the metrics equal to the host float build's, the in-loop cost
+inside its budget; the STM32F405 in real-time mode (TIM2 tick); the parameters over the link
+refused with the reason when they are corrupt or of another build; the STM32F405 images' memory
+placement; the register header generated from the SVD refusing another SVD file."""
+import json
 import pathlib
+import subprocess
+import sys
 
 import pytest
 
@@ -11,14 +16,72 @@ from dualarm_vdc.hil_setup import write_params
 from dualarm_vdc.lib import load
 
 
-def test_short_pil_run_agrees_with_the_host_and_stays_in_budget(tmp_path):
-    doc = pil.run("cortex-m4", 500, tmp_path)
-    assert doc["cycles"] == 500 and doc["commands_compared"] == 500
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def check_run(doc, out, cycles):
+    assert doc["cycles"] == cycles and doc["commands_compared"] == cycles
     assert doc["commands_differing_from_host"] == 0
+    assert doc["metrics_differing_from_host"] == []
     assert doc["over_budget"] == []
     assert 0 < doc["instructions_per_cycle"]["mean"] <= doc["instructions_per_cycle"]["max"]
     assert 0 < doc["link_instructions_per_cycle"]["mean"] and doc["cycles_per_s_wall"] > 0
     assert doc["parameters"]["code"] == 0
+    # the image's own DIAG and LINK, every cycle the law ran (cycle 0 again for each re-sent first set)
+    d = doc["diag_records"]
+    assert d["diag"] >= cycles and d["link"] == d["diag"] and d["bad_records"] == 0 and d["unstamped"] == 0
+    mine = json.loads((out / "metrics.json").read_text())
+    theirs = json.loads((out / "host" / "metrics.json").read_text())
+    assert mine.keys() == theirs.keys() and mine["algorithm_1"].keys() == theirs["algorithm_1"].keys()
+    assert mine["algorithm_1"]["cycles"] == cycles
+
+
+def test_short_pil_run_agrees_with_the_host_and_stays_in_budget(tmp_path):
+    doc = pil.run("cortex-m4", 500, tmp_path, figures=False)
+    check_run(doc, tmp_path, 500)
+    assert doc["counter"] == "systick" and doc["instructions_per_tick"] == 40
+
+
+def test_stm32f405_image_in_qemu_agrees_with_the_host(tmp_path):
+    doc = pil.run("stm32f405", 300, tmp_path, figures=False)
+    check_run(doc, tmp_path, 300)
+    # QEMU's netduinoplus2 models no RCC: the bounded HSE wait runs out and the image says so, on the HSI
+    assert doc["clock"] == "hse-timeout" and doc["sysclk_hz"] == 16_000_000
+    assert doc["counter"] == "tim5" and doc["instructions_per_tick"] == 1 and doc["mode"] == "lockstep"
+
+
+def test_stm32f405_real_time_mode_runs_the_law_at_the_tick(tmp_path):
+    doc = pil.run("stm32f405", 30, tmp_path, tick=True, figures=False)
+    assert doc["mode"] == "tick"
+    assert doc["commands_differing_from_host"] == 0 and doc["commands_compared"] == 30
+    assert doc["over_budget"] == []
+
+
+def test_stm32f405_state_placement():
+    """The controller's state in CCM RAM on the board image (0x10000000), in the model's SRAM past 128 KB in
+    QEMU's (which has no CCM); the parameter buffer in SRAM on both."""
+    pil.build("stm32f405")
+    r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware/targets/stm32f405"),
+                        f"OUT={ROOT / 'build/fw/stm32f405'}", "board"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    for image, ccm in (("board.elf", 0x10000000), ("pil.elf", 0x20020000)):
+        nm = subprocess.run(["arm-none-eabi-nm", str(ROOT / "build/fw/stm32f405" / image)], capture_output=True,
+                            text=True, check=True).stdout
+        sym = {ln.split()[2]: int(ln.split()[0], 16) for ln in nm.splitlines() if len(ln.split()) == 3}
+        for name in ("APP", "RX", "PARAMS"):
+            assert ccm <= sym[name] < ccm + 0x10000, (image, name, hex(sym[name]))
+        assert 0x20000000 <= sym["PBUF"] < 0x20020000
+        assert sym["_estack"] == ccm + 0x10000          # the stack at the top of CCM
+
+
+def test_the_register_header_refuses_another_svd(tmp_path):
+    svd = ROOT / "build" / "svd" / "STM32F40x.svd"
+    bad = tmp_path / "STM32F40x.svd"
+    bad.write_bytes(svd.read_bytes().replace(b"<name>CAN1</name>", b"<name>CANX</name>", 1))
+    r = subprocess.run([sys.executable, str(ROOT / "tools/svd_header.py"), str(bad), str(tmp_path / "h.h"),
+                        "--peripherals", "CAN1", "--sha256", "d431218e763d029c46b4d1e54e68b33f6ac7ff01a45d3e40e58858a0cb137e00"],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "SHA-256" in r.stderr and not (tmp_path / "h.h").exists()
 
 
 @pytest.mark.parametrize("case", ["crc", "build"])
@@ -30,7 +93,7 @@ def test_a_bad_parameter_set_is_refused_over_the_link(tmp_path, case):
     data = bytearray(f.read_bytes())
     if case == "crc":
         data[100] ^= 0x01
-    q = pil.Qemu("cortex-m4", pil.build("cortex-m4"))
+    q = pil.Qemu("cortex-m4", pil.build("cortex-m4"), tmp_path)
     try:
         q.wait_for("PIL ready")
         ack = pil.send_params(q, bytes(data))

@@ -9,6 +9,7 @@ OUT ?= ../../../build/fw/$(BOARD)
 DATA ?= $(OUT)/replay_data.c
 CONTRACT ?= off
 ROOT := ../../..
+COMMON := ../common
 CC := arm-none-eabi-gcc
 SIZE := arm-none-eabi-size
 
@@ -21,16 +22,23 @@ else
 endif
 
 CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
-          -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(dir $(DATA))
+          -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) -I$(dir $(DATA))
 LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -T$(BOARD).ld
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
-APPSRC := startup.c platform_mps2.c main_replay.c
+APPSRC := startup.c platform_mps2.c $(COMMON)/plat_common.c $(COMMON)/semihost.c main_replay.c
 
 POSIX := $(ROOT)/firmware/platform/posix
 CANGEN := $(ROOT)/build/can
-# the processor-in-the-loop image (issue #12): the POSIX controller's portable core and CAN code
-PILSRC := startup.c platform_mps2.c uart_cmsdk.c main_pil.c $(POSIX)/app.c $(POSIX)/can_rx.c $(POSIX)/can_crc.c \
-          $(POSIX)/params_file.c $(CANGEN)/dualarm_vdc.c
+LCMGEN := $(ROOT)/build/lcm/c
+# lcm_coretypes.h alone (header-only), from the LCM the host uses: the DIAG encoder's one dependency
+LCM_CORE ?= $(shell $(ROOT)/.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include' / 'lcm' / 'lcm_coretypes.h')" 2>/dev/null)
+# the processor-in-the-loop image (issue #12): the POSIX controller's portable core and CAN code, and the
+# DIAG/LINK encoders of lcm-gen (PIL_DIAG: written to the host over semihosting, outside the counted work)
+PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/plat_common.c $(COMMON)/semihost.c $(POSIX)/app.c $(POSIX)/app_msgs.c \
+          $(POSIX)/can_rx.c $(POSIX)/can_crc.c $(POSIX)/params_file.c $(CANGEN)/dualarm_vdc.c \
+          $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
+PILFLAGS := -DPIL_DIAG -I$(POSIX) -I$(CANGEN) -I$(LCMGEN) -I$(OUT)/lcm_include
+PILSRC := startup.c platform_mps2.c uart_cmsdk.c pil_link_mps2.c $(PILCOMMON)
 
 .PHONY: all pil
 all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
@@ -50,10 +58,13 @@ $(LIBOBJ) $(PROFOBJ): Makefile
 
 -include $(LIBOBJ:.o=.d) $(PROFOBJ:.o=.d)
 
-$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld platform.h Makefile
+$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) $(APPSRC) $(DATA) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/replay.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/replay.memory
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
-$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld platform.h Makefile
+$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
-$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(BOARD).ld platform.h uart_cmsdk.h Makefile
-	$(CC) $(CFLAGS) -I$(POSIX) -I$(CANGEN) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory
+$(OUT)/lcm_include/lcm/lcm_coretypes.h: $(LCM_CORE)
+	@test -f "$(LCM_CORE)" || { echo "lcm_coretypes.h not found (make deps first)"; exit 1; }
+	mkdir -p $(dir $@) && cp $< $@
+$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(OUT)/lcm_include/lcm/lcm_coretypes.h $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h uart_cmsdk.h Makefile
+	$(CC) $(CFLAGS) $(PILFLAGS) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory

@@ -1,12 +1,19 @@
 /*
  * Processor-in-the-loop (issue #12): the controller image closes the loop
- * itself. The DBC's two CAN buses arrive as slcan text on two UARTs (UART0:
- * bus a, UART1: bus b), the plant host being the CAN host of `make hil-can`,
+ * itself. The DBC's two CAN buses arrive as slcan text on two byte links
+ * (pil_link.h: the CMSDK UARTs on MPS2, USART1/USART2 on the STM32F405), the
+ * plant host being the CAN host of `make hil-can`,
  * unchanged. Per cycle the image assembles the frame set with the same code as
  * the POSIX controller (can_rx.c, cantools' codec), runs the same core
  * (app.c: vdc_ctrl_step), encodes and sends the command frames, and prints
- * over semihosting the timer ticks of the control law and of the link (line
+ * on its console the timer ticks of the control law and of the link (line
  * parsing, frame assembly, encoding; not the waits on the UART).
+ *
+ * With PIL_DIAG (the QEMU builds), each answered cycle also writes the
+ * controller's DIAG and LINK messages, encoded by lcm-gen's C code exactly as
+ * the POSIX controller logs them, to the host file pil_diag.bin over
+ * semihosting, outside the counted work: records of [kind 'D' or 'L', 0,
+ * length u16 LE, the encoded message].
  *
  * The parameters come over the link at start-up (docs/targets.md): the
  * parameter file of `make hil-can` (magic, version, size, CRC) in PARAM_DATA
@@ -20,8 +27,11 @@
 #include "app.h"
 #include "can_rx.h"
 #include "params_file.h"
+#include "pil_link.h"
 #include "platform.h"
-#include "uart_cmsdk.h"
+#ifdef PIL_DIAG
+#include "app_msgs.h"
+#endif
 
 #define ID_PARAM_DATA 0x7E0u
 #define ID_PARAM_END 0x7E1u
@@ -30,7 +40,6 @@
 #define PARAM_MAX (24u + 16384u)
 #define CHUNK 6u
 
-static const uint32_t UART_BASE[2] = {UART0_BASE, UART1_BASE};
 static app_t APP;
 static can_rx_t RX;
 static vdc_ctrl_params_t PARAMS;
@@ -39,22 +48,28 @@ static uint8_t PHAVE[(PARAM_MAX / CHUNK + 8u) / 8u];
 static int running;
 static uint32_t link_ticks;
 
+#ifndef PIL_LINK_CAN
 typedef struct {
     char line[64];
     int len;
 } line_t;
 static line_t LINE[2];
+#endif
 
 int64_t app_clock_ns(void)
 {
-    return (int64_t)plat_ticks() * 40; /* SysTick on the 25 MHz clock */
+    return plat_ns();
 }
 
 static void send_frame(int bus, uint32_t id, const uint8_t d[8])
 {
+#ifdef PIL_LINK_CAN
+    (void)link_send_frame(bus, id, d);
+#else
     char s[32];
     const int n = slcan_format_frame(s, id, d);
-    uart_write(UART_BASE[bus], s, n);
+    link_write(bus, s, n);
+#endif
 }
 
 static void param_reply(int code, int32_t detail, const char *msg)
@@ -117,7 +132,48 @@ static void param_end(uint32_t len)
     plat_puts("PARAMS accepted\n");
 }
 
-static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks)
+#ifdef PIL_DIAG
+static int diag_fd = -1;
+
+static uint32_t put_record(uint8_t *p, char kind, int n)
+{
+    p[0] = (uint8_t)kind;
+    p[1] = 0u;
+    p[2] = (uint8_t)(n & 0xFF);
+    p[3] = (uint8_t)((n >> 8) & 0xFF);
+    return 4u + (uint32_t)n;
+}
+
+/* DIAG and LINK of this cycle, as the POSIX controller logs them (link_can.c: write_diag) */
+static void write_diag(int64_t cycle)
+{
+    static uint8_t buf[8192];
+    static dualarm_diagnostics_t dm;
+    dualarm_link_status_t ls;
+    uint32_t len = 0u;
+    int n;
+    if (diag_fd < 0) {
+        return;
+    }
+    app_diag_to_msg(&APP, cycle, &dm);
+    n = dualarm_diagnostics_t_encode(buf + 4, 0, (int)sizeof buf - 4, &dm);
+    if (n > 0) {
+        len += put_record(buf, 'D', n);
+    }
+    app_link_to_msg(&APP, &ls);
+    ls.utime = cycle * APP.dt_us;
+    n = dualarm_link_status_t_encode(buf + len + 4u, 0, (int)(sizeof buf - len - 4u), &ls);
+    if (n > 0) {
+        len += put_record(buf + len, 'L', n);
+    }
+    if (plat_diag_write(diag_fd, buf, len) != 0) {
+        plat_puts("DIAG write failed\n");
+        diag_fd = -1;
+    }
+}
+#endif
+
+static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks, int with_diag)
 {
     uint32_t id[3];
     int bus[3], i, n;
@@ -140,28 +196,37 @@ static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks)
     *p = '\0';
     plat_puts(line);
     link_ticks = 0u;
+#ifdef PIL_DIAG
+    if (with_diag) {
+        write_diag(c->cycle);
+    }
+#else
+    (void)with_diag;
+#endif
     if (c->cycle % 1000 == 999) {
         plat_put_kv("STACK", plat_stack_used()); /* outside the counted work */
     }
 }
 
-static void on_line(int b, const char *l, int n)
+/* the law on the newest complete state (lockstep: at its arrival; PIL_TICK: at the cycle tick) */
+static void run_pending(void)
 {
-    uint32_t id = 0;
-    uint8_t d[8];
-    int dlc = 0, r;
-    const uint32_t t0 = plat_ticks();
-    r = slcan_parse_line(l, n, &id, &dlc, d);
-    if (r == 0) {
-        link_ticks += plat_ticks() - t0;
-        uart_putc(UART_BASE[b], '\r'); /* S8, O, C, V, ...: acknowledged */
-        return;
+    app_cmd_t c;
+    uint32_t t1, t2;
+    int r;
+    t1 = plat_ticks();
+    r = app_run_pending(&APP, &c);
+    t2 = plat_ticks();
+    if (r == 1) { /* the law ran */
+        on_cycle_answer(&c, t2 - t1, 1);
+    } else if (r != 0) { /* a resend of the state answered: the same command again */
+        on_cycle_answer(&c, t2 - t1, 0);
     }
-    if (r < 0) {
-        APP.link.rx_bad_decode++;
-        link_ticks += plat_ticks() - t0;
-        return;
-    }
+}
+
+/* one CAN frame of bus b, from slcan text or from the bxCAN; t0: when its handling began */
+static void on_frame(int b, uint32_t id, const uint8_t d[8], int dlc, uint32_t t0)
+{
     if (b == 0 && id == ID_PARAM_DATA && dlc == 8) {
         const uint32_t k = (uint32_t)d[0] | ((uint32_t)d[1] << 8);
         if ((k + 1u) * CHUNK <= PARAM_MAX) {
@@ -178,46 +243,102 @@ static void on_line(int b, const char *l, int n)
     if (running) {
         app_state_t s;
         if (can_rx_frame(&RX, &APP.link, b, id, d, dlc, &s)) {
-            app_cmd_t c;
-            uint32_t t1, t2;
             s.utime = s.cycle * APP.dt_us;
             link_ticks += plat_ticks() - t0;
             app_offer(&APP, &s);
-            t1 = plat_ticks();
-            r = app_run_pending(&APP, &c);
-            t2 = plat_ticks();
-            if (r != 0) {
-                on_cycle_answer(&c, t2 - t1);
-            }
+#ifndef PIL_TICK
+            run_pending();
+#endif
             return;
         }
     }
     link_ticks += plat_ticks() - t0;
 }
 
-int main(void)
+#ifndef PIL_LINK_CAN
+static void on_line(int b, const char *l, int n)
+{
+    uint32_t id = 0;
+    uint8_t d[8];
+    int dlc = 0, r;
+    const uint32_t t0 = plat_ticks();
+    r = slcan_parse_line(l, n, &id, &dlc, d);
+    if (r == 0) {
+        link_ticks += plat_ticks() - t0;
+        link_putc(b, '\r'); /* S8, O, C, V, ...: acknowledged */
+        return;
+    }
+    if (r < 0) {
+        APP.link.rx_bad_decode++;
+        link_ticks += plat_ticks() - t0;
+        return;
+    }
+    on_frame(b, id, d, dlc, t0);
+}
+
+static void poll_links(void)
 {
     int b;
-    plat_init();
-    plat_stack_paint();
-    uart_init(UART0_BASE);
-    uart_init(UART1_BASE);
-    plat_puts("PIL ready\n");
-    for (;;) {
-        for (b = 0; b < 2; ++b) {
-            uint8_t ch;
-            while (uart_getc(UART_BASE[b], &ch)) {
-                line_t *L = &LINE[b];
-                if (ch == '\r') {
-                    on_line(b, L->line, L->len);
-                    L->len = 0;
-                } else if (L->len < (int)sizeof L->line - 1) {
-                    L->line[L->len++] = (char)ch;
-                } else {
-                    L->len = 0; /* over-long line: dropped */
-                    APP.link.rx_bad_decode++;
-                }
+    for (b = 0; b < 2; ++b) {
+        uint8_t ch;
+        while (link_getc(b, &ch)) {
+            line_t *L = &LINE[b];
+            if (ch == '\r') {
+                on_line(b, L->line, L->len);
+                L->len = 0;
+            } else if (L->len < (int)sizeof L->line - 1) {
+                L->line[L->len++] = (char)ch;
+            } else {
+                L->len = 0; /* over-long line: dropped */
+                APP.link.rx_bad_decode++;
             }
         }
+    }
+}
+#else
+static void poll_links(void)
+{
+    int b, dlc;
+    uint32_t id;
+    uint8_t d[8];
+    for (b = 0; b < 2; ++b) {
+        uint32_t t0 = plat_ticks();
+        while (link_recv_frame(b, &id, d, &dlc)) {
+            on_frame(b, id, d, dlc, t0);
+            t0 = plat_ticks();
+        }
+    }
+}
+#endif
+
+int main(void)
+{
+    plat_init();
+    plat_stack_paint();
+    link_init();
+#ifdef PIL_DIAG
+    diag_fd = plat_diag_open("pil_diag.bin");
+#endif
+    plat_puts("COUNTER ");
+    plat_puts(plat_counter_name());
+    plat_puts("\n");
+    plat_put_kv("INSNS_PER_TICK", plat_insns_per_tick());
+#ifdef PIL_TICK
+    if (plat_tick_init(1000u) != 0) {
+        plat_puts("TICK cannot run at 1 kHz from this clock\n");
+        plat_exit(5);
+    }
+    plat_puts("MODE tick\n");
+#else
+    plat_puts("MODE lockstep\n");
+#endif
+    plat_puts("PIL ready\n");
+    for (;;) {
+        poll_links();
+#ifdef PIL_TICK
+        if (plat_tick_due()) {
+            run_pending(); /* nothing pending: the plant's state did not come this period (the plant holds) */
+        }
+#endif
     }
 }

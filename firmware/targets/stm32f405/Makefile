@@ -1,0 +1,70 @@
+# The STM32F405 port (issue #12). Register definitions come from the part's SVD (build/svd/stm32f40x.h,
+# made by the top-level Makefile's svd-header rule), the bxCAN filter identifiers from the DBC
+# (build/can/dbc_rx_ids.h); nothing generated is committed.
+#   make -C firmware/targets/stm32f405 OUT=../../../build/fw/stm32f405 pil pil-tick board
+# Images:
+#   pil.elf       QEMU netduinoplus2: lockstep PIL over USART1/USART2 (slcan), semihosting console and DIAG
+#   pil_tick.elf  the same, the law run at TIM2's 1 kHz tick on the newest state (real-time mode)
+#   board.elf     a board: bxCAN CAN1/CAN2 at 1 Mbit/s, TIM2 tick, console on USART3 (no semihosting);
+#                 board.bin for st-flash. Not run: QEMU models no bxCAN (docs/targets.md)
+OUT ?= ../../../build/fw/stm32f405
+CONTRACT ?= off
+ROOT := ../../..
+COMMON := ../common
+POSIX := $(ROOT)/firmware/platform/posix
+CANGEN := $(ROOT)/build/can
+LCMGEN := $(ROOT)/build/lcm/c
+SVD_H := $(ROOT)/build/svd/stm32f40x.h
+CC := arm-none-eabi-gcc
+OBJCOPY := arm-none-eabi-objcopy
+LCM_CORE ?= $(shell $(ROOT)/.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include' / 'lcm' / 'lcm_coretypes.h')" 2>/dev/null)
+
+CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
+          -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) \
+          -I$(dir $(SVD_H)) -I$(POSIX) -I$(CANGEN)
+LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -L.
+# QEMU 7.2's netduinoplus2 has no CCM RAM: the QEMU images put that region in its SRAM (stm32f405_qemu.ld)
+LD_QEMU := -Tstm32f405_qemu.ld
+LD_BOARD := -Tstm32f405.ld
+LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
+LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
+# a change of the flags rebuilds the objects
+$(LIBOBJ): Makefile
+
+DRIVERS := startup.c platform_stm32.c clock.c gpio.c usart.c timers.c
+CORE := $(COMMON)/main_pil.c $(COMMON)/plat_common.c $(POSIX)/app.c $(POSIX)/can_rx.c $(POSIX)/can_crc.c \
+        $(POSIX)/params_file.c $(CANGEN)/dualarm_vdc.c
+QEMU_SRC := $(DRIVERS) pil_link_usart.c $(COMMON)/semihost.c $(CORE) $(POSIX)/app_msgs.c \
+            $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
+QEMU_FLAGS := -DPIL_DIAG -I$(LCMGEN) -I$(OUT)/lcm_include
+BOARD_SRC := $(DRIVERS) pil_link_can.c bxcan.c $(CORE)
+BOARD_FLAGS := -DCONSOLE_USART3 -DPIL_LINK_CAN -DPIL_TICK
+HDRS := $(wildcard *.h) $(COMMON)/platform.h $(COMMON)/pil_link.h $(SVD_H) $(wildcard *.ld) Makefile
+
+.PHONY: all pil pil-tick board
+all: pil pil-tick board
+pil: $(OUT)/pil.elf
+pil-tick: $(OUT)/pil_tick.elf
+board: $(OUT)/board.elf
+
+$(SVD_H) $(CANGEN)/dbc_rx_ids.h:
+	$(MAKE) -C $(ROOT) svd-header can-codec
+
+$(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
+	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
+$(OUT)/lib:
+	mkdir -p $@
+-include $(LIBOBJ:.o=.d)
+
+$(OUT)/lcm_include/lcm/lcm_coretypes.h: $(LCM_CORE)
+	@test -f "$(LCM_CORE)" || { echo "lcm_coretypes.h not found (make deps first)"; exit 1; }
+	mkdir -p $(dir $@) && cp $< $@
+
+$(OUT)/pil.elf: $(LIBOBJ) $(QEMU_SRC) $(HDRS) $(OUT)/lcm_include/lcm/lcm_coretypes.h
+	$(CC) $(CFLAGS) $(QEMU_FLAGS) $(QEMU_SRC) $(LIBOBJ) $(LDFLAGS) $(LD_QEMU) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory
+$(OUT)/pil_tick.elf: $(LIBOBJ) $(QEMU_SRC) $(HDRS) $(OUT)/lcm_include/lcm/lcm_coretypes.h
+	$(CC) $(CFLAGS) $(QEMU_FLAGS) -DPIL_TICK $(QEMU_SRC) $(LIBOBJ) $(LDFLAGS) $(LD_QEMU) -lm -o $@ > $(OUT)/pil_tick.memory
+$(OUT)/board.elf: $(LIBOBJ) $(BOARD_SRC) $(HDRS) $(CANGEN)/dbc_rx_ids.h
+	$(CC) $(CFLAGS) $(BOARD_FLAGS) $(BOARD_SRC) $(LIBOBJ) $(LDFLAGS) $(LD_BOARD) -Wl,-Map=$(OUT)/board.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/board.memory
+	$(OBJCOPY) -O binary $@ $(OUT)/board.bin
