@@ -126,3 +126,8 @@ target_include_directories(test_bxcan PRIVATE ${STM32_DIR} ${CMAKE_CURRENT_SOURC
 target_link_libraries(test_bxcan PRIVATE cmocka)
 target_compile_options(test_bxcan PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_bxcan COMMAND test_bxcan)
+add_executable(test_clock ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/stm32/test_clock.c ${STM32_DIR}/clock.c)
+target_include_directories(test_clock PRIVATE ${STM32_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../build/svd)
+target_link_libraries(test_clock PRIVATE cmocka)
+target_compile_options(test_clock PRIVATE -Wall -Wextra -Werror)
+add_test(NAME test_clock COMMAND test_clock)
