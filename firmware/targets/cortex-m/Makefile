@@ -25,7 +25,8 @@ CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffuncti
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) -I$(dir $(DATA))
 LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -T$(BOARD).ld
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
-APPSRC := startup.c platform_mps2.c $(COMMON)/plat_common.c $(COMMON)/semihost.c main_replay.c
+APPSRC := startup.c platform_mps2.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c \
+          $(COMMON)/semihost.c main_replay.c
 
 POSIX := $(ROOT)/firmware/platform/posix
 CANGEN := $(ROOT)/build/can
@@ -34,7 +35,7 @@ LCMGEN := $(ROOT)/build/lcm/c
 LCM_CORE ?= $(shell $(ROOT)/.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include' / 'lcm' / 'lcm_coretypes.h')" 2>/dev/null)
 # the processor-in-the-loop image (issue #12): the POSIX controller's portable core and CAN code, and the
 # DIAG/LINK encoders of lcm-gen (PIL_DIAG: written to the host over semihosting, outside the counted work)
-PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/plat_common.c $(COMMON)/semihost.c $(POSIX)/app.c $(POSIX)/app_msgs.c \
+PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c $(COMMON)/semihost.c $(POSIX)/app.c $(POSIX)/app_msgs.c \
           $(POSIX)/can_rx.c $(POSIX)/can_crc.c $(POSIX)/params_file.c $(CANGEN)/dualarm_vdc.c \
           $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
 PILFLAGS := -DPIL_DIAG -I$(POSIX) -I$(CANGEN) -I$(LCMGEN) -I$(OUT)/lcm_include

@@ -1,14 +1,15 @@
 /* QEMU's MPS2 boards (AN386 Cortex-M4, AN500 Cortex-M7): SysTick as the cycle
- * timer, ARM semihosting for output and exit. */
+ * timer; the console, host file and exit over semihosting (../common/plat_semihost.c). */
 #include "platform.h"
-#include "semihost.h"
 
 #define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
 #define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
 #define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
 
 static uint32_t last_cvr;
-static uint64_t ticks; /* unwrapped */
+static uint32_t ticks_hi;
+static uint32_t ns_last;
+static uint64_t ns_hi;
 
 void plat_init(void)
 {
@@ -16,7 +17,7 @@ void plat_init(void)
     SYST_CVR = 0u;
     SYST_CSR = 0x5u;        /* enable, processor clock, no interrupt */
     last_cvr = SYST_CVR;
-    ticks = 0u;
+    ticks_hi = 0u;
 }
 
 uint32_t plat_ticks(void)
@@ -25,34 +26,20 @@ uint32_t plat_ticks(void)
     const uint32_t cvr = SYST_CVR & 0x00FFFFFFu;
     const uint32_t elapsed = (last_cvr - cvr) & 0x00FFFFFFu;
     last_cvr = cvr;
-    ticks += elapsed;
-    return (uint32_t)ticks;
+    ticks_hi += elapsed;
+    return ticks_hi;
 }
 
 int64_t plat_ns(void)
 {
-    (void)plat_ticks();
-    return (int64_t)ticks * 40; /* SysTick on the 25 MHz clock */
-}
-
-void plat_puts(const char *s)
-{
-    semihost_puts(s);
-}
-
-void plat_exit(int code)
-{
-    semihost_exit(code);
-}
-
-int plat_diag_open(const char *path)
-{
-    return semihost_open_wb(path);
-}
-
-int plat_diag_write(int handle, const void *buf, uint32_t n)
-{
-    return semihost_write(handle, buf, n);
+    /* 64 bits from the 32-bit count (it wraps every 171 s; this is called every cycle). plat_ticks stays
+     * 32-bit: its tail is inside every measured window */
+    const uint32_t t = plat_ticks();
+    if (t < ns_last) {
+        ns_hi += (uint64_t)1 << 32;
+    }
+    ns_last = t;
+    return (int64_t)((ns_hi | t) * 40u); /* SysTick on the 25 MHz clock */
 }
 
 const char *plat_counter_name(void)

@@ -2,9 +2,10 @@
  * the FPU enabled through CPACR, then main(). */
 #include <stdint.h>
 
+#include "crt0.h"
 #include "platform.h"
 
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
+extern uint32_t _estack;
 int main(void);
 
 void Reset_Handler(void);
@@ -20,27 +21,16 @@ __attribute__((section(".isr_vector"), used)) static const void *const vectors[1
 
 void Reset_Handler(void)
 {
-    uint32_t *src = &_sidata, *dst = &_sdata;
-    while (dst < &_edata) {
-        *dst++ = *src++;
-    }
-    for (dst = &_sbss; dst < &_ebss; ++dst) {
-        *dst = 0u;
-    }
-    /* CPACR: full access to CP10 and CP11 (the FPU) */
-    *(volatile uint32_t *)0xE000ED88u |= (0xFu << 20);
-    __asm__ volatile("dsb\n\tisb" ::: "memory");
+    crt_init();
     plat_exit(main());
 }
 
 void HardFault_Handler(void)
 {
-    plat_puts("HARDFAULT\n");
-    plat_exit(3);
+    crt_fault("HARDFAULT\n", 3);
 }
 
 void Default_Handler(void)
 {
-    plat_puts("UNEXPECTED EXCEPTION\n");
-    plat_exit(4);
+    crt_fault("UNEXPECTED EXCEPTION\n", 4);
 }

@@ -32,10 +32,10 @@ LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
 # a change of the flags rebuilds the objects
 $(LIBOBJ): Makefile
 
-DRIVERS := startup.c platform_stm32.c clock.c gpio.c usart.c timers.c
+DRIVERS := startup.c $(COMMON)/crt0.c platform_stm32.c clock.c gpio.c usart.c timers.c
 CORE := $(COMMON)/main_pil.c $(COMMON)/plat_common.c $(POSIX)/app.c $(POSIX)/can_rx.c $(POSIX)/can_crc.c \
         $(POSIX)/params_file.c $(CANGEN)/dualarm_vdc.c
-QEMU_SRC := $(DRIVERS) pil_link_usart.c $(COMMON)/semihost.c $(CORE) $(POSIX)/app_msgs.c \
+QEMU_SRC := $(DRIVERS) pil_link_usart.c $(COMMON)/plat_semihost.c $(COMMON)/semihost.c $(CORE) $(POSIX)/app_msgs.c \
             $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
 QEMU_FLAGS := -DPIL_DIAG -I$(LCMGEN) -I$(OUT)/lcm_include
 BOARD_SRC := $(DRIVERS) pil_link_can.c bxcan.c $(CORE)

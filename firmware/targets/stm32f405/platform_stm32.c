@@ -1,15 +1,12 @@
 /* The platform layer on the STM32F405: the clock tree, the cycle counter
  * (DWT->CYCCNT, or TIM5 in QEMU), TIM2 as the 1 kHz tick, and the console:
- * semihosting in the QEMU builds (CONSOLE=semihost), USART3 on a board
- * (CONSOLE=usart3). */
+ * semihosting in the QEMU builds (../common/plat_semihost.c), USART3 on a
+ * board (CONSOLE_USART3, here). */
 #include "board.h"
 #include "clock.h"
 #include "platform.h"
 #include "timers.h"
 #include "usart.h"
-#ifndef CONSOLE_USART3
-#include "semihost.h"
-#endif
 
 static clock_info_t clk;
 static counter_src_t counter;
@@ -113,25 +110,5 @@ int plat_diag_write(int handle, const void *buf, uint32_t n)
     (void)buf;
     (void)n;
     return -1;
-}
-#else
-void plat_puts(const char *s)
-{
-    semihost_puts(s);
-}
-
-void plat_exit(int code)
-{
-    semihost_exit(code);
-}
-
-int plat_diag_open(const char *path)
-{
-    return semihost_open_wb(path);
-}
-
-int plat_diag_write(int handle, const void *buf, uint32_t n)
-{
-    return semihost_write(handle, buf, n);
 }
 #endif

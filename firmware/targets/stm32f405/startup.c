@@ -1,14 +1,15 @@
 /* Vector table and reset of the STM32F405. The interrupt vectors come from
  * the part's SVD (STM32_IRQ_LIST of the generated header), each a weak alias
  * of Default_Handler that a driver may override by defining NAME_IRQHandler.
- * Reset: .data copied from flash, .bss (SRAM) and .ccm_bss (CCM RAM) zeroed,
- * the FPU enabled (CPACR), then main(). plat_init sets up the clocks. */
+ * Reset: crt_init (../common/crt0.c: .data copied from flash, .bss zeroed, the
+ * FPU on), .ccm_bss (CCM RAM) zeroed, then main(). plat_init sets up the clocks. */
 #include <stdint.h>
 
+#include "crt0.h"
 #include "hw.h"
 #include "platform.h"
 
-extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _sccm, _eccm, _estack;
+extern uint32_t _sccm, _eccm, _estack;
 int main(void);
 
 void Reset_Handler(void);
@@ -55,29 +56,20 @@ __attribute__((section(".isr_vector"), used)) static const void *const vectors[1
 
 void Reset_Handler(void)
 {
-    uint32_t *src = &_sidata, *dst = &_sdata;
-    while (dst < &_edata) {
-        *dst++ = *src++;
+    uint32_t *w;
+    crt_init();
+    for (w = &_sccm; w < &_eccm; ++w) { /* the controller's state in CCM RAM */
+        *w = 0u;
     }
-    for (dst = &_sbss; dst < &_ebss; ++dst) {
-        *dst = 0u;
-    }
-    for (dst = &_sccm; dst < &_eccm; ++dst) {
-        *dst = 0u;
-    }
-    SCB_CPACR |= 0xFu << 20; /* CP10, CP11: the FPU */
-    __asm__ volatile("dsb\n\tisb" ::: "memory");
     plat_exit(main());
 }
 
 void HardFault_Handler(void)
 {
-    plat_puts("HARDFAULT\n");
-    plat_exit(3);
+    crt_fault("HARDFAULT\n", 3);
 }
 
 void Default_Handler(void)
 {
-    plat_puts("UNEXPECTED EXCEPTION\n");
-    plat_exit(4);
+    crt_fault("UNEXPECTED EXCEPTION\n", 4);
 }
