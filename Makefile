@@ -72,7 +72,8 @@ test-py: build
 firmware-check: deps
 	@tools/check_firmware_float.sh
 
-test: build firmware-check test-c test-py timing-check test-sanitizers fuzz-smoke analyze
+# timing-check before test-py: test_timing.py reads the JSON timing-check writes (and remakes a stale one)
+test: build firmware-check test-c timing-check test-py test-sanitizers fuzz-smoke analyze
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"

@@ -282,6 +282,7 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
                 return VDC_ERR_TASK_ROWS;
             }
         }
+        c->kin_planar[k] = (uint8_t)vdc_kin_is_planar(&p->arm[k]); /* the kinematics' path, chosen once */
         c->link_p[k] = p->link[k];
         c->joint_p[k] = p->joint[k];
         if (p->algorithm == 4u) { /* algorithm 4: no VDC parameter adaptation */
@@ -541,9 +542,38 @@ static void safe_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real dt, 
     c->faults++;
 }
 
-static vdc_status_t fail(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real dt, vdc_output_t *out,
+/* The estimates of the diagnostics, as they stand after this cycle (also in a failed one). */
+static void diag_estimates(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag_t *diag)
+{
+    int k, i, j;
+    diag->t = c->t;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (j = 0; j < VDC_TASK_MAX; ++j) {
+            diag->inner_e[k][j] = c->inner.e[k][j];
+        }
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            for (j = 0; j < VDC_LINK_NP_MAX; ++j) {
+                diag->theta_link[k][i][j] = c->link[k].theta[i][j];
+            }
+            for (j = 0; j < VDC_JOINT_NP; ++j) {
+                diag->theta_joint[k][i][j] = c->joint[k].theta[i][j];
+            }
+        }
+    }
+    (void)p;
+    diag->psi = c->outer.psi;
+    diag->d = c->outer.d;
+    diag->D_o = c->outer.D;
+    diag->dx_o = c->outer.e;
+}
+
+static vdc_status_t fail(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real dt, vdc_output_t *out, vdc_diag_t *diag,
                          vdc_status_t st, int32_t bad)
 {
+    if (diag != NULL) { /* this cycle's time and estimates; the cycle's own values were not computed (fresh 0) */
+        diag_estimates(p, c, diag);
+        diag->fresh = 0u;
+    }
     out->status = (int32_t)st;
     out->bad_index = bad;
     safe_output(p, c, dt, out);
@@ -563,273 +593,291 @@ static vdc_status_t fail(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real dt,
     return st;
 }
 
-/* ------------------------------------------------------------ the cycle */
+/* ------------------------------------------------------------ the stages of one cycle (vdc_ctrl.h) */
 
-vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, const vdc_setpoint_t *sp_in,
-                           vdc_real dt, vdc_output_t *out, vdc_diag_t *diag)
+/* 1. checks: the setpoint (streamed or internal), the inputs, the gap before this cycle, plausibility */
+static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m,
+                                 const vdc_setpoint_t *sp_in, vdc_real dt)
 {
-    vdc_setpoint_t sp_int;
-    const vdc_setpoint_t *sp = sp_in;
+    vdc_work_t *w = &c->w;
     vdc_status_t st;
-    int32_t bad = -1;
-    int k, i, j;
-    const int mm = (p != NULL) ? (int)p->arm[0].m : 0;
-    const uint8_t *rows = (p != NULL) ? p->arm[0].task_rows : NULL;
-    vdc_real z[VDC_KF_MAX_CH];
-    vdc_real F[2 * VDC_TASK_MAX], FE[2 * VDC_TASK_MAX], FI[2 * VDC_TASK_MAX];
-    vdc_real FIk[VDC_NARMS][VDC_TASK_MAX], FIdk[VDC_NARMS][VDC_TASK_MAX], u[VDC_NARMS][VDC_TASK_MAX];
-    vdc_real R_obj[9], x_obj[3];
-    vdc_real Joa[VDC_TASK_MAX * VDC_TASK_MAX], Job[VDC_TASK_MAX * VDC_TASK_MAX];
-    vdc_real pd[3], vd[3], ad[3];
-    vdc_real tau[VDC_NARMS][VDC_MAX_DOF];
-    vdc_real qd_r[VDC_NARMS][VDC_MAX_DOF], qdd_r[VDC_NARMS][VDC_MAX_DOF];
-    vdc_real tl[VDC_NARMS][VDC_MAX_DOF], tj[VDC_NARMS][VDC_MAX_DOF], tf[VDC_NARMS][VDC_MAX_DOF];
-    vdc_real xerr[VDC_NARMS][VDC_TASK_MAX];
-    vdc_real f_env, f_used;
-    vdc_real dt_kf;
-    vdc_setpoint_t sp_stop;
-    const vdc_setpoint_t *sp_task;
-    vdc_status_t viol = VDC_OK; /* this cycle's finding of the monitor, VDC_OK if clean */
-    int32_t vbad = -1;
-    uint32_t lost;
-    uint32_t flags = 0u;
-
-    VDC_PROF(VDC_PROF_BEGIN);
-    if (p == NULL || c == NULL || m == NULL || out == NULL) {
+    w->sp = sp_in;
+    w->bad = -1;
+    w->viol = (int32_t)VDC_OK;
+    w->vbad = -1;
+    w->flags = 0u;
+    w->dt = dt;
+    if (p->reference_source == VDC_REF_INTERNAL) {
+        vdc_ctrl_internal_setpoint(p, c->t, &w->sp_int);
+        w->sp = &w->sp_int;
+    } else if (w->sp == NULL) {
+        w->bad = VDC_IDX_SETPOINT;
         return VDC_ERR_NULL;
     }
-    out->flags = 0u;
-    out->bad_index = -1;
-    if (c->initialised == 0u) {
-        out->status = (int32_t)VDC_ERR_NOT_INITIALISED;
-        for (k = 0; k < VDC_NARMS; ++k) {
-            for (i = 0; i < VDC_MAX_DOF; ++i) {
-                out->tau[k][i] = VDC_R(0.0);
-            }
-        }
-        return VDC_ERR_NOT_INITIALISED;
-    }
-    if (!vdc_isfinite(dt) || !(dt > VDC_R(0.0)) || dt > p->dt_max) {
-        return fail(p, c, dt, out, VDC_ERR_DT, VDC_IDX_DT);
-    }
-    if (p->reference_source == VDC_REF_INTERNAL) {
-        vdc_ctrl_internal_setpoint(p, c->t, &sp_int);
-        sp = &sp_int;
-    } else if (sp == NULL) {
-        return fail(p, c, dt, out, VDC_ERR_NULL, VDC_IDX_SETPOINT);
-    }
-    st = check_inputs(p, m, sp, &bad);
+    st = check_inputs(p, m, w->sp, &w->bad);
     if (st != VDC_OK) {
-        return fail(p, c, dt, out, st, bad);
+        return st;
     }
-    sp_task = sp;
+    w->sp_task = w->sp;
     /* periods lost before this cycle (vdc_ctrl_sync): the filter predicts across them */
-    lost = c->gap_lost;
+    w->lost = c->gap_lost;
     c->gap_lost = 0u;
-    dt_kf = dt * (VDC_R(1.0) + (vdc_real)lost);
-    if (dt_kf > p->dt_max) {
-        dt_kf = p->dt_max;
+    w->dt_kf = dt * (VDC_R(1.0) + (vdc_real)w->lost);
+    if (w->dt_kf > p->dt_max) {
+        w->dt_kf = p->dt_max;
     }
     if (c->safety_latched == 0 && c->stop != (uint8_t)VDC_STOP_NONE) {
         vdc_safety_begin_return(p, c); /* vdc_ctrl_safety_reset() cleared the latch */
     }
     if (p->safety.enabled != 0u) {
-        viol = vdc_safety_plausible(p, c, m, lost, &vbad);
-        if (viol == VDC_OK && lost > p->safety.gap_stop_cycles) {
-            viol = VDC_ERR_SAFETY_GAP;
-            vbad = (lost > 0x7FFFFFFFu) ? 0x7FFFFFFF : (int32_t)lost;
+        w->viol = (int32_t)vdc_safety_plausible(p, c, m, w->lost, &w->vbad);
+        if (w->viol == (int32_t)VDC_OK && w->lost > p->safety.gap_stop_cycles) {
+            w->viol = (int32_t)VDC_ERR_SAFETY_GAP;
+            w->vbad = (w->lost > 0x7FFFFFFFu) ? 0x7FFFFFFF : (int32_t)w->lost;
         }
     }
+    return VDC_OK;
+}
 
-    VDC_PROF(VDC_PROF_CHECK);
-    /* 2. kinematics */
+/* 2. kinematics of both arms: FK, J, Jdot (vdc_kin) */
+static void stage_kinematics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m)
+{
+    int k;
     for (k = 0; k < VDC_NARMS; ++k) {
-        vdc_kin_step(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
+        if (c->kin_planar[k] != 0u) {
+            vdc_kin_step_planar(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
+        } else {
+            vdc_kin_step(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
+        }
     }
-    VDC_PROF(VDC_PROF_KIN);
+}
 
-    /* 3. Kalman filter: task rows of both wrenches, then the contact force */
+/* 3. Kalman filter: task rows of both wrenches, then the contact force */
+static vdc_status_t stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m)
+{
+    vdc_work_t *w = &c->w;
+    const int mm = (int)p->arm[0].m;
+    const uint8_t *rows = p->arm[0].task_rows;
+    vdc_status_t st;
+    int k, j;
     for (k = 0; k < VDC_NARMS; ++k) {
         for (j = 0; j < mm; ++j) {
-            z[k * mm + j] = m->wrench[k][rows[j]];
+            w->z[k * mm + j] = m->wrench[k][rows[j]];
         }
     }
-    z[2 * mm] = m->f_contact;
-    st = vdc_kf_step(&p->kf, &c->kf, z, dt_kf, z);
-    VDC_PROF(VDC_PROF_KF);
+    w->z[2 * mm] = m->f_contact;
+    st = vdc_kf_step(&p->kf, &c->kf, w->z, w->dt_kf, w->z);
     if (st != VDC_OK) {
-        return fail(p, c, dt, out, st, -1);
+        return st;
     }
     for (j = 0; j < 2 * mm; ++j) {
-        F[j] = z[j];
+        w->F[j] = w->z[j];
     }
-    f_env = z[2 * mm];
+    w->f_env = w->z[2 * mm];
+    return VDC_OK;
+}
 
-    /* 4. object pose from arm a's grasp: R_obj = R_e,a R_grasp,a^T, P_c = P_a - R_obj r_a (Eq. (1)) */
+/* 4. the object pose from arm a's grasp, the object Jacobians and the force separation (16)-(19); the contact
+ *    sensor's plausibility against the wrists; the controlled stop's setpoint */
+static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    vdc_work_t *w = &c->w;
+    const int mm = (int)p->arm[0].m;
+    const uint8_t *rows = p->arm[0].task_rows;
+    vdc_status_t st;
+    int k, i, j;
     {
+        /* R_obj = R_e,a R_grasp,a^T, P_c = P_a - R_obj r_a (Eq. (1)) */
         vdc_real rw[3];
-        vdc_m3_mul_nt(c->kin[0].Re, p->grasp_R[0], R_obj);
-        vdc_m3_vec(R_obj, p->grasp_r[0], rw);
+        vdc_m3_mul_nt(c->kin[0].Re, p->grasp_R[0], w->R_obj);
+        vdc_m3_vec(w->R_obj, p->grasp_r[0], rw);
         for (i = 0; i < 3; ++i) {
-            x_obj[i] = c->kin[0].pe[i] - rw[i];
+            w->x_obj[i] = c->kin[0].pe[i] - rw[i];
         }
     }
-    vdc_object_jacobian(rows, (uint8_t)mm, R_obj, p->grasp_r[0], Joa);
-    vdc_object_jacobian(rows, (uint8_t)mm, R_obj, p->grasp_r[1], Job);
-    st = vdc_fsep_step((uint8_t)mm, Joa, Job, F, FE, FI); /* Eqs. (16)-(19) */
+    if (c->kin_planar[0] != 0u && c->kin_planar[1] != 0u) { /* two planar grasps: Eqs. (16)-(19) in closed form */
+        st = vdc_fsep_planar(w->R_obj, p->grasp_r[0], p->grasp_r[1], w->F, w->FE, w->FI);
+    } else {
+        vdc_object_jacobian(rows, (uint8_t)mm, w->R_obj, p->grasp_r[0], w->Jo[0]);
+        vdc_object_jacobian(rows, (uint8_t)mm, w->R_obj, p->grasp_r[1], w->Jo[1]);
+        st = vdc_fsep_step((uint8_t)mm, w->Jo[0], w->Jo[1], w->F, w->FE, w->FI); /* Eqs. (16)-(19) */
+    }
     if (st != VDC_OK) {
-        return fail(p, c, dt, out, st, -1);
+        return st;
     }
     for (k = 0; k < VDC_NARMS; ++k) {
         for (j = 0; j < mm; ++j) {
-            FIk[k][j] = FI[k * mm + j];
-            FIdk[k][j] = sp->f_int_d[k][j];
+            w->FIk[k][j] = w->FI[k * mm + j];
+            w->FIdk[k][j] = w->sp->f_int_d[k][j];
         }
         for (j = mm; j < VDC_TASK_MAX; ++j) {
-            FIk[k][j] = VDC_R(0.0);
-            FIdk[k][j] = VDC_R(0.0);
+            w->FIk[k][j] = VDC_R(0.0);
+            w->FIdk[k][j] = VDC_R(0.0);
         }
     }
-
     /* plausibility of the contact sensor against the wrists; a finding of this cycle latches now,
      * so that a controlled stop starts from this cycle's pose */
-    f_used = f_env;
+    w->f_used = w->f_env;
     if (p->safety.enabled != 0u) {
         int32_t cbad = -1;
-        const vdc_status_t cv = vdc_safety_contact(p, c, F, f_env, sp_task->a, &f_used, &cbad);
-        if (viol == VDC_OK && cv != VDC_OK) {
-            viol = cv;
-            vbad = cbad;
+        const vdc_status_t cv = vdc_safety_contact(p, c, w->F, w->f_env, w->sp_task->a, &w->f_used, &cbad);
+        if (w->viol == (int32_t)VDC_OK && cv != VDC_OK) {
+            w->viol = (int32_t)cv;
+            w->vbad = cbad;
         }
-        if (viol != VDC_OK) {
-            vdc_safety_latch(p, c, viol, vbad, x_obj, R_obj, sp_task);
+        if (w->viol != (int32_t)VDC_OK) {
+            vdc_safety_latch(p, c, (vdc_status_t)w->viol, w->vbad, w->x_obj, w->R_obj, w->sp_task);
         }
         if (c->degraded != 0u) {
-            flags |= VDC_FLAG_DEGRADED;
+            w->flags |= VDC_FLAG_DEGRADED;
         }
     }
     if (c->stop_phase != 0u) {
-        vdc_safety_stop_setpoint(p, c, sp_task, &sp_stop); /* hold, or the return from it */
-        sp = &sp_stop;
-        flags |= VDC_FLAG_CONTROLLED_STOP;
+        vdc_safety_stop_setpoint(p, c, w->sp_task, &w->sp_stop); /* hold, or the return from it */
+        w->sp = &w->sp_stop;
+        w->flags |= VDC_FLAG_CONTROLLED_STOP;
     }
+    return VDC_OK;
+}
 
-    VDC_PROF(VDC_PROF_FSEP);
-    /* 5. outer loop (30)-(33): modified object reference X_o,r = X_o,d - e n */
-    st = vdc_outer_step(&c->outer_p, &c->outer, f_used, sp->f_env_d, dt);
-    VDC_PROF(VDC_PROF_OUTER);
+/* 5. outer loop (30)-(33): the modified object reference X_o,r = X_o,d - e n */
+static vdc_status_t stage_outer(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    vdc_work_t *w = &c->w;
+    const vdc_setpoint_t *sp = w->sp;
+    int i;
+    const vdc_status_t st = vdc_outer_step(&c->outer_p, &c->outer, w->f_used, sp->f_env_d, w->dt);
     if (st != VDC_OK) {
-        return fail(p, c, dt, out, st, -1);
+        return st;
     }
     for (i = 0; i < 3; ++i) {
-        pd[i] = sp->p[i] - c->outer.e * p->contact_n[i];
-        vd[i] = sp->v[i] - c->outer.e_dot * p->contact_n[i];
-        ad[i] = sp->a[i] - c->outer.e_ddot * p->contact_n[i];
+        w->pd[i] = sp->p[i] - c->outer.e * p->contact_n[i];
+        w->vd[i] = sp->v[i] - c->outer.e_dot * p->contact_n[i];
+        w->ad[i] = sp->a[i] - c->outer.e_ddot * p->contact_n[i];
     }
+    return VDC_OK;
+}
 
-    /* 7. inner loop (23)-(25) */
-    st = vdc_inner_step(&p->inner, &c->inner, (const vdc_real(*)[VDC_TASK_MAX])FIk,
-                        (const vdc_real(*)[VDC_TASK_MAX])FIdk, dt);
-    VDC_PROF(VDC_PROF_INNER);
-    if (st != VDC_OK) {
-        return fail(p, c, dt, out, st, -1);
-    }
+/* 7. inner loop (23)-(25) on the internal force */
+static vdc_status_t stage_inner(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+{
+    vdc_work_t *w = &c->w;
+    return vdc_inner_step(&p->inner, &c->inner, (const vdc_real(*)[VDC_TASK_MAX])w->FIk,
+                          (const vdc_real(*)[VDC_TASK_MAX])w->FIdk, w->dt);
+}
 
-    for (k = 0; k < VDC_NARMS; ++k) {
-        const vdc_arm_params_t *a = &p->arm[k];
-        const vdc_kin_state_t *ks = &c->kin[k];
-        vdc_real Xd[6], Xdd[6], Xddd[6], ep[6];
-        vdc_real xr_dot[VDC_TASK_MAX], xr_ddot[VDC_TASK_MAX];
-        int dls = 0;
-        /* 6. end-effector desired motion from the object's, Eqs. (1)-(4) */
-        {
-            vdc_real rw[3], wxr[3], wdxr[3], wxwxr[3], Red[9], Rerr[9];
-            vdc_m3_vec(sp->R, p->grasp_r[k], rw);
-            vdc_v3_cross(sp->w, rw, wxr);
-            vdc_v3_cross(sp->wd, rw, wdxr);
-            vdc_v3_cross(sp->w, wxr, wxwxr);
-            for (i = 0; i < 3; ++i) {
-                Xd[i] = pd[i] + rw[i];
-                Xdd[i] = vd[i] + wxr[i];
-                Xddd[i] = ad[i] + wdxr[i] + wxwxr[i];
-                Xdd[3 + i] = sp->w[i];
-                Xddd[3 + i] = sp->wd[i];
-                ep[i] = Xd[i] - ks->pe[i]; /* position error X_d - X */
-            }
-            vdc_m3_mul(sp->R, p->grasp_R[k], Red);
-            vdc_m3_mul_nt(Red, ks->Re, Rerr);
-            vdc_m3_vee_skew(Rerr, &ep[3]); /* orientation error (small angle) */
+/* 6. and 8. arm k: the end-effector's desired motion from the object's, Eqs. (1)-(4); the required task
+ *    velocity and acceleration with the position-error term (Zhu 2010), and (26)-(27):
+ *    x_r_dot  = X_d_dot + e_dot + Lambda (X_d + e - X)
+ *    x_r_ddot = X_d_ddot + e_ddot + Lambda (X_d_dot + e_dot - X_dot)
+ *    qd_r = J^-1 x_r_dot (26); qdd_r = J^-1 (x_r_ddot - Jdot qd) (27) */
+static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
+{
+    vdc_work_t *w = &c->w;
+    const vdc_setpoint_t *sp = w->sp;
+    const vdc_arm_params_t *a = &p->arm[k];
+    const vdc_kin_state_t *ks = &c->kin[k];
+    const int mm = (int)p->arm[0].m; /* both arms have arm a's task rows */
+    const uint8_t *rows = p->arm[0].task_rows;
+    vdc_real Xd[6], Xdd[6], Xddd[6], ep[6];
+    vdc_real xr_dot[VDC_TASK_MAX], xr_ddot[VDC_TASK_MAX];
+    vdc_status_t st;
+    int dls = 0, i, j;
+    {
+        vdc_real rw[3], wxr[3], wdxr[3], wxwxr[3], Red[9], Rerr[9];
+        vdc_m3_vec(sp->R, p->grasp_r[k], rw);
+        vdc_v3_cross(sp->w, rw, wxr);
+        vdc_v3_cross(sp->wd, rw, wdxr);
+        vdc_v3_cross(sp->w, wxr, wxwxr);
+        for (i = 0; i < 3; ++i) {
+            Xd[i] = w->pd[i] + rw[i];
+            Xdd[i] = w->vd[i] + wxr[i];
+            Xddd[i] = w->ad[i] + wdxr[i] + wxwxr[i];
+            Xdd[3 + i] = sp->w[i];
+            Xddd[3 + i] = sp->wd[i];
+            ep[i] = Xd[i] - ks->pe[i]; /* position error X_d - X */
         }
-        /* 8. required task velocity/acceleration with the position-error term (Zhu 2010):
-         *    x_r_dot  = X_d_dot + e_dot + Lambda (X_d + e - X)
-         *    x_r_ddot = X_d_ddot + e_ddot + Lambda (X_d_dot + e_dot - X_dot)
-         *    qd_r = J^-1 x_r_dot (26); qdd_r = J^-1 (x_r_ddot - Jdot qd) (27) */
+        vdc_m3_mul(sp->R, p->grasp_R[k], Red);
+        vdc_m3_mul_nt(Red, ks->Re, Rerr);
+        vdc_m3_vee_skew(Rerr, &ep[3]); /* orientation error (small angle) */
+    }
+    for (j = 0; j < mm; ++j) {
+        const int r = (int)rows[j];
+        const vdc_real lam = p->lambda[j];
+        const vdc_real e = c->inner.e[k][j], ed = c->inner.e_dot[k][j], edd = c->inner.e_ddot[k][j];
+        const vdc_real xe = ep[r] + e;
+        const vdc_real xr_d = Xdd[r] + ed;
+        w->xerr[k][j] = xe;
+        xr_dot[j] = xr_d + lam * xe;
+        {
+            vdc_real jdqd = VDC_R(0.0);
+            for (i = 0; i < (int)a->n_dof; ++i) {
+                jdqd += ks->Jdot[r][i] * m->qd[k][i];
+            }
+            xr_ddot[j] = Xddd[r] + edd + lam * (xr_d - ks->ve[r]) - jdqd;
+        }
+    }
+    st = vdc_kin_solve(a, ks, xr_dot, w->qd_r[k], &dls);
+    if (st == VDC_OK) {
+        st = vdc_kin_solve(a, ks, xr_ddot, w->qdd_r[k], NULL);
+    }
+    if (dls) {
+        w->flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
+    }
+    return st;
+}
+
+/* 9. arm k: the VDC link dynamics (lines 1-14) and the joint dynamics (20)-(22) */
+static vdc_status_t stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
+{
+    vdc_work_t *w = &c->w;
+    const int mm = (int)p->arm[0].m;
+    const uint8_t *rows = p->arm[0].task_rows;
+    vdc_real Ftip[6] = {0};
+    const vdc_real *ftip = NULL;
+    vdc_status_t st;
+    int j;
+    if (p->tip_wrench_ff != 0u) {
         for (j = 0; j < mm; ++j) {
-            const int r = (int)rows[j];
-            const vdc_real lam = p->lambda[j];
-            const vdc_real e = c->inner.e[k][j], ed = c->inner.e_dot[k][j], edd = c->inner.e_ddot[k][j];
-            const vdc_real xe = ep[r] + e;
-            const vdc_real xr_d = Xdd[r] + ed;
-            xerr[k][j] = xe;
-            xr_dot[j] = xr_d + lam * xe;
-            {
-                vdc_real jdqd = VDC_R(0.0);
-                for (i = 0; i < (int)a->n_dof; ++i) {
-                    jdqd += ks->Jdot[r][i] * m->qd[k][i];
-                }
-                xr_ddot[j] = Xddd[r] + edd + lam * (xr_d - ks->ve[r]) - jdqd;
-            }
+            Ftip[rows[j]] = w->FE[k * mm + j];
         }
-        st = vdc_kin_solve(a, ks, xr_dot, qd_r[k], &dls);
-        if (st == VDC_OK) {
-            st = vdc_kin_solve(a, ks, xr_ddot, qdd_r[k], NULL);
-        }
-        if (st != VDC_OK) {
-            return fail(p, c, dt, out, st, -1);
-        }
-        if (dls) {
-            flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
-        }
-        VDC_PROF(k == 0 ? VDC_PROF_REF_A : VDC_PROF_REF_B);
-        /* 9. VDC link + joint dynamics */
-        {
-            vdc_real Ftip[6] = {0};
-            const vdc_real *ftip = NULL;
-            if (p->tip_wrench_ff != 0u) {
-                for (j = 0; j < mm; ++j) {
-                    Ftip[rows[j]] = FE[k * mm + j];
-                }
-                ftip = Ftip;
-            }
-            st = vdc_link_step(&c->link_p[k], a, ks, m->qd[k], qd_r[k], qdd_r[k], ftip, dt, &c->link[k], tl[k]);
-            if (st == VDC_OK) {
-                st = vdc_joint_step(&c->joint_p[k], &c->joint[k], m->qd[k], qd_r[k], qdd_r[k], dt, tj[k]);
-            }
-            if (st != VDC_OK) {
-                return fail(p, c, dt, out, st, -1);
-            }
-            if ((c->link[k].clamped | c->joint[k].clamped) != 0u) {
-                flags |= VDC_FLAG_THETA_CLAMP;
-            }
-        }
-        VDC_PROF(k == 0 ? VDC_PROF_VDC_A : VDC_PROF_VDC_B);
+        ftip = Ftip;
     }
+    st = vdc_link_step(&c->link_p[k], &p->arm[k], &c->kin[k], m->qd[k], w->qd_r[k], w->qdd_r[k], ftip, w->dt,
+                       &c->link[k], w->tl[k]);
+    if (st == VDC_OK) {
+        st = vdc_joint_step(&c->joint_p[k], &c->joint[k], m->qd[k], w->qd_r[k], w->qdd_r[k], w->dt, w->tj[k]);
+    }
+    if (st == VDC_OK && (c->link[k].clamped | c->joint[k].clamped) != 0u) {
+        w->flags |= VDC_FLAG_THETA_CLAMP;
+    }
+    return st;
+}
 
-    /* 10. direct internal-force control (28) */
-    st = vdc_ifc_step(&p->ifc, &c->ifc, (const vdc_real(*)[VDC_TASK_MAX])FIk, (const vdc_real(*)[VDC_TASK_MAX])FIdk, dt,
-                      u);
+/* 10. and 11. the internal-force PI (28) and tau_F = J^T u; the sum tau = tau_link + tau* + tau_F with its
+ *     finiteness guard; the safety monitor's limits; the output: the law's torque (saturated, blended after a
+ *     gap or a stop, rate-limited), or the stop in force */
+static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, vdc_output_t *out)
+{
+    vdc_work_t *w = &c->w;
+    const int mm = (int)p->arm[0].m;
+    const uint8_t *rows = p->arm[0].task_rows;
+    const vdc_real dt = w->dt;
+    vdc_status_t st;
+    uint32_t flags = w->flags;
+    int k, i;
+    st = vdc_ifc_step(&p->ifc, &c->ifc, (const vdc_real(*)[VDC_TASK_MAX])w->FIk,
+                      (const vdc_real(*)[VDC_TASK_MAX])w->FIdk, dt, w->u);
     if (st != VDC_OK) {
-        return fail(p, c, dt, out, st, -1);
+        return st;
     }
-
-    /* 11. sum, guard, saturate */
     for (k = 0; k < VDC_NARMS; ++k) {
         const int n = (int)p->arm[k].n_dof;
-        vdc_kin_jt_mul(&p->arm[k], &c->kin[k], u[k], tf[k]);
+        vdc_kin_jt_mul(&p->arm[k], &c->kin[k], w->u[k], w->tf[k]);
         for (i = 0; i < n; ++i) {
-            tau[k][i] = tl[k][i] + tj[k][i] + tf[k][i]; /* (22) + (28) */
-            if (!vdc_isfinite(tau[k][i])) {
-                return fail(p, c, dt, out, VDC_ERR_NUMERIC, -1);
+            w->tau[k][i] = w->tl[k][i] + w->tj[k][i] + w->tf[k][i]; /* (22) + (28) */
+            if (!vdc_isfinite(w->tau[k][i])) {
+                return VDC_ERR_NUMERIC;
             }
         }
     }
@@ -842,17 +890,17 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     if (c->outer.clamped != 0u) {
         flags |= VDC_FLAG_OUTER_CLAMP;
     }
-    if (f_used > p->contact_threshold) {
+    if (w->f_used > p->contact_threshold) {
         flags |= VDC_FLAG_IN_CONTACT;
     }
     /* the safety monitor: limits checked on this cycle's measurements and filtered forces */
     if (p->safety.enabled != 0u) {
         int32_t sbad = -1;
-        const vdc_status_t v = safety_violation(p, m, FI, mm, rows, f_used, &sbad);
+        const vdc_status_t v = safety_violation(p, m, w->FI, mm, rows, w->f_used, &sbad);
         if (v != VDC_OK) {
-            vdc_safety_latch(p, c, v, sbad, x_obj, R_obj, sp_task);
-            viol = v;
-        } else if (viol == VDC_OK && c->safety_latched != 0) {
+            vdc_safety_latch(p, c, v, sbad, w->x_obj, w->R_obj, w->sp_task);
+            w->viol = (int32_t)v;
+        } else if (w->viol == (int32_t)VDC_OK && c->safety_latched != 0) {
             c->safety_good++;
             if (p->safety.recover_cycles > 0u && c->safety_good >= p->safety.recover_cycles) {
                 vdc_ctrl_safety_reset(c); /* the automatic way back */
@@ -884,7 +932,8 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         }
         out->flags = flags | VDC_FLAG_SAFE_STATE;
         c->faults++;
-    } else if (c->safety_latched != 0 && (viol == VDC_ERR_SENSOR_STUCK || viol == VDC_ERR_SENSOR_ENCODER)) {
+    } else if (c->safety_latched != 0 &&
+               (w->viol == (int32_t)VDC_ERR_SENSOR_STUCK || w->viol == (int32_t)VDC_ERR_SENSOR_ENCODER)) {
         /* the measurements are stale in this very cycle: the law would act on what is no longer so;
          * hold the torque (as through a gap) and blend to the law's once fresh data returns */
         for (k = 0; k < VDC_NARMS; ++k) {
@@ -905,7 +954,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
                 vdc_real t = VDC_R(0.0);
                 if (i < n) {
                     const vdc_real lim = p->tau_max[k][i];
-                    t = tau[k][i];
+                    t = w->tau[k][i];
                     if (t > lim || t < -lim) {
                         t = vdc_clamp(t, -lim, lim);
                         flags |= VDC_FLAG_TORQUE_SAT;
@@ -933,48 +982,111 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         out->flags = flags;
     }
     if (c->stop_phase != 2u) {
-        c->sp_last = *sp; /* a return starts from the setpoint last used */
+        c->sp_last = *w->sp; /* a return starts from the setpoint last used */
     }
+    return VDC_OK;
+}
 
-    if (diag != NULL) {
-        diag->t = c->t;
-        for (i = 0; i < 3; ++i) {
-            diag->x_obj[i] = x_obj[i];
-            diag->x_obj_d[i] = sp->p[i];
-            diag->x_obj_r[i] = pd[i];
+/* 12. diagnostics: everything of this cycle (fresh) */
+static void stage_diag(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag_t *diag)
+{
+    const vdc_work_t *w = &c->w;
+    const vdc_setpoint_t *sp = w->sp;
+    const int mm = (int)p->arm[0].m;
+    int k, i, j;
+    diag_estimates(p, c, diag);
+    diag->fresh = 1u;
+    for (i = 0; i < 3; ++i) {
+        diag->x_obj[i] = w->x_obj[i];
+        diag->x_obj_d[i] = sp->p[i];
+        diag->x_obj_r[i] = w->pd[i];
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (j = 0; j < VDC_TASK_MAX; ++j) {
+            const int in = (j < mm) ? 1 : 0;
+            diag->f_meas_filt[k][j] = in ? w->F[k * mm + j] : VDC_R(0.0);
+            diag->f_int[k][j] = in ? w->FI[k * mm + j] : VDC_R(0.0);
+            diag->f_ext[k][j] = in ? w->FE[k * mm + j] : VDC_R(0.0);
+            diag->f_int_d[k][j] = in ? sp->f_int_d[k][j] : VDC_R(0.0);
+            diag->x_err[k][j] = in ? w->xerr[k][j] : VDC_R(0.0);
         }
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            const int in = (i < (int)p->arm[k].n_dof) ? 1 : 0;
+            diag->qd_r[k][i] = in ? w->qd_r[k][i] : VDC_R(0.0);
+            diag->qdd_r[k][i] = in ? w->qdd_r[k][i] : VDC_R(0.0);
+            diag->tau_link[k][i] = in ? w->tl[k][i] : VDC_R(0.0);
+            diag->tau_joint[k][i] = in ? w->tj[k][i] : VDC_R(0.0);
+            diag->tau_f[k][i] = in ? w->tf[k][i] : VDC_R(0.0);
+        }
+        diag->manipulability[k] = c->kin[k].w;
+    }
+    diag->f_env = w->f_used;
+    diag->f_env_d = sp->f_env_d;
+}
+
+/* ------------------------------------------------------------ the cycle */
+
+vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, const vdc_setpoint_t *sp_in,
+                           vdc_real dt, vdc_output_t *out, vdc_diag_t *diag)
+{
+    vdc_status_t st;
+    int k, i;
+
+    VDC_PROF(VDC_PROF_BEGIN);
+    if (p == NULL || c == NULL || m == NULL || out == NULL) {
+        return VDC_ERR_NULL;
+    }
+    out->flags = 0u;
+    out->bad_index = -1;
+    if (c->initialised == 0u) {
+        out->status = (int32_t)VDC_ERR_NOT_INITIALISED;
         for (k = 0; k < VDC_NARMS; ++k) {
-            for (j = 0; j < VDC_TASK_MAX; ++j) {
-                const int in = (j < mm) ? 1 : 0;
-                diag->f_meas_filt[k][j] = in ? F[k * mm + j] : VDC_R(0.0);
-                diag->f_int[k][j] = in ? FI[k * mm + j] : VDC_R(0.0);
-                diag->f_ext[k][j] = in ? FE[k * mm + j] : VDC_R(0.0);
-                diag->f_int_d[k][j] = in ? sp->f_int_d[k][j] : VDC_R(0.0);
-                diag->inner_e[k][j] = c->inner.e[k][j];
-                diag->x_err[k][j] = in ? xerr[k][j] : VDC_R(0.0);
-            }
             for (i = 0; i < VDC_MAX_DOF; ++i) {
-                const int in = (i < (int)p->arm[k].n_dof) ? 1 : 0;
-                diag->qd_r[k][i] = in ? qd_r[k][i] : VDC_R(0.0);
-                diag->qdd_r[k][i] = in ? qdd_r[k][i] : VDC_R(0.0);
-                diag->tau_link[k][i] = in ? tl[k][i] : VDC_R(0.0);
-                diag->tau_joint[k][i] = in ? tj[k][i] : VDC_R(0.0);
-                diag->tau_f[k][i] = in ? tf[k][i] : VDC_R(0.0);
-                for (j = 0; j < VDC_LINK_NP_MAX; ++j) {
-                    diag->theta_link[k][i][j] = c->link[k].theta[i][j];
-                }
-                for (j = 0; j < VDC_JOINT_NP; ++j) {
-                    diag->theta_joint[k][i][j] = c->joint[k].theta[i][j];
-                }
+                out->tau[k][i] = VDC_R(0.0);
             }
-            diag->manipulability[k] = c->kin[k].w;
         }
-        diag->f_env = f_used;
-        diag->f_env_d = sp->f_env_d;
-        diag->psi = c->outer.psi;
-        diag->d = c->outer.d;
-        diag->D_o = c->outer.D;
-        diag->dx_o = c->outer.e;
+        return VDC_ERR_NOT_INITIALISED;
+    }
+    if (!vdc_isfinite(dt) || !(dt > VDC_R(0.0)) || dt > p->dt_max) {
+        return fail(p, c, dt, out, diag, VDC_ERR_DT, VDC_IDX_DT);
+    }
+    st = stage_checks(p, c, m, sp_in, dt);
+    if (st != VDC_OK) {
+        return fail(p, c, dt, out, diag, st, c->w.bad);
+    }
+    VDC_PROF(VDC_PROF_CHECK);
+    stage_kinematics(p, c, m);
+    VDC_PROF(VDC_PROF_KIN);
+    st = stage_filter(p, c, m);
+    VDC_PROF(VDC_PROF_KF);
+    if (st == VDC_OK) {
+        st = stage_object(p, c);
+    }
+    VDC_PROF(VDC_PROF_FSEP);
+    if (st == VDC_OK) {
+        st = stage_outer(p, c);
+    }
+    VDC_PROF(VDC_PROF_OUTER);
+    if (st == VDC_OK) {
+        st = stage_inner(p, c);
+    }
+    VDC_PROF(VDC_PROF_INNER);
+    for (k = 0; k < VDC_NARMS && st == VDC_OK; ++k) {
+        st = stage_reference(p, c, m, k);
+        VDC_PROF(k == 0 ? VDC_PROF_REF_A : VDC_PROF_REF_B);
+        if (st == VDC_OK) {
+            st = stage_dynamics(p, c, m, k);
+        }
+        VDC_PROF(k == 0 ? VDC_PROF_VDC_A : VDC_PROF_VDC_B);
+    }
+    if (st == VDC_OK) {
+        st = stage_output(p, c, m, out);
+    }
+    if (st != VDC_OK) {
+        return fail(p, c, dt, out, diag, st, -1);
+    }
+    if (diag != NULL) {
+        stage_diag(p, c, diag);
     }
     advance_time(c, dt);
     c->cycles++;

@@ -73,6 +73,41 @@ static int is_identity(const vdc_real R[9])
            R[2] == VDC_R(0.0) && R[3] == VDC_R(0.0) && R[5] == VDC_R(0.0) && R[6] == VDC_R(0.0) && R[7] == VDC_R(0.0);
 }
 
+/* manipulability of the task rows: sqrt(det(J_t J_t^T)); for a square J_t that is |det J_t| */
+static void manipulability(const vdc_arm_params_t *p, vdc_kin_state_t *s)
+{
+    const int n = (int)p->n_dof;
+    int k;
+    if ((int)p->m == 3 && n == 3) {
+        const vdc_real *a = s->J[p->task_rows[0]], *b = s->J[p->task_rows[1]], *c = s->J[p->task_rows[2]];
+        const vdc_real d = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
+                           a[2] * (b[0] * c[1] - b[1] * c[0]);
+        s->w = vdc_fabs(d);
+    } else {
+        vdc_real A[VDC_TASK_MAX * VDC_TASK_MAX];
+        const int m = (int)p->m;
+        int r, c;
+        for (r = 0; r < m; ++r) {
+            for (c = 0; c < m; ++c) {
+                vdc_real acc = VDC_R(0.0);
+                for (k = 0; k < n; ++k) {
+                    acc += s->J[p->task_rows[r]][k] * s->J[p->task_rows[c]][k];
+                }
+                A[r * m + c] = acc;
+            }
+        }
+        if (vdc_chol(A, m) == 0) {
+            vdc_real d = VDC_R(1.0);
+            for (r = 0; r < m; ++r) {
+                d *= A[r * m + r];
+            }
+            s->w = d;
+        } else {
+            s->w = VDC_R(0.0);
+        }
+    }
+}
+
 void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s)
 {
     const int n = (int)p->n_dof;
@@ -164,42 +199,118 @@ void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *
         s->ve[k] = ped[k];
         s->ve[3 + k] = w_i[k];
     }
-    /* manipulability of the task rows: sqrt(det(J_t J_t^T)); for a square J_t that is |det J_t| */
-    if ((int)p->m == 3 && n == 3) {
-        const vdc_real *a = s->J[p->task_rows[0]], *b = s->J[p->task_rows[1]], *c = s->J[p->task_rows[2]];
-        const vdc_real d = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0]) +
-                           a[2] * (b[0] * c[1] - b[1] * c[0]);
-        s->w = vdc_fabs(d);
-    } else {
-        vdc_real A[VDC_TASK_MAX * VDC_TASK_MAX];
-        const int m = (int)p->m;
-        int r, c;
-        for (r = 0; r < m; ++r) {
-            for (c = 0; c < m; ++c) {
-                vdc_real acc = VDC_R(0.0);
-                for (k = 0; k < n; ++k) {
-                    acc += s->J[p->task_rows[r]][k] * s->J[p->task_rows[c]][k];
-                }
-                A[r * m + c] = acc;
-            }
-        }
-        if (vdc_chol(A, m) == 0) {
-            vdc_real d = VDC_R(1.0);
-            for (r = 0; r < m; ++r) {
-                d *= A[r * m + r];
-            }
-            s->w = d;
-        } else {
-            s->w = VDC_R(0.0);
-        }
-    }
+    manipulability(p, s);
 }
 
-void vdc_kin_select(const vdc_arm_params_t *p, const vdc_real v[VDC_TWIST_DIM], vdc_real *out)
+/* a rotation about z only: [c -s 0; s c 0; 0 0 1] */
+static int rot_is_z(const vdc_real R[9])
 {
-    int r;
-    for (r = 0; r < (int)p->m; ++r) {
-        out[r] = v[p->task_rows[r]];
+    return R[2] == VDC_R(0.0) && R[5] == VDC_R(0.0) && R[6] == VDC_R(0.0) && R[7] == VDC_R(0.0) && R[8] == VDC_R(1.0);
+}
+
+int vdc_kin_is_planar(const vdc_arm_params_t *p)
+{
+    int i;
+    if (p->m != 3u || p->task_rows[0] != 0u || p->task_rows[1] != 1u || p->task_rows[2] != 5u ||
+        !rot_is_z(p->base_R) || !rot_is_z(p->tool_R) || p->tool_p[2] != VDC_R(0.0)) {
+        return 0;
+    }
+    for (i = 0; i < (int)p->n_dof; ++i) {
+        if (!is_identity(p->joint_R[i]) || p->joint_p[i][2] != VDC_R(0.0)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* RotZ(c, s) into a 3 x 3 */
+static void set_rotz(vdc_real R[9], vdc_real c, vdc_real s)
+{
+    R[0] = c;
+    R[1] = -s;
+    R[2] = VDC_R(0.0);
+    R[3] = s;
+    R[4] = c;
+    R[5] = VDC_R(0.0);
+    R[6] = VDC_R(0.0);
+    R[7] = VDC_R(0.0);
+    R[8] = VDC_R(1.0);
+}
+
+void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s)
+{
+    const int n = (int)p->n_dof;
+    /* the frame angle phi_i = phi_base + q_1 + ... + q_i as (cos, sin), by the angle-sum identities */
+    vdc_real cf = p->base_R[0], sf = p->base_R[3];
+    vdc_real px = p->base_p[0], py = p->base_p[1];  /* origin of frame i-1, world [m] */
+    vdc_real vx = VDC_R(0.0), vy = VDC_R(0.0);      /* its velocity [m/s] */
+    vdc_real wz = VDC_R(0.0);                        /* angular velocity of link i-1 [rad/s] */
+    vdc_real pdx[VDC_MAX_DOF], pdy[VDC_MAX_DOF];     /* velocity of the origin of frame i */
+    vdc_real pex, pey, vex, vey;
+    int i, k;
+    for (i = 0; i < n; ++i) {
+        const vdc_real cq = vdc_cos(q[i]), sq = vdc_sin(q[i]);
+        /* world offset of joint i from frame i-1: RotZ(phi_{i-1}) joint_p; its velocity w x dp */
+        const vdc_real dx = cf * p->joint_p[i][0] - sf * p->joint_p[i][1];
+        const vdc_real dy = sf * p->joint_p[i][0] + cf * p->joint_p[i][1];
+        const vdc_real c2 = cf * cq - sf * sq, s2 = sf * cq + cf * sq; /* phi_i = phi_{i-1} + q_i */
+        px += dx;
+        py += dy;
+        vx -= wz * dy;
+        vy += wz * dx;
+        cf = c2;
+        sf = s2;
+        wz += qd[i];
+        set_rotz(s->R_rel[i], cq, sq); /* ^{i-1}R_i = RotZ(q_i) */
+        set_rotz(s->R[i], cf, sf);
+        s->p[i][0] = px;
+        s->p[i][1] = py;
+        s->p[i][2] = p->base_p[2];
+        pdx[i] = vx;
+        pdy[i] = vy;
+    }
+    {
+        /* end effector: pe = p_n + RotZ(phi_n) tool_p; Re = RotZ(phi_n) tool_R */
+        const vdc_real dx = cf * p->tool_p[0] - sf * p->tool_p[1];
+        const vdc_real dy = sf * p->tool_p[0] + cf * p->tool_p[1];
+        const vdc_real ct = p->tool_R[0], st = p->tool_R[3];
+        pex = px + dx;
+        pey = py + dy;
+        vex = vx - wz * dy;
+        vey = vy + wz * dx;
+        set_rotz(s->Re, cf * ct - sf * st, sf * ct + cf * st);
+        s->pe[0] = pex;
+        s->pe[1] = pey;
+        s->pe[2] = p->base_p[2];
+    }
+    /* J_i = [z x (pe - p_i); z], Jdot_i = [z x (ped - pd_i); 0] (z_i = e_z for every joint: zd_i = 0) */
+    for (k = 0; k < VDC_TWIST_DIM; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            s->J[k][i] = VDC_R(0.0);
+            s->Jdot[k][i] = VDC_R(0.0);
+        }
+    }
+    for (i = 0; i < n; ++i) {
+        s->J[0][i] = -(pey - s->p[i][1]);
+        s->J[1][i] = pex - s->p[i][0];
+        s->J[5][i] = VDC_R(1.0);
+        s->Jdot[0][i] = -(vey - pdy[i]);
+        s->Jdot[1][i] = vex - pdx[i];
+    }
+    s->ve[0] = vex;
+    s->ve[1] = vey;
+    s->ve[2] = VDC_R(0.0);
+    s->ve[3] = VDC_R(0.0);
+    s->ve[4] = VDC_R(0.0);
+    s->ve[5] = wz;
+    /* manipulability: |det J_t| of the square task Jacobian, or sqrt(det(J_t J_t^T)) */
+    if (n == 3) {
+        const vdc_real *a = s->J[0], *b = s->J[1];
+        /* the third row is (1, 1, 1) */
+        const vdc_real d = a[0] * (b[1] - b[2]) - a[1] * (b[0] - b[2]) + a[2] * (b[0] - b[1]);
+        s->w = vdc_fabs(d);
+    } else {
+        manipulability(p, s);
     }
 }
 

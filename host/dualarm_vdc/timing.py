@@ -176,6 +176,23 @@ def size_of(name: str) -> dict:
     return {"text": text, "data": data, "bss": bss, "image_memory_usage": mem.strip()}
 
 
+def inputs() -> list[pathlib.Path]:
+    """What build/timing/*.json is made of: the controller, the images' programs, this module, the scenario."""
+    fw = ROOT / "firmware"
+    out = [p for d in (fw / "src", fw / "include", fw / "targets" / "cortex-m", fw / "targets" / "common")
+           for p in d.rglob("*") if p.is_file()]
+    return out + [pathlib.Path(__file__), ROOT / "host" / "scenarios" / "paper.toml"]
+
+
+def stale(path: pathlib.Path) -> list[pathlib.Path]:
+    """The inputs changed after `path` was written (all of them if it does not exist): a result to remake,
+    not to check (issue #13: test_timing.py read an earlier run's JSON)."""
+    if not path.exists():
+        return inputs()
+    t = path.stat().st_mtime
+    return [p for p in inputs() if p.stat().st_mtime > t]
+
+
 def timing(ref=None) -> dict:
     if ref is None:
         ref = firmware()

@@ -172,6 +172,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             d.D_o = static_cast<float>(dg.D_o);
             d.dx_o = static_cast<float>(dg.dx_o);
             d.cycle_ns = t1 - t0;
+            d.fresh = static_cast<int8_t>(dg.fresh);
             const dualarm::ground_truth_t g = dp::truth_msg(k, utime, gt, s->tau, DP_MAX_DOF);
             s->log.write(s->prefix + "STATE", utime, ps);
             s->log.write(s->prefix + "COMMAND", utime, cm);

@@ -79,6 +79,33 @@ static void run_fault(vdc_meas_t *bad, vdc_status_t want, int32_t want_idx)
     assert_false(o.flags & VDC_FLAG_SAFE_STATE);
 }
 
+/* issue #13's defect: a failed cycle left diag as the previous cycle had it, so DIAG went out under the new
+ * cycle number with the old cycle's time and values; now it says which cycle it is and that it is not fresh */
+static void test_failed_cycle_diagnostics(void **st)
+{
+    vdc_meas_t m, bad;
+    vdc_output_t o;
+    vdc_diag_t d;
+    int k;
+    (void)st;
+    tu_rest_meas(&m);
+    bad = m;
+    bad.wrench[0][0] = (vdc_real)NAN;
+    for (k = 0; k < 5; ++k) {
+        assert_int_equal(vdc_ctrl_step(&P, &C, &m, NULL, VDC_R(0.001), &o, &d), VDC_OK);
+        assert_int_equal(d.fresh, 1);
+    }
+    assert_near(d.t, 0.004, 1e-6);
+    assert_int_equal(vdc_ctrl_step(&P, &C, &bad, NULL, VDC_R(0.001), &o, &d), VDC_ERR_INPUT_NONFINITE);
+    assert_near(d.t, 0.005, 1e-6); /* this cycle's time, not the last good one's */
+    assert_int_equal(d.fresh, 0);
+    assert_near(d.psi, C.outer.psi, 0.0);
+    assert_near(d.theta_link[0][0][0], C.link[0].theta[0][0], 0.0);
+    assert_int_equal(vdc_ctrl_step(&P, &C, &m, NULL, VDC_R(0.001), &o, &d), VDC_OK);
+    assert_near(d.t, 0.006, 1e-6);
+    assert_int_equal(d.fresh, 1);
+}
+
 static void test_nan_joint_position(void **st)
 {
     vdc_meas_t m;
@@ -170,6 +197,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(test_nominal_cycles, setup),
+        cmocka_unit_test_setup(test_failed_cycle_diagnostics, setup),
         cmocka_unit_test_setup(test_nan_joint_position, setup),
         cmocka_unit_test_setup(test_inf_wrench, setup),
         cmocka_unit_test_setup(test_velocity_out_of_range, setup),

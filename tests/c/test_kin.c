@@ -50,6 +50,68 @@ static void test_twist_equals_j_qdot(void **st)
     assert_near(s.ve[4], 0.0, 1e-12);
 }
 
+/* issue #13: the planar path of the kinematics (angle sums) gives the generic path's outputs */
+static void test_planar_path_equals_generic(void **st)
+{
+    vdc_arm_params_t a;
+    unsigned seed = 11u;
+    int t, k, r, i;
+    (void)st;
+    for (k = 0; k < 2; ++k) {
+        vdc_paper_arm(&a, k);
+        assert_true(vdc_kin_is_planar(&a));
+        for (t = 0; t < 200; ++t) {
+            vdc_kin_state_t g, pl;
+            vdc_real q[3], qd[3];
+            for (i = 0; i < 3; ++i) {
+                q[i] = (vdc_real)tu_rand(&seed, -3.0, 3.0);
+                qd[i] = (vdc_real)tu_rand(&seed, -5.0, 5.0);
+            }
+            memset(&g, 0x5A, sizeof g); /* every output written, nothing left from before */
+            memset(&pl, 0xA5, sizeof pl);
+            vdc_kin_step(&a, q, qd, &g);
+            vdc_kin_step_planar(&a, q, qd, &pl);
+            for (i = 0; i < 3; ++i) {
+                assert_near(pl.pe[i], g.pe[i], TOL_TIGHT);
+            }
+            for (i = 0; i < 9; ++i) {
+                assert_near(pl.Re[i], g.Re[i], TOL_TIGHT);
+            }
+            for (i = 0; i < 3; ++i) {
+                int j;
+                for (j = 0; j < 9; ++j) {
+                    assert_near(pl.R[i][j], g.R[i][j], TOL_TIGHT);
+                    assert_near(pl.R_rel[i][j], g.R_rel[i][j], TOL_TIGHT);
+                }
+                for (j = 0; j < 3; ++j) {
+                    assert_near(pl.p[i][j], g.p[i][j], TOL_TIGHT);
+                }
+            }
+            for (r = 0; r < 6; ++r) {
+                assert_near(pl.ve[r], g.ve[r], 10 * TOL_TIGHT);
+                for (i = 0; i < VDC_MAX_DOF; ++i) {
+                    assert_near(pl.J[r][i], g.J[r][i], TOL_TIGHT);
+                    assert_near(pl.Jdot[r][i], g.Jdot[r][i], 10 * TOL_TIGHT);
+                }
+            }
+            assert_near(pl.w, g.w, TOL_TIGHT);
+        }
+    }
+    /* not planar: a joint turned out of the plane, another task row set */
+    vdc_paper_arm(&a, 0);
+    a.joint_R[1][4] = VDC_R(0.0);
+    a.joint_R[1][5] = VDC_R(-1.0);
+    a.joint_R[1][7] = VDC_R(1.0);
+    a.joint_R[1][8] = VDC_R(0.0);
+    assert_false(vdc_kin_is_planar(&a));
+    vdc_paper_arm(&a, 0);
+    a.task_rows[2] = 4;
+    assert_false(vdc_kin_is_planar(&a));
+    vdc_paper_arm(&a, 0);
+    a.joint_p[2][2] = VDC_R(0.1);
+    assert_false(vdc_kin_is_planar(&a));
+}
+
 static void test_solve_exact_and_dls(void **st)
 {
     vdc_arm_params_t a;
@@ -135,6 +197,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_paper_fk_puts_wrists_on_grasp_points),
         cmocka_unit_test(test_twist_equals_j_qdot),
+        cmocka_unit_test(test_planar_path_equals_generic),
         cmocka_unit_test(test_solve_exact_and_dls),
         cmocka_unit_test(test_bad_tables_rejected),
         cmocka_unit_test(test_object_jacobian_planar),

@@ -249,6 +249,15 @@ static void test_fsep_identities(void **st)
         for (i = 0; i < 6; ++i) {
             assert_near(FE[i] + FI[i], F[i], TOL_TIGHT * scale); /* (17) */
         }
+        {
+            /* issue #13: the closed form for two planar grasps gives the Cholesky solve's parts */
+            vdc_real PE[6], PI[6];
+            assert_int_equal(vdc_fsep_planar(R, ra, rb, F, PE, PI), VDC_OK);
+            for (i = 0; i < 6; ++i) {
+                assert_near(PE[i], FE[i], TOL_TIGHT * scale);
+                assert_near(PI[i], FI[i], TOL_TIGHT * scale);
+            }
+        }
         for (i = 0; i < 3; ++i) { /* J_o^T F_I = 0 */
             double acc = 0.0;
             int r;
@@ -259,6 +268,7 @@ static void test_fsep_identities(void **st)
         }
     }
     assert_int_equal(vdc_fsep_step(0, NULL, NULL, NULL, NULL, NULL), VDC_ERR_NULL);
+    assert_int_equal(vdc_fsep_planar(NULL, NULL, NULL, NULL, NULL, NULL), VDC_ERR_NULL);
     {
         vdc_real J[9] = {0}, F[6] = {0}, o[6];
         assert_int_equal(vdc_fsep_step(7, J, J, F, o, o), VDC_ERR_DIM);

@@ -14,9 +14,22 @@ OUT = ROOT / "build" / "timing"
 @pytest.fixture(scope="module")
 def results():
     files = {t: OUT / f"{t}.json" for t in timing.TARGETS}
-    if not all(f.exists() for f in files.values()):
-        timing.timing()
+    if any(timing.stale(f) for f in files.values()):
+        timing.timing()          # remade from the current sources, not an earlier run's
     return {t: json.loads(f.read_text()) for t, f in files.items()}
+
+
+def test_an_earlier_runs_json_is_stale(tmp_path):
+    """issue #13's defect: the fixture took any existing JSON, also one older than the firmware it describes"""
+    old = tmp_path / "cortex-m4.json"
+    old.write_text("{}")
+    src = timing.inputs()[0]
+    import os
+    os.utime(old, (src.stat().st_mtime - 10, src.stat().st_mtime - 10))
+    assert src in timing.stale(old)
+    assert timing.stale(tmp_path / "missing.json") == timing.inputs()
+    os.utime(old, (max(p.stat().st_mtime for p in timing.inputs()) + 10,) * 2)
+    assert timing.stale(old) == []
 
 
 def test_json_has_the_figures(results):

@@ -2,18 +2,24 @@
  * @file vdc_ctrl.h
  * @brief The control cycle: every block of the dual-loop scheme in order.
  *
- * Per cycle (dt passed in, no clock read):
- *   1. validate measurements and setpoints (finite, in range)    -> else safe output
- *   2. kinematics of both arms (FK, J, Jdot)                      vdc_kin
- *   3. Kalman filter of the wrist wrenches and the contact force  vdc_kf
- *   4. object pose from arm a's grasp; force separation (16)-(19) vdc_fsep
- *   5. outer loop (30)-(33) along contact_n                       vdc_outer
+ * Per cycle (dt passed in, no clock read), one static stage each in vdc_ctrl.c, a profiling mark
+ * (vdc_prof.h) after each:
+ *   1. checks: validate measurements and setpoints (finite, in range) -> else safe output;
+ *      gaps; plausibility                                         stage_checks      VDC_PROF_CHECK
+ *   2. kinematics of both arms (FK, J, Jdot)                      stage_kinematics  VDC_PROF_KIN
+ *   3. Kalman filter of the wrist wrenches and the contact force  stage_filter      VDC_PROF_KF
+ *   4. object pose from arm a's grasp; force separation (16)-(19) stage_object      VDC_PROF_FSEP
+ *   5. outer loop (30)-(33) along contact_n                       stage_outer       VDC_PROF_OUTER
+ *   7. inner loop (23)-(25) on the internal force                 stage_inner       VDC_PROF_INNER
+ *   per arm:
  *   6. end-effector desired motion from the object's, (1)-(4)
- *   7. inner loop (23)-(25) on the internal force                 vdc_inner
- *   8. required velocity with position-error term and (26)-(27)   vdc_kin_solve
- *   9. VDC link (lines 1-14) and joint (20)-(22) dynamics          vdc_link, vdc_joint
- *  10. direct internal-force PI (28), tau_F = J^T u                vdc_ifc
- *  11. tau = tau_link + tau* + tau_F, isfinite guard, saturation
+ *   8. required velocity with position-error term and (26)-(27)   stage_reference   VDC_PROF_REF_A/B
+ *   9. VDC link (lines 1-14) and joint (20)-(22) dynamics          stage_dynamics    VDC_PROF_VDC_A/B
+ *  10. direct internal-force PI (28), tau_F = J^T u
+ *  11. tau = tau_link + tau* + tau_F, isfinite guard, saturation, the safety monitor and
+ *      the stops                                                  stage_output
+ *  12. diagnostics                                                stage_diag        VDC_PROF_IFC_OUT
+ * The intermediates live in vdc_ctrl_t.w (vdc_work_t).
  *
  * Algorithms (section 5): 1 full; 2 d(t) = 1; 3 psi = 0; 4 no VDC adaptation.
  *
@@ -94,6 +100,9 @@ typedef struct {
     vdc_real theta_link[VDC_NARMS][VDC_MAX_DOF][VDC_LINK_NP_MAX];
     vdc_real theta_joint[VDC_NARMS][VDC_MAX_DOF][VDC_JOINT_NP];
     vdc_real manipulability[VDC_NARMS];
+    uint8_t fresh;                               /**< 1: the law ran this cycle and every field is of it; 0: a failed cycle
+                                                      (the safe output): only t, fresh and the estimates (theta_*, psi, d,
+                                                      D_o, dx_o, inner_e) are written, the rest is the caller's as it was */
 } vdc_diag_t;
 
 /** Stop categories (after IEC 60204-1 stop 0/1/2; docs/safety.md). */
@@ -186,6 +195,37 @@ typedef struct {
     vdc_safety_params_t safety;
 } vdc_ctrl_params_t;
 
+/**
+ * The cycle's intermediates, kept with the state (as Pinocchio's Data) so that the stages of
+ * vdc_ctrl_step pass nothing but (p, c) and read like the steps above. Written and read within one
+ * cycle only: nothing in it carries over.
+ */
+typedef struct {
+    const vdc_setpoint_t *sp;                    /**< the setpoint the law runs on (the task's, or the stop's) */
+    const vdc_setpoint_t *sp_task;               /**< the task's setpoint (streamed or internal) */
+    vdc_setpoint_t sp_int;                       /**< the internal reference of this cycle */
+    vdc_setpoint_t sp_stop;                      /**< the controlled stop's setpoint */
+    vdc_real dt, dt_kf;                          /**< the period [s]; the filter's prediction span over a gap [s] */
+    uint32_t lost;                               /**< periods lost before this cycle */
+    vdc_real z[VDC_KF_MAX_CH];                   /**< raw, then filtered task rows of both wrenches and the contact force */
+    vdc_real F[2 * VDC_TASK_MAX];                /**< filtered wrist wrenches, task rows, arm a then arm b [N | N m] */
+    vdc_real FE[2 * VDC_TASK_MAX], FI[2 * VDC_TASK_MAX]; /**< external and internal parts, Eq. (19) */
+    vdc_real FIk[VDC_NARMS][VDC_TASK_MAX], FIdk[VDC_NARMS][VDC_TASK_MAX]; /**< F_I and F_Id per arm */
+    vdc_real u[VDC_NARMS][VDC_TASK_MAX];         /**< internal-force PI output (28) */
+    vdc_real f_env, f_used;                      /**< filtered contact force; the one the outer loop uses [N] */
+    vdc_real R_obj[9], x_obj[3];                 /**< object pose from arm a's grasp, Eq. (1) */
+    vdc_real Jo[VDC_NARMS][VDC_TASK_MAX * VDC_TASK_MAX]; /**< object Jacobians of the grasps, Eq. (16) */
+    vdc_real pd[3], vd[3], ad[3];                /**< object reference after the outer loop, Eq. (30) [m, m/s, m/s^2] */
+    vdc_real xerr[VDC_NARMS][VDC_TASK_MAX];      /**< X_d + e - X per arm, task rows */
+    vdc_real qd_r[VDC_NARMS][VDC_MAX_DOF], qdd_r[VDC_NARMS][VDC_MAX_DOF]; /**< (26)-(27) */
+    vdc_real tl[VDC_NARMS][VDC_MAX_DOF], tj[VDC_NARMS][VDC_MAX_DOF], tf[VDC_NARMS][VDC_MAX_DOF]; /**< link, joint, PI torques */
+    vdc_real tau[VDC_NARMS][VDC_MAX_DOF];        /**< their sum (22) + (28) [N m] */
+    int32_t viol;                                /**< this cycle's finding of the monitor (vdc_status_t), VDC_OK if clean */
+    int32_t vbad;                                /**< its bad_index */
+    int32_t bad;                                 /**< the bad_index of a failed check */
+    uint32_t flags;                              /**< VDC_FLAG_* of this cycle */
+} vdc_work_t;
+
 typedef struct {
     /* effective per-block parameters (algorithm switches applied at init) */
     vdc_link_params_t link_p[VDC_NARMS];
@@ -233,6 +273,8 @@ typedef struct {
     uint32_t cycles;                             /**< cycles run */
     uint32_t faults;                             /**< cycles that ended in the safe output */
     uint32_t initialised;
+    uint8_t kin_planar[VDC_NARMS];               /**< 1: the arm's kinematics take the planar path (vdc_kin_is_planar) */
+    vdc_work_t w;                                /**< the cycle's intermediates */
 } vdc_ctrl_t;
 
 /**

@@ -20,4 +20,11 @@
 vdc_status_t vdc_fsep_step(uint8_t m, const vdc_real *Joa, const vdc_real *Job, const vdc_real *F, vdc_real *FE,
                            vdc_real *FI);
 
+/** The same for two planar grasps (task rows x, y, theta_z: m = 3), in closed form: the object Jacobians
+ *  J_o,k = [1 0 -y_k; 0 1 x_k; 0 0 1] of the grasp offsets (x_k, y_k) = R_obj r_k (world), and
+ *  (J_o^T J_o)^{-1} by elimination (its Schur complement is >= 2, so it never fails).
+ *  F, FE, FI are 6: (f_x, f_y, m_z) of arm a, then of arm b. */
+vdc_status_t vdc_fsep_planar(const vdc_real R_obj[9], const vdc_real r_a[3], const vdc_real r_b[3], const vdc_real *F,
+                             vdc_real *FE, vdc_real *FI);
+
 #endif

@@ -56,6 +56,14 @@ vdc_status_t vdc_kin_init(const vdc_arm_params_t *p);
 /** Forward kinematics, J and Jdot at (q, qd). Stateless: no dt. */
 void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s);
 
+/** 1 when the arm moves in the world x-y plane with the task rows {0, 1, 5}: base and tool rotations
+ *  about z, identity joint rotations, no z offsets. vdc_kin_step_planar then applies. */
+int vdc_kin_is_planar(const vdc_arm_params_t *p);
+
+/** vdc_kin_step for a planar arm (vdc_kin_is_planar): the frame angles as sums, phi_i = phi_{i-1} + q_i
+ *  (one sin/cos pair per joint, the angle-sum identities, no 3 x 3 products); the same outputs. */
+void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s);
+
 /**
  * Task-space inversion of (26)-(27): qd = J_t^{-1} x for the m task rows.
  * Exact (LU) when w >= w_min and m == n; J_t^T (J_t J_t^T)^{-1} x when m < n;
@@ -68,9 +76,6 @@ void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *
  */
 vdc_status_t vdc_kin_solve(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x,
                            vdc_real *qd, int *used_dls);
-
-/** Rows of the world-frame 6-vector v selected by the task rows, into out[m]. */
-void vdc_kin_select(const vdc_arm_params_t *p, const vdc_real v[VDC_TWIST_DIM], vdc_real *out);
 
 /** tau = J_t^T f for a task-space wrench f[m] (world axes, at the end-effector). */
 void vdc_kin_jt_mul(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *f, vdc_real *tau);

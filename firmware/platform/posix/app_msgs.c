@@ -80,6 +80,7 @@ void app_diag_to_msg(const app_t *a, int64_t cycle, dualarm_diagnostics_t *msg)
     msg->D_o = (float)d->D_o;
     msg->dx_o = (float)d->dx_o;
     msg->cycle_ns = a->link.cycle_ns;
+    msg->fresh = (int8_t)d->fresh;
 }
 
 void app_link_to_msg(const app_t *a, dualarm_link_status_t *msg)
