@@ -3,6 +3,8 @@
 #include "vdc_linalg.h"
 #include "vdc_safety.h"
 
+#include <string.h>
+
 #define NORMAL_TOL VDC_R(1e-3)
 
 static int all_finite(const vdc_real *a, int n)
@@ -252,6 +254,45 @@ vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *
     return st;
 }
 
+/* The internal reference, once: everything check_setpoint would find in any of its cycles. Its force demands
+ * lie in the measurement ranges, and its motion is bounded by finite numbers: on segment j of length T_j
+ * between waypoints d_j apart, |x| <= max |wp| + |d_j|, |xd| <= 2 |d_j| / T_j, |xdd| <= 2 pi |d_j| / T_j^2 (77);
+ * the rotation is the constant ref_R (checked by the caller). */
+static vdc_status_t check_internal_reference(const vdc_ctrl_params_t *p)
+{
+    const vdc_cycloid_params_t *tr = &p->traj;
+    int k, j;
+    for (k = 0; k < (int)p->f_env_schedule.n; ++k) {
+        const vdc_real v = p->f_env_schedule.value[k];
+        if (!(v >= VDC_R(0.0) && v <= p->f_contact_max)) {
+            return VDC_ERR_BOUNDS;
+        }
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (j = 0; j < (int)p->arm[0].m; ++j) {
+            const vdc_real v = p->ref_f_int_d[k][j];
+            if (!vdc_isfinite(v)) {
+                return VDC_ERR_PARAM_NONFINITE;
+            }
+            if (vdc_fabs(v) > p->wrench_max[p->arm[k].task_rows[j]]) {
+                return VDC_ERR_BOUNDS;
+            }
+        }
+    }
+    for (j = 0; j + 1 < (int)tr->n_wp; ++j) {
+        for (k = 0; k < VDC_REF_DIM; ++k) {
+            const vdc_real d = vdc_fabs(tr->wp[j + 1][k] - tr->wp[j][k]);
+            const vdc_real r = d / tr->T[j];
+            const vdc_real bound_x = vdc_fabs(tr->wp[j][k]) + VDC_R(2.0) * d;
+            const vdc_real bound_a = VDC_R(2.0) * VDC_PI * r / tr->T[j];
+            if (!vdc_isfinite(bound_x) || !vdc_isfinite(VDC_R(2.0) * r) || !vdc_isfinite(bound_a)) {
+                return VDC_ERR_SCHEDULE;
+            }
+        }
+    }
+    return VDC_OK;
+}
+
 static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound)
 {
     vdc_status_t st;
@@ -373,10 +414,9 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
         if (!vdc_m3_is_rotation(p->ref_R, VDC_R(1e-4))) {
             return VDC_ERR_ROTATION;
         }
-        for (k = 0; k < VDC_NARMS; ++k) {
-            if (!all_finite(p->ref_f_int_d[k], (int)m)) {
-                return VDC_ERR_PARAM_NONFINITE;
-            }
+        st = check_internal_reference(p);
+        if (st != VDC_OK) {
+            return st;
         }
     }
     if (p->safety.enabled != 0u) {
@@ -418,20 +458,49 @@ static void advance_time(vdc_ctrl_t *c, vdc_real dt)
 
 /* ------------------------------------------------------------ validation */
 
-static vdc_status_t check_inputs(const vdc_ctrl_params_t *p, const vdc_meas_t *m, const vdc_setpoint_t *sp,
-                                 int32_t *bad)
+/* 1 when every value of the block is finite, by the bit pattern: the exponent field all ones is an infinity or
+ * a NaN, and adding one to that field carries into the sign bit only then; one OR over the block, no branch */
+static int block_finite(const vdc_real *v, int n)
+{
+    int i;
+#ifdef VDC_REAL_DOUBLE
+    uint64_t acc = 0u;
+    for (i = 0; i < n; ++i) {
+        uint64_t u;
+        memcpy(&u, &v[i], sizeof u);
+        acc |= (u & 0x7FF0000000000000ull) + 0x0010000000000000ull;
+    }
+    return (acc >> 63) == 0u;
+#else
+    uint32_t acc = 0u;
+    for (i = 0; i < n; ++i) {
+        uint32_t u;
+        memcpy(&u, &v[i], sizeof u);
+        acc |= (u & 0x7F800000u) + 0x00800000u;
+    }
+    return (acc >> 31) == 0u;
+#endif
+}
+
+/* the measurements: finite (the whole of vdc_meas_t at once; the slow scan below only names the culprit,
+ * and lets through a non-finite value in a slot beyond n_dof or the task rows, which nothing reads), in range */
+typedef char check_meas_block[(sizeof(vdc_meas_t) == sizeof(vdc_real) * (4 * VDC_MAX_DOF + 2 * VDC_TWIST_DIM + 1))
+                                  ? 1 : -1];
+
+static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)
 {
     int k, i;
     const int mm = (int)p->arm[0].m;
+    const int all_finite_ = block_finite(m->q[0], (int)(sizeof(vdc_meas_t) / sizeof(vdc_real)));
     for (k = 0; k < VDC_NARMS; ++k) {
         const vdc_arm_params_t *a = &p->arm[k];
         for (i = 0; i < (int)a->n_dof; ++i) {
             const vdc_real q = m->q[k][i], qd = m->qd[k][i];
-            if (!vdc_isfinite(q)) {
+            if (!all_finite_ && !vdc_isfinite(q)) {
                 *bad = VDC_IDX_Q + k * VDC_MAX_DOF + i;
                 return VDC_ERR_INPUT_NONFINITE;
             }
-            if (!vdc_isfinite(qd)) {
+            if (!all_finite_ && !vdc_isfinite(qd)) {
                 *bad = VDC_IDX_QD + k * VDC_MAX_DOF + i;
                 return VDC_ERR_INPUT_NONFINITE;
             }
@@ -447,7 +516,7 @@ static vdc_status_t check_inputs(const vdc_ctrl_params_t *p, const vdc_meas_t *m
         for (i = 0; i < mm; ++i) {
             const int row = (int)a->task_rows[i];
             const vdc_real w = m->wrench[k][row];
-            if (!vdc_isfinite(w)) {
+            if (!all_finite_ && !vdc_isfinite(w)) {
                 *bad = VDC_IDX_WRENCH + k * 6 + row;
                 return VDC_ERR_INPUT_NONFINITE;
             }
@@ -457,7 +526,7 @@ static vdc_status_t check_inputs(const vdc_ctrl_params_t *p, const vdc_meas_t *m
             }
         }
     }
-    if (!vdc_isfinite(m->f_contact)) {
+    if (!all_finite_ && !vdc_isfinite(m->f_contact)) {
         *bad = VDC_IDX_CONTACT;
         return VDC_ERR_INPUT_NONFINITE;
     }
@@ -465,47 +534,53 @@ static vdc_status_t check_inputs(const vdc_ctrl_params_t *p, const vdc_meas_t *m
         *bad = VDC_IDX_CONTACT;
         return VDC_ERR_INPUT_RANGE;
     }
-    {
-        /* setpoint: all fields finite; forces within the measurement ranges; R a rotation */
-        const vdc_real *f = sp->p;
-        vdc_real flat[25];
-        for (i = 0; i < 3; ++i) {
-            flat[i] = f[i];
-            flat[3 + i] = sp->v[i];
-            flat[6 + i] = sp->a[i];
-            flat[18 + i] = sp->w[i];
-            flat[21 + i] = sp->wd[i];
+    return VDC_OK;
+}
+
+/* a streamed setpoint: all fields finite; forces within the measurement ranges; R a rotation. (An internal
+ * reference is checked once, at init: check_internal_reference.) */
+static vdc_status_t check_setpoint(const vdc_ctrl_params_t *p, const vdc_setpoint_t *sp, int32_t *bad)
+{
+    int k, i;
+    const int mm = (int)p->arm[0].m;
+    const vdc_real *f = sp->p;
+    vdc_real flat[25];
+    for (i = 0; i < 3; ++i) {
+        flat[i] = f[i];
+        flat[3 + i] = sp->v[i];
+        flat[6 + i] = sp->a[i];
+        flat[18 + i] = sp->w[i];
+        flat[21 + i] = sp->wd[i];
+    }
+    for (i = 0; i < 9; ++i) {
+        flat[9 + i] = sp->R[i];
+    }
+    flat[24] = sp->f_env_d;
+    for (i = 0; i < 25; ++i) {
+        if (!vdc_isfinite(flat[i])) {
+            *bad = VDC_IDX_SETPOINT + i;
+            return VDC_ERR_INPUT_NONFINITE;
         }
-        for (i = 0; i < 9; ++i) {
-            flat[9 + i] = sp->R[i];
-        }
-        flat[24] = sp->f_env_d;
-        for (i = 0; i < 25; ++i) {
-            if (!vdc_isfinite(flat[i])) {
-                *bad = VDC_IDX_SETPOINT + i;
+    }
+    if (!vdc_m3_is_rotation(sp->R, VDC_R(1e-3))) {
+        *bad = VDC_IDX_SETPOINT + 9;
+        return VDC_ERR_INPUT_RANGE;
+    }
+    if (sp->f_env_d < VDC_R(0.0) || sp->f_env_d > p->f_contact_max) {
+        *bad = VDC_IDX_SETPOINT + 24;
+        return VDC_ERR_INPUT_RANGE;
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < mm; ++i) {
+            const vdc_real v = sp->f_int_d[k][i];
+            const int idx = VDC_IDX_SETPOINT + 25 + k * VDC_TASK_MAX + i;
+            if (!vdc_isfinite(v)) {
+                *bad = idx;
                 return VDC_ERR_INPUT_NONFINITE;
             }
-        }
-        if (!vdc_m3_is_rotation(sp->R, VDC_R(1e-3))) {
-            *bad = VDC_IDX_SETPOINT + 9;
-            return VDC_ERR_INPUT_RANGE;
-        }
-        if (sp->f_env_d < VDC_R(0.0) || sp->f_env_d > p->f_contact_max) {
-            *bad = VDC_IDX_SETPOINT + 24;
-            return VDC_ERR_INPUT_RANGE;
-        }
-        for (k = 0; k < VDC_NARMS; ++k) {
-            for (i = 0; i < mm; ++i) {
-                const vdc_real v = sp->f_int_d[k][i];
-                const int idx = VDC_IDX_SETPOINT + 25 + k * VDC_TASK_MAX + i;
-                if (!vdc_isfinite(v)) {
-                    *bad = idx;
-                    return VDC_ERR_INPUT_NONFINITE;
-                }
-                if (vdc_fabs(v) > p->wrench_max[p->arm[k].task_rows[i]]) {
-                    *bad = idx;
-                    return VDC_ERR_INPUT_RANGE;
-                }
+            if (vdc_fabs(v) > p->wrench_max[p->arm[k].task_rows[i]]) {
+                *bad = idx;
+                return VDC_ERR_INPUT_RANGE;
             }
         }
     }
@@ -614,7 +689,10 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         w->bad = VDC_IDX_SETPOINT;
         return VDC_ERR_NULL;
     }
-    st = check_inputs(p, m, w->sp, &w->bad);
+    st = check_meas(p, m, &w->bad);
+    if (st == VDC_OK && p->reference_source != VDC_REF_INTERNAL) {
+        st = check_setpoint(p, w->sp, &w->bad);
+    }
     if (st != VDC_OK) {
         return st;
     }
@@ -779,48 +857,53 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
     const vdc_kin_state_t *ks = &c->kin[k];
     const int mm = (int)p->arm[0].m; /* both arms have arm a's task rows */
     const uint8_t *rows = p->arm[0].task_rows;
-    vdc_real Xd[6], Xdd[6], Xddd[6], ep[6];
+    vdc_real rw[3], wxr[3], Red[9];
     vdc_real xr_dot[VDC_TASK_MAX], xr_ddot[VDC_TASK_MAX];
     vdc_status_t st;
-    int dls = 0, i, j;
-    {
-        vdc_real rw[3], wxr[3], wdxr[3], wxwxr[3], Red[9], Rerr[9];
-        vdc_m3_vec(sp->R, p->grasp_r[k], rw);
-        vdc_v3_cross(sp->w, rw, wxr);
-        vdc_v3_cross(sp->wd, rw, wdxr);
-        vdc_v3_cross(sp->w, wxr, wxwxr);
-        for (i = 0; i < 3; ++i) {
-            Xd[i] = w->pd[i] + rw[i];
-            Xdd[i] = w->vd[i] + wxr[i];
-            Xddd[i] = w->ad[i] + wdxr[i] + wxwxr[i];
-            Xdd[3 + i] = sp->w[i];
-            Xddd[3 + i] = sp->wd[i];
-            ep[i] = Xd[i] - ks->pe[i]; /* position error X_d - X */
-        }
-        vdc_m3_mul(sp->R, p->grasp_R[k], Red);
-        vdc_m3_mul_nt(Red, ks->Re, Rerr);
-        vdc_m3_vee_skew(Rerr, &ep[3]); /* orientation error (small angle) */
+    int dls = 0, i, j, rot = 0;
+    /* the grasp point of arm k on the desired object pose, (1)-(4): X_d = P_d + R_d r_k, X_d_dot = v_d + w x R_d r_k,
+     * X_d_ddot = a_d + wd x R_d r_k + w x (w x R_d r_k); only the task rows are formed */
+    vdc_m3_vec(sp->R, p->grasp_r[k], rw);
+    vdc_v3_cross(sp->w, rw, wxr);
+    for (j = 0; j < mm; ++j) {
+        rot |= (rows[j] >= 3u) ? 1 : 0;
+    }
+    if (rot) {
+        vdc_m3_mul(sp->R, p->grasp_R[k], Red); /* the end-effector's desired orientation */
     }
     for (j = 0; j < mm; ++j) {
         const int r = (int)rows[j];
         const vdc_real lam = p->lambda[j];
         const vdc_real e = c->inner.e[k][j], ed = c->inner.e_dot[k][j], edd = c->inner.e_ddot[k][j];
-        const vdc_real xe = ep[r] + e;
-        const vdc_real xr_d = Xdd[r] + ed;
+        vdc_real ep, Xdd, Xddd, xe, xr_d, jdqd = VDC_R(0.0);
+        if (r < 3) {
+            const int r1 = (r + 1) % 3, r2 = (r + 2) % 3;
+            const vdc_real wdxr = sp->wd[r1] * rw[r2] - sp->wd[r2] * rw[r1];
+            const vdc_real wxwxr = sp->w[r1] * wxr[r2] - sp->w[r2] * wxr[r1];
+            ep = (w->pd[r] + rw[r]) - ks->pe[r]; /* position error X_d - X */
+            Xdd = w->vd[r] + wxr[r];
+            Xddd = w->ad[r] + wdxr + wxwxr;
+        } else {
+            /* orientation error (small angle): vee of R_ed R_e^T, the two entries row r1 . row r2 it needs */
+            const int q = r - 3, r1 = (q + 1) % 3, r2 = (q + 2) % 3;
+            const vdc_real e21 = Red[3 * r2] * ks->Re[3 * r1] + Red[3 * r2 + 1] * ks->Re[3 * r1 + 1] +
+                                 Red[3 * r2 + 2] * ks->Re[3 * r1 + 2];
+            const vdc_real e12 = Red[3 * r1] * ks->Re[3 * r2] + Red[3 * r1 + 1] * ks->Re[3 * r2 + 1] +
+                                 Red[3 * r1 + 2] * ks->Re[3 * r2 + 2];
+            ep = VDC_R(0.5) * (e21 - e12);
+            Xdd = sp->w[q];
+            Xddd = sp->wd[q];
+        }
+        xe = ep + e;
+        xr_d = Xdd + ed;
         w->xerr[k][j] = xe;
         xr_dot[j] = xr_d + lam * xe;
-        {
-            vdc_real jdqd = VDC_R(0.0);
-            for (i = 0; i < (int)a->n_dof; ++i) {
-                jdqd += ks->Jdot[r][i] * m->qd[k][i];
-            }
-            xr_ddot[j] = Xddd[r] + edd + lam * (xr_d - ks->ve[r]) - jdqd;
+        for (i = 0; i < (int)a->n_dof; ++i) {
+            jdqd += ks->Jdot[r][i] * m->qd[k][i];
         }
+        xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
     }
-    st = vdc_kin_solve(a, ks, xr_dot, w->qd_r[k], &dls);
-    if (st == VDC_OK) {
-        st = vdc_kin_solve(a, ks, xr_ddot, w->qdd_r[k], NULL);
-    }
+    st = vdc_kin_solve2(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
     if (dls) {
         w->flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
     }

@@ -77,6 +77,11 @@ void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc
 vdc_status_t vdc_kin_solve(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x,
                            vdc_real *qd, int *used_dls);
 
+/** vdc_kin_solve for two right-hand sides, (26) and (27) of one cycle: the square 3 x 3 case away from the
+ *  singularity (w >= w_min) by the cofactors of J_t, computed once; every other case as vdc_kin_solve. */
+vdc_status_t vdc_kin_solve2(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1, vdc_real *qd1,
+                            const vdc_real *x2, vdc_real *qd2, int *used_dls);
+
 /** tau = J_t^T f for a task-space wrench f[m] (world axes, at the end-effector). */
 void vdc_kin_jt_mul(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *f, vdc_real *tau);
 
