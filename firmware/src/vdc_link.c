@@ -324,51 +324,76 @@ static void step_spatial(const vdc_link_params_t *p, const vdc_arm_params_t *arm
     s->clamped = clamped;
 }
 
+/* the planar regressor's nonzero entries (vdc_link_regressor_planar: Y[3] = Y[7] = Y[8] = 0) */
+typedef struct {
+    vdc_real ux, uy, al, ww;
+} planar_y_t;
+
+/* projection of one parameter onto [lo, hi]; *clamped set when it sat there */
+static inline vdc_real project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
+{
+    if (t < lo) {
+        *clamped = 1u;
+        return lo;
+    }
+    if (t > hi) {
+        *clamped = 1u;
+        return hi;
+    }
+    return t;
+}
+
 static void step_planar(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
                         const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r, const vdc_real *F_tip,
                         vdc_real dt, vdc_link_state_t *s, vdc_real *tau)
 {
-    /* 3-D twists (v_x, v_y, w_z); R_rel = RotZ(phi): c = R[0], s = R[3] */
+    /* 3-D twists (v_x, v_y, w_z); R_rel = RotZ(phi): c = R[0], s = R[3]. The products by the regressor's
+     * known zeros are not formed (Eq. (13) and line 11 on its nonzero entries only). */
     const int n = (int)arm->n_dof;
-    vdc_real V[3] = {0}, Vr[3] = {0}, Vrd[3];
-    vdc_real F[3]; /* (f_x, f_y, n_z) transmitted from the child, in the current frame */
-    vdc_real Vi[VDC_MAX_DOF][3], Vri[VDC_MAX_DOF][3], Vrdi[VDC_MAX_DOF][3];
-    int i, k;
+    vdc_real V0 = VDC_R(0.0), V1 = VDC_R(0.0), V2 = VDC_R(0.0);   /* ^{i-1}V_{i-1} */
+    vdc_real R0 = VDC_R(0.0), R1 = VDC_R(0.0), R2 = VDC_R(0.0);   /* ^{i-1}V_{i-1,r} */
+    vdc_real A0, A1, A2;                                          /* ^{i-1}Vd_{i-1,r} */
+    vdc_real F0, F1, F2; /* (f_x, f_y, n_z) transmitted from the child, in the current frame */
+    int i;
     uint32_t clamped = 0u;
     {
         const vdc_real c = arm->base_R[0], sn = arm->base_R[3];
         const vdc_real gx = p->gravity[0], gy = p->gravity[1];
-        Vrd[0] = -(c * gx + sn * gy);
-        Vrd[1] = -(-sn * gx + c * gy);
-        Vrd[2] = VDC_R(0.0);
+        A0 = -(c * gx + sn * gy);
+        A1 = -(-sn * gx + c * gy);
+        A2 = VDC_R(0.0);
     }
     for (i = 0; i < n; ++i) {
         const vdc_real c = ks->R_rel[i][0], sn = ks->R_rel[i][3];
         const vdc_real px = arm->joint_p[i][0], py = arm->joint_p[i][1];
         vdc_real tx, ty, TVr0, TVr1;
         /* T V: v' = R^T (v + w x p), w' = w */
-        tx = V[0] - V[2] * py;
-        ty = V[1] + V[2] * px;
-        Vi[i][0] = c * tx + sn * ty;
-        Vi[i][1] = -sn * tx + c * ty;
-        Vi[i][2] = V[2] + qd[i];                                  /* line 5 */
-        tx = Vr[0] - Vr[2] * py;
-        ty = Vr[1] + Vr[2] * px;
+        tx = V0 - V2 * py;
+        ty = V1 + V2 * px;
+        V0 = c * tx + sn * ty;
+        V1 = -sn * tx + c * ty;
+        V2 = V2 + qd[i];                                          /* line 5 */
+        tx = R0 - R2 * py;
+        ty = R1 + R2 * px;
         TVr0 = c * tx + sn * ty;
         TVr1 = -sn * tx + c * ty;
-        Vri[i][0] = TVr0;
-        Vri[i][1] = TVr1;
-        Vri[i][2] = Vr[2] + qd_r[i];                              /* line 6 */
-        tx = Vrd[0] - Vrd[2] * py;
-        ty = Vrd[1] + Vrd[2] * px;
-        Vrdi[i][0] = c * tx + sn * ty + qd[i] * TVr1;             /* line 7 */
-        Vrdi[i][1] = -sn * tx + c * ty - qd[i] * TVr0;
-        Vrdi[i][2] = Vrd[2] + qdd_r[i];
-        for (k = 0; k < 3; ++k) {
-            V[k] = Vi[i][k];
-            Vr[k] = Vri[i][k];
-            Vrd[k] = Vrdi[i][k];
-        }
+        tx = A0 - A2 * py;
+        ty = A1 + A2 * px;
+        A0 = c * tx + sn * ty + qd[i] * TVr1;                     /* line 7 */
+        A1 = -sn * tx + c * ty - qd[i] * TVr0;
+        A2 = A2 + qdd_r[i];
+        R0 = TVr0;
+        R1 = TVr1;
+        R2 = R2 + qd_r[i];                                        /* line 6 */
+        s->V[i][0] = V0;
+        s->V[i][1] = V1;
+        s->V[i][5] = V2;
+        s->Vr[i][0] = R0;
+        s->Vr[i][1] = R1;
+        s->Vr[i][5] = R2;
+        s->Vrd[i][0] = A0;
+        s->Vrd[i][1] = A1;
+        s->Vrd[i][5] = A2;
     }
     /* tip wrench: world (f_x, f_y, n_z) -> tool frame -> frame n */
     {
@@ -382,44 +407,52 @@ static void step_planar(const vdc_link_params_t *p, const vdc_arm_params_t *arm,
         {
             const vdc_real c = arm->tool_R[0], sn = arm->tool_R[3];
             const vdc_real px = arm->tool_p[0], py = arm->tool_p[1];
-            F[0] = c * fx - sn * fy;
-            F[1] = sn * fx + c * fy;
-            F[2] = nz + px * F[1] - py * F[0];
+            F0 = c * fx - sn * fy;
+            F1 = sn * fx + c * fy;
+            F2 = nz + px * F1 - py * F0;
         }
     }
     for (i = n - 1; i >= 0; --i) {
-        vdc_real Y[12], e[3], Fstar[3];
-        const vdc_real kd[3] = {p->KD[i][0], p->KD[i][1], p->KD[i][5]};
-        vdc_link_regressor_planar(Vrdi[i], Vri[i], Vi[i][2], Y);
-        for (k = 0; k < 3; ++k) {
-            e[k] = Vri[i][k] - Vi[i][k];
+        const vdc_real *Vi = s->V[i], *Vri = s->Vr[i], *Vrdi = s->Vrd[i];
+        vdc_real *th = s->theta[i];
+        planar_y_t y;
+        vdc_real e0, e1, e2;
+        /* Y_{i,r} (vdc_link_regressor_planar): rows [ux -ww -al 0; uy al -ww 0; 0 uy -ux al] */
+        y.ux = Vrdi[0] - Vi[5] * Vri[1];
+        y.uy = Vrdi[1] + Vi[5] * Vri[0];
+        y.al = Vrdi[5];
+        y.ww = Vi[5] * Vri[5];
+        e0 = Vri[0] - Vi[0];
+        e1 = Vri[1] - Vi[1];
+        e2 = Vri[5] - Vi[5];
+        /* line 10: F* = Y theta + K_D (V_r - V) */
+        F0 += p->KD[i][0] * e0 + y.ux * th[0] - y.ww * th[1] - y.al * th[2];
+        F1 += p->KD[i][1] * e1 + y.uy * th[0] + y.al * th[1] - y.ww * th[2];
+        F2 += p->KD[i][5] * e2 + y.uy * th[1] - y.ux * th[2] + y.al * th[3]; /* line 12 */
+        if (p->adapt != 0u) {                                     /* line 11: theta += dt P Y^T e, projected */
+            const vdc_real *P = p->P[i];
+            const vdc_real g0 = y.ux * e0 + y.uy * e1;
+            const vdc_real g1 = -y.ww * e0 + y.al * e1 + y.uy * e2;
+            const vdc_real g2 = -y.al * e0 - y.ww * e1 - y.ux * e2;
+            const vdc_real g3 = y.al * e2;
+            th[0] = project(th[0] + dt * P[0] * g0, p->theta_min[i][0], p->theta_max[i][0], &clamped);
+            th[1] = project(th[1] + dt * P[1] * g1, p->theta_min[i][1], p->theta_max[i][1], &clamped);
+            th[2] = project(th[2] + dt * P[2] * g2, p->theta_min[i][2], p->theta_max[i][2], &clamped);
+            th[3] = project(th[3] + dt * P[3] * g3, p->theta_min[i][3], p->theta_max[i][3], &clamped);
         }
-        for (k = 0; k < 3; ++k) {                                  /* line 10 */
-            Fstar[k] = kd[k] * e[k] + Y[4 * k] * s->theta[i][0] + Y[4 * k + 1] * s->theta[i][1] +
-                       Y[4 * k + 2] * s->theta[i][2] + Y[4 * k + 3] * s->theta[i][3];
-        }
-        if (p->adapt != 0u) {                                      /* line 11 */
-            clamped |= adapt_params(s->theta[i], p->P[i], p->theta_min[i], p->theta_max[i], Y, e, 3,
-                                    VDC_LINK_NP_PLANAR, dt);
-        }
-        for (k = 0; k < 3; ++k) {                                  /* line 12 */
-            F[k] += Fstar[k];
-        }
-        tau[i] = F[2];                                             /* line 13 */
-        /* store as 6-D for diagnostics */
-        s->V[i][0] = Vi[i][0]; s->V[i][1] = Vi[i][1]; s->V[i][5] = Vi[i][2];
-        s->Vr[i][0] = Vri[i][0]; s->Vr[i][1] = Vri[i][1]; s->Vr[i][5] = Vri[i][2];
-        s->Vrd[i][0] = Vrdi[i][0]; s->Vrd[i][1] = Vrdi[i][1]; s->Vrd[i][5] = Vrdi[i][2];
-        s->Fr[i][0] = F[0]; s->Fr[i][1] = F[1]; s->Fr[i][5] = F[2];
+        tau[i] = F2;                                              /* line 13 */
+        s->Fr[i][0] = F0;
+        s->Fr[i][1] = F1;
+        s->Fr[i][5] = F2;
         /* to the parent frame: f' = R f, n' = n + p x (R f) */
         {
             const vdc_real c = ks->R_rel[i][0], sn = ks->R_rel[i][3];
             const vdc_real px = arm->joint_p[i][0], py = arm->joint_p[i][1];
-            const vdc_real fx = c * F[0] - sn * F[1];
-            const vdc_real fy = sn * F[0] + c * F[1];
-            F[0] = fx;
-            F[1] = fy;
-            F[2] = F[2] + px * fy - py * fx;
+            const vdc_real fx = c * F0 - sn * F1;
+            const vdc_real fy = sn * F0 + c * F1;
+            F0 = fx;
+            F1 = fy;
+            F2 = F2 + px * fy - py * fx;
         }
     }
     s->clamped = clamped;
