@@ -24,6 +24,7 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     int k, i;
     for (k = 0; k < VDC_NARMS; ++k) {
+        vdc_kin_reset(&c->kin[k]); /* the planar path writes only what planar motion changes */
         vdc_link_reset(&c->link_p[k], &p->arm[k], &c->link[k]);
         vdc_joint_reset(&c->joint_p[k], &c->joint[k]);
         for (i = 0; i < VDC_MAX_DOF; ++i) {

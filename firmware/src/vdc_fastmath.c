@@ -56,6 +56,41 @@ float vdc_sinf(float x)
     return sincos_quadrant(x, 0);
 }
 
+void vdc_sincosf(float x, float *s, float *c)
+{
+    /* one range reduction for both; the same kernels and quadrants as vdc_sinf, vdc_cosf: the same bits */
+    float k, r, sk, ck;
+    int32_t q;
+    if (x != x) {
+        *s = x;
+        *c = x;
+        return;
+    }
+    k = rnd_nearest(x * TWO_OVER_PI);
+    r = ((x - k * DP1) - k * DP2) - k * DP3;
+    sk = sin_kernel(r);
+    ck = cos_kernel(r);
+    q = (int32_t)k & 3;
+    switch (q) {
+    case 0:
+        *s = sk;
+        *c = ck;
+        break;
+    case 1:
+        *s = ck;
+        *c = -sk;
+        break;
+    case 2:
+        *s = -sk;
+        *c = -ck;
+        break;
+    default:
+        *s = -ck;
+        *c = sk;
+        break;
+    }
+}
+
 float vdc_cosf(float x)
 {
     return sincos_quadrant(x, 1);

@@ -237,6 +237,30 @@ static void set_rotz(vdc_real R[9], vdc_real c, vdc_real s)
     R[8] = VDC_R(1.0);
 }
 
+void vdc_kin_reset(vdc_kin_state_t *s)
+{
+    int i, k;
+    for (i = 0; i < VDC_MAX_DOF; ++i) {
+        set_rotz(s->R[i], VDC_R(1.0), VDC_R(0.0));
+        set_rotz(s->R_rel[i], VDC_R(1.0), VDC_R(0.0));
+        for (k = 0; k < 3; ++k) {
+            s->p[i][k] = VDC_R(0.0);
+        }
+        for (k = 0; k < VDC_TWIST_DIM; ++k) {
+            s->J[k][i] = VDC_R(0.0);
+            s->Jdot[k][i] = VDC_R(0.0);
+        }
+    }
+    set_rotz(s->Re, VDC_R(1.0), VDC_R(0.0));
+    for (k = 0; k < 3; ++k) {
+        s->pe[k] = VDC_R(0.0);
+    }
+    for (k = 0; k < VDC_TWIST_DIM; ++k) {
+        s->ve[k] = VDC_R(0.0);
+    }
+    s->w = VDC_R(0.0);
+}
+
 void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s)
 {
     const int n = (int)p->n_dof;
@@ -247,22 +271,32 @@ void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc
     vdc_real wz = VDC_R(0.0);                        /* angular velocity of link i-1 [rad/s] */
     vdc_real pdx[VDC_MAX_DOF], pdy[VDC_MAX_DOF];     /* velocity of the origin of frame i */
     vdc_real pex, pey, vex, vey;
-    int i, k;
+    int i;
     for (i = 0; i < n; ++i) {
-        const vdc_real cq = vdc_cos(q[i]), sq = vdc_sin(q[i]);
-        /* world offset of joint i from frame i-1: RotZ(phi_{i-1}) joint_p; its velocity w x dp */
-        const vdc_real dx = cf * p->joint_p[i][0] - sf * p->joint_p[i][1];
-        const vdc_real dy = sf * p->joint_p[i][0] + cf * p->joint_p[i][1];
-        const vdc_real c2 = cf * cq - sf * sq, s2 = sf * cq + cf * sq; /* phi_i = phi_{i-1} + q_i */
-        px += dx;
-        py += dy;
-        vx -= wz * dy;
-        vy += wz * dx;
-        cf = c2;
-        sf = s2;
+        vdc_real cq, sq;
+        vdc_sincos(q[i], &sq, &cq);
+        {
+            /* world offset of joint i from frame i-1: RotZ(phi_{i-1}) joint_p; its velocity w x dp */
+            const vdc_real dx = cf * p->joint_p[i][0] - sf * p->joint_p[i][1];
+            const vdc_real dy = sf * p->joint_p[i][0] + cf * p->joint_p[i][1];
+            const vdc_real c2 = cf * cq - sf * sq, s2 = sf * cq + cf * sq; /* phi_i = phi_{i-1} + q_i */
+            px += dx;
+            py += dy;
+            vx -= wz * dy;
+            vy += wz * dx;
+            cf = c2;
+            sf = s2;
+        }
         wz += qd[i];
-        set_rotz(s->R_rel[i], cq, sq); /* ^{i-1}R_i = RotZ(q_i) */
-        set_rotz(s->R[i], cf, sf);
+        /* the rotations' changing entries; the others are vdc_kin_reset's (0, 0, 0, 0, 1) */
+        s->R_rel[i][0] = cq;
+        s->R_rel[i][1] = -sq;
+        s->R_rel[i][3] = sq;
+        s->R_rel[i][4] = cq;
+        s->R[i][0] = cf;
+        s->R[i][1] = -sf;
+        s->R[i][3] = sf;
+        s->R[i][4] = cf;
         s->p[i][0] = px;
         s->p[i][1] = py;
         s->p[i][2] = p->base_p[2];
@@ -274,22 +308,21 @@ void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc
         const vdc_real dx = cf * p->tool_p[0] - sf * p->tool_p[1];
         const vdc_real dy = sf * p->tool_p[0] + cf * p->tool_p[1];
         const vdc_real ct = p->tool_R[0], st = p->tool_R[3];
+        const vdc_real ce = cf * ct - sf * st, se = sf * ct + cf * st;
         pex = px + dx;
         pey = py + dy;
         vex = vx - wz * dy;
         vey = vy + wz * dx;
-        set_rotz(s->Re, cf * ct - sf * st, sf * ct + cf * st);
+        s->Re[0] = ce;
+        s->Re[1] = -se;
+        s->Re[3] = se;
+        s->Re[4] = ce;
         s->pe[0] = pex;
         s->pe[1] = pey;
         s->pe[2] = p->base_p[2];
     }
-    /* J_i = [z x (pe - p_i); z], Jdot_i = [z x (ped - pd_i); 0] (z_i = e_z for every joint: zd_i = 0) */
-    for (k = 0; k < VDC_TWIST_DIM; ++k) {
-        for (i = 0; i < VDC_MAX_DOF; ++i) {
-            s->J[k][i] = VDC_R(0.0);
-            s->Jdot[k][i] = VDC_R(0.0);
-        }
-    }
+    /* J_i = [z x (pe - p_i); z], Jdot_i = [z x (ped - pd_i); 0] (z_i = e_z for every joint: zd_i = 0); rows 2-4
+     * and the columns past n stay vdc_kin_reset's zeros */
     for (i = 0; i < n; ++i) {
         s->J[0][i] = -(pey - s->p[i][1]);
         s->J[1][i] = pex - s->p[i][0];
@@ -299,9 +332,6 @@ void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc
     }
     s->ve[0] = vex;
     s->ve[1] = vey;
-    s->ve[2] = VDC_R(0.0);
-    s->ve[3] = VDC_R(0.0);
-    s->ve[4] = VDC_R(0.0);
     s->ve[5] = wz;
     /* manipulability: |det J_t| of the square task Jacobian, or sqrt(det(J_t J_t^T)) */
     if (n == 3) {

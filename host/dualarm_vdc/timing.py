@@ -269,6 +269,10 @@ def check(results) -> int:
                            f"{lim['instructions_per_cycle_mean']}")
             if d["max_abs_error_vs_host"] > budget[name]["max_abs_error_vs_host"] or not d["status_matches_host"]:
                 bad.append(f"{name} {form}: disagrees with the host ({d['max_abs_error_vs_host']} N m)")
+            for blk, lim_b in lim.get("per_stage_instructions_mean", {}).items():
+                got = d["per_block_instructions_mean"].get(blk)
+                if got is None or got > lim_b:
+                    bad.append(f"{name} {form}: stage {blk}: {got} instructions > budget {lim_b}")
         if not doc.get("persist_selftest_ok", False):
             bad.append(f"{name}: the A/B store's self-test on the RAM-backed page failed")
         if doc["stack_bytes"] > budget[name]["stack_bytes"]:
@@ -292,15 +296,36 @@ def check(results) -> int:
     return 1 if bad else 0
 
 
+def write_budget(results, margin: float = 0.05, stage_floor: int = 40) -> dict:
+    """timing_budget.json from a run: the cycle's mean and each stage's (issue #13) with `margin` on top, a stage
+    at least `stage_floor` instructions over its cost (one SysTick tick of resolution); the stack with 15 %."""
+    old = json.loads(BUDGET.read_text())
+    out = {"_about": old["_about"]}
+    for name, doc in results.items():
+        t = {}
+        for form, d in doc["forms"].items():
+            t[form] = {"instructions_per_cycle_mean": int(round(d["instructions_per_cycle_mean"] * (1 + margin), -1)),
+                       "per_stage_instructions_mean": {
+                           b: int(round(max(v * (1 + margin), v + stage_floor))) for b, v in d["per_block_instructions_mean"].items()}}
+        t["stack_bytes"] = int(round(doc["stack_bytes"] * 1.15, -2))
+        t["max_abs_error_vs_host"] = 0.0
+        out[name] = t
+    BUDGET.write_text(json.dumps(out, indent=2) + "\n")
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=("firmware", "timing", "check"))
+    ap.add_argument("what", choices=("firmware", "timing", "check", "budget"),
+                    help="budget: run, then write timing_budget.json from the run (a 5 %% margin)")
     a = ap.parse_args(argv)
     if a.what == "firmware":
         firmware()
         print(f"images: {ROOT / 'build' / 'fw'}/cortex-m{{4,7}}/replay.elf, replay_prof.elf")
         return 0
     res = timing()
+    if a.what == "budget":
+        write_budget(res)
     rc = check(res)
     return rc if a.what == "check" else (rc if rc else 0)
 

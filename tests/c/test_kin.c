@@ -69,6 +69,7 @@ static void test_planar_path_equals_generic(void **st)
             }
             memset(&g, 0x5A, sizeof g); /* every output written, nothing left from before */
             memset(&pl, 0xA5, sizeof pl);
+            vdc_kin_reset(&pl); /* the planar path's contract: what it does not write is the reset's */
             vdc_kin_step(&a, q, qd, &g);
             vdc_kin_step_planar(&a, q, qd, &pl);
             for (i = 0; i < 3; ++i) {

@@ -19,6 +19,8 @@
 
 float vdc_sinf(float x);
 float vdc_cosf(float x);
+/** *s = vdc_sinf(x), *c = vdc_cosf(x), bit for bit, with one range reduction. */
+void vdc_sincosf(float x, float *s, float *c);
 float vdc_atan2f(float y, float x);
 float vdc_expf(float x);
 

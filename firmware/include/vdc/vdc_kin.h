@@ -60,8 +60,13 @@ void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *
  *  about z, identity joint rotations, no z offsets. vdc_kin_step_planar then applies. */
 int vdc_kin_is_planar(const vdc_arm_params_t *p);
 
+/** Every output of the state to its rest value: rotations identity, the rest zero. */
+void vdc_kin_reset(vdc_kin_state_t *s);
+
 /** vdc_kin_step for a planar arm (vdc_kin_is_planar): the frame angles as sums, phi_i = phi_{i-1} + q_i
- *  (one sin/cos pair per joint, the angle-sum identities, no 3 x 3 products); the same outputs. */
+ *  (one sin/cos pair per joint, the angle-sum identities, no 3 x 3 products); the same outputs. It writes
+ *  only the entries planar motion changes: the others (rows 2-4 of J, Jdot and ve, the columns past
+ *  n_dof, the rotations' z entries) must be vdc_kin_reset's, as vdc_ctrl_reset leaves them. */
 void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s);
 
 /**

@@ -23,6 +23,7 @@
 #elif defined(VDC_REAL_DOUBLE)
 #define vdc_sin(x) sin(x)
 #define vdc_cos(x) cos(x)
+#define vdc_sincos(x, s, c) (*(s) = sin(x), *(c) = cos(x))
 #define vdc_sqrt(x) sqrt(x)
 #define vdc_exp(x) exp(x)
 #define vdc_fabs(x) fabs(x)
@@ -30,6 +31,7 @@
 #elif defined(VDC_MATH_LIBM)
 #define vdc_sin(x) sinf(x)
 #define vdc_cos(x) cosf(x)
+#define vdc_sincos(x, s, c) (*(s) = sinf(x), *(c) = cosf(x))
 #define vdc_sqrt(x) sqrtf(x)
 #define vdc_exp(x) expf(x)
 #define vdc_fabs(x) fabsf(x)
@@ -38,10 +40,14 @@
 #include "vdc_fastmath.h"
 #define vdc_sin(x) vdc_sinf(x)
 #define vdc_cos(x) vdc_cosf(x)
+#define vdc_sincos(x, s, c) vdc_sincosf((x), (s), (c))
 #define vdc_sqrt(x) sqrtf(x)
 #define vdc_exp(x) vdc_expf(x)
 #define vdc_fabs(x) fabsf(x)
 #define vdc_atan2(y, x) vdc_atan2f((y), (x))
+#endif
+#ifndef vdc_sincos /* a custom math header without its own */
+#define vdc_sincos(x, s, c) (*(s) = vdc_sin(x), *(c) = vdc_cos(x))
 #endif
 
 /** 1 if x is neither NaN nor +-Inf. Works without libm calls. */
