@@ -37,6 +37,8 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     vdc_kf_reset(&c->kf);
     c->t = VDC_R(0.0);
     c->t_us = 0u;
+    c->t_sec = 0u;
+    c->t_frac_us = 0u;
     c->cycles = 0u;
     c->faults = 0u;
     c->safety_trips = 0u;
@@ -178,8 +180,18 @@ void vdc_ctrl_safety_reset(vdc_ctrl_t *c)
  * times (and schedule edges) as the double build: t = whole seconds + fraction, each exact to 1 us. */
 static inline void set_time_us(vdc_ctrl_t *c, uint64_t t_us)
 {
+    const uint64_t delta = t_us - c->t_us;
+    if (t_us >= c->t_us && delta < 0x7FFFFFFFull) {
+        /* forward by less than 35 minutes (every cycle): 32-bit steps, no 64-bit division (__aeabi_uldivmod) */
+        const uint32_t frac = c->t_frac_us + (uint32_t)delta;
+        c->t_sec += frac / 1000000u;
+        c->t_frac_us = frac % 1000000u;
+    } else {
+        c->t_sec = (uint32_t)(t_us / 1000000u);
+        c->t_frac_us = (uint32_t)(t_us % 1000000u);
+    }
     c->t_us = t_us;
-    c->t = (vdc_real)(uint32_t)(t_us / 1000000u) + (vdc_real)(uint32_t)(t_us % 1000000u) * VDC_R(1.0e-6);
+    c->t = (vdc_real)c->t_sec + (vdc_real)c->t_frac_us * VDC_R(1.0e-6);
 }
 
 void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt)
@@ -459,49 +471,42 @@ static void advance_time(vdc_ctrl_t *c, vdc_real dt)
 
 /* ------------------------------------------------------------ validation */
 
-/* 1 when every value of the block is finite, by the bit pattern: the exponent field all ones is an infinity or
- * a NaN, and adding one to that field carries into the sign bit only then; one OR over the block, no branch */
-static int block_finite(const vdc_real *v, int n)
-{
-    int i;
+/* The finiteness of a value by its bit pattern: the exponent field all ones is an infinity or a NaN, and adding
+ * one to that field carries into the sign bit only then. OR-ed over the values checked; no branch per value. */
 #ifdef VDC_REAL_DOUBLE
-    uint64_t acc = 0u;
-    for (i = 0; i < n; ++i) {
-        uint64_t u;
-        memcpy(&u, &v[i], sizeof u);
-        acc |= (u & 0x7FF0000000000000ull) + 0x0010000000000000ull;
-    }
-    return (acc >> 63) == 0u;
-#else
-    uint32_t acc = 0u;
-    for (i = 0; i < n; ++i) {
-        uint32_t u;
-        memcpy(&u, &v[i], sizeof u);
-        acc |= (u & 0x7F800000u) + 0x00800000u;
-    }
-    return (acc >> 31) == 0u;
-#endif
+typedef uint64_t vdc_bits_t;
+#define NONFINITE_BIT 63
+static inline vdc_bits_t nonfinite_bits(vdc_real x)
+{
+    uint64_t u;
+    memcpy(&u, &x, sizeof u);
+    return (u & 0x7FF0000000000000ull) + 0x0010000000000000ull;
 }
+#else
+typedef uint32_t vdc_bits_t;
+#define NONFINITE_BIT 31
+static inline vdc_bits_t nonfinite_bits(vdc_real x)
+{
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    return (u & 0x7F800000u) + 0x00800000u;
+}
+#endif
 
-/* the measurements: finite (the whole of vdc_meas_t at once; the slow scan below only names the culprit,
- * and lets through a non-finite value in a slot beyond n_dof or the task rows, which nothing reads), in range */
-typedef char check_meas_block[(sizeof(vdc_meas_t) == sizeof(vdc_real) * (4 * VDC_MAX_DOF + 2 * VDC_TWIST_DIM + 1))
-                                  ? 1 : -1];
-
-static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)
+/* the measurements one by one, finite before in range, the first failure named (the slow path) */
+static vdc_status_t check_meas_named(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)
 {
     int k, i;
     const int mm = (int)p->arm[0].m;
-    const int all_finite_ = block_finite(m->q[0], (int)(sizeof(vdc_meas_t) / sizeof(vdc_real)));
     for (k = 0; k < VDC_NARMS; ++k) {
         const vdc_arm_params_t *a = &p->arm[k];
         for (i = 0; i < (int)a->n_dof; ++i) {
             const vdc_real q = m->q[k][i], qd = m->qd[k][i];
-            if (!all_finite_ && !vdc_isfinite(q)) {
+            if (!vdc_isfinite(q)) {
                 *bad = VDC_IDX_Q + k * VDC_MAX_DOF + i;
                 return VDC_ERR_INPUT_NONFINITE;
             }
-            if (!all_finite_ && !vdc_isfinite(qd)) {
+            if (!vdc_isfinite(qd)) {
                 *bad = VDC_IDX_QD + k * VDC_MAX_DOF + i;
                 return VDC_ERR_INPUT_NONFINITE;
             }
@@ -517,7 +522,7 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, 
         for (i = 0; i < mm; ++i) {
             const int row = (int)a->task_rows[i];
             const vdc_real w = m->wrench[k][row];
-            if (!all_finite_ && !vdc_isfinite(w)) {
+            if (!vdc_isfinite(w)) {
                 *bad = VDC_IDX_WRENCH + k * 6 + row;
                 return VDC_ERR_INPUT_NONFINITE;
             }
@@ -527,13 +532,42 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, 
             }
         }
     }
-    if (!all_finite_ && !vdc_isfinite(m->f_contact)) {
+    if (!vdc_isfinite(m->f_contact)) {
         *bad = VDC_IDX_CONTACT;
         return VDC_ERR_INPUT_NONFINITE;
     }
     if (m->f_contact < -p->f_contact_max || m->f_contact > p->f_contact_max) { /* signed: a load cell reads noise around 0 */
         *bad = VDC_IDX_CONTACT;
         return VDC_ERR_INPUT_RANGE;
+    }
+    return VDC_OK;
+}
+
+/* the measurements: finite, in range. The fast pass ORs the finiteness bits of the values read and checks the
+ * ranges; at its first range failure or a non-finite value anywhere, the slow pass names the first failure in
+ * the documented order (finite before in range, value by value) */
+static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)
+{
+    int k, i;
+    const int mm = (int)p->arm[0].m;
+    vdc_bits_t acc = nonfinite_bits(m->f_contact);
+    int range_ok = (m->f_contact >= -p->f_contact_max) && (m->f_contact <= p->f_contact_max);
+    for (k = 0; k < VDC_NARMS; ++k) {
+        const vdc_arm_params_t *a = &p->arm[k];
+        for (i = 0; i < (int)a->n_dof; ++i) {
+            const vdc_real q = m->q[k][i], qd = m->qd[k][i];
+            acc |= nonfinite_bits(q) | nonfinite_bits(qd);
+            range_ok &= (q >= a->q_min[i]) & (q <= a->q_max[i]) & (vdc_fabs(qd) <= p->qd_max[k][i]);
+        }
+        for (i = 0; i < mm; ++i) {
+            const int row = (int)a->task_rows[i];
+            const vdc_real w = m->wrench[k][row];
+            acc |= nonfinite_bits(w);
+            range_ok &= (vdc_fabs(w) <= p->wrench_max[row]);
+        }
+    }
+    if ((acc >> NONFINITE_BIT) != 0u || !range_ok) {
+        return check_meas_named(p, m, bad);
     }
     return VDC_OK;
 }
@@ -618,17 +652,20 @@ static void safe_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real dt, 
     c->faults++;
 }
 
-/* The estimates of the diagnostics, as they stand after this cycle (also in a failed one). */
+/* The estimates of the diagnostics, as they stand after this cycle (also in a failed one): the joints of the
+ * arm and the parameters of its form; the entries past them are never written (vdc_diag_t) */
 static void diag_estimates(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag_t *diag)
 {
+    const int mm = (int)p->arm[0].m;
     int k, i, j;
     diag->t = c->t;
     for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < VDC_TASK_MAX; ++j) {
+        const int n = (int)p->arm[k].n_dof, np = vdc_link_nparam(p->link[k].form);
+        for (j = 0; j < mm; ++j) {
             diag->inner_e[k][j] = c->inner.e[k][j];
         }
-        for (i = 0; i < VDC_MAX_DOF; ++i) {
-            for (j = 0; j < VDC_LINK_NP_MAX; ++j) {
+        for (i = 0; i < n; ++i) {
+            for (j = 0; j < np; ++j) {
                 diag->theta_link[k][i][j] = c->link[k].theta[i][j];
             }
             for (j = 0; j < VDC_JOINT_NP; ++j) {
@@ -636,7 +673,6 @@ static void diag_estimates(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_
             }
         }
     }
-    (void)p;
     diag->psi = c->outer.psi;
     diag->d = c->outer.d;
     diag->D_o = c->outer.D;
@@ -1071,7 +1107,7 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     return VDC_OK;
 }
 
-/* 12. diagnostics: everything of this cycle (fresh) */
+/* 12. diagnostics: everything of this cycle (fresh); per arm the task rows and the joints it has */
 static void stage_diag(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag_t *diag)
 {
     const vdc_work_t *w = &c->w;
@@ -1086,21 +1122,19 @@ static void stage_diag(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag
         diag->x_obj_r[i] = w->pd[i];
     }
     for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < VDC_TASK_MAX; ++j) {
-            const int in = (j < mm) ? 1 : 0;
-            diag->f_meas_filt[k][j] = in ? w->F[k * mm + j] : VDC_R(0.0);
-            diag->f_int[k][j] = in ? w->FI[k * mm + j] : VDC_R(0.0);
-            diag->f_ext[k][j] = in ? w->FE[k * mm + j] : VDC_R(0.0);
-            diag->f_int_d[k][j] = in ? sp->f_int_d[k][j] : VDC_R(0.0);
-            diag->x_err[k][j] = in ? w->xerr[k][j] : VDC_R(0.0);
+        for (j = 0; j < mm; ++j) {
+            diag->f_meas_filt[k][j] = w->F[k * mm + j];
+            diag->f_int[k][j] = w->FI[k * mm + j];
+            diag->f_ext[k][j] = w->FE[k * mm + j];
+            diag->f_int_d[k][j] = sp->f_int_d[k][j];
+            diag->x_err[k][j] = w->xerr[k][j];
         }
-        for (i = 0; i < VDC_MAX_DOF; ++i) {
-            const int in = (i < (int)p->arm[k].n_dof) ? 1 : 0;
-            diag->qd_r[k][i] = in ? w->qd_r[k][i] : VDC_R(0.0);
-            diag->qdd_r[k][i] = in ? w->qdd_r[k][i] : VDC_R(0.0);
-            diag->tau_link[k][i] = in ? w->tl[k][i] : VDC_R(0.0);
-            diag->tau_joint[k][i] = in ? w->tj[k][i] : VDC_R(0.0);
-            diag->tau_f[k][i] = in ? w->tf[k][i] : VDC_R(0.0);
+        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+            diag->qd_r[k][i] = w->qd_r[k][i];
+            diag->qdd_r[k][i] = w->qdd_r[k][i];
+            diag->tau_link[k][i] = w->tl[k][i];
+            diag->tau_joint[k][i] = w->tj[k][i];
+            diag->tau_f[k][i] = w->tf[k][i];
         }
         diag->manipulability[k] = c->kin[k].w;
     }

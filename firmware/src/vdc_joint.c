@@ -54,10 +54,24 @@ vdc_status_t vdc_joint_init(const vdc_joint_params_t *p, vdc_joint_state_t *s)
     return VDC_OK;
 }
 
+/* t projected onto [lo, hi]; *clamped set when it sat there */
+static inline vdc_real project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
+{
+    if (t < lo) {
+        *clamped = 1u;
+        return lo;
+    }
+    if (t > hi) {
+        *clamped = 1u;
+        return hi;
+    }
+    return t;
+}
+
 vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, const vdc_real *qd,
                             const vdc_real *qd_r, const vdc_real *qdd_r, vdc_real dt, vdc_real *tau_star)
 {
-    int i, j;
+    int i;
     uint32_t clamped = 0u;
     if (p == NULL || s == NULL || qd == NULL || qd_r == NULL || qdd_r == NULL || tau_star == NULL) {
         return VDC_ERR_NULL;
@@ -69,25 +83,17 @@ vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, c
         return VDC_ERR_DT;
     }
     for (i = 0; i < (int)p->n_dof; ++i) {
-        const vdc_real Y[VDC_JOINT_NP] = {qdd_r[i], vdc_sign_sat(qd_r[i], p->sgn_eps), qd_r[i], VDC_R(1.0)}; /* (14) */
+        /* (14): Y = [qdd_r, sgn(qd_r), qd_r, 1], theta = [B, k_c, k_v, c] */
+        const vdc_real y0 = qdd_r[i], y1 = vdc_sign_sat(qd_r[i], p->sgn_eps), y2 = qd_r[i];
         const vdc_real e = qd_r[i] - qd[i];
-        vdc_real acc = p->kd[i] * e;
-        for (j = 0; j < VDC_JOINT_NP; ++j) {
-            acc += Y[j] * s->theta[i][j];
-        }
-        tau_star[i] = acc; /* (20) */
-        if (p->adapt != 0u) { /* (21), projected */
-            for (j = 0; j < VDC_JOINT_NP; ++j) {
-                vdc_real t = s->theta[i][j] + dt * p->P[i][j] * Y[j] * e;
-                if (t < p->theta_min[i][j]) {
-                    t = p->theta_min[i][j];
-                    clamped = 1u;
-                } else if (t > p->theta_max[i][j]) {
-                    t = p->theta_max[i][j];
-                    clamped = 1u;
-                }
-                s->theta[i][j] = t;
-            }
+        vdc_real *th = s->theta[i];
+        tau_star[i] = p->kd[i] * e + y0 * th[0] + y1 * th[1] + y2 * th[2] + th[3]; /* (20) */
+        if (p->adapt != 0u) { /* (21), projected onto [theta_min, theta_max] */
+            const vdc_real *P = p->P[i], *lo = p->theta_min[i], *hi = p->theta_max[i];
+            th[0] = project(th[0] + dt * P[0] * y0 * e, lo[0], hi[0], &clamped);
+            th[1] = project(th[1] + dt * P[1] * y1 * e, lo[1], hi[1], &clamped);
+            th[2] = project(th[2] + dt * P[2] * y2 * e, lo[2], hi[2], &clamped);
+            th[3] = project(th[3] + dt * P[3] * e, lo[3], hi[3], &clamped);
         }
     }
     s->clamped = clamped;

@@ -78,6 +78,8 @@ typedef struct {
     int32_t bad_index;                           /**< VDC_IDX_* of the offending input, -1 if none */
 } vdc_output_t;
 
+/** The diagnostics of a cycle. Per arm only the task rows (m), the joints (n_dof) and the link form's
+ *  parameters are written; the entries past them never are: zero the struct once before the first cycle. */
 typedef struct {
     vdc_real t;                                  /**< controller time of this cycle [s] */
     vdc_real x_obj[3];                           /**< measured object centre [m] */
@@ -241,6 +243,7 @@ typedef struct {
     vdc_kf_state_t kf;
     vdc_real t;                                  /**< controller time [s], = t_us * 1e-6 */
     uint64_t t_us;                               /**< controller time [us], exact (a float sum of dt would drift by a cycle in 10 s) */
+    uint32_t t_sec, t_frac_us;                   /**< the same as whole seconds and microseconds (t = t_sec + t_frac_us 1e-6) */
     vdc_real tau_prev[VDC_NARMS][VDC_MAX_DOF];   /**< last output [N m] */
     int32_t safety_latched;                      /**< VDC_ERR_SAFETY_* held, 0 if none */
     int32_t safety_bad_index;
