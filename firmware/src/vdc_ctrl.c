@@ -991,14 +991,26 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     if (st != VDC_OK) {
         return st;
     }
-    for (k = 0; k < VDC_NARMS; ++k) {
-        const int n = (int)p->arm[k].n_dof;
-        vdc_kin_jt_mul(&p->arm[k], &c->kin[k], w->u[k], w->tf[k]);
-        for (i = 0; i < n; ++i) {
-            w->tau[k][i] = w->tl[k][i] + w->tj[k][i] + w->tf[k][i]; /* (22) + (28) */
-            if (!vdc_isfinite(w->tau[k][i])) {
-                return VDC_ERR_NUMERIC;
+    {
+        vdc_bits_t acc = 0u;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            const int n = (int)p->arm[k].n_dof;
+            if (c->kin_planar[k] != 0u) {
+                /* tau_F = J_t^T u with the planar task rows (x, y, theta_z): the theta_z row of J is all ones */
+                const vdc_kin_state_t *ks = &c->kin[k];
+                for (i = 0; i < n; ++i) {
+                    w->tf[k][i] = ks->J[0][i] * w->u[k][0] + ks->J[1][i] * w->u[k][1] + w->u[k][2];
+                }
+            } else {
+                vdc_kin_jt_mul(&p->arm[k], &c->kin[k], w->u[k], w->tf[k]);
             }
+            for (i = 0; i < n; ++i) {
+                w->tau[k][i] = w->tl[k][i] + w->tj[k][i] + w->tf[k][i]; /* (22) + (28) */
+                acc |= nonfinite_bits(w->tau[k][i]);
+            }
+        }
+        if ((acc >> NONFINITE_BIT) != 0u) {
+            return VDC_ERR_NUMERIC;
         }
     }
     if (c->ifc.clamped != 0u) {
@@ -1068,31 +1080,33 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         /* the law's torque (also in a controlled stop): saturation, the blend from the held torque
          * after a gap or a stop (resync: each cycle covers 1/left of the remaining step), the rate limit */
         const vdc_real left = (vdc_real)c->resync_left;
+        const int resync = c->resync_left > 0u, rate = p->safety.enabled != 0u;
+        const vdc_real dmax = p->safety.tau_rate_max * dt;
         for (k = 0; k < VDC_NARMS; ++k) {
             const int n = (int)p->arm[k].n_dof;
-            for (i = 0; i < VDC_MAX_DOF; ++i) {
-                vdc_real t = VDC_R(0.0);
-                if (i < n) {
-                    const vdc_real lim = p->tau_max[k][i];
-                    t = w->tau[k][i];
-                    if (t > lim || t < -lim) {
-                        t = vdc_clamp(t, -lim, lim);
-                        flags |= VDC_FLAG_TORQUE_SAT;
-                    }
-                    if (c->resync_left > 0u) {
-                        t = c->tau_prev[k][i] + (t - c->tau_prev[k][i]) / left;
-                    }
-                    if (p->safety.enabled != 0u) { /* torque-rate limit */
-                        const vdc_real dmax = p->safety.tau_rate_max * dt;
-                        const vdc_real d = t - c->tau_prev[k][i];
-                        if (d > dmax || d < -dmax) {
-                            t = c->tau_prev[k][i] + vdc_clamp(d, -dmax, dmax);
-                            flags |= VDC_FLAG_RATE_LIMIT;
-                        }
+            for (i = 0; i < n; ++i) {
+                const vdc_real lim = p->tau_max[k][i], prev = c->tau_prev[k][i];
+                vdc_real t = w->tau[k][i];
+                if (t > lim || t < -lim) {
+                    t = vdc_clamp(t, -lim, lim);
+                    flags |= VDC_FLAG_TORQUE_SAT;
+                }
+                if (resync) {
+                    t = prev + (t - prev) / left;
+                }
+                if (rate) { /* torque-rate limit */
+                    const vdc_real d = t - prev;
+                    if (d > dmax || d < -dmax) {
+                        t = prev + vdc_clamp(d, -dmax, dmax);
+                        flags |= VDC_FLAG_RATE_LIMIT;
                     }
                 }
                 out->tau[k][i] = t;
                 c->tau_prev[k][i] = t;
+            }
+            for (i = n; i < VDC_MAX_DOF; ++i) {
+                out->tau[k][i] = VDC_R(0.0);
+                c->tau_prev[k][i] = VDC_R(0.0);
             }
         }
         if (c->resync_left > 0u) {

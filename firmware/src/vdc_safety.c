@@ -74,7 +74,7 @@ static void note(vdc_ctrl_t *c, vdc_status_t st, int32_t bad)
 }
 
 /* one channel: count cycles whose reading equals the last one to the bit */
-static int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit)
+static inline int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit)
 {
     if (limit > 0u && c->prev_ok != 0u && z == c->z_prev[ch]) {
         c->stuck_run[ch]++;
