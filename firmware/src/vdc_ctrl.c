@@ -337,6 +337,10 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
             }
         }
         c->kin_planar[k] = (uint8_t)vdc_kin_is_planar(&p->arm[k]); /* the kinematics' path, chosen once */
+        /* the internal reference's orientation is the constant ref_R: its grasp offsets and the end-effector's
+         * desired orientation, once (stage_reference computes them per cycle for any other setpoint) */
+        vdc_m3_vec(p->ref_R, p->grasp_r[k], c->ref_rw[k]);
+        vdc_m3_mul(p->ref_R, p->grasp_R[k], c->ref_Red[k]);
         c->link_p[k] = p->link[k];
         c->joint_p[k] = p->joint[k];
         if (p->algorithm == 4u) { /* algorithm 4: no VDC parameter adaptation */
@@ -894,20 +898,26 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
     const vdc_kin_state_t *ks = &c->kin[k];
     const int mm = (int)p->arm[0].m; /* both arms have arm a's task rows */
     const uint8_t *rows = p->arm[0].task_rows;
-    vdc_real rw[3], wxr[3], Red[9];
+    vdc_real rw_[3], wxr[3], Red_[9];
+    const vdc_real *rw = rw_, *Red = Red_;
     vdc_real xr_dot[VDC_TASK_MAX], xr_ddot[VDC_TASK_MAX];
     vdc_status_t st;
     int dls = 0, i, j, rot = 0;
     /* the grasp point of arm k on the desired object pose, (1)-(4): X_d = P_d + R_d r_k, X_d_dot = v_d + w x R_d r_k,
      * X_d_ddot = a_d + wd x R_d r_k + w x (w x R_d r_k); only the task rows are formed */
-    vdc_m3_vec(sp->R, p->grasp_r[k], rw);
-    vdc_v3_cross(sp->w, rw, wxr);
     for (j = 0; j < mm; ++j) {
         rot |= (rows[j] >= 3u) ? 1 : 0;
     }
-    if (rot) {
-        vdc_m3_mul(sp->R, p->grasp_R[k], Red); /* the end-effector's desired orientation */
+    if (sp == &w->sp_int) { /* the internal reference: R_d = ref_R, the products from init */
+        rw = c->ref_rw[k];
+        Red = c->ref_Red[k];
+    } else {
+        vdc_m3_vec(sp->R, p->grasp_r[k], rw_);
+        if (rot) {
+            vdc_m3_mul(sp->R, p->grasp_R[k], Red_); /* the end-effector's desired orientation */
+        }
     }
+    vdc_v3_cross(sp->w, rw, wxr);
     for (j = 0; j < mm; ++j) {
         const int r = (int)rows[j];
         const vdc_real lam = p->lambda[j];

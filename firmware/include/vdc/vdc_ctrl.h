@@ -277,6 +277,8 @@ typedef struct {
     uint32_t faults;                             /**< cycles that ended in the safe output */
     uint32_t initialised;
     uint8_t kin_planar[VDC_NARMS];               /**< 1: the arm's kinematics take the planar path (vdc_kin_is_planar) */
+    vdc_real ref_rw[VDC_NARMS][3];               /**< internal reference: ref_R grasp_r[k], constant (set at init) [m] */
+    vdc_real ref_Red[VDC_NARMS][9];              /**< internal reference: ref_R grasp_R[k], the end-effector's desired orientation */
     vdc_work_t w;                                /**< the cycle's intermediates */
 } vdc_ctrl_t;
 
