@@ -64,7 +64,8 @@ void vdc_cycloid_eval(const vdc_cycloid_params_t *p, vdc_real t, vdc_real x[VDC_
     {
         const vdc_real T = p->T[seg];
         const vdc_real om = VDC_R(2.0) * VDC_PI / T;
-        const vdc_real sn = vdc_sin(om * tau), cs = vdc_cos(om * tau);
+        vdc_real sn, cs;
+        vdc_sincos(om * tau, &sn, &cs);
         for (k = 0; k < VDC_REF_DIM; ++k) {
             const vdc_real r = (p->wp[seg + 1][k] - p->wp[seg][k]) / T;
             if (x != NULL) {

@@ -74,15 +74,12 @@ static void note(vdc_ctrl_t *c, vdc_status_t st, int32_t bad)
 }
 
 /* one channel: count cycles whose reading equals the last one to the bit */
-static inline int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit)
+static inline int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit, int seen)
 {
-    if (limit > 0u && c->prev_ok != 0u && z == c->z_prev[ch]) {
-        c->stuck_run[ch]++;
-    } else {
-        c->stuck_run[ch] = 0u;
-    }
+    const uint32_t run = (limit > 0u && seen && z == c->z_prev[ch]) ? c->stuck_run[ch] + 1u : 0u;
+    c->stuck_run[ch] = run;
     c->z_prev[ch] = z;
-    return limit > 0u && c->stuck_run[ch] >= limit;
+    return limit > 0u && run >= limit;
 }
 
 vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, uint32_t lost,
@@ -93,38 +90,44 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
     const vdc_real dt = p->outer.dt_nominal;
     vdc_status_t found = VDC_OK;
     int k, i, j;
-    /* stuck-at: a live sensor's noise changes its reading every cycle; a frozen one repeats it to the bit */
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < mm; ++j) {
-            const int row = (int)p->arm[k].task_rows[j];
-            if (stuck(c, k * mm + j, m->wrench[k][row], s->stuck_cycles_wrench) && found == VDC_OK) {
-                found = VDC_ERR_SENSOR_STUCK;
-                *bad = (int32_t)VDC_IDX_WRENCH + k * 6 + row;
+    /* stuck-at: a live sensor's noise changes its reading every cycle; a frozen one repeats it to the bit
+     * (a channel with a limit of 0 is not watched: its counter stays 0) */
+    {
+        const uint32_t lim_w = s->stuck_cycles_wrench, lim_c = s->stuck_cycles_contact;
+        const int seen = c->prev_ok != 0u;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (j = 0; j < mm; ++j) {
+                const int row = (int)p->arm[k].task_rows[j];
+                if (stuck(c, k * mm + j, m->wrench[k][row], lim_w, seen) && found == VDC_OK) {
+                    found = VDC_ERR_SENSOR_STUCK;
+                    *bad = (int32_t)VDC_IDX_WRENCH + k * 6 + row;
+                }
             }
         }
-    }
-    if (stuck(c, 2 * mm, m->f_contact, s->stuck_cycles_contact) && found == VDC_OK) {
-        found = VDC_ERR_SENSOR_STUCK;
-        *bad = (int32_t)VDC_IDX_CONTACT;
+        if (stuck(c, 2 * mm, m->f_contact, lim_c, seen) && found == VDC_OK) {
+            found = VDC_ERR_SENSOR_STUCK;
+            *bad = (int32_t)VDC_IDX_CONTACT;
+        }
     }
     /* encoder rate: the position step over one period against the velocity, |dq - qd dt| (backward
      * difference: exact for an encoder-differenced velocity, 0.5 qdd dt^2 for a true one); not
      * across a gap, where the step spans many periods */
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
-            if (s->encoder_cycles > 0u && c->prev_ok != 0u && lost == 0u) {
-                const vdc_real r = m->q[k][i] - c->q_prev[k][i] - m->qd[k][i] * dt;
-                if (vdc_fabs(r) > s->encoder_tol) {
-                    c->enc_run[k][i]++;
-                } else {
-                    c->enc_run[k][i] = 0u;
+    {
+        const int check = s->encoder_cycles > 0u && c->prev_ok != 0u && lost == 0u;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+                const vdc_real q = m->q[k][i];
+                if (check) {
+                    const vdc_real r = q - c->q_prev[k][i] - m->qd[k][i] * dt;
+                    const uint32_t run = (vdc_fabs(r) > s->encoder_tol) ? c->enc_run[k][i] + 1u : 0u;
+                    c->enc_run[k][i] = run;
+                    if (run >= s->encoder_cycles && found == VDC_OK) {
+                        found = VDC_ERR_SENSOR_ENCODER;
+                        *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
+                    }
                 }
-                if (c->enc_run[k][i] >= s->encoder_cycles && found == VDC_OK) {
-                    found = VDC_ERR_SENSOR_ENCODER;
-                    *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
-                }
+                c->q_prev[k][i] = q;
             }
-            c->q_prev[k][i] = m->q[k][i];
         }
     }
     c->prev_ok = 1u;
