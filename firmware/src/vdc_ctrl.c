@@ -785,14 +785,11 @@ static vdc_status_t stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         }
     }
     w->z[2 * mm] = m->f_contact;
-    st = vdc_kf_step(&p->kf, &c->kf, w->z, w->dt_kf, w->z);
+    st = vdc_kf_step(&p->kf, &c->kf, w->z, w->dt_kf, w->F); /* F: the filtered wrist rows, then the contact force */
     if (st != VDC_OK) {
         return st;
     }
-    for (j = 0; j < 2 * mm; ++j) {
-        w->F[j] = w->z[j];
-    }
-    w->f_env = w->z[2 * mm];
+    w->f_env = w->F[2 * mm];
     return VDC_OK;
 }
 
@@ -824,14 +821,10 @@ static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     if (st != VDC_OK) {
         return st;
     }
-    for (k = 0; k < VDC_NARMS; ++k) {
+    for (k = 0; k < VDC_NARMS; ++k) { /* per arm, the task rows (the blocks read no more) */
         for (j = 0; j < mm; ++j) {
             w->FIk[k][j] = w->FI[k * mm + j];
             w->FIdk[k][j] = w->sp->f_int_d[k][j];
-        }
-        for (j = mm; j < VDC_TASK_MAX; ++j) {
-            w->FIk[k][j] = VDC_R(0.0);
-            w->FIdk[k][j] = VDC_R(0.0);
         }
     }
     /* plausibility of the contact sensor against the wrists; a finding of this cycle latches now,
@@ -963,11 +956,12 @@ static vdc_status_t stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, co
     vdc_work_t *w = &c->w;
     const int mm = (int)p->arm[0].m;
     const uint8_t *rows = p->arm[0].task_rows;
-    vdc_real Ftip[6] = {0};
+    vdc_real Ftip[6];
     const vdc_real *ftip = NULL;
     vdc_status_t st;
     int j;
     if (p->tip_wrench_ff != 0u) {
+        Ftip[0] = Ftip[1] = Ftip[2] = Ftip[3] = Ftip[4] = Ftip[5] = VDC_R(0.0);
         for (j = 0; j < mm; ++j) {
             Ftip[rows[j]] = w->FE[k * mm + j];
         }
@@ -1115,8 +1109,7 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
                 c->tau_prev[k][i] = t;
             }
             for (i = n; i < VDC_MAX_DOF; ++i) {
-                out->tau[k][i] = VDC_R(0.0);
-                c->tau_prev[k][i] = VDC_R(0.0);
+                out->tau[k][i] = VDC_R(0.0); /* (tau_prev past n_dof stays the reset's 0) */
             }
         }
         if (c->resync_left > 0u) {
@@ -1125,8 +1118,8 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         }
         out->flags = flags;
     }
-    if (c->stop_phase != 2u) {
-        c->sp_last = *w->sp; /* a return starts from the setpoint last used */
+    if (c->stop_phase == 1u) {
+        c->sp_last = *w->sp; /* the hold: a return (phase 2, only ever after it) starts from its last setpoint */
     }
     return VDC_OK;
 }
