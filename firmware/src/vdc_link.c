@@ -184,29 +184,6 @@ void vdc_link_regressor_planar(const vdc_real Vrd[3], const vdc_real Vr[3], vdc_
 
 /* ------------------------------------------------------------ adaptation */
 
-static uint32_t adapt_params(vdc_real *theta, const vdc_real *P, const vdc_real *lo, const vdc_real *hi,
-                             const vdc_real *Y, const vdc_real *e, int rows, int np, vdc_real dt)
-{
-    uint32_t clamped = 0u;
-    int j, r;
-    for (j = 0; j < np; ++j) {
-        vdc_real g = VDC_R(0.0);
-        vdc_real t;
-        for (r = 0; r < rows; ++r) {
-            g += Y[r * np + j] * e[r];
-        }
-        t = theta[j] + dt * P[j] * g;
-        if (t < lo[j]) {
-            t = lo[j];
-            clamped = 1u;
-        } else if (t > hi[j]) {
-            t = hi[j];
-            clamped = 1u;
-        }
-        theta[j] = t;
-    }
-    return clamped;
-}
 
 /* ------------------------------------------------------------- recursions */
 
@@ -235,6 +212,70 @@ static void wrench_transform(const vdc_real R[9], const vdc_real p[3], const vdc
     out[3] = n[0] + pxf[0];
     out[4] = n[1] + pxf[1];
     out[5] = n[2] + pxf[2];
+}
+
+/* The spatial regressor's nonzero blocks, the same values as vdc_link_regressor_spatial:
+ *   Y = [u, A, 0; 0, -S(u), N]  (rows f then n; columns m | h | Ixx Iyy Izz Ixy Ixz Iyz)
+ * u = a + w x v_r (3), A = S(al) + S(w) S(wr) (3 x 3, row-major), N = L(al) + S(wr) L(w) (3 x 6) */
+static void regressor_blocks(const vdc_real Vrd[6], const vdc_real Vr[6], const vdc_real w[3], vdc_real u[3],
+                             vdc_real A[9], vdc_real N[18])
+{
+    const vdc_real *a = &Vrd[0], *al = &Vrd[3], *v = &Vr[0], *wr = &Vr[3];
+    vdc_real wxv[3];
+    int k, r, c;
+    vdc_v3_cross(w, v, wxv);
+    for (k = 0; k < 3; ++k) {
+        u[k] = a[k] + wxv[k];
+    }
+    {
+        const vdc_real d = vdc_v3_dot(w, wr);
+        for (r = 0; r < 3; ++r) {
+            for (c = 0; c < 3; ++c) {
+                A[3 * r + c] = wr[r] * w[c] - ((r == c) ? d : VDC_R(0.0));
+            }
+        }
+        A[1] -= al[2];
+        A[2] += al[1];
+        A[3] += al[2];
+        A[5] -= al[0];
+        A[6] -= al[1];
+        A[7] += al[0];
+    }
+    {
+        vdc_real L[3][6], Lw[3][6];
+        const vdc_real *x = al;
+        L[0][0] = x[0]; L[0][1] = VDC_R(0.0); L[0][2] = VDC_R(0.0); L[0][3] = x[1]; L[0][4] = x[2]; L[0][5] = VDC_R(0.0);
+        L[1][0] = VDC_R(0.0); L[1][1] = x[1]; L[1][2] = VDC_R(0.0); L[1][3] = x[0]; L[1][4] = VDC_R(0.0); L[1][5] = x[2];
+        L[2][0] = VDC_R(0.0); L[2][1] = VDC_R(0.0); L[2][2] = x[2]; L[2][3] = VDC_R(0.0); L[2][4] = x[0]; L[2][5] = x[1];
+        x = w;
+        Lw[0][0] = x[0]; Lw[0][1] = VDC_R(0.0); Lw[0][2] = VDC_R(0.0); Lw[0][3] = x[1]; Lw[0][4] = x[2]; Lw[0][5] = VDC_R(0.0);
+        Lw[1][0] = VDC_R(0.0); Lw[1][1] = x[1]; Lw[1][2] = VDC_R(0.0); Lw[1][3] = x[0]; Lw[1][4] = VDC_R(0.0); Lw[1][5] = x[2];
+        Lw[2][0] = VDC_R(0.0); Lw[2][1] = VDC_R(0.0); Lw[2][2] = x[2]; Lw[2][3] = VDC_R(0.0); Lw[2][4] = x[0]; Lw[2][5] = x[1];
+        for (c = 0; c < 6; ++c) {
+            vdc_real col[3], sc[3];
+            col[0] = Lw[0][c];
+            col[1] = Lw[1][c];
+            col[2] = Lw[2][c];
+            vdc_v3_cross(wr, col, sc);
+            for (r = 0; r < 3; ++r) {
+                N[6 * r + c] = L[r][c] + sc[r];
+            }
+        }
+    }
+}
+
+/* projection of one parameter onto [lo, hi] (line 11); *clamped set when it sat there */
+static inline vdc_real project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
+{
+    if (t < lo) {
+        *clamped = 1u;
+        return lo;
+    }
+    if (t > hi) {
+        *clamped = 1u;
+        return hi;
+    }
+    return t;
 }
 
 static void step_spatial(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
@@ -297,23 +338,42 @@ static void step_spatial(const vdc_link_params_t *p, const vdc_arm_params_t *arm
     }
     /* lines 9-14: backward recursion */
     for (i = n - 1; i >= 0; --i) {
-        vdc_real Y[60], e[6], Fstar[6];
+        vdc_real u[3], A[9], N[18], e[6], Fstar[6];
         const vdc_real *w = &s->V[i][3];
-        vdc_link_regressor_spatial(s->Vrd[i], s->Vr[i], w, Y);
+        const vdc_real *th = s->theta[i];
+        int c;
+        /* the regressor's 36 nonzero entries of 60: the products by its known zeros are not formed */
+        regressor_blocks(s->Vrd[i], s->Vr[i], w, u, A, N);
         for (k = 0; k < 6; ++k) {
             e[k] = s->Vr[i][k] - s->V[i][k];
         }
-        for (k = 0; k < 6; ++k) {                               /* line 10 */
-            vdc_real acc = p->KD[i][k] * e[k];
-            int j;
-            for (j = 0; j < VDC_LINK_NP_SPATIAL; ++j) {
-                acc += Y[k * VDC_LINK_NP_SPATIAL + j] * s->theta[i][j];
-            }
-            Fstar[k] = acc;
+        /* line 10: F* = Y theta + K_D (V_r - V), column by column as the full product adds them */
+        for (k = 0; k < 3; ++k) {
+            Fstar[k] = p->KD[i][k] * e[k] + u[k] * th[0] + A[3 * k] * th[1] + A[3 * k + 1] * th[2] + A[3 * k + 2] * th[3];
         }
-        if (p->adapt != 0u) {                                   /* line 11 */
-            clamped |= adapt_params(s->theta[i], p->P[i], p->theta_min[i], p->theta_max[i], Y, e, 6,
-                                    VDC_LINK_NP_SPATIAL, dt);
+        Fstar[3] = p->KD[i][3] * e[3] + u[2] * th[2] - u[1] * th[3];
+        Fstar[4] = p->KD[i][4] * e[4] - u[2] * th[1] + u[0] * th[3];
+        Fstar[5] = p->KD[i][5] * e[5] + u[1] * th[1] - u[0] * th[2];
+        for (k = 0; k < 3; ++k) {
+            for (c = 0; c < 6; ++c) {
+                Fstar[3 + k] += N[6 * k + c] * th[4 + c];
+            }
+        }
+        if (p->adapt != 0u) {                                   /* line 11: theta += dt P Y^T e, projected */
+            vdc_real g[VDC_LINK_NP_SPATIAL];
+            vdc_real *t = s->theta[i];
+            const vdc_real *P = p->P[i], *lo = p->theta_min[i], *hi = p->theta_max[i];
+            int j;
+            g[0] = u[0] * e[0] + u[1] * e[1] + u[2] * e[2];
+            g[1] = A[0] * e[0] + A[3] * e[1] + A[6] * e[2] - u[2] * e[4] + u[1] * e[5];
+            g[2] = A[1] * e[0] + A[4] * e[1] + A[7] * e[2] + u[2] * e[3] - u[0] * e[5];
+            g[3] = A[2] * e[0] + A[5] * e[1] + A[8] * e[2] - u[1] * e[3] + u[0] * e[4];
+            for (c = 0; c < 6; ++c) {
+                g[4 + c] = N[c] * e[3] + N[6 + c] * e[4] + N[12 + c] * e[5];
+            }
+            for (j = 0; j < VDC_LINK_NP_SPATIAL; ++j) {
+                t[j] = project(t[j] + dt * P[j] * g[j], lo[j], hi[j], &clamped);
+            }
         }
         for (k = 0; k < 6; ++k) {                               /* line 12 */
             s->Fr[i][k] = Fnext[k] + Fstar[k];
@@ -329,19 +389,6 @@ typedef struct {
     vdc_real ux, uy, al, ww;
 } planar_y_t;
 
-/* projection of one parameter onto [lo, hi]; *clamped set when it sat there */
-static inline vdc_real project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
-{
-    if (t < lo) {
-        *clamped = 1u;
-        return lo;
-    }
-    if (t > hi) {
-        *clamped = 1u;
-        return hi;
-    }
-    return t;
-}
 
 static void step_planar(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
                         const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r, const vdc_real *F_tip,

@@ -4,6 +4,7 @@ target's float code with the host's, and the cost of one control cycle.
   python -m dualarm_vdc.timing firmware   generate the replay data, build the images
   python -m dualarm_vdc.timing timing     ... run them in QEMU, write build/timing/cortex-m{4,7}.json
   python -m dualarm_vdc.timing check      ... and fail on disagreement or over budget (make test)
+  python -m dualarm_vdc.timing budget     ... and write timing_budget.json from this run (5 % margins)
 
 The replay data are the inputs the float controller saw in an in-process run
 of the paper's scenario (the first REPLAY_N cycles: free motion and the

@@ -57,6 +57,9 @@ def test_budget_guard_fails_on_a_regression(results, capsys):
     wrong = copy.deepcopy(results)
     wrong["cortex-m7"]["forms"]["spatial"]["max_abs_error_vs_host"] = 1e-3
     assert timing.check(wrong) == 1
+    stage = copy.deepcopy(results)                                   # issue #13: one stage over its budget
+    stage["cortex-m7"]["forms"]["planar"]["per_block_instructions_mean"]["kinematics"] *= 1.5
+    assert timing.check(stage) == 1
     torn = copy.deepcopy(results)
     torn["cortex-m4"]["persist_selftest_ok"] = False                 # the store's self-test on the target
     assert timing.check(torn) == 1
