@@ -99,29 +99,21 @@ vdc_status_t vdc_link_init(const vdc_link_params_t *p, const vdc_arm_params_t *a
 
 /* ---------------------------------------------------------------- regressors */
 
-void vdc_link_regressor_spatial(const vdc_real Vrd[6], const vdc_real Vr[6], const vdc_real w[3], vdc_real Y[60])
+/* The spatial regressor's nonzero blocks, the same values as vdc_link_regressor_spatial:
+ *   Y = [u, A, 0; 0, -S(u), N]  (rows f then n; columns m | h | Ixx Iyy Izz Ixy Ixz Iyz)
+ * u = a + w x v_r (3), A = S(al) + S(w) S(wr) (3 x 3, row-major), N = L(al) + S(wr) L(w) (3 x 6) */
+static void regressor_blocks(const vdc_real Vrd[6], const vdc_real Vr[6], const vdc_real w[3], vdc_real u[3],
+                             vdc_real A[9], vdc_real N[18])
 {
-    /* a = lin. of Vd_r, al = ang. of Vd_r, v, wr = lin./ang. of V_r, w = actual angular velocity */
     const vdc_real *a = &Vrd[0], *al = &Vrd[3], *v = &Vr[0], *wr = &Vr[3];
-    vdc_real u[3], wxv[3];
-    int k;
-    for (k = 0; k < 60; ++k) {
-        Y[k] = VDC_R(0.0);
-    }
-    vdc_v3_cross(w, v, wxv);
+    vdc_real wxv[3];
+    int k, r, c;
+    vdc_v3_cross(w, v, wxv); /* regressor_blocks */
     for (k = 0; k < 3; ++k) {
-        u[k] = a[k] + wxv[k]; /* a + w x v_r */
+        u[k] = a[k] + wxv[k];
     }
-    /* column 0 (m): f = a + w x v_r */
-    Y[0 * 10 + 0] = u[0];
-    Y[1 * 10 + 0] = u[1];
-    Y[2 * 10 + 0] = u[2];
-    /* columns 1..3 (h): f = (S(al) + S(w) S(wr)) h,  n = -S(u) h */
     {
-        /* S(w) S(wr) = wr w^T - (w . wr) I */
         const vdc_real d = vdc_v3_dot(w, wr);
-        vdc_real A[9];
-        int r, c;
         for (r = 0; r < 3; ++r) {
             for (c = 0; c < 3; ++c) {
                 A[3 * r + c] = wr[r] * w[c] - ((r == c) ? d : VDC_R(0.0));
@@ -133,42 +125,55 @@ void vdc_link_regressor_spatial(const vdc_real Vrd[6], const vdc_real Vr[6], con
         A[5] -= al[0];
         A[6] -= al[1];
         A[7] += al[0];
-        for (r = 0; r < 3; ++r) {
-            for (c = 0; c < 3; ++c) {
-                Y[r * 10 + 1 + c] = A[3 * r + c];
-            }
-        }
-        /* -S(u) = [0 u2 -u1; -u2 0 u0; u1 -u0 0] */
-        Y[3 * 10 + 2] = u[2];
-        Y[3 * 10 + 3] = -u[1];
-        Y[4 * 10 + 1] = -u[2];
-        Y[4 * 10 + 3] = u[0];
-        Y[5 * 10 + 1] = u[1];
-        Y[5 * 10 + 2] = -u[0];
     }
-    /* columns 4..9 (Ixx, Iyy, Izz, Ixy, Ixz, Iyz): n = L(al) + S(wr) L(w) */
     {
-        vdc_real L[3][6], Lw[3][6];
-        int r, c;
-        const vdc_real *x = al;
-        L[0][0] = x[0]; L[0][1] = VDC_R(0.0); L[0][2] = VDC_R(0.0); L[0][3] = x[1]; L[0][4] = x[2]; L[0][5] = VDC_R(0.0);
-        L[1][0] = VDC_R(0.0); L[1][1] = x[1]; L[1][2] = VDC_R(0.0); L[1][3] = x[0]; L[1][4] = VDC_R(0.0); L[1][5] = x[2];
-        L[2][0] = VDC_R(0.0); L[2][1] = VDC_R(0.0); L[2][2] = x[2]; L[2][3] = VDC_R(0.0); L[2][4] = x[0]; L[2][5] = x[1];
-        x = w;
-        Lw[0][0] = x[0]; Lw[0][1] = VDC_R(0.0); Lw[0][2] = VDC_R(0.0); Lw[0][3] = x[1]; Lw[0][4] = x[2]; Lw[0][5] = VDC_R(0.0);
-        Lw[1][0] = VDC_R(0.0); Lw[1][1] = x[1]; Lw[1][2] = VDC_R(0.0); Lw[1][3] = x[0]; Lw[1][4] = VDC_R(0.0); Lw[1][5] = x[2];
-        Lw[2][0] = VDC_R(0.0); Lw[2][1] = VDC_R(0.0); Lw[2][2] = x[2]; Lw[2][3] = VDC_R(0.0); Lw[2][4] = x[0]; Lw[2][5] = x[1];
+        /* N = L(al) + S(wr) L(w), column by column (L(x) columns: (x0,0,0) (0,x1,0) (0,0,x2) (x1,x0,0) (x2,0,x0)
+         * (0,x2,x1)); the terms the full form multiplies by zero are left out */
+        N[0] = al[0];
+        N[6] = wr[2] * w[0];
+        N[12] = -(wr[1] * w[0]);
+        N[1] = -(wr[2] * w[1]);
+        N[7] = al[1];
+        N[13] = wr[0] * w[1];
+        N[2] = wr[1] * w[2];
+        N[8] = -(wr[0] * w[2]);
+        N[14] = al[2];
+        N[3] = al[1] - wr[2] * w[0];
+        N[9] = al[0] + wr[2] * w[1];
+        N[15] = wr[0] * w[0] - wr[1] * w[1];
+        N[4] = al[2] + wr[1] * w[0];
+        N[10] = wr[2] * w[2] - wr[0] * w[0];
+        N[16] = al[0] - wr[1] * w[2];
+        N[5] = wr[1] * w[1] - wr[2] * w[2];
+        N[11] = al[2] - wr[0] * w[1];
+        N[17] = al[1] + wr[0] * w[2];
+    }
+}
+
+void vdc_link_regressor_spatial(const vdc_real Vrd[6], const vdc_real Vr[6], const vdc_real w[3], vdc_real Y[60])
+{
+    vdc_real u[3], A[9], N[18];
+    int k, r, c;
+    for (k = 0; k < 60; ++k) {
+        Y[k] = VDC_R(0.0);
+    }
+    regressor_blocks(Vrd, Vr, w, u, A, N);
+    for (r = 0; r < 3; ++r) {
+        Y[r * 10] = u[r];                         /* column 0 (m): f = a + w x v_r */
+        for (c = 0; c < 3; ++c) {
+            Y[r * 10 + 1 + c] = A[3 * r + c];     /* columns 1..3 (h): f = (S(al) + S(w) S(wr)) h */
+        }
         for (c = 0; c < 6; ++c) {
-            vdc_real col[3], sc[3];
-            col[0] = Lw[0][c];
-            col[1] = Lw[1][c];
-            col[2] = Lw[2][c];
-            vdc_v3_cross(wr, col, sc);
-            for (r = 0; r < 3; ++r) {
-                Y[(3 + r) * 10 + 4 + c] = L[r][c] + sc[r];
-            }
+            Y[(3 + r) * 10 + 4 + c] = N[6 * r + c]; /* columns 4..9 (I): n = L(al) + S(wr) L(w) */
         }
     }
+    /* n = -S(u) h: [0 u2 -u1; -u2 0 u0; u1 -u0 0] */
+    Y[3 * 10 + 2] = u[2];
+    Y[3 * 10 + 3] = -u[1];
+    Y[4 * 10 + 1] = -u[2];
+    Y[4 * 10 + 3] = u[0];
+    Y[5 * 10 + 1] = u[1];
+    Y[5 * 10 + 2] = -u[0];
 }
 
 void vdc_link_regressor_planar(const vdc_real Vrd[3], const vdc_real Vr[3], vdc_real w, vdc_real Y[12])
@@ -212,56 +217,6 @@ static void wrench_transform(const vdc_real R[9], const vdc_real p[3], const vdc
     out[3] = n[0] + pxf[0];
     out[4] = n[1] + pxf[1];
     out[5] = n[2] + pxf[2];
-}
-
-/* The spatial regressor's nonzero blocks, the same values as vdc_link_regressor_spatial:
- *   Y = [u, A, 0; 0, -S(u), N]  (rows f then n; columns m | h | Ixx Iyy Izz Ixy Ixz Iyz)
- * u = a + w x v_r (3), A = S(al) + S(w) S(wr) (3 x 3, row-major), N = L(al) + S(wr) L(w) (3 x 6) */
-static void regressor_blocks(const vdc_real Vrd[6], const vdc_real Vr[6], const vdc_real w[3], vdc_real u[3],
-                             vdc_real A[9], vdc_real N[18])
-{
-    const vdc_real *a = &Vrd[0], *al = &Vrd[3], *v = &Vr[0], *wr = &Vr[3];
-    vdc_real wxv[3];
-    int k, r, c;
-    vdc_v3_cross(w, v, wxv);
-    for (k = 0; k < 3; ++k) {
-        u[k] = a[k] + wxv[k];
-    }
-    {
-        const vdc_real d = vdc_v3_dot(w, wr);
-        for (r = 0; r < 3; ++r) {
-            for (c = 0; c < 3; ++c) {
-                A[3 * r + c] = wr[r] * w[c] - ((r == c) ? d : VDC_R(0.0));
-            }
-        }
-        A[1] -= al[2];
-        A[2] += al[1];
-        A[3] += al[2];
-        A[5] -= al[0];
-        A[6] -= al[1];
-        A[7] += al[0];
-    }
-    {
-        vdc_real L[3][6], Lw[3][6];
-        const vdc_real *x = al;
-        L[0][0] = x[0]; L[0][1] = VDC_R(0.0); L[0][2] = VDC_R(0.0); L[0][3] = x[1]; L[0][4] = x[2]; L[0][5] = VDC_R(0.0);
-        L[1][0] = VDC_R(0.0); L[1][1] = x[1]; L[1][2] = VDC_R(0.0); L[1][3] = x[0]; L[1][4] = VDC_R(0.0); L[1][5] = x[2];
-        L[2][0] = VDC_R(0.0); L[2][1] = VDC_R(0.0); L[2][2] = x[2]; L[2][3] = VDC_R(0.0); L[2][4] = x[0]; L[2][5] = x[1];
-        x = w;
-        Lw[0][0] = x[0]; Lw[0][1] = VDC_R(0.0); Lw[0][2] = VDC_R(0.0); Lw[0][3] = x[1]; Lw[0][4] = x[2]; Lw[0][5] = VDC_R(0.0);
-        Lw[1][0] = VDC_R(0.0); Lw[1][1] = x[1]; Lw[1][2] = VDC_R(0.0); Lw[1][3] = x[0]; Lw[1][4] = VDC_R(0.0); Lw[1][5] = x[2];
-        Lw[2][0] = VDC_R(0.0); Lw[2][1] = VDC_R(0.0); Lw[2][2] = x[2]; Lw[2][3] = VDC_R(0.0); Lw[2][4] = x[0]; Lw[2][5] = x[1];
-        for (c = 0; c < 6; ++c) {
-            vdc_real col[3], sc[3];
-            col[0] = Lw[0][c];
-            col[1] = Lw[1][c];
-            col[2] = Lw[2][c];
-            vdc_v3_cross(wr, col, sc);
-            for (r = 0; r < 3; ++r) {
-                N[6 * r + c] = L[r][c] + sc[r];
-            }
-        }
-    }
 }
 
 /* projection of one parameter onto [lo, hi] (line 11); *clamped set when it sat there */
