@@ -883,6 +883,9 @@ static vdc_status_t stage_inner(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
  *    x_r_dot  = X_d_dot + e_dot + Lambda (X_d + e - X)
  *    x_r_ddot = X_d_ddot + e_ddot + Lambda (X_d_dot + e_dot - X_dot)
  *    qd_r = J^-1 x_r_dot (26); qdd_r = J^-1 (x_r_ddot - Jdot qd) (27) */
+/* the cyclic successors of 0, 1, 2: the components a cross product pairs */
+static const uint8_t NEXT1[3] = {1u, 2u, 0u}, NEXT2[3] = {2u, 0u, 1u};
+
 static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
 {
     vdc_work_t *w = &c->w;
@@ -917,7 +920,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         const vdc_real e = c->inner.e[k][j], ed = c->inner.e_dot[k][j], edd = c->inner.e_ddot[k][j];
         vdc_real ep, Xdd, Xddd, xe, xr_d, jdqd = VDC_R(0.0);
         if (r < 3) {
-            const int r1 = (r + 1) % 3, r2 = (r + 2) % 3;
+            const int r1 = NEXT1[r], r2 = NEXT2[r];
             const vdc_real wdxr = sp->wd[r1] * rw[r2] - sp->wd[r2] * rw[r1];
             const vdc_real wxwxr = sp->w[r1] * wxr[r2] - sp->w[r2] * wxr[r1];
             ep = (w->pd[r] + rw[r]) - ks->pe[r]; /* position error X_d - X */
@@ -925,7 +928,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
             Xddd = w->ad[r] + wdxr + wxwxr;
         } else {
             /* orientation error (small angle): vee of R_ed R_e^T, the two entries row r1 . row r2 it needs */
-            const int q = r - 3, r1 = (q + 1) % 3, r2 = (q + 2) % 3;
+            const int q = r - 3, r1 = NEXT1[q], r2 = NEXT2[q];
             const vdc_real e21 = Red[3 * r2] * ks->Re[3 * r1] + Red[3 * r2 + 1] * ks->Re[3 * r1 + 1] +
                                  Red[3 * r2 + 2] * ks->Re[3 * r1 + 2];
             const vdc_real e12 = Red[3 * r1] * ks->Re[3 * r2] + Red[3 * r1 + 1] * ks->Re[3 * r2 + 1] +
@@ -938,8 +941,10 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         xr_d = Xdd + ed;
         w->xerr[k][j] = xe;
         xr_dot[j] = xr_d + lam * xe;
-        for (i = 0; i < (int)a->n_dof; ++i) {
-            jdqd += ks->Jdot[r][i] * m->qd[k][i];
+        if (!(c->kin_planar[k] != 0u && r == 5)) { /* a planar arm's theta_z row of Jdot is zero */
+            for (i = 0; i < (int)a->n_dof; ++i) {
+                jdqd += ks->Jdot[r][i] * m->qd[k][i];
+            }
         }
         xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
     }
