@@ -555,19 +555,19 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, 
     int k, i;
     const int mm = (int)p->arm[0].m;
     vdc_bits_t acc = nonfinite_bits(m->f_contact);
-    int range_ok = (m->f_contact >= -p->f_contact_max) && (m->f_contact <= p->f_contact_max);
+    int range_ok = ((m->f_contact >= -p->f_contact_max) && (m->f_contact <= p->f_contact_max)) ? 1 : 0;
     for (k = 0; k < VDC_NARMS; ++k) {
         const vdc_arm_params_t *a = &p->arm[k];
         for (i = 0; i < (int)a->n_dof; ++i) {
             const vdc_real q = m->q[k][i], qd = m->qd[k][i];
             acc |= nonfinite_bits(q) | nonfinite_bits(qd);
-            range_ok &= (q >= a->q_min[i]) & (q <= a->q_max[i]) & (vdc_fabs(qd) <= p->qd_max[k][i]);
+            range_ok &= ((q >= a->q_min[i]) && (q <= a->q_max[i]) && (vdc_fabs(qd) <= p->qd_max[k][i])) ? 1 : 0;
         }
         for (i = 0; i < mm; ++i) {
             const int row = (int)a->task_rows[i];
             const vdc_real w = m->wrench[k][row];
             acc |= nonfinite_bits(w);
-            range_ok &= (vdc_fabs(w) <= p->wrench_max[row]);
+            range_ok &= (vdc_fabs(w) <= p->wrench_max[row]) ? 1 : 0;
         }
     }
     if ((acc >> NONFINITE_BIT) != 0u || !range_ok) {
@@ -883,11 +883,9 @@ static vdc_status_t stage_inner(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
  *    x_r_dot  = X_d_dot + e_dot + Lambda (X_d + e - X)
  *    x_r_ddot = X_d_ddot + e_ddot + Lambda (X_d_dot + e_dot - X_dot)
  *    qd_r = J^-1 x_r_dot (26); qdd_r = J^-1 (x_r_ddot - Jdot qd) (27) */
-/* the cyclic successors of 0, 1, 2: the components a cross product pairs */
-static const uint8_t NEXT1[3] = {1u, 2u, 0u}, NEXT2[3] = {2u, 0u, 1u};
-
 static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
 {
+    static const uint8_t NEXT1[3] = {1u, 2u, 0u}, NEXT2[3] = {2u, 0u, 1u}; /* the pairs of a cross product */
     vdc_work_t *w = &c->w;
     const vdc_setpoint_t *sp = w->sp;
     const vdc_arm_params_t *a = &p->arm[k];
@@ -909,7 +907,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         Red = c->ref_Red[k];
     } else {
         vdc_m3_vec(sp->R, p->grasp_r[k], rw_);
-        if (rot) {
+        if (rot != 0) {
             vdc_m3_mul(sp->R, p->grasp_R[k], Red_); /* the end-effector's desired orientation */
         }
     }
@@ -949,7 +947,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
     }
     st = vdc_kin_solve2(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
-    if (dls) {
+    if (dls != 0) {
         w->flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
     }
     return st;
@@ -966,7 +964,9 @@ static vdc_status_t stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, co
     vdc_status_t st;
     int j;
     if (p->tip_wrench_ff != 0u) {
-        Ftip[0] = Ftip[1] = Ftip[2] = Ftip[3] = Ftip[4] = Ftip[5] = VDC_R(0.0);
+        for (j = 0; j < VDC_TWIST_DIM; ++j) {
+            Ftip[j] = VDC_R(0.0); /* (a loop: the compiler may make it a memset call, but only when fed forward) */
+        }
         for (j = 0; j < mm; ++j) {
             Ftip[rows[j]] = w->FE[k * mm + j];
         }
@@ -1089,7 +1089,7 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         /* the law's torque (also in a controlled stop): saturation, the blend from the held torque
          * after a gap or a stop (resync: each cycle covers 1/left of the remaining step), the rate limit */
         const vdc_real left = (vdc_real)c->resync_left;
-        const int resync = c->resync_left > 0u, rate = p->safety.enabled != 0u;
+        const int resync = (c->resync_left > 0u) ? 1 : 0, rate = (p->safety.enabled != 0u) ? 1 : 0;
         const vdc_real dmax = p->safety.tau_rate_max * dt;
         for (k = 0; k < VDC_NARMS; ++k) {
             const int n = (int)p->arm[k].n_dof;
@@ -1100,10 +1100,10 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
                     t = vdc_clamp(t, -lim, lim);
                     flags |= VDC_FLAG_TORQUE_SAT;
                 }
-                if (resync) {
+                if (resync != 0) {
                     t = prev + (t - prev) / left;
                 }
-                if (rate) { /* torque-rate limit */
+                if (rate != 0) { /* torque-rate limit */
                     const vdc_real d = t - prev;
                     if (d > dmax || d < -dmax) {
                         t = prev + vdc_clamp(d, -dmax, dmax);

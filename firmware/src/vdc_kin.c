@@ -203,7 +203,7 @@ void vdc_kin_step(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *
 }
 
 /* a rotation about z only: [c -s 0; s c 0; 0 0 1] */
-static int rot_is_z(const vdc_real R[9])
+static int kin_rot_is_z(const vdc_real R[9])
 {
     return R[2] == VDC_R(0.0) && R[5] == VDC_R(0.0) && R[6] == VDC_R(0.0) && R[7] == VDC_R(0.0) && R[8] == VDC_R(1.0);
 }
@@ -212,7 +212,7 @@ int vdc_kin_is_planar(const vdc_arm_params_t *p)
 {
     int i;
     if (p->m != 3u || p->task_rows[0] != 0u || p->task_rows[1] != 1u || p->task_rows[2] != 5u ||
-        !rot_is_z(p->base_R) || !rot_is_z(p->tool_R) || p->tool_p[2] != VDC_R(0.0)) {
+        !kin_rot_is_z(p->base_R) || !kin_rot_is_z(p->tool_R) || p->tool_p[2] != VDC_R(0.0)) {
         return 0;
     }
     for (i = 0; i < (int)p->n_dof; ++i) {

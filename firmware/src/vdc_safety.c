@@ -94,7 +94,7 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
      * (a channel with a limit of 0 is not watched: its counter stays 0) */
     {
         const uint32_t lim_w = s->stuck_cycles_wrench, lim_c = s->stuck_cycles_contact;
-        const int seen = c->prev_ok != 0u;
+        const int seen = (c->prev_ok != 0u) ? 1 : 0;
         for (k = 0; k < VDC_NARMS; ++k) {
             for (j = 0; j < mm; ++j) {
                 const int row = (int)p->arm[k].task_rows[j];
@@ -113,7 +113,7 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
      * difference: exact for an encoder-differenced velocity, 0.5 qdd dt^2 for a true one); not
      * across a gap, where the step spans many periods */
     {
-        const int check = s->encoder_cycles > 0u && c->prev_ok != 0u && lost == 0u;
+        const int check = (s->encoder_cycles > 0u && c->prev_ok != 0u && lost == 0u) ? 1 : 0;
         for (k = 0; k < VDC_NARMS; ++k) {
             for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
                 const vdc_real q = m->q[k][i];
