@@ -10,4 +10,6 @@
 #include <stdint.h>
 
 uint8_t can_crc8(uint32_t id, const uint8_t d[8]);
+/** The byte table can_crc8 uses (for its test). */
+const uint8_t *can_crc8_table(void);
 #endif

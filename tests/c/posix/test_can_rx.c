@@ -92,9 +92,46 @@ static void test_buses_out_of_step_recover(void **st)
     assert_true(l.rx_bad_frame >= 2 && l.rx_bad_frame <= 3);
 }
 
+/* issue 13: the CRC's byte table is the bitwise definition, entry by entry, and can_crc8 with it equals
+ * the bitwise CRC over identifier and data on frames of every identifier */
+static uint8_t crc8_bitwise_step(uint8_t crc, uint8_t byte)
+{
+    int b;
+    crc ^= byte;
+    for (b = 0; b < 8; ++b) {
+        crc = (uint8_t)((crc & 0x80u) ? (((unsigned)crc << 1) ^ 0x1Du) : ((unsigned)crc << 1));
+    }
+    return crc;
+}
+
+static void test_crc_table_is_the_bitwise_crc(void **state)
+{
+    const uint8_t *t = can_crc8_table();
+    uint32_t id, x = 12345u;
+    int i;
+    (void)state;
+    for (i = 0; i < 256; ++i) {
+        assert_int_equal(t[i], crc8_bitwise_step(0u, (uint8_t)i));
+    }
+    for (id = 0; id < 0x800u; ++id) {
+        uint8_t d[8], crc = 0xFFu;
+        for (i = 0; i < 8; ++i) {
+            x = x * 1103515245u + 12345u;
+            d[i] = (uint8_t)(x >> 16);
+        }
+        crc = crc8_bitwise_step(crc, (uint8_t)(id & 0xFFu));
+        crc = crc8_bitwise_step(crc, (uint8_t)(id >> 8));
+        for (i = 0; i < 7; ++i) {
+            crc = crc8_bitwise_step(crc, d[i]);
+        }
+        assert_int_equal(can_crc8(id, d), (uint8_t)(crc ^ 0xFFu));
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
+        cmocka_unit_test(test_crc_table_is_the_bitwise_crc),
         cmocka_unit_test(test_a_set_completes),
         cmocka_unit_test(test_buses_out_of_step_recover),
     };
