@@ -478,24 +478,23 @@ static void advance_time(vdc_ctrl_t *c, vdc_real dt)
 /* The finiteness of a value by its bit pattern: the exponent field all ones is an infinity or a NaN, and adding
  * one to that field carries into the sign bit only then. OR-ed over the values checked; no branch per value. */
 #ifdef VDC_REAL_DOUBLE
-typedef uint64_t vdc_bits_t;
+typedef uint64_t vdc_bits_t; /* the size of vdc_real, by the same switch */
+#define EXP_MASK 0x7FF0000000000000ull /* the exponent field */
+#define EXP_ONE 0x0010000000000000ull  /* one in it */
 #define NONFINITE_BIT 63
-static inline vdc_bits_t nonfinite_bits(vdc_real x)
-{
-    uint64_t u;
-    memcpy(&u, &x, sizeof u);
-    return (u & 0x7FF0000000000000ull) + 0x0010000000000000ull;
-}
 #else
 typedef uint32_t vdc_bits_t;
+#define EXP_MASK 0x7F800000u
+#define EXP_ONE 0x00800000u
 #define NONFINITE_BIT 31
+#endif
+
 static inline vdc_bits_t nonfinite_bits(vdc_real x)
 {
-    uint32_t u;
+    vdc_bits_t u;
     memcpy(&u, &x, sizeof u);
-    return (u & 0x7F800000u) + 0x00800000u;
+    return (u & EXP_MASK) + EXP_ONE;
 }
-#endif
 
 /* the measurements one by one, finite before in range, the first failure named (the slow path) */
 static vdc_status_t check_meas_named(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)

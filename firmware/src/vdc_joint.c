@@ -54,19 +54,6 @@ vdc_status_t vdc_joint_init(const vdc_joint_params_t *p, vdc_joint_state_t *s)
     return VDC_OK;
 }
 
-/* t projected onto [lo, hi]; *clamped set when it sat there */
-static inline vdc_real joint_project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
-{
-    if (t < lo) {
-        *clamped = 1u;
-        return lo;
-    }
-    if (t > hi) {
-        *clamped = 1u;
-        return hi;
-    }
-    return t;
-}
 
 vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, const vdc_real *qd,
                             const vdc_real *qd_r, const vdc_real *qdd_r, vdc_real dt, vdc_real *tau_star)
@@ -90,10 +77,10 @@ vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, c
         tau_star[i] = p->kd[i] * e + y0 * th[0] + y1 * th[1] + y2 * th[2] + th[3]; /* (20) */
         if (p->adapt != 0u) { /* (21), projected onto [theta_min, theta_max] */
             const vdc_real *P = p->P[i], *lo = p->theta_min[i], *hi = p->theta_max[i];
-            th[0] = joint_project(th[0] + dt * P[0] * y0 * e, lo[0], hi[0], &clamped);
-            th[1] = joint_project(th[1] + dt * P[1] * y1 * e, lo[1], hi[1], &clamped);
-            th[2] = joint_project(th[2] + dt * P[2] * y2 * e, lo[2], hi[2], &clamped);
-            th[3] = joint_project(th[3] + dt * P[3] * e, lo[3], hi[3], &clamped);
+            th[0] = vdc_project(th[0] + dt * P[0] * y0 * e, lo[0], hi[0], &clamped);
+            th[1] = vdc_project(th[1] + dt * P[1] * y1 * e, lo[1], hi[1], &clamped);
+            th[2] = vdc_project(th[2] + dt * P[2] * y2 * e, lo[2], hi[2], &clamped);
+            th[3] = vdc_project(th[3] + dt * P[3] * e, lo[3], hi[3], &clamped);
         }
     }
     s->clamped = clamped;

@@ -115,6 +115,20 @@ static inline vdc_real vdc_clamp(vdc_real x, vdc_real lo, vdc_real hi)
     return x;
 }
 
+/** t projected onto [lo, hi] (the adaptation laws (21) and line 11); *clamped set to 1 when it sat there. */
+static inline vdc_real vdc_project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
+{
+    if (t < lo) {
+        *clamped = 1u;
+        return lo;
+    }
+    if (t > hi) {
+        *clamped = 1u;
+        return hi;
+    }
+    return t;
+}
+
 static inline vdc_real vdc_sign_sat(vdc_real x, vdc_real eps)
 {
     return vdc_clamp(x / eps, VDC_R(-1.0), VDC_R(1.0));

@@ -219,19 +219,6 @@ static void wrench_transform(const vdc_real R[9], const vdc_real p[3], const vdc
     out[5] = n[2] + pxf[2];
 }
 
-/* projection of one parameter onto [lo, hi] (line 11); *clamped set when it sat there */
-static inline vdc_real link_project(vdc_real t, vdc_real lo, vdc_real hi, uint32_t *clamped)
-{
-    if (t < lo) {
-        *clamped = 1u;
-        return lo;
-    }
-    if (t > hi) {
-        *clamped = 1u;
-        return hi;
-    }
-    return t;
-}
 
 static void step_spatial(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
                          const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r, const vdc_real *F_tip,
@@ -327,7 +314,7 @@ static void step_spatial(const vdc_link_params_t *p, const vdc_arm_params_t *arm
                 g[4 + c] = N[c] * e[3] + N[6 + c] * e[4] + N[12 + c] * e[5];
             }
             for (j = 0; j < VDC_LINK_NP_SPATIAL; ++j) {
-                t[j] = link_project(t[j] + dt * P[j] * g[j], lo[j], hi[j], &clamped);
+                t[j] = vdc_project(t[j] + dt * P[j] * g[j], lo[j], hi[j], &clamped);
             }
         }
         for (k = 0; k < 6; ++k) {                               /* line 12 */
@@ -437,10 +424,10 @@ static void step_planar(const vdc_link_params_t *p, const vdc_arm_params_t *arm,
             const vdc_real g1 = -y.ww * e0 + y.al * e1 + y.uy * e2;
             const vdc_real g2 = -y.al * e0 - y.ww * e1 - y.ux * e2;
             const vdc_real g3 = y.al * e2;
-            th[0] = link_project(th[0] + dt * P[0] * g0, p->theta_min[i][0], p->theta_max[i][0], &clamped);
-            th[1] = link_project(th[1] + dt * P[1] * g1, p->theta_min[i][1], p->theta_max[i][1], &clamped);
-            th[2] = link_project(th[2] + dt * P[2] * g2, p->theta_min[i][2], p->theta_max[i][2], &clamped);
-            th[3] = link_project(th[3] + dt * P[3] * g3, p->theta_min[i][3], p->theta_max[i][3], &clamped);
+            th[0] = vdc_project(th[0] + dt * P[0] * g0, p->theta_min[i][0], p->theta_max[i][0], &clamped);
+            th[1] = vdc_project(th[1] + dt * P[1] * g1, p->theta_min[i][1], p->theta_max[i][1], &clamped);
+            th[2] = vdc_project(th[2] + dt * P[2] * g2, p->theta_min[i][2], p->theta_max[i][2], &clamped);
+            th[3] = vdc_project(th[3] + dt * P[3] * g3, p->theta_min[i][3], p->theta_max[i][3], &clamped);
         }
         tau[i] = F2;                                              /* line 13 */
         s->Fr[i][0] = F0;

@@ -176,16 +176,15 @@ def dist(x: np.ndarray, cycles: np.ndarray) -> dict:
             "max_cycle": int(cycles[i])}
 
 
-def diag_log(out: pathlib.Path, log: pathlib.Path) -> dict:
+def diag_log(out: pathlib.Path, log: pathlib.Path, C: dict) -> dict:
     """The image's DIAG and LINK records (pil_diag.bin: kind 'D' or 'L', 0, length u16 LE, the lcm-gen encoding)
     as an LCM log beside the run's (out/controller_diag.lcmlog), each event stamped with the log time of the
     plant's COMMAND event of its cycle, then merged into the run's log, as `make hil-can` merges the POSIX
-    controller's. Returns the counts."""
+    controller's. C: the run's COMMAND channel (logs.read). Returns the counts."""
     import lcm
     ty = logs.types()
     diagnostics_t, link_status_t = ty["DIAG"], ty["LINK"]
     raw = (out / "pil_diag.bin").read_bytes() if (out / "pil_diag.bin").exists() else b""
-    C = logs.read(log, channels=["COMMAND"])["COMMAND"]
     stamp = {}
     for c, ts in zip(C["cycle"], C["_log_utime"]):
         stamp.setdefault(int(c), int(ts))
@@ -253,14 +252,14 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
     cyc, law, link = np.array(cyc), np.array(law), np.array(link)
     stack = [int(ln.split()[1]) for ln in q.lines if ln.startswith("STACK ")]
     log = out / f"algorithm_{alg}.lcmlog"
-    dcount = diag_log(out, log)
+    A = logs.read(log, channels=["COMMAND"])["COMMAND"]   # read once: the stamps, then the comparison
+    dcount = diag_log(out, log, A)
     finish(out, alg, sc, types.SimpleNamespace(prefix=PREFIX, no_metrics=False, no_figures=not figures,
                                                realtime=False, fault=[]))
     # the host's float build on the same cycles, and every command compared
     ref = out / "host"
     hil_can(ref, cycles, sets, None)
-    A = logs.read(out / "algorithm_1.lcmlog", channels=["COMMAND"])["COMMAND"]
-    B = logs.read(ref / "algorithm_1.lcmlog", channels=["COMMAND"])["COMMAND"]
+    B = logs.read(ref / f"algorithm_{alg}.lcmlog", channels=["COMMAND"])["COMMAND"]
 
     def first(c):
         _, i = np.unique(c["cycle"], return_index=True)

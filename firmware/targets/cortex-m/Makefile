@@ -31,8 +31,8 @@ APPSRC := startup.c platform_mps2.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(C
 POSIX := $(ROOT)/firmware/platform/posix
 CANGEN := $(ROOT)/build/can
 LCMGEN := $(ROOT)/build/lcm/c
-# lcm_coretypes.h alone (header-only), from the LCM the host uses: the DIAG encoder's one dependency
-LCM_CORE ?= $(shell $(ROOT)/.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include' / 'lcm' / 'lcm_coretypes.h')" 2>/dev/null)
+.DEFAULT_GOAL := all
+include $(COMMON)/lcm_core.mk
 # the processor-in-the-loop image (issue #12): the POSIX controller's portable core and CAN code, and the
 # DIAG/LINK encoders of lcm-gen (PIL_DIAG: written to the host over semihosting, outside the counted work)
 PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c $(COMMON)/semihost.c $(POSIX)/app.c $(POSIX)/app_msgs.c \
@@ -64,8 +64,5 @@ $(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h 
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
 $(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
-$(OUT)/lcm_include/lcm/lcm_coretypes.h: $(LCM_CORE)
-	@test -f "$(LCM_CORE)" || { echo "lcm_coretypes.h not found (make deps first)"; exit 1; }
-	mkdir -p $(dir $@) && cp $< $@
-$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(OUT)/lcm_include/lcm/lcm_coretypes.h $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h uart_cmsdk.h Makefile
+$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h uart_cmsdk.h Makefile
 	$(CC) $(CFLAGS) $(PILFLAGS) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory

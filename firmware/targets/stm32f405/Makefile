@@ -17,7 +17,8 @@ LCMGEN := $(ROOT)/build/lcm/c
 SVD_H := $(ROOT)/build/svd/stm32f40x.h
 CC := arm-none-eabi-gcc
 OBJCOPY := arm-none-eabi-objcopy
-LCM_CORE ?= $(shell $(ROOT)/.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include' / 'lcm' / 'lcm_coretypes.h')" 2>/dev/null)
+.DEFAULT_GOAL := all
+include $(COMMON)/lcm_core.mk
 
 CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
@@ -57,13 +58,10 @@ $(OUT)/lib:
 	mkdir -p $@
 -include $(LIBOBJ:.o=.d)
 
-$(OUT)/lcm_include/lcm/lcm_coretypes.h: $(LCM_CORE)
-	@test -f "$(LCM_CORE)" || { echo "lcm_coretypes.h not found (make deps first)"; exit 1; }
-	mkdir -p $(dir $@) && cp $< $@
 
-$(OUT)/pil.elf: $(LIBOBJ) $(QEMU_SRC) $(HDRS) $(OUT)/lcm_include/lcm/lcm_coretypes.h
+$(OUT)/pil.elf: $(LIBOBJ) $(QEMU_SRC) $(HDRS) $(LCM_CORE_COPY)
 	$(CC) $(CFLAGS) $(QEMU_FLAGS) $(QEMU_SRC) $(LIBOBJ) $(LDFLAGS) $(LD_QEMU) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory
-$(OUT)/pil_tick.elf: $(LIBOBJ) $(QEMU_SRC) $(HDRS) $(OUT)/lcm_include/lcm/lcm_coretypes.h
+$(OUT)/pil_tick.elf: $(LIBOBJ) $(QEMU_SRC) $(HDRS) $(LCM_CORE_COPY)
 	$(CC) $(CFLAGS) $(QEMU_FLAGS) -DPIL_TICK $(QEMU_SRC) $(LIBOBJ) $(LDFLAGS) $(LD_QEMU) -lm -o $@ > $(OUT)/pil_tick.memory
 $(OUT)/board.elf: $(LIBOBJ) $(BOARD_SRC) $(HDRS) $(CANGEN)/dbc_rx_ids.h
 	$(CC) $(CFLAGS) $(BOARD_FLAGS) $(BOARD_SRC) $(LIBOBJ) $(LDFLAGS) $(LD_BOARD) -Wl,-Map=$(OUT)/board.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/board.memory
