@@ -157,9 +157,9 @@ def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
         os.close(fdb)
 
 
-def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None) -> None:
+def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None, resend_ms: float = 20.0) -> None:
     cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", "can", "--cycles", str(cycles), "--out", str(out),
-           "--no-figures", "--quiet", *sum((["--set", s] for s in sets), [])]
+           "--no-figures", "--quiet", "--resend-ms", f"{resend_ms:g}", *sum((["--set", s] for s in sets), [])]
     if channels:
         cmd.append("--no-metrics")    # the image's DIAG joins the log afterwards (diag_log); then the metrics
     if channels:
@@ -216,7 +216,8 @@ def diag_log(out: pathlib.Path, log: pathlib.Path, C: dict) -> dict:
     return {"diag": n["D"], "link": n["L"], "bad_records": n["bad"], "unstamped": n["unstamped"]}
 
 
-def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False, figures: bool = True) -> dict:
+def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False, figures: bool = True,
+        resend_ms: float = 20.0) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     sc = S.load(sets=list(sets))
     vdc = load("f")
@@ -231,7 +232,7 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
         if ack["code"] != 0:
             raise PilError(f"the image refused the parameters: {ack['message']}")
         t0 = time.time()
-        hil_can(out, cycles, sets, f"{q.ptys['a']},{q.ptys['b']}")
+        hil_can(out, cycles, sets, f"{q.ptys['a']},{q.ptys['b']}", resend_ms)
         wall = time.time() - t0
     finally:
         q.stop()
@@ -241,14 +242,20 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
     if per_tick <= 0:
         raise PilError(f"the image's counter ({head.get('COUNTER')}) does not count instructions in QEMU")
     # the image's counts: the first answer to each cycle (a re-sent state is answered again without the law)
-    seen, law, link, cyc = set(), [], [], []
+    # (T cycle law link resent: the work on the host's re-sent sets is apart, summed over every answer)
+    seen, law, link, cyc, resent, again = set(), [], [], [], 0, 0
     for ln in q.lines:
         f = ln.split()
-        if len(f) == 4 and f[0] == "T" and int(f[1]) not in seen:
-            seen.add(int(f[1]))
-            cyc.append(int(f[1]))
-            law.append(int(f[2]) * per_tick)
-            link.append(int(f[3]) * per_tick)
+        if len(f) != 5 or f[0] != "T":
+            continue
+        resent += int(f[4]) * per_tick
+        if int(f[1]) in seen:
+            again += 1
+            continue
+        seen.add(int(f[1]))
+        cyc.append(int(f[1]))
+        law.append(int(f[2]) * per_tick)
+        link.append(int(f[3]) * per_tick)
     cyc, law, link = np.array(cyc), np.array(law), np.array(link)
     stack = [int(ln.split()[1]) for ln in q.lines if ln.startswith("STACK ")]
     log = out / f"algorithm_{alg}.lcmlog"
@@ -280,6 +287,7 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
         "commands_compared": int(n), "commands_differing_from_host": int(np.count_nonzero(~same)),
         "first_differing_cycle": int(A["cycle"][:n][~same][0]) if (~same).any() else None,
         "instructions_per_cycle": dist(law, cyc), "link_instructions_per_cycle": dist(link, cyc),
+        "link_resent_instructions": resent, "answers_to_resent_states": again,
         "cycles_per_s_wall": round(len(cyc) / wall, 1), "wall_s": round(wall, 2),
         "stack_bytes": max(stack) if stack else None,
         "stack_note": "high-water mark of the painted stack, read every 1000 cycles (None: a run under 1000 cycles)",
@@ -287,7 +295,9 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
         "note": "instructions: QEMU -icount shift=0 counts one per ns of virtual time; the image's ticks x "
                 "instructions_per_tick (SysTick on MPS2: 40; TIM5 on the STM32F405: 1). Control law: app_run_pending "
                 "(vdc_ctrl_step and the core around it); link: slcan line parsing, frame-set assembly (CRC, alive, "
-                "SNA), command encoding and formatting, not the waits on the UART",
+                "SNA), command encoding and formatting, not the waits on the UART; the link's work on the host's re-sent "
+                "states (frames of the cycle answered last, and the answers again) is link_resent_instructions, apart "
+                "from the cycles' (how often the host re-sends depends on its timing, not on the image)",
     }
     budget = json.loads(BUDGET.read_text())[target + ("-tick" if tick else "")]
     over = []

@@ -50,6 +50,17 @@ def test_stm32f405_image_in_qemu_agrees_with_the_host(tmp_path):
     assert doc["counter"] == "tim5" and doc["instructions_per_tick"] == 1 and doc["mode"] == "lockstep"
 
 
+def test_a_retrying_host_does_not_count_in_the_cycles_link_cost(tmp_path):
+    # A CI run failed on link_p99 (6,721 > 5,600 over 300 cycles): the lockstep host re-sends a state after
+    # 20 ms without an answer, and the image counted the re-sent copies in the next cycle's link work, so the
+    # guarded figure followed the machine's load. With a host retrying every 10 ms, the copies are counted
+    # apart and the cycles' figures stay inside the budget.
+    doc = pil.run("stm32f405", 100, tmp_path, figures=False, resend_ms=10)
+    assert doc["answers_to_resent_states"] > 0 and doc["link_resent_instructions"] > 0
+    assert doc["commands_differing_from_host"] == 0 and doc["commands_compared"] == 100
+    assert doc["over_budget"] == []
+
+
 def test_stm32f405_real_time_mode_runs_the_law_at_the_tick(tmp_path):
     doc = pil.run("stm32f405", 30, tmp_path, tick=True, figures=False)
     assert doc["mode"] == "tick"

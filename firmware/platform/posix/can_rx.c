@@ -24,18 +24,35 @@ static void drop(can_rx_t *r, app_link_t *link, int b)
     memset(&r->set[b], 0, sizeof r->set[b]);
 }
 
+/* the slot of a state frame of bus b in its cycle's set (0 SYNC, 1 JQ, 2 JQD, 3 WRIST), -1: not one */
+static int slot_of(int b, uint32_t id)
+{
+    const uint32_t base = b == 0 ? 0x100u : 0x200u;
+    if (b < 0 || b > 1) return -1;
+    if (id == base) return 0;
+    if (id == base + 0x20u) return 1;
+    if (id == base + 0x21u) return 2;
+    if (id == base + 0x30u) return 3;
+    return -1;
+}
+
+int can_rx_repeat(const can_rx_t *r, int b, uint32_t id, const uint8_t *d, int dlc)
+{
+    const int slot = slot_of(b, id);
+    int alive;
+    if (slot < 0 || dlc != 8) return 0;
+    alive = alive_of(d);
+    if (r->done != 0u && alive == r->done_alive) return 1; /* of the set completed last */
+    return (r->set[b].have & (1u << slot)) != 0u && alive == r->set[b].alive; /* a second copy in this set */
+}
+
 int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_t *d, int dlc, app_state_t *st)
 {
     can_bus_set_t *s;
-    const uint32_t base = b == 0 ? 0x100u : 0x200u;
-    int slot, j;
-    if (b < 0 || b > 1) return 0;
+    const int slot = slot_of(b, id);
+    int j;
+    if (slot < 0) return 0; /* not for the controller */
     s = &r->set[b];
-    if (id == base) slot = 0;
-    else if (id == base + 0x20u) slot = 1;
-    else if (id == base + 0x21u) slot = 2;
-    else if (id == base + 0x30u) slot = 3;
-    else return 0; /* not for the controller */
     if (dlc != 8 || can_crc8(id, d) != d[7]) {
         drop(r, link, b);
         return 0;
@@ -91,6 +108,8 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         st->m.wrench[b][5] = (vdc_real)r->set[b].w[2];
     }
     st->m.f_contact = (vdc_real)r->set[0].contact;
+    r->done = 1u;
+    r->done_alive = r->set[0].alive;
     memset(r->set, 0, sizeof r->set);
     return 1;
 }

@@ -21,6 +21,8 @@ typedef struct {
 
 typedef struct {
     can_bus_set_t set[2];
+    uint32_t done;          /* 1: a set has completed since the reset */
+    int done_alive;         /* the alive counter of the set completed last */
 } can_rx_t;
 
 void can_rx_reset(can_rx_t *r);
@@ -30,6 +32,13 @@ void can_rx_reset(can_rx_t *r);
  * frames of another cycle count in link->rx_bad_frame.
  */
 int can_rx_frame(can_rx_t *r, app_link_t *link, int bus, uint32_t id, const uint8_t *d, int dlc, app_state_t *s);
+/**
+ * 1 when a state frame repeats one already taken: a frame of the set completed last (same alive counter),
+ * or a second copy of a slot of its bus's incomplete set (same alive counter); 0 otherwise (the CRC is not
+ * checked). A retrying host's copies tell themselves apart from the next cycle's frames this way (lockstep:
+ * the next cycle's alive counter is the next value). Lets a link count its work on them apart.
+ */
+int can_rx_repeat(const can_rx_t *r, int bus, uint32_t id, const uint8_t *d, int dlc);
 /** The frames that answer a command: CMD_A, CMD_B and, when due, STATUS_A. Returns how many (2 or 3). */
 int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[3][8]);
 /** A standard data frame of 8 bytes as an slcan line with its CR ("tIII8DD...DD\r", 22 characters) into buf. Returns 22. */

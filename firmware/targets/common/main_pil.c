@@ -7,7 +7,9 @@
  * the POSIX controller (can_rx.c, cantools' codec), runs the same core
  * (app.c: vdc_ctrl_step), encodes and sends the command frames, and prints
  * on its console the timer ticks of the control law and of the link (line
- * parsing, frame assembly, encoding; not the waits on the UART).
+ * parsing, frame assembly, encoding; not the waits on the UART):
+ * "T cycle law link resent", where resent is the link's work on re-sent
+ * frame sets of the cycle answered before (the host's retries), kept apart.
  *
  * With PIL_DIAG (the QEMU builds), each answered cycle also writes the
  * controller's DIAG and LINK messages, encoded by lcm-gen's C code exactly as
@@ -46,7 +48,12 @@ static vdc_ctrl_params_t PARAMS;
 static uint8_t PBUF[PARAM_MAX];
 static uint8_t PHAVE[(PARAM_MAX / CHUNK + 8u) / 8u];
 static int running;
-static uint32_t link_ticks;
+static uint32_t link_ticks;   /* this cycle's link work, since the last answer */
+/* The link's work on the copies a retrying host sends (the lockstep host re-sends a state while it waits:
+ * how often depends on the host's timing, not on the image): frames of the set completed last and second
+ * copies within a set (can_rx_repeat), and the answers to re-sent states. Counted apart, so that a cycle's
+ * link cost is that of its own frame set. */
+static uint32_t resent_ticks;
 
 #ifndef PIL_LINK_CAN
 typedef struct {
@@ -127,6 +134,7 @@ static void param_end(uint32_t len)
     }
     can_rx_reset(&RX);
     link_ticks = 0u; /* the parameter transfer is not a cycle's link cost */
+    resent_ticks = 0u;
     running = 1;
     param_reply(0, 0, NULL);
     plat_puts("PARAMS accepted\n");
@@ -181,7 +189,11 @@ static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks, int with_dia
     char line[48], *p = line;
     const uint32_t t0 = plat_ticks();
     n = can_tx_command(c, id, bus, d);
-    link_ticks += plat_ticks() - t0;
+    if (with_diag) {
+        link_ticks += plat_ticks() - t0;
+    } else {
+        resent_ticks += plat_ticks() - t0; /* the answer to a re-sent state */
+    }
     for (i = 0; i < n; ++i) {
         send_frame(bus[i], id[i], d[i]); /* the UART's waits are not the link's cost: not counted */
     }
@@ -192,10 +204,15 @@ static void on_cycle_answer(const app_cmd_t *c, uint32_t law_ticks, int with_dia
     p = plat_fmt_dec(p, law_ticks);
     *p++ = ' ';
     p = plat_fmt_dec(p, link_ticks);
+    *p++ = ' ';
+    p = plat_fmt_dec(p, resent_ticks);
     *p++ = '\n';
     *p = '\0';
     plat_puts(line);
-    link_ticks = 0u;
+    resent_ticks = 0u;
+    if (with_diag) { /* else the next cycle's frames already parsed stay with the next cycle */
+        link_ticks = 0u;
+    }
 #ifdef PIL_DIAG
     if (with_diag) {
         write_diag(c->cycle);
@@ -242,15 +259,18 @@ static void on_frame(int b, uint32_t id, const uint8_t d[8], int dlc, uint32_t t
     }
     if (running) {
         app_state_t s;
+        uint32_t *const acc = can_rx_repeat(&RX, b, id, d, dlc) ? &resent_ticks : &link_ticks;
         if (can_rx_frame(&RX, &APP.link, b, id, d, dlc, &s)) {
             s.utime = s.cycle * APP.dt_us;
-            link_ticks += plat_ticks() - t0;
+            *acc += plat_ticks() - t0;
             app_offer(&APP, &s);
 #ifndef PIL_TICK
             run_pending();
 #endif
             return;
         }
+        *acc += plat_ticks() - t0;
+        return;
     }
     link_ticks += plat_ticks() - t0;
 }

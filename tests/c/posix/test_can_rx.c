@@ -1,5 +1,6 @@
 /* The controller's CAN frame set assembly (can_rx.c): complete sets, and the
- * buses falling out of step after a burst (a late cycle, then two cycles at once). */
+ * buses falling out of step after a burst (a late cycle, then two cycles at once), a retrying host's
+ * copies told apart from the next cycle's frames. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -92,6 +93,57 @@ static void test_buses_out_of_step_recover(void **st)
     assert_true(l.rx_bad_frame >= 2 && l.rx_bad_frame <= 3);
 }
 
+/* count the frames of bus b's set of cycle k that can_rx_repeat calls repeats, feeding each after asking */
+static int repeats(can_rx_t *r, app_link_t *l, int b, uint32_t k, int64_t *done, int *completed)
+{
+    fr_t f[4];
+    app_state_t s;
+    int i, n = 0;
+    bus_frames(b, k, f);
+    for (i = 0; i < 4; ++i) {
+        n += can_rx_repeat(r, b, f[i].id, f[i].d, 8);
+        if (can_rx_frame(r, l, b, f[i].id, f[i].d, 8, &s)) {
+            ++*completed;
+            *done = s.cycle;
+        }
+    }
+    return n;
+}
+
+static void test_a_retrying_hosts_copies_are_told_apart(void **st)
+{
+    /* The lockstep host re-sends cycle k's state while it waits for the answer (the PIL link then counts
+     * the work on the copies apart, main_pil.c). Copies of the set completed last and second copies within
+     * the incomplete set are repeats; the frames of the next cycle never are; non-state frames never are. */
+    can_rx_t r;
+    app_link_t l;
+    int64_t done = -1;
+    int completed = 0;
+    fr_t f[4];
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    assert_int_equal(repeats(&r, &l, 0, 40, &done, &completed), 0);  /* nothing completed yet */
+    assert_int_equal(repeats(&r, &l, 0, 40, &done, &completed), 4);  /* bus a's 40 again, before b's */
+    assert_int_equal(repeats(&r, &l, 1, 40, &done, &completed), 0);
+    assert_int_equal(completed, 1);
+    assert_int_equal(done, 40);
+    assert_int_equal(repeats(&r, &l, 0, 40, &done, &completed), 4);  /* the retry of the answered 40 */
+    assert_int_equal(repeats(&r, &l, 1, 40, &done, &completed), 4);
+    assert_int_equal(completed, 2);                                   /* the retry completes again */
+    assert_int_equal(repeats(&r, &l, 1, 41, &done, &completed), 0);  /* the next cycle's frames: own work */
+    assert_int_equal(repeats(&r, &l, 0, 41, &done, &completed), 0);
+    assert_int_equal(completed, 3);
+    assert_int_equal(done, 41);
+    bus_frames(0, 41, f);
+    assert_int_equal(can_rx_repeat(&r, 0, 0x7FFu, f[0].d, 8), 0);     /* not a state frame */
+    assert_int_equal(can_rx_repeat(&r, 0, f[0].id, f[0].d, 7), 0);    /* not 8 bytes */
+    assert_int_equal(can_rx_repeat(&r, 1, f[0].id, f[0].d, 8), 0);    /* bus a's identifier on bus b */
+    assert_int_equal(can_rx_repeat(&r, 0, f[0].id, f[0].d, 8), 1);
+    can_rx_reset(&r);
+    assert_int_equal(can_rx_repeat(&r, 0, f[0].id, f[0].d, 8), 0);    /* the reset forgets the last set */
+}
+
 /* issue 13: the CRC's byte table is the bitwise definition, entry by entry, and can_crc8 with it equals
  * the bitwise CRC over identifier and data on frames of every identifier */
 static uint8_t crc8_bitwise_step(uint8_t crc, uint8_t byte)
@@ -134,6 +186,7 @@ int main(void)
         cmocka_unit_test(test_crc_table_is_the_bitwise_crc),
         cmocka_unit_test(test_a_set_completes),
         cmocka_unit_test(test_buses_out_of_step_recover),
+        cmocka_unit_test(test_a_retrying_hosts_copies_are_told_apart),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }
