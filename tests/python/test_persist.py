@@ -72,15 +72,22 @@ def test_slot_checks(variant, request):
     assert v.lib.vdc_persist_newest(c.p, a, b) == -1
 
 
+# The controller offers its state to the store once per second of its clock, on cycles 999, 1999, ...; the
+# writer thread writes it while the loop goes on. The kill comes 500 cycles after the last offer (cycle 4999),
+# not on the next cycle: a kill at 5000 raced the writer, and on a loaded machine the restart restored the
+# state of a second earlier, which is worse than a cold start (a CI run: 0.692 against 0.503).
+KILL = 5500
+
+
 def _restart_run(out: pathlib.Path, persist):
-    cmd = [str(ROOT / ".venv/bin/python"), "-m", "dualarm_vdc.hil", "--transport", "lcm", "--cycles", "5600",
-           "--out", str(out), "--no-figures", "--quiet", "--no-metrics", "--fault", "restart@5000:300"]
+    cmd = [str(ROOT / ".venv/bin/python"), "-m", "dualarm_vdc.hil", "--transport", "lcm", "--cycles", str(KILL + 100),
+           "--out", str(out), "--no-figures", "--quiet", "--no-metrics", "--fault", f"restart@{KILL}:300"]
     if persist:
         cmd += ["--ctrl-persist", str(persist)]
     subprocess.run(cmd, check=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT / "host"), "PATH": "/usr/bin:/bin"},
                    capture_output=True, timeout=300)
     s = truth.series(logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"]))
-    m = (s["cycle"] >= 5000) & (s["cycle"] < 5100)
+    m = (s["cycle"] >= KILL) & (s["cycle"] < KILL + 100)
     return float(truth.internal_error(s)[m].mean())
 
 
@@ -89,5 +96,6 @@ def test_restarted_controller_restores_and_does_better_than_a_cold_start(tmp_pat
     warm = _restart_run(tmp_path / "warm", store)
     log = (tmp_path / "warm" / "controller.log").read_text()
     assert "no valid stored state" in log and "restored slot" in log      # the first process starts cold, the second restores
+    assert "stored at t = 5.000 s" in log                                  # the newest offer before the kill
     cold = _restart_run(tmp_path / "cold", None)
     assert warm < cold, (warm, cold)
