@@ -1,4 +1,5 @@
 #include "vdc/vdc_ctrl.h"
+#include "vdc/vdc_params.h"
 #include "vdc/vdc_prof.h"
 #include "vdc_linalg.h"
 #include "vdc_safety.h"
@@ -6,17 +7,6 @@
 #include <string.h>
 
 #define NORMAL_TOL VDC_R(1e-3)
-
-static int all_finite(const vdc_real *a, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (!vdc_isfinite(a[i])) {
-            return 0;
-        }
-    }
-    return 1;
-}
 
 /* ------------------------------------------------------------------ init */
 
@@ -47,124 +37,65 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     vdc_safety_set_adapt(p, c, 1); /* a stop froze the adaptation: the parameters' own switches again */
 }
 
-/* one named range check: lo <= v <= hi (lo_open: lo < v); vdc_safety.c's parameters use it too */
-int vdc_param_in_range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open)
+/* The whole configuration against the table of ranges (vdc_params.def), in one pass that names the first
+ * parameter outside (param_error, param_lo, param_hi): the blocks' inits run the same entries on their own
+ * structs, so the two can never disagree. The arms come first: their joints and task rows size the rest.
+ * A block whose own extent or form is out of range stops at that entry; a link form the build does not
+ * hold is left to vdc_link_init (VDC_ERR_DIM, VDC_ERR_PRESET). */
+static vdc_status_t check_ranges(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
-    if (vdc_isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi) {
-        return 1;
-    }
-    c->param_error = name;
-    c->param_lo = lo;
-    c->param_hi = hi;
-    return 0;
-}
-
-/* After a failed init: find the first parameter outside its allowed range and
- * name it (c->param_error, param_lo, param_hi), whatever block refused it. The
- * blocks keep their own status codes; this only adds the name and the range. */
-#define BIG VDC_R(1e9)
-static int row_ok(vdc_ctrl_t *c, const char *name, const vdc_real *v, int n, vdc_real lo, vdc_real hi, int lo_open)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (!vdc_param_in_range(c, name, v[i], lo, hi, lo_open)) {
-            return 0;
+    vdc_param_err_t e = {NULL, VDC_R(0.0), VDC_R(0.0)};
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_outer_params_t o = p->outer;
+    vdc_status_t st = VDC_OK;
+    int k;
+    for (k = 0; k < VDC_NARMS && st == VDC_OK; ++k) {
+        const uint8_t form = p->link[k].form;
+        d.n[0] = p->arm[k].n_dof;
+        d.m = p->arm[k].m;
+        st = vdc_param_check(VDC_PB_ARM, &p->arm[k], &d, &e);
+        if (st == VDC_OK && (form == (uint8_t)VDC_FORM_PLANAR || (VDC_SPATIAL && form == (uint8_t)VDC_FORM_SPATIAL))) {
+            d.np = (uint8_t)vdc_link_nparam(form);
+            st = vdc_param_check(VDC_PB_LINK, &p->link[k], &d, &e);
+        }
+        if (st == VDC_OK) {
+            d.n[0] = p->joint[k].n_dof;
+            st = vdc_param_check(VDC_PB_JOINT, &p->joint[k], &d, &e);
         }
     }
-    return 1;
-}
-
-static void name_bad_param(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
-{
-    int k, i;
-    const int m = (int)p->arm[0].m;
-    const vdc_real bound = vdc_outer_alpha_bound(&p->outer);
-    if (!vdc_param_in_range(c, "algorithm", (vdc_real)p->algorithm, VDC_R(1.0), VDC_R(4.0), 0) ||
-        !vdc_param_in_range(c, "reference_source", (vdc_real)p->reference_source, VDC_R(0.0), VDC_R(1.0), 0)) {
-        return;
+    if (st == VDC_OK) {
+        d.m = p->inner.m;
+        st = vdc_param_check(VDC_PB_INNER, &p->inner, &d, &e);
     }
-    for (k = 0; k < VDC_NARMS; ++k) {
-        const vdc_arm_params_t *a = &p->arm[k];
-        const int n = (int)a->n_dof;
-        if (!vdc_param_in_range(c, "arm.n_dof", (vdc_real)a->n_dof, VDC_R(1.0), (vdc_real)VDC_MAX_DOF, 0) ||
-            !vdc_param_in_range(c, "arm.m", (vdc_real)a->m, VDC_R(1.0), (vdc_real)(n < VDC_TASK_MAX ? n : VDC_TASK_MAX), 0) ||
-            !vdc_param_in_range(c, "arm.w_min", a->w_min, VDC_R(0.0), BIG, 1) ||
-            !vdc_param_in_range(c, "arm.lambda_max", a->lambda_max, VDC_R(0.0), BIG, 0) ||
-            !row_ok(c, "arm.q_min", a->q_min, n, VDC_R(-2.0) * VDC_PI, VDC_R(2.0) * VDC_PI, 0) ||
-            !row_ok(c, "arm.q_max", a->q_max, n, VDC_R(-2.0) * VDC_PI, VDC_R(2.0) * VDC_PI, 0)) {
-            return;
+    if (st == VDC_OK) {
+        d.m = p->ifc.m;
+        st = vdc_param_check(VDC_PB_IFC, &p->ifc, &d, &e);
+    }
+    if (st == VDC_OK) { /* as vdc_outer_init will see it: algorithms 2 and 3 switch a part off */
+        if (p->algorithm == 2u) {
+            o.dyn_damping = 0u;
         }
-        for (i = 0; i < n; ++i) {
-            const int np = vdc_link_nparam(p->link[k].form);
-            if (!row_ok(c, "link.KD", p->link[k].KD[i], VDC_TWIST_DIM, VDC_R(0.0), BIG, 0) ||
-                !row_ok(c, "link.P", p->link[k].P[i], np, VDC_R(0.0), BIG, 0) ||
-                !row_ok(c, "joint.P", p->joint[k].P[i], VDC_JOINT_NP, VDC_R(0.0), BIG, 0) ||
-                !vdc_param_in_range(c, "joint.kd", p->joint[k].kd[i], VDC_R(0.0), BIG, 0) ||
-                !vdc_param_in_range(c, "tau_max", p->tau_max[k][i], VDC_R(0.0), BIG, 1) ||
-                !vdc_param_in_range(c, "qd_max", p->qd_max[k][i], VDC_R(0.0), BIG, 1)) {
-                return;
-            }
+        if (p->algorithm == 3u) {
+            o.adapt_psi = 0u;
         }
-        if (!vdc_param_in_range(c, "joint.sgn_eps", p->joint[k].sgn_eps, VDC_R(0.0), BIG, 1) ||
-            !row_ok(c, "inner.H", p->inner.H[k], m, VDC_R(0.0), BIG, 1) ||
-            !row_ok(c, "inner.D", p->inner.D[k], m, VDC_R(0.0), BIG, 0) ||
-            !row_ok(c, "inner.K", p->inner.K[k], m, VDC_R(0.0), BIG, 0) ||
-            !row_ok(c, "inner.e_max", p->inner.e_max[k], m, VDC_R(0.0), BIG, 1) ||
-            !row_ok(c, "ifc.Kp", p->ifc.Kp[k], m, VDC_R(0.0), BIG, 0) ||
-            !row_ok(c, "ifc.Ki", p->ifc.Ki[k], m, VDC_R(0.0), BIG, 0) ||
-            !row_ok(c, "ifc.z_max", p->ifc.z_max[k], m, VDC_R(0.0), BIG, 1)) {
-            return;
-        }
+        st = vdc_param_check(VDC_PB_OUTER, &o, &d, &e);
     }
-    if (!vdc_param_in_range(c, "outer.H", p->outer.H, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "outer.K", p->outer.K, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "outer.beta", p->outer.beta, VDC_R(0.0), BIG, 0) ||
-        !vdc_param_in_range(c, "outer.d0", p->outer.d0, VDC_R(1.0), BIG, 0) ||
-        !vdc_param_in_range(c, "outer.dt_nominal", p->outer.dt_nominal, VDC_R(0.0), VDC_R(1.0), 1) ||
-        !vdc_param_in_range(c, "outer.env_stiffness_max", p->outer.env_stiffness_max, VDC_R(0.0), BIG, 0) ||
-        !vdc_param_in_range(c, "outer.e_max", p->outer.e_max, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "outer.psi_max", p->outer.psi_max, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "outer.release_rate", p->outer.release_rate, VDC_R(0.0), BIG, 0) ||
-        !vdc_param_in_range(c, "outer.free_threshold", p->outer.free_threshold, VDC_R(0.0), BIG, 0) ||
-        (p->outer.adapt_psi != 0u && p->algorithm != 3u &&
-         !(p->outer.alpha > VDC_R(0.0) && p->outer.alpha < bound) &&
-         !vdc_param_in_range(c, "outer.alpha (Eq. (66))", p->outer.alpha, VDC_R(0.0), bound, 1)) ||
-        !vdc_param_in_range(c, "kf.n_ch", (vdc_real)p->kf.n_ch, VDC_R(1.0), (vdc_real)VDC_KF_MAX_CH, 0) ||
-        !row_ok(c, "kf.q", p->kf.q, (int)p->kf.n_ch, VDC_R(0.0), BIG, 1) ||
-        !row_ok(c, "kf.r", p->kf.r, (int)p->kf.n_ch, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "kf.p0_rate", p->kf.p0_rate, VDC_R(0.0), BIG, 1) ||
-        !row_ok(c, "lambda", p->lambda, m, VDC_R(0.0), BIG, 0) ||
-        !row_ok(c, "wrench_max", p->wrench_max, VDC_TWIST_DIM, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "f_contact_max", p->f_contact_max, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "contact_threshold", p->contact_threshold, VDC_R(0.0), BIG, 0) ||
-        !vdc_param_in_range(c, "safe_ramp_rate", p->safe_ramp_rate, VDC_R(0.0), BIG, 1) ||
-        !vdc_param_in_range(c, "dt_max", p->dt_max, VDC_R(0.0), VDC_R(1.0), 1)) {
-        return;
+    if (st == VDC_OK) {
+        d.nch = p->kf.n_ch;
+        st = vdc_param_check(VDC_PB_KF, &p->kf, &d, &e);
     }
-    c->param_error = NULL; /* not a range: a structural error (rotation, rows, schedule), named by the status */
-}
-
-static vdc_status_t check_safety(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
-{
-    const vdc_safety_params_t *s = &p->safety;
-    int k, i;
-    if (!vdc_param_in_range(c, "safety.tau_rate_max", s->tau_rate_max, VDC_R(0.0), VDC_R(1e7), 1) ||
-        !vdc_param_in_range(c, "safety.f_int_max", s->f_int_max, VDC_R(0.0), p->wrench_max[0], 1) ||
-        !vdc_param_in_range(c, "safety.f_contact_limit", s->f_contact_limit, VDC_R(0.0), p->f_contact_max, 1) ||
-        !vdc_param_in_range(c, "safety.recover_cycles", (vdc_real)s->recover_cycles, VDC_R(0.0), VDC_R(1e6), 0) ||
-        !vdc_safety_params_ok(p, c)) {
-        return VDC_ERR_SAFETY_PARAM;
+    if (st == VDC_OK) {
+        d.n[0] = p->arm[0].n_dof;
+        d.n[1] = p->arm[1].n_dof;
+        d.m = p->arm[0].m;
+        st = vdc_param_check(VDC_PB_CTRL, p, &d, &e);
     }
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
-            if (!vdc_param_in_range(c, "safety.q_min", s->q_min[k][i], VDC_R(-2.0) * VDC_PI, s->q_max[k][i], 0) ||
-                !vdc_param_in_range(c, "safety.q_max", s->q_max[k][i], s->q_min[k][i], VDC_R(2.0) * VDC_PI, 1) ||
-                !vdc_param_in_range(c, "safety.qd_limit", s->qd_limit[k][i], VDC_R(0.0), p->qd_max[k][i], 1)) {
-                return VDC_ERR_SAFETY_PARAM;
-            }
-        }
+    if (st != VDC_OK) {
+        c->param_error = e.name;
+        c->param_lo = e.lo;
+        c->param_hi = e.hi;
     }
-    return VDC_OK;
+    return st;
 }
 
 void vdc_ctrl_safety_reset(vdc_ctrl_t *c)
@@ -260,11 +191,17 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
 
 vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound)
 {
-    const vdc_status_t st = init_blocks(p, c, alpha_bound);
-    if (st != VDC_OK && st != VDC_ERR_NULL && st != VDC_ERR_SAFETY_PARAM) {
-        name_bad_param(p, c);
+    vdc_status_t st;
+    if (p == NULL || c == NULL) {
+        return VDC_ERR_NULL;
     }
-    return st;
+    c->param_error = NULL; /* stays NULL for a structural error (rotation, rows, schedule): the status names it */
+    c->initialised = 0u;
+    st = check_ranges(p, c);
+    if (st == VDC_ERR_ALPHA_BOUND && alpha_bound != NULL) {
+        *alpha_bound = c->param_hi; /* Eq. (66), as vdc_outer_init gives it */
+    }
+    return st != VDC_OK ? st : init_blocks(p, c, alpha_bound);
 }
 
 /* The internal reference, once: everything check_setpoint would find in any of its cycles. Its force demands
@@ -316,12 +253,6 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
     }
     c->param_error = NULL;
     c->initialised = 0u;
-    if (p->algorithm < 1u || p->algorithm > 4u) {
-        return VDC_ERR_ALGORITHM;
-    }
-    if (p->reference_source > VDC_REF_INTERNAL) {
-        return VDC_ERR_DIM;
-    }
     m = p->arm[0].m;
     for (k = 0; k < VDC_NARMS; ++k) {
         st = vdc_kin_init(&p->arm[k]);
@@ -337,6 +268,11 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
             }
         }
         c->kin_planar[k] = (uint8_t)vdc_kin_is_planar(&p->arm[k]); /* the kinematics' path, chosen once */
+#if !VDC_SPATIAL
+        if (c->kin_planar[k] == 0u) {
+            return VDC_ERR_PRESET; /* the planar preset has no spatial kinematics */
+        }
+#endif
         /* the internal reference's orientation is the constant ref_R: its grasp offsets and the end-effector's
          * desired orientation, once (stage_reference computes them per cycle for any other setpoint) */
         vdc_m3_vec(p->ref_R, p->grasp_r[k], c->ref_rw[k]);
@@ -358,17 +294,8 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
         if (st != VDC_OK) {
             return st;
         }
-        if (!all_finite(p->grasp_r[k], 3) || !all_finite(&p->tau_max[k][0], (int)p->arm[k].n_dof) ||
-            !all_finite(&p->qd_max[k][0], (int)p->arm[k].n_dof)) {
-            return VDC_ERR_PARAM_NONFINITE;
-        }
         if (!vdc_m3_is_rotation(p->grasp_R[k], VDC_R(1e-4))) {
             return VDC_ERR_ROTATION;
-        }
-        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
-            if (!(p->tau_max[k][i] > VDC_R(0.0)) || !(p->qd_max[k][i] > VDC_R(0.0))) {
-                return VDC_ERR_GAIN_NONPOSITIVE;
-            }
         }
     }
     if (p->inner.m != m || p->ifc.m != m || p->kf.n_ch != (uint8_t)(2u * m + 1u)) {
@@ -397,27 +324,8 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
     if (st != VDC_OK) {
         return st;
     }
-    if (!all_finite(p->contact_n, 3) || !all_finite(p->lambda, (int)m) || !all_finite(p->wrench_max, 6) ||
-        !vdc_isfinite(p->f_contact_max) || !vdc_isfinite(p->contact_threshold) || !vdc_isfinite(p->safe_ramp_rate) ||
-        !vdc_isfinite(p->dt_max)) {
-        return VDC_ERR_PARAM_NONFINITE;
-    }
     if (vdc_fabs(vdc_v3_dot(p->contact_n, p->contact_n) - VDC_R(1.0)) > NORMAL_TOL) {
         return VDC_ERR_BOUNDS;
-    }
-    for (i = 0; i < (int)m; ++i) {
-        if (p->lambda[i] < VDC_R(0.0)) {
-            return VDC_ERR_GAIN_NEGATIVE;
-        }
-    }
-    for (i = 0; i < 6; ++i) {
-        if (!(p->wrench_max[i] > VDC_R(0.0))) {
-            return VDC_ERR_GAIN_NONPOSITIVE;
-        }
-    }
-    if (!(p->f_contact_max > VDC_R(0.0)) || !(p->safe_ramp_rate > VDC_R(0.0)) || !(p->dt_max > VDC_R(0.0)) ||
-        p->contact_threshold < VDC_R(0.0)) {
-        return VDC_ERR_GAIN_NONPOSITIVE;
     }
     if (p->reference_source == VDC_REF_INTERNAL) {
         st = vdc_cycloid_init(&p->traj);
@@ -432,12 +340,6 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
             return VDC_ERR_ROTATION;
         }
         st = check_internal_reference(p);
-        if (st != VDC_OK) {
-            return st;
-        }
-    }
-    if (p->safety.enabled != 0u) {
-        st = check_safety(p, c);
         if (st != VDC_OK) {
             return st;
         }
@@ -762,11 +664,13 @@ static void stage_kinematics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vd
 {
     int k;
     for (k = 0; k < VDC_NARMS; ++k) {
-        if (c->kin_planar[k] != 0u) {
-            vdc_kin_step_planar(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
-        } else {
+#if VDC_SPATIAL
+        if (c->kin_planar[k] == 0u) {
             vdc_kin_step(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
+            continue;
         }
+#endif
+        vdc_kin_step_planar(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
     }
 }
 
@@ -798,7 +702,9 @@ static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     vdc_work_t *w = &c->w;
     const int mm = (int)p->arm[0].m;
+#if VDC_SPATIAL
     const uint8_t *rows = p->arm[0].task_rows;
+#endif
     vdc_status_t st;
     int k, i, j;
     {
@@ -810,12 +716,15 @@ static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
             w->x_obj[i] = c->kin[0].pe[i] - rw[i];
         }
     }
-    if (c->kin_planar[0] != 0u && c->kin_planar[1] != 0u) { /* two planar grasps: Eqs. (16)-(19) in closed form */
-        st = vdc_fsep_planar(w->R_obj, p->grasp_r[0], p->grasp_r[1], w->F, w->FE, w->FI);
-    } else {
+#if VDC_SPATIAL
+    if (c->kin_planar[0] == 0u || c->kin_planar[1] == 0u) {
         vdc_object_jacobian(rows, (uint8_t)mm, w->R_obj, p->grasp_r[0], w->Jo[0]);
         vdc_object_jacobian(rows, (uint8_t)mm, w->R_obj, p->grasp_r[1], w->Jo[1]);
         st = vdc_fsep_step((uint8_t)mm, w->Jo[0], w->Jo[1], w->F, w->FE, w->FI); /* Eqs. (16)-(19) */
+    } else
+#endif
+    {   /* two planar grasps: Eqs. (16)-(19) in closed form */
+        st = vdc_fsep_planar(w->R_obj, p->grasp_r[0], p->grasp_r[1], w->F, w->FE, w->FI);
     }
     if (st != VDC_OK) {
         return st;

@@ -1,4 +1,5 @@
 #include "vdc/vdc_ifc.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 void vdc_ifc_reset(vdc_ifc_state_t *s)
@@ -15,26 +16,16 @@ void vdc_ifc_reset(vdc_ifc_state_t *s)
 
 vdc_status_t vdc_ifc_init(const vdc_ifc_params_t *p, vdc_ifc_state_t *s)
 {
-    int k, j;
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
     s->initialised = 0u;
-    if (p->m < 1u || p->m > VDC_TASK_MAX) {
-        return VDC_ERR_DIM;
-    }
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < (int)p->m; ++j) {
-            if (!vdc_isfinite(p->Kp[k][j]) || !vdc_isfinite(p->Ki[k][j]) || !vdc_isfinite(p->z_max[k][j])) {
-                return VDC_ERR_PARAM_NONFINITE;
-            }
-            if (p->Kp[k][j] < VDC_R(0.0) || p->Ki[k][j] < VDC_R(0.0)) {
-                return VDC_ERR_GAIN_NEGATIVE;
-            }
-            if (!(p->z_max[k][j] > VDC_R(0.0))) {
-                return VDC_ERR_GAIN_NONPOSITIVE;
-            }
-        }
+    d.m = p->m;
+    st = vdc_param_check(VDC_PB_IFC, p, &d, NULL); /* the ranges: vdc_params.def */
+    if (st != VDC_OK) {
+        return st;
     }
     vdc_ifc_reset(s);
     s->initialised = 1u;

@@ -4,3 +4,8 @@ int vdc_real_size(void)
 {
     return (int)sizeof(vdc_real);
 }
+
+const char *vdc_preset_name(void)
+{
+    return VDC_PRESET_NAME;
+}

@@ -1,4 +1,5 @@
 #include "vdc/vdc_inner.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 void vdc_inner_reset(vdc_inner_state_t *s)
@@ -16,27 +17,16 @@ void vdc_inner_reset(vdc_inner_state_t *s)
 
 vdc_status_t vdc_inner_init(const vdc_inner_params_t *p, vdc_inner_state_t *s)
 {
-    int k, j;
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
     s->initialised = 0u;
-    if (p->m < 1u || p->m > VDC_TASK_MAX) {
-        return VDC_ERR_DIM;
-    }
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < (int)p->m; ++j) {
-            if (!vdc_isfinite(p->H[k][j]) || !vdc_isfinite(p->D[k][j]) || !vdc_isfinite(p->K[k][j]) ||
-                !vdc_isfinite(p->e_max[k][j])) {
-                return VDC_ERR_PARAM_NONFINITE;
-            }
-            if (!(p->H[k][j] > VDC_R(0.0)) || !(p->e_max[k][j] > VDC_R(0.0))) {
-                return VDC_ERR_GAIN_NONPOSITIVE;
-            }
-            if (p->D[k][j] < VDC_R(0.0) || p->K[k][j] < VDC_R(0.0)) {
-                return VDC_ERR_GAIN_NEGATIVE;
-            }
-        }
+    d.m = p->m;
+    st = vdc_param_check(VDC_PB_INNER, p, &d, NULL); /* the ranges: vdc_params.def */
+    if (st != VDC_OK) {
+        return st;
     }
     vdc_inner_reset(s);
     s->initialised = 1u;

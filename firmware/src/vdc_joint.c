@@ -1,4 +1,5 @@
 #include "vdc/vdc_joint.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 void vdc_joint_reset(const vdc_joint_params_t *p, vdc_joint_state_t *s)
@@ -14,40 +15,16 @@ void vdc_joint_reset(const vdc_joint_params_t *p, vdc_joint_state_t *s)
 
 vdc_status_t vdc_joint_init(const vdc_joint_params_t *p, vdc_joint_state_t *s)
 {
-    int i, j;
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
     s->initialised = 0u;
-    if (p->n_dof < 1u || p->n_dof > VDC_MAX_DOF) {
-        return VDC_ERR_DIM;
-    }
-    if (!vdc_isfinite(p->sgn_eps)) {
-        return VDC_ERR_PARAM_NONFINITE;
-    }
-    if (!(p->sgn_eps > VDC_R(0.0))) {
-        return VDC_ERR_GAIN_NONPOSITIVE;
-    }
-    for (i = 0; i < (int)p->n_dof; ++i) {
-        if (!vdc_isfinite(p->kd[i])) {
-            return VDC_ERR_PARAM_NONFINITE;
-        }
-        if (p->kd[i] < VDC_R(0.0)) {
-            return VDC_ERR_GAIN_NEGATIVE;
-        }
-        for (j = 0; j < VDC_JOINT_NP; ++j) {
-            if (!vdc_isfinite(p->P[i][j]) || !vdc_isfinite(p->theta0[i][j]) || !vdc_isfinite(p->theta_min[i][j]) ||
-                !vdc_isfinite(p->theta_max[i][j])) {
-                return VDC_ERR_PARAM_NONFINITE;
-            }
-            if (p->P[i][j] < VDC_R(0.0)) {
-                return VDC_ERR_GAIN_NEGATIVE;
-            }
-            if (p->theta_min[i][j] > p->theta_max[i][j] || p->theta0[i][j] < p->theta_min[i][j] ||
-                p->theta0[i][j] > p->theta_max[i][j]) {
-                return VDC_ERR_BOUNDS;
-            }
-        }
+    d.n[0] = p->n_dof;
+    st = vdc_param_check(VDC_PB_JOINT, p, &d, NULL); /* the ranges: vdc_params.def */
+    if (st != VDC_OK) {
+        return st;
     }
     vdc_joint_reset(p, s);
     s->initialised = 1u;

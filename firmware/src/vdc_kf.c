@@ -1,4 +1,5 @@
 #include "vdc/vdc_kf.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 void vdc_kf_reset(vdc_kf_state_t *s)
@@ -16,27 +17,16 @@ void vdc_kf_reset(vdc_kf_state_t *s)
 
 vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s)
 {
-    int c;
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
     s->initialised = 0u;
-    if (p->n_ch < 1u || p->n_ch > VDC_KF_MAX_CH) {
-        return VDC_ERR_DIM;
-    }
-    if (!vdc_isfinite(p->p0_rate)) {
-        return VDC_ERR_PARAM_NONFINITE;
-    }
-    if (!(p->p0_rate > VDC_R(0.0))) {
-        return VDC_ERR_GAIN_NONPOSITIVE;
-    }
-    for (c = 0; c < (int)p->n_ch; ++c) {
-        if (!vdc_isfinite(p->q[c]) || !vdc_isfinite(p->r[c])) {
-            return VDC_ERR_PARAM_NONFINITE;
-        }
-        if (!(p->q[c] > VDC_R(0.0)) || !(p->r[c] > VDC_R(0.0))) {
-            return VDC_ERR_GAIN_NONPOSITIVE;
-        }
+    d.nch = p->n_ch;
+    st = vdc_param_check(VDC_PB_KF, p, &d, NULL); /* the ranges: vdc_params.def */
+    if (st != VDC_OK) {
+        return st;
     }
     vdc_kf_reset(s);
     s->initialised = 1u;

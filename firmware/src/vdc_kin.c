@@ -1,27 +1,22 @@
 #include "vdc/vdc_kin.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 #define ROT_TOL VDC_R(1e-4)
 
-static int finite_arr(const vdc_real *a, int n)
-{
-    int i;
-    for (i = 0; i < n; ++i) {
-        if (!vdc_isfinite(a[i])) {
-            return 0;
-        }
-    }
-    return 1;
-}
-
 vdc_status_t vdc_kin_init(const vdc_arm_params_t *p)
 {
     int i;
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL) {
         return VDC_ERR_NULL;
     }
-    if (p->n_dof < 1u || p->n_dof > VDC_MAX_DOF || p->m < 1u || p->m > VDC_TASK_MAX) {
-        return VDC_ERR_DIM;
+    d.n[0] = p->n_dof;
+    d.m = p->m;
+    st = vdc_param_check(VDC_PB_ARM, p, &d, NULL); /* the ranges: vdc_params.def */
+    if (st != VDC_OK) {
+        return st;
     }
     if (p->m > p->n_dof) {
         return VDC_ERR_TASK_ROWS;
@@ -31,26 +26,13 @@ vdc_status_t vdc_kin_init(const vdc_arm_params_t *p)
             return VDC_ERR_TASK_ROWS;
         }
     }
-    if (!finite_arr(p->base_p, 3) || !finite_arr(p->tool_p, 3) || !vdc_isfinite(p->w_min) ||
-        !vdc_isfinite(p->lambda_max)) {
-        return VDC_ERR_PARAM_NONFINITE;
-    }
     for (i = 0; i < (int)p->n_dof; ++i) {
-        if (!finite_arr(p->joint_p[i], 3) || !vdc_isfinite(p->q_min[i]) || !vdc_isfinite(p->q_max[i])) {
-            return VDC_ERR_PARAM_NONFINITE;
-        }
-        if (!(p->q_min[i] < p->q_max[i])) {
-            return VDC_ERR_BOUNDS;
-        }
         if (!vdc_m3_is_rotation(p->joint_R[i], ROT_TOL)) {
             return VDC_ERR_ROTATION;
         }
     }
     if (!vdc_m3_is_rotation(p->base_R, ROT_TOL) || !vdc_m3_is_rotation(p->tool_R, ROT_TOL)) {
         return VDC_ERR_ROTATION;
-    }
-    if (p->w_min < VDC_R(0.0) || p->lambda_max < VDC_R(0.0)) {
-        return VDC_ERR_GAIN_NEGATIVE;
     }
     return VDC_OK;
 }

@@ -1,4 +1,5 @@
 #include "vdc/vdc_link.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 #define PLANAR_TOL VDC_R(1e-6)
@@ -47,7 +48,8 @@ void vdc_link_reset(const vdc_link_params_t *p, const vdc_arm_params_t *arm, vdc
 
 vdc_status_t vdc_link_init(const vdc_link_params_t *p, const vdc_arm_params_t *arm, vdc_link_state_t *s)
 {
-    int i, j, np;
+    vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL || arm == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
@@ -55,37 +57,19 @@ vdc_status_t vdc_link_init(const vdc_link_params_t *p, const vdc_arm_params_t *a
     if (p->form != (uint8_t)VDC_FORM_PLANAR && p->form != (uint8_t)VDC_FORM_SPATIAL) {
         return VDC_ERR_DIM;
     }
+#if !VDC_SPATIAL
+    if (p->form == (uint8_t)VDC_FORM_SPATIAL) {
+        return VDC_ERR_PRESET; /* the planar preset holds 4 parameters per link */
+    }
+#endif
     if (arm->n_dof < 1u || arm->n_dof > VDC_MAX_DOF) {
         return VDC_ERR_DIM;
     }
-    np = vdc_link_nparam(p->form);
-    for (j = 0; j < 3; ++j) {
-        if (!vdc_isfinite(p->gravity[j])) {
-            return VDC_ERR_PARAM_NONFINITE;
-        }
-    }
-    for (i = 0; i < (int)arm->n_dof; ++i) {
-        for (j = 0; j < VDC_TWIST_DIM; ++j) {
-            if (!vdc_isfinite(p->KD[i][j])) {
-                return VDC_ERR_PARAM_NONFINITE;
-            }
-            if (p->KD[i][j] < VDC_R(0.0)) {
-                return VDC_ERR_GAIN_NEGATIVE;
-            }
-        }
-        for (j = 0; j < np; ++j) {
-            if (!vdc_isfinite(p->P[i][j]) || !vdc_isfinite(p->theta0[i][j]) || !vdc_isfinite(p->theta_min[i][j]) ||
-                !vdc_isfinite(p->theta_max[i][j])) {
-                return VDC_ERR_PARAM_NONFINITE;
-            }
-            if (p->P[i][j] < VDC_R(0.0)) {
-                return VDC_ERR_GAIN_NEGATIVE;
-            }
-            if (p->theta_min[i][j] > p->theta_max[i][j] || p->theta0[i][j] < p->theta_min[i][j] ||
-                p->theta0[i][j] > p->theta_max[i][j]) {
-                return VDC_ERR_BOUNDS;
-            }
-        }
+    d.n[0] = arm->n_dof;
+    d.np = (uint8_t)vdc_link_nparam(p->form);
+    st = vdc_param_check(VDC_PB_LINK, p, &d, NULL); /* the ranges: vdc_params.def */
+    if (st != VDC_OK) {
+        return st;
     }
     if (p->form == (uint8_t)VDC_FORM_PLANAR) {
         if (!arm_is_planar(arm) || vdc_fabs(p->gravity[2]) > PLANAR_TOL) {
@@ -99,6 +83,7 @@ vdc_status_t vdc_link_init(const vdc_link_params_t *p, const vdc_arm_params_t *a
 
 /* ---------------------------------------------------------------- regressors */
 
+#if VDC_SPATIAL
 /* The spatial regressor's nonzero blocks, the same values as vdc_link_regressor_spatial:
  *   Y = [u, A, 0; 0, -S(u), N]  (rows f then n; columns m | h | Ixx Iyy Izz Ixy Ixz Iyz)
  * u = a + w x v_r (3), A = S(al) + S(w) S(wr) (3 x 3, row-major), N = L(al) + S(wr) L(w) (3 x 6) */
@@ -176,6 +161,8 @@ void vdc_link_regressor_spatial(const vdc_real Vrd[6], const vdc_real Vr[6], con
     Y[5 * 10 + 2] = -u[0];
 }
 
+#endif /* VDC_SPATIAL */
+
 void vdc_link_regressor_planar(const vdc_real Vrd[3], const vdc_real Vr[3], vdc_real w, vdc_real Y[12])
 {
     const vdc_real ux = Vrd[0] - w * Vr[1]; /* a + w x v_r */
@@ -192,6 +179,7 @@ void vdc_link_regressor_planar(const vdc_real Vrd[3], const vdc_real Vr[3], vdc_
 
 /* ------------------------------------------------------------- recursions */
 
+#if VDC_SPATIAL
 /* out = T in, T = [R^T, -R^T S(p); 0, R^T] */
 static void twist_transform(const vdc_real R[9], const vdc_real p[3], const vdc_real in[6], vdc_real out[6])
 {
@@ -327,6 +315,8 @@ static void step_spatial(const vdc_link_params_t *p, const vdc_arm_params_t *arm
 }
 
 /* the planar regressor's nonzero entries (vdc_link_regressor_planar: Y[3] = Y[7] = Y[8] = 0) */
+#endif /* VDC_SPATIAL */
+
 typedef struct {
     vdc_real ux, uy, al, ww;
 } planar_y_t;
@@ -461,10 +451,12 @@ vdc_status_t vdc_link_step(const vdc_link_params_t *p, const vdc_arm_params_t *a
     if (!vdc_isfinite(dt) || dt < VDC_R(0.0)) {
         return VDC_ERR_DT;
     }
-    if (p->form == (uint8_t)VDC_FORM_PLANAR) {
-        step_planar(p, arm, ks, qd, qd_r, qdd_r, F_tip, dt, s, tau);
-    } else {
+#if VDC_SPATIAL
+    if (p->form != (uint8_t)VDC_FORM_PLANAR) {
         step_spatial(p, arm, ks, qd, qd_r, qdd_r, F_tip, dt, s, tau);
+        return VDC_OK;
     }
+#endif
+    step_planar(p, arm, ks, qd, qd_r, qdd_r, F_tip, dt, s, tau);
     return VDC_OK;
 }

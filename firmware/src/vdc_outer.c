@@ -1,4 +1,5 @@
 #include "vdc/vdc_outer.h"
+#include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
 vdc_real vdc_outer_alpha_bound(const vdc_outer_params_t *p)
@@ -26,31 +27,21 @@ void vdc_outer_reset(const vdc_outer_params_t *p, vdc_outer_state_t *s)
 
 vdc_status_t vdc_outer_init(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real *bound)
 {
-    vdc_real b;
+    const vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
+    vdc_status_t st;
     if (p == NULL || s == NULL) {
         return VDC_ERR_NULL;
     }
     s->initialised = 0u;
-    if (!vdc_isfinite(p->H) || !vdc_isfinite(p->K) || !vdc_isfinite(p->alpha) || !vdc_isfinite(p->beta) ||
-        !vdc_isfinite(p->d0) || !vdc_isfinite(p->dt_nominal) || !vdc_isfinite(p->env_stiffness_max) ||
-        !vdc_isfinite(p->e_max) || !vdc_isfinite(p->psi_max) || !vdc_isfinite(p->release_rate) ||
-        !vdc_isfinite(p->free_threshold)) {
-        return VDC_ERR_PARAM_NONFINITE;
+    if (!vdc_isfinite(p->alpha)) {
+        return VDC_ERR_PARAM_NONFINITE; /* also when psi is not adapted */
     }
-    if (!(p->H > VDC_R(0.0)) || !(p->K > VDC_R(0.0)) || !(p->dt_nominal > VDC_R(0.0)) || !(p->e_max > VDC_R(0.0)) ||
-        !(p->psi_max > VDC_R(0.0))) {
-        return VDC_ERR_GAIN_NONPOSITIVE;
+    st = vdc_param_check(VDC_PB_OUTER, p, &d, NULL); /* the ranges, alpha's Eq. (66): vdc_params.def */
+    if (bound != NULL && (st == VDC_OK || st == VDC_ERR_ALPHA_BOUND)) {
+        *bound = vdc_outer_alpha_bound(p); /* the other parameters are in range: the bound means something */
     }
-    if (p->beta < VDC_R(0.0) || p->env_stiffness_max < VDC_R(0.0) || p->d0 < VDC_R(1.0) ||
-        p->release_rate < VDC_R(0.0) || p->free_threshold < VDC_R(0.0)) {
-        return VDC_ERR_GAIN_NEGATIVE;
-    }
-    b = vdc_outer_alpha_bound(p);
-    if (bound != NULL) {
-        *bound = b;
-    }
-    if (p->adapt_psi != 0u && (!(p->alpha > VDC_R(0.0)) || !(p->alpha < b))) {
-        return VDC_ERR_ALPHA_BOUND;
+    if (st != VDC_OK) {
+        return st;
     }
     vdc_outer_reset(p, s);
     s->initialised = 1u;

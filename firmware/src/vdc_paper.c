@@ -7,8 +7,17 @@ static const vdc_real ROD_R = VDC_R(0.03);                            /* rod rad
 
 void vdc_paper_theta_planar(int i, vdc_real th[4])
 {
-    const vdc_real m = MASS[i], l = L[i];
-    const vdc_real izz_c = m * (VDC_R(3.0) * ROD_R * ROD_R + l * l) / VDC_R(12.0);
+    vdc_real m, l, izz_c;
+    if (i < 0 || i > 2) { /* the paper's arms have 3 links: none beyond */
+        th[0] = VDC_R(0.0);
+        th[1] = VDC_R(0.0);
+        th[2] = VDC_R(0.0);
+        th[3] = VDC_R(0.0);
+        return;
+    }
+    m = MASS[i];
+    l = L[i];
+    izz_c = m * (VDC_R(3.0) * ROD_R * ROD_R + l * l) / VDC_R(12.0);
     th[0] = m;
     th[1] = m * l / VDC_R(2.0);
     th[2] = VDC_R(0.0);
@@ -81,15 +90,17 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
             lp->gravity[j] = g[j];
         }
         for (i = 0; i < VDC_MAX_DOF; ++i) {
-            vdc_real th[4] = {VDC_R(0.0), VDC_R(0.0), VDC_R(0.0), VDC_R(0.0)};
-            if (i < 3) {
-                vdc_paper_theta_planar(i, th);
+            /* the paper's 3 links (every preset holds 3 joints), zero beyond; the planar form's 4 entries */
+            vdc_real th[VDC_LINK_NP_MAX];
+            for (j = 0; j < VDC_LINK_NP_MAX; ++j) {
+                th[j] = VDC_R(0.0);
             }
+            vdc_paper_theta_planar(i, th);
             for (j = 0; j < VDC_TWIST_DIM; ++j) {
                 lp->KD[i][j] = VDC_R(80.0); /* (78) K_Di = diag(80) */
             }
             for (j = 0; j < VDC_LINK_NP_MAX; ++j) {
-                const vdc_real t = (j < 4) ? th[j] : VDC_R(0.0);
+                const vdc_real t = th[j];
                 const vdc_real span = VDC_R(0.5) * vdc_fabs(t) + VDC_R(0.01);
                 lp->P[i][j] = VDC_R(1.0); /* (78) P_i = diag(1) */
                 lp->theta0[i][j] = VDC_R(0.8) * t;

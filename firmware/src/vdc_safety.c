@@ -4,35 +4,7 @@
 #include "vdc_safety.h"
 #include "vdc_linalg.h"
 
-#define STOP_TIME_MAX VDC_R(10.0)   /* [s] */
-#define LIFT_MAX VDC_R(0.2)         /* [m] */
-#define CYCLES_MAX VDC_R(1e4)
-#define GAP_MAX VDC_R(1e6)
-
-int vdc_safety_params_ok(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
-{
-    const vdc_safety_params_t *s = &p->safety;
-    int k;
-    for (k = 0; k < (int)VDC_FAULT_CLASSES; ++k) {
-        /* every class stops (NONE is not a reaction); the law's own faults cannot be met by the law */
-        const vdc_real lo = (k == (int)VDC_FAULT_LAW) ? (vdc_real)VDC_STOP_RAMP : (vdc_real)VDC_STOP_CONTROLLED;
-        if (!vdc_param_in_range(c, "safety.stop", (vdc_real)s->stop[k], lo, (vdc_real)VDC_STOP_ZERO, 0)) {
-            return 0;
-        }
-    }
-    return vdc_param_in_range(c, "safety.stop_time", s->stop_time, VDC_R(0.0), STOP_TIME_MAX, 1) &&
-           vdc_param_in_range(c, "safety.lift", s->lift, VDC_R(0.0), LIFT_MAX, 0) &&
-           vdc_param_in_range(c, "safety.resync_cycles", (vdc_real)s->resync_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
-           vdc_param_in_range(c, "safety.gap_stop_cycles", (vdc_real)s->gap_stop_cycles, VDC_R(1.0), GAP_MAX, 0) &&
-           vdc_param_in_range(c, "safety.stuck_cycles_wrench", (vdc_real)s->stuck_cycles_wrench, VDC_R(0.0), CYCLES_MAX, 0) &&
-           vdc_param_in_range(c, "safety.stuck_cycles_contact", (vdc_real)s->stuck_cycles_contact, VDC_R(0.0), CYCLES_MAX, 0) &&
-           vdc_param_in_range(c, "safety.encoder_tol", s->encoder_tol, VDC_R(0.0), VDC_R(1.0), 1) &&
-           vdc_param_in_range(c, "safety.encoder_cycles", (vdc_real)s->encoder_cycles, VDC_R(0.0), CYCLES_MAX, 0) &&
-           vdc_param_in_range(c, "safety.obj_mass", s->obj_mass, VDC_R(0.0), VDC_R(1e4), 0) &&
-           vdc_param_in_range(c, "safety.contact_tol", s->contact_tol, VDC_R(0.0), p->f_contact_max, 0) &&
-           vdc_param_in_range(c, "safety.contact_cycles", (vdc_real)s->contact_cycles, VDC_R(1.0), CYCLES_MAX, 0) &&
-           vdc_param_in_range(c, "safety.degraded", (vdc_real)s->degraded, VDC_R(0.0), VDC_R(1.0), 0);
-}
+/* the stop and monitor parameters' ranges are in the table (vdc_params.def) */
 
 void vdc_safety_state_reset(vdc_ctrl_t *c)
 {

@@ -4,13 +4,8 @@
 #define VDC_SAFETY_PRIV_H
 #include "vdc/vdc_ctrl.h"
 
-/* One named range check, lo <= v <= hi (lo_open: lo < v); on failure it names the parameter in
- * c->param_error with its range (vdc_ctrl.c). 1 inside, 0 outside. */
-int vdc_param_in_range(vdc_ctrl_t *c, const char *name, vdc_real v, vdc_real lo, vdc_real hi, int lo_open);
 /* The VDC adaptation on (the parameters' own switches; never for algorithm 4) or frozen (a stop). */
 void vdc_safety_set_adapt(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int on);
-/* Parameter ranges of the stop and monitor parameters (vdc_ctrl_init); names the first bad one. */
-int vdc_safety_params_ok(const vdc_ctrl_params_t *p, vdc_ctrl_t *c);
 /* Everything the monitors and stops keep, back to "nothing seen yet". */
 void vdc_safety_state_reset(vdc_ctrl_t *c);
 

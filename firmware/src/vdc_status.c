@@ -17,6 +17,7 @@ const char *vdc_status_str(vdc_status_t s)
     case VDC_ERR_ALGORITHM: return "algorithm switch not in 1..4";
     case VDC_ERR_SCHEDULE: return "reference schedule not increasing, or a segment duration <= 0";
     case VDC_ERR_DT: return "dt not finite or not in (0, dt_max]";
+    case VDC_ERR_PRESET: return "the configuration needs what this build's preset left out (the spatial VDC form, or more joints, task rows or channels)";
     case VDC_ERR_INPUT_NONFINITE: return "a measurement or setpoint is NaN or Inf";
     case VDC_ERR_INPUT_RANGE: return "a measurement or setpoint is outside its configured range";
     case VDC_ERR_SINGULAR: return "a matrix that must be positive definite is not";

@@ -69,8 +69,8 @@ class ArmModel:
         vdc.arr(p.base_R)[:] = np.asarray(self.base_R).ravel()
         vdc.arr(p.tool_p)[:] = self.tool_p
         vdc.arr(p.tool_R)[:] = np.asarray(self.tool_R).ravel()
-        jp = vdc.arr(p.joint_p, (7, 3))
-        jR = vdc.arr(p.joint_R, (7, 9))
+        jp = vdc.arr(p.joint_p, (vdc.MAX_DOF, 3))
+        jR = vdc.arr(p.joint_R, (vdc.MAX_DOF, 9))
         jp[:n] = self.joint_p
         jR[:n] = np.asarray(self.joint_R).reshape(n, 9)
         qmin = self.q_min if self.q_min is not None else -2 * np.pi * np.ones(n)

@@ -2,8 +2,9 @@
 
 The C declarations come from the library's own public headers, run through
 the C preprocessor with -DVDC_CFFI (so the struct layouts can never drift
-from the C code). Two builds exist: 'f' (float, the firmware's scalar) and
-'d' (double, the reference build).
+from the C code). Three builds exist: 'f' (float, the firmware's scalar),
+'d' (double, the reference build) and 'f3' (float, the planar3 preset of
+vdc_config.h: the paper's board).
 """
 from __future__ import annotations
 
@@ -27,11 +28,12 @@ class Vdc:
     """One loaded build: `ffi`, `lib`, the numpy dtype of vdc_real, and helpers."""
 
     def __init__(self, variant: str):
-        if variant not in ("f", "d"):
-            raise ValueError("variant must be 'f' (float) or 'd' (double)")
+        if variant not in ("f", "d", "f3"):
+            raise ValueError("variant must be 'f' (float), 'd' (double) or 'f3' (float, the planar3 preset)")
         self.variant = variant
-        self.dtype = np.float32 if variant == "f" else np.float64
-        defs = ["-DVDC_CFFI"] + (["-DVDC_REAL_DOUBLE"] if variant == "d" else [])
+        self.dtype = np.float64 if variant == "d" else np.float32
+        defs = ["-DVDC_CFFI"] + (["-DVDC_REAL_DOUBLE"] if variant == "d" else []) + \
+            (["-DVDC_PRESET_PLANAR3"] if variant == "f3" else [])
         cdef = subprocess.run(
             ["cc", "-E", "-P", *defs, f"-I{INCLUDE}", str(INCLUDE / "vdc" / "vdc.h")],
             check=True, capture_output=True, text=True).stdout
@@ -43,6 +45,14 @@ class Vdc:
         self.lib = self.ffi.dlopen(str(path))
         if self.lib.vdc_real_size() != np.dtype(self.dtype).itemsize:
             raise RuntimeError("scalar size of the loaded library does not match its variant")
+        # the preset's maximum dimensions (vdc_config.h), read from the struct layouts, never retyped
+        f = dict(self.ffi.typeof("vdc_ctrl_params_t").fields)
+        link = dict(self.ffi.typeof("vdc_link_params_t").fields)
+        self.MAX_DOF = f["tau_max"].type.item.length
+        self.TASK_MAX = f["lambda"].type.length
+        self.LINK_NP_MAX = link["P"].type.item.length
+        self.KF_MAX_CH = dict(self.ffi.typeof("vdc_kf_params_t").fields)["q"].type.length
+        self.preset = self.ffi.string(self.lib.vdc_preset_name()).decode()
 
     # --- helpers -------------------------------------------------------
     def new(self, ctype: str):

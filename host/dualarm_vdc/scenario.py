@@ -229,6 +229,7 @@ def plant_params(pl, sc: dict):
 def ctrl_params(vdc, sc: dict, algorithm: int):
     """vdc_ctrl_params_t: the paper defaults of the firmware, then every value of the scenario."""
     p = vdc.new("vdc_ctrl_params_t")
+    N, NP = vdc.MAX_DOF, vdc.LINK_NP_MAX   # the build's preset (vdc_config.h)
     vdc.lib.vdc_paper_defaults(p)
     c = sc["controller"]
     p.algorithm = algorithm
@@ -245,8 +246,8 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
         lp, jp = p.link[k], p.joint[k]
         vdc.arr(lp.gravity)[:] = [*sc["plant"]["gravity"], 0.0]
         th = arm.theta_planar()
-        KD, P = vdc.arr(lp.KD, (7, 6)), vdc.arr(lp.P, (7, 10))
-        t0, tmin, tmax = vdc.arr(lp.theta0, (7, 10)), vdc.arr(lp.theta_min, (7, 10)), vdc.arr(lp.theta_max, (7, 10))
+        KD, P = vdc.arr(lp.KD, (N, 6)), vdc.arr(lp.P, (N, NP))
+        t0, tmin, tmax = vdc.arr(lp.theta0, (N, NP)), vdc.arr(lp.theta_min, (N, NP)), vdc.arr(lp.theta_max, (N, NP))
         KD[:] = c["K_D"]
         P[:] = c["P"]
         t0[:] = tmin[:] = tmax[:] = 0.0
@@ -256,8 +257,8 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
         tmax[: arm.n, :4] = th + span
         jp.n_dof = arm.n
         vdc.arr(jp.kd)[:] = c["joint_kd"]
-        vdc.arr(jp.P, (7, 4))[:] = np.asarray(c["joint_P"], float)
-        vdc.arr(p.tau_max, (2, 7))[k] = c["tau_max"]
+        vdc.arr(jp.P, (N, 4))[:] = np.asarray(c["joint_P"], float)
+        vdc.arr(p.tau_max, (2, N))[k] = c["tau_max"]
     vdc.arr(p.wrench_max)[:] = [c["wrench_max_force"]] * 3 + [c["wrench_max_moment"]] * 3
     vdc.arr(getattr(p, "lambda"))[:] = c["Lambda"]   # `lambda` is a Python keyword
     p.inner.m = p.ifc.m = 3
@@ -276,9 +277,9 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     sf = sc["safety"]
     p.safety.enabled = int(sf["enabled"])
     p.safety.tau_rate_max = sf["tau_rate_max"]
-    vdc.arr(p.safety.q_min, (2, 7))[:] = -sf["q_limit"]
-    vdc.arr(p.safety.q_max, (2, 7))[:] = sf["q_limit"]
-    vdc.arr(p.safety.qd_limit, (2, 7))[:] = sf["qd_limit"]
+    vdc.arr(p.safety.q_min, (2, N))[:] = -sf["q_limit"]
+    vdc.arr(p.safety.q_max, (2, N))[:] = sf["q_limit"]
+    vdc.arr(p.safety.qd_limit, (2, N))[:] = sf["qd_limit"]
     p.safety.f_int_max, p.safety.f_contact_limit = sf["f_int_max"], sf["f_contact_limit"]
     p.safety.recover_cycles = int(sf["recover_cycles"])
     stops = {"controlled": vdc.lib.VDC_STOP_CONTROLLED, "ramp": vdc.lib.VDC_STOP_RAMP, "zero": vdc.lib.VDC_STOP_ZERO}
@@ -295,7 +296,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     p.safety.contact_tol, p.safety.contact_cycles = sf["contact_tol"], int(sf["contact_cycles"])
     p.safety.degraded = int(sf["degraded"])
     ref = sc["reference"]
-    fid = vdc.arr(p.ref_f_int_d, (2, 6))
+    fid = vdc.arr(p.ref_f_int_d, (2, vdc.TASK_MAX))
     fid[:] = 0.0
     fid[:, :3] = ref["f_int_d"]
     wp, T = ref["waypoints"], ref["periods"]

@@ -7,7 +7,7 @@ import subprocess
 
 import cffi
 
-from . import scenario as S
+from . import params, scenario as S
 from .lib import ROOT, build_dir, load as load_vdc
 from .plant import _strip_stdint, load as load_plant
 
@@ -53,8 +53,10 @@ class Sim:
         if st != 0:
             extra = f" (alpha bound (66): {bound[0]:.6g})" if st == self.vdc.lib.VDC_ERR_ALPHA_BOUND else ""
             if c.param_error != self.vdc.ffi.NULL:
-                extra += (f": {self.vdc.ffi.string(c.param_error).decode()} must lie in "
-                          f"[{c.param_lo:g}, {c.param_hi:g}]")
+                name = self.vdc.ffi.string(c.param_error).decode()
+                extra += f": {name} must lie in [{c.param_lo:g}, {c.param_hi:g}]"
+                what = params.describe(name)   # the firmware's table: unit, range, equation, meaning
+                extra += f" ({what})" if what else ""
             raise SimError(f"controller configuration rejected: {self.vdc.status_str(st)}{extra}")
         self.opts = self.sl.ffi.new("dp_sim_opts_t *")
         self.opts.dt = sc["run"]["dt"]

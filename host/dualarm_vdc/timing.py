@@ -35,6 +35,9 @@ TARGETS = {
 }
 BLOCKS = ["check", "kinematics", "filter", "force_separation", "outer_loop", "inner_loop", "reference_arm_a",
           "vdc_arm_a", "reference_arm_b", "vdc_arm_b", "ifc_and_output"]
+# issue #13: the presets of vdc_config.h, each a library build ("f": the default, "f3": the paper's board) and
+# the images' PRESET= value; the preset images replay the planar form (the planar3 preset has no other)
+PRESETS = {"spatial7": {"variant": "f", "make": ""}, "planar3": {"variant": "f3", "make": "planar3"}}
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "timing_budget.json"
 OUT = ROOT / "build" / "timing"
 
@@ -47,7 +50,8 @@ def spatial_params(vdc, sc):
         lp = p.link[k]
         lp.form = 1  # VDC_FORM_SPATIAL
         th = arm.theta_spatial()
-        t0, tmin, tmax = vdc.arr(lp.theta0, (7, 10)), vdc.arr(lp.theta_min, (7, 10)), vdc.arr(lp.theta_max, (7, 10))
+        sh = (vdc.MAX_DOF, vdc.LINK_NP_MAX)
+        t0, tmin, tmax = vdc.arr(lp.theta0, sh), vdc.arr(lp.theta_min, sh), vdc.arr(lp.theta_max, sh)
         t0[:] = tmin[:] = tmax[:] = 0.0
         span = 0.5 * np.abs(th) + 0.01
         t0[: arm.n] = c["theta_init_factor"] * th
@@ -73,17 +77,18 @@ def host_outputs(vdc, params, meas: np.ndarray):
     c = vdc.new("vdc_ctrl_t")
     assert vdc.lib.vdc_ctrl_init(params, c, vdc.ffi.NULL) == 0
     m, o = vdc.new("vdc_meas_t"), vdc.new("vdc_output_t")
-    q, qd, w = vdc.arr(m.q, (2, 7)), vdc.arr(m.qd, (2, 7)), vdc.arr(m.wrench, (2, 6))
+    N = vdc.MAX_DOF   # the record holds 7 joints per arm; the arms have 3
+    q, qd, w = vdc.arr(m.q, (2, N)), vdc.arr(m.qd, (2, N)), vdc.arr(m.wrench, (2, 6))
     n = len(meas)
     status, tau = np.zeros(n, np.int32), np.zeros((n, 2, 3), np.float32)
     for k in range(n):
         r = meas[k]
-        q[:] = r[:14].reshape(2, 7)
-        qd[:] = r[14:28].reshape(2, 7)
+        q[:] = r[:14].reshape(2, 7)[:, :N]
+        qd[:] = r[14:28].reshape(2, 7)[:, :N]
         w[:] = r[28:40].reshape(2, 6)
         m.f_contact = float(r[40])
         status[k] = vdc.lib.vdc_ctrl_step(params, c, m, vdc.ffi.NULL, 1e-3, o, vdc.ffi.NULL)
-        tau[k] = vdc.arr(o.tau, (2, 7))[:, :3]
+        tau[k] = vdc.arr(o.tau, (2, N))[:, :3]
     return status, tau.view(np.uint32)
 
 
@@ -95,16 +100,17 @@ def write_replay_c(meas, blobs, dt, path: pathlib.Path, params_size: int):
     for r in meas:
         lines.append("{" + ",".join(f"{float(x)!r}f" if np.isfinite(x) else "0.0f" for x in r) + "},")
     lines.append("};")
-    lines.append(f"const unsigned char replay_params[2][{params_size}] __attribute__((aligned(8))) = {{")
+    lines.append(f"const unsigned char replay_params[REPLAY_NFORMS][{params_size}] __attribute__((aligned(8))) = {{")
     for b in blobs:
         lines.append("{" + ",".join(str(x) for x in b) + "},")
     lines.append("};")
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
     (path.parent / "replay_data.h").write_text(
         "#ifndef REPLAY_DATA_H\n#define REPLAY_DATA_H\n"
-        f"#define REPLAY_N {len(meas)}\n#define REPLAY_DT {dt!r}f\n"
+        f"#define REPLAY_N {len(meas)}\n#define REPLAY_DT {dt!r}f\n#define REPLAY_NFORMS {len(blobs)}\n"
         "extern const float replay_meas[REPLAY_N][41];\n"
-        f"extern const unsigned char replay_params[2][{params_size}];\n#endif\n")
+        f"extern const unsigned char replay_params[REPLAY_NFORMS][{params_size}];\n#endif\n")
 
 
 def firmware(n=REPLAY_N) -> dict:
@@ -120,6 +126,12 @@ def firmware(n=REPLAY_N) -> dict:
     for form, p in zip(("planar", "spatial"), params):
         st, bits = host_outputs(vdc, p, meas)
         ref[form] = (st, bits)
+    # the planar3 preset: its own parameter layout, the planar form; the host's preset build on the same inputs
+    v3 = load_vdc(PRESETS["planar3"]["variant"])
+    p3 = S.ctrl_params(v3, sc, 1)
+    write_replay_c(meas, [bytes(v3.ffi.buffer(p3))], sc["run"]["dt"], OUT / "planar3" / "replay_data.c",
+                   v3.ffi.sizeof("vdc_ctrl_params_t"))
+    ref["planar3"] = host_outputs(v3, p3, meas)
     np.savez(OUT / "host_reference.npz", **{f"{f}_status": v[0] for f, v in ref.items()},
              **{f"{f}_tau": v[1] for f, v in ref.items()})
     for name, t in TARGETS.items():
@@ -131,11 +143,18 @@ def firmware(n=REPLAY_N) -> dict:
                                 if suffix else "all"], capture_output=True, text=True)
             if r.returncode != 0:
                 raise SystemExit(f"building the {name}{suffix} image failed:\n{r.stdout}{r.stderr}")
+        out3 = ROOT / "build" / "fw" / (name + "-planar3")
+        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
+                            f"BOARD={t['board']}", f"OUT={out3}", f"DATA={OUT / 'planar3' / 'replay_data.c'}",
+                            f"PRESET={PRESETS['planar3']['make']}", str(out3 / "replay.elf")],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"building the {name}-planar3 image failed:\n{r.stdout}{r.stderr}")
     return ref
 
 
 def qemu(name: str, image: str) -> str:
-    t = TARGETS[name.replace("-fma", "")]
+    t = TARGETS[name.replace("-fma", "").replace("-planar3", "")]
     cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
            "-serial", "none", "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off",
            "-kernel", str(ROOT / "build" / "fw" / name / image)]
@@ -163,9 +182,30 @@ def parse(out: str) -> dict:
             d["ticks"].append(int(f[8]))
         elif f[0] == "PROF":
             res["forms"][form]["prof"][int(f[1])] = int(f[2])
+        elif f[0] == "PRESET":
+            res["PRESET"] = f[1]
         elif f[0] in ("STACK", "RAM_CTRL", "CYCLES", "INSNS_PER_TICK", "PERSIST_OK", "PERSIST_SLOT_BYTES"):
             res[f[0]] = int(f[1])
     return res
+
+
+def linked_library(name: str) -> dict:
+    """The library's sections the linker kept in replay.elf (its map: --gc-sections drops what the image never
+    calls): flash (.text, .rodata, .data) and static RAM (.bss) in bytes."""
+    txt = (ROOT / "build" / "fw" / name / "replay.map").read_text().split("Linker script and memory map", 1)[1]
+    flash = ram = 0
+    prev = None
+    for ln in txt.splitlines():
+        m = re.match(r"^ (\.\S+)?\s+0x([0-9a-f]+)\s+0x([0-9a-f]+)\s+(\S+\.o)$", ln)
+        if m and "/lib/" in m.group(4):
+            sec = m.group(1) or prev or ""
+            if sec.startswith((".text", ".rodata", ".data")):
+                flash += int(m.group(3), 16)
+            elif sec.startswith((".bss", "COMMON")):
+                ram += int(m.group(3), 16)
+        s = re.match(r"^ (\.\S+)\s*$", ln)   # a long section name stands alone, its figures on the next line
+        prev = s.group(1) if s else (None if ln.strip() else prev)
+    return {"flash": flash, "bss": ram}
 
 
 def size_of(name: str) -> dict:
@@ -254,6 +294,31 @@ def timing(ref=None) -> dict:
             "persist_selftest_ok": bool(main.get("PERSIST_OK") == 1),
             "persist_slot_bytes": main.get("PERSIST_SLOT_BYTES"),
         })
+        # issue #13: the presets, each replaying the planar form; flash and static RAM from the linked image
+        p3 = parse(qemu(name + "-planar3", "replay.elf"))
+        doc["presets"] = {}
+        for pname, res, img in (("spatial7", main, name), ("planar3", p3, name + "-planar3")):
+            lk = linked_library(img)
+            d = res["forms"]["planar"]
+            ins = np.array(d["ticks"]) * per_tick
+            tau = np.array(d["tau"], dtype=np.uint32).reshape(-1, 2, 3)
+            doc["presets"][pname] = {
+                "preset_reported_by_image": res.get("PRESET"),
+                "flash_bytes": lk["flash"],
+                "ram_bytes": lk["bss"] + res["RAM_CTRL"],
+                "ram_ctrl_bytes": res["RAM_CTRL"],
+                "stack_bytes": res["STACK"],
+                "instructions_per_cycle_mean": round(float(ins.mean()), 1),
+                "cycles": int(len(tau)),
+                "bit_identical_cycles_vs_host": int(np.all(tau == ref_np["planar_tau"], axis=(1, 2)).sum()),
+                "status_matches_host": bool(np.array_equal(np.array(d["status"]), ref_np["planar_status"])),
+                "persist_selftest_ok": bool(res.get("PERSIST_OK") == 1),
+            }
+        doc["presets_note"] = ("flash: the library's sections kept in the linked replay image (--gc-sections); RAM: its "
+                               "static data plus one vdc_ctrl_params_t, vdc_ctrl_t and vdc_output_t; both presets replay "
+                               "the planar form, compared with the host's default float build")
+        doc["host_preset_builds_agree"] = bool(np.array_equal(ref_np["planar3_tau"], ref_np["planar_tau"]) and
+                                               np.array_equal(ref_np["planar3_status"], ref_np["planar_status"]))
         (OUT / f"{name}.json").write_text(json.dumps(doc, indent=2) + "\n")
         results[name] = doc
     return results
@@ -278,6 +343,19 @@ def check(results) -> int:
             bad.append(f"{name}: the A/B store's self-test on the RAM-backed page failed")
         if doc["stack_bytes"] > budget[name]["stack_bytes"]:
             bad.append(f"{name}: stack {doc['stack_bytes']} > budget {budget[name]['stack_bytes']}")
+        if not doc["host_preset_builds_agree"]:
+            bad.append(f"{name}: the host's planar3 build disagrees with its default build")
+        for pname, d in doc["presets"].items():
+            if d["preset_reported_by_image"] != pname:
+                bad.append(f"{name} {pname}: the image says it is {d['preset_reported_by_image']}")
+            if d["bit_identical_cycles_vs_host"] != d["cycles"] or not d["status_matches_host"]:
+                bad.append(f"{name} {pname}: {d['cycles'] - d['bit_identical_cycles_vs_host']} cycles differ from the host")
+            if not d["persist_selftest_ok"]:
+                bad.append(f"{name} {pname}: the A/B store's self-test failed")
+            for key in ("flash_bytes", "ram_bytes", "stack_bytes", "instructions_per_cycle_mean"):
+                lim = budget[name].get("presets", {}).get(pname, {}).get(key)
+                if lim is not None and d[key] > lim:
+                    bad.append(f"{name} {pname}: {key} {d[key]} > budget {lim}")
     for name, doc in results.items():
         for form, d in doc["forms"].items():
             print(f"{name:9s} {form:7s}: {d['instructions_per_cycle_mean']:9.1f} instructions/cycle mean, "
@@ -285,6 +363,10 @@ def check(results) -> int:
                   f"{d['us_per_cycle_at_mhz']['mean_us'][1]} us at {d['us_per_cycle_at_mhz']['mhz']} MHz; "
                   f"vs host: max {d['max_abs_error_vs_host']:.3g} N m, {d['bit_identical_cycles']} bit-identical cycles")
         print(f"{name:9s} flash {doc['flash_bytes']} B, RAM {doc['ram_bytes']} B, stack {doc['stack_bytes']} B")
+        for pname, d in doc["presets"].items():
+            print(f"{name:9s} preset {pname:8s}: flash {d['flash_bytes']} B (linked), RAM {d['ram_bytes']} B, stack "
+                  f"{d['stack_bytes']} B, {d['instructions_per_cycle_mean']} instructions/cycle (planar form), "
+                  f"{d['bit_identical_cycles_vs_host']}/{d['cycles']} cycles bit-identical with the host")
     # the M4F objects must contain no double-precision code
     objs = sorted(str(p) for p in (ROOT / "build" / "fw" / "cortex-m4" / "lib").glob("*.o"))
     r = subprocess.run([str(ROOT / "tools" / "check_firmware_float.sh"), "--scan", *objs], capture_output=True, text=True)
@@ -309,6 +391,11 @@ def write_budget(results, margin: float = 0.05, stage_floor: int = 40) -> dict:
                        "per_stage_instructions_mean": {
                            b: int(round(max(v * (1 + margin), v + stage_floor))) for b, v in d["per_block_instructions_mean"].items()}}
         t["stack_bytes"] = int(round(doc["stack_bytes"] * 1.15, -2))
+        t["presets"] = {pn: {"flash_bytes": int(round(d["flash_bytes"] * (1 + margin), -2)),
+                             "ram_bytes": int(round(d["ram_bytes"] * (1 + margin), -2)),
+                             "stack_bytes": int(round(d["stack_bytes"] * 1.15, -2)),
+                             "instructions_per_cycle_mean": int(round(d["instructions_per_cycle_mean"] * (1 + margin), -1))}
+                        for pn, d in doc["presets"].items()}
         t["max_abs_error_vs_host"] = 0.0
         out[name] = t
     BUDGET.write_text(json.dumps(out, indent=2) + "\n")

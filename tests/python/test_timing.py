@@ -65,3 +65,19 @@ def test_budget_guard_fails_on_a_regression(results, capsys):
     assert timing.check(torn) == 1
     assert all(d["persist_selftest_ok"] for d in results.values())
     assert "FAIL" in capsys.readouterr().err
+
+
+def test_the_planar3_preset_is_smaller_and_agrees_bit_for_bit(results):
+    """issue #13: the presets of vdc_config.h. The paper's board (planar3) replays the scenario's 2,500 cycles
+    bit for bit as the host's default build does, in less RAM and flash than the 7-DOF build."""
+    for t, d in results.items():
+        p = d["presets"]
+        assert set(p) == set(timing.PRESETS)
+        for name, x in p.items():
+            assert x["preset_reported_by_image"] == name
+            assert x["bit_identical_cycles_vs_host"] == x["cycles"] == timing.REPLAY_N and x["status_matches_host"]
+            assert x["persist_selftest_ok"]
+        assert p["planar3"]["ram_ctrl_bytes"] < p["spatial7"]["ram_ctrl_bytes"]
+        assert p["planar3"]["ram_bytes"] < p["spatial7"]["ram_bytes"]
+        assert p["planar3"]["flash_bytes"] < p["spatial7"]["flash_bytes"]
+        assert d["host_preset_builds_agree"]

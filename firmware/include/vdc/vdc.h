@@ -7,6 +7,7 @@
 
 #include "vdc_config.h"
 #include "vdc_status.h"
+#include "vdc_params.h"
 #include "vdc_kin.h"
 #include "vdc_fsep.h"
 #include "vdc_link.h"
@@ -23,5 +24,7 @@
 
 /** sizeof(vdc_real): 4 in the float build, 8 in the double build. */
 int vdc_real_size(void);
+/** The build's preset of maximum dimensions (vdc_config.h): "spatial7" or "planar3". */
+const char *vdc_preset_name(void);
 
 #endif

@@ -28,15 +28,37 @@ typedef float vdc_real;
 /** Convert a literal to vdc_real. Constant-folded: no run-time double code. */
 #define VDC_R(x) ((vdc_real)(x))
 
+/*
+ * Presets (issue #13): the maximum dimensions, chosen at build time. They size every array of the
+ * parameters, the state and the output; loops run to the configured n, m and n_ch, never to these.
+ *   - default:               two spatial arms of up to 7 joints, 6 task rows, both VDC forms
+ *                            (VDC_PRESET_NAME "spatial7");
+ *   - -DVDC_PRESET_PLANAR3:  the paper's board: two planar arms of 3 joints, 3 task rows (x, y, rz),
+ *                            the planar VDC form only (vdc_link_init refuses the spatial form with
+ *                            VDC_ERR_PRESET), 7 filter channels ("planar3").
+ * The physical dimensions (VDC_TWIST_DIM, VDC_REF_DIM) are the same in every preset: wrenches and
+ * twists are 6-vectors, the planar arms select their task rows from them.
+ */
+#if defined(VDC_PRESET_PLANAR3)
+#define VDC_PRESET_NAME "planar3"
+#define VDC_MAX_DOF 3        /**< joints per arm */
+#define VDC_TASK_MAX 3       /**< task-space rows per arm (m) */
+#define VDC_LINK_NP_MAX 4    /**< the planar form's parameters only */
+#define VDC_KF_MAX_CH 7      /**< 2 arms x 3 wrench rows + contact force */
+#define VDC_SPATIAL 0        /**< no spatial path: planar arms only, the planar VDC form */
+#else
+#define VDC_PRESET_NAME "spatial7"
 #define VDC_MAX_DOF 7        /**< joints per arm */
-#define VDC_TWIST_DIM 6      /**< spatial twist / wrench [v; w] or [f; n] */
 #define VDC_TASK_MAX 6       /**< task-space rows per arm (m) */
+#define VDC_LINK_NP_MAX 10
+#define VDC_KF_MAX_CH 13     /**< 2 arms x 6 wrench rows + contact force */
+#define VDC_SPATIAL 1        /**< the generic 3-D kinematics, force separation and spatial VDC form */
+#endif
+#define VDC_TWIST_DIM 6      /**< spatial twist / wrench [v; w] or [f; n] */
 #define VDC_NARMS 2
 #define VDC_LINK_NP_SPATIAL 10 /**< [m, m c_x, m c_y, m c_z, Ixx, Iyy, Izz, Ixy, Ixz, Iyz] (inertia about the link frame origin) */
 #define VDC_LINK_NP_PLANAR 4   /**< [m, m c_x, m c_y, Izz] (Izz about the link frame origin) */
-#define VDC_LINK_NP_MAX 10
 #define VDC_JOINT_NP 4         /**< [B, k_c, k_v, c] of Eq. (14) */
-#define VDC_KF_MAX_CH 13       /**< 2 arms x 6 wrench rows + contact force */
 #define VDC_REF_MAX_WP 8       /**< waypoints of the cycloidal trajectory */
 #define VDC_REF_MAX_STEPS 16   /**< entries of a force schedule */
 #define VDC_REF_DIM 3          /**< trajectory coordinates (x, y, z) [m] */

@@ -80,8 +80,10 @@ vdc_status_t vdc_link_step(const vdc_link_params_t *p, const vdc_arm_params_t *a
                            const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r,
                            const vdc_real *F_tip, vdc_real dt, vdc_link_state_t *s, vdc_real *tau);
 
-/** Spatial regressor Y (6 x 10, row-major) of M Vd_r + C(w) V_r. */
+#if VDC_SPATIAL
+/** Spatial regressor Y (6 x 10, row-major) of M Vd_r + C(w) V_r (not in the planar preset). */
 void vdc_link_regressor_spatial(const vdc_real Vrd[6], const vdc_real Vr[6], const vdc_real w[3], vdc_real Y[60]);
+#endif
 /** Planar regressor Y (3 x 4, row-major) on (v_x, v_y, w_z). */
 void vdc_link_regressor_planar(const vdc_real Vrd[3], const vdc_real Vr[3], vdc_real w, vdc_real Y[12]);
 

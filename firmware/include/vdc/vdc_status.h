@@ -26,6 +26,7 @@ typedef enum {
     VDC_ERR_ALGORITHM = -11,         /**< algorithm switch not in 1..4 */
     VDC_ERR_SCHEDULE = -12,          /**< reference schedule times not increasing, or empty */
     VDC_ERR_DT = -13,                /**< dt not finite or not in (0, dt_max] */
+    VDC_ERR_PRESET = -14,            /**< the configuration needs what this build's preset left out (vdc_config.h) */
     /* run-time errors (returned by *_step and the cycle) */
     VDC_ERR_INPUT_NONFINITE = -20,   /**< a measurement or setpoint is NaN or Inf */
     VDC_ERR_INPUT_RANGE = -21,       /**< a measurement or setpoint is outside its configured range */

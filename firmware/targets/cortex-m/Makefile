@@ -8,6 +8,9 @@ BOARD ?= mps2-an386
 OUT ?= ../../../build/fw/$(BOARD)
 DATA ?= $(OUT)/replay_data.c
 CONTRACT ?= off
+# PRESET (issue #13): empty for the default build (two spatial arms of up to 7 joints, vdc_config.h), planar3 for
+# the paper's board (3 joints per arm, the planar VDC form only)
+PRESET ?=
 ROOT := ../../..
 COMMON := ../common
 CC := arm-none-eabi-gcc
@@ -23,6 +26,11 @@ endif
 
 CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) -I$(dir $(DATA))
+ifeq ($(PRESET),planar3)
+  CFLAGS += -DVDC_PRESET_PLANAR3
+else ifneq ($(PRESET),)
+  $(error unknown PRESET $(PRESET): empty or planar3)
+endif
 LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -T$(BOARD).ld
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
 APPSRC := startup.c platform_mps2.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c \

@@ -63,7 +63,7 @@ static int run_form(int form)
         char *p = line;
         memset(&m, 0, sizeof m);
         for (a = 0; a < 2; ++a) {
-            for (j = 0; j < 7; ++j) {
+            for (j = 0; j < 7 && j < VDC_MAX_DOF; ++j) { /* the record holds 7 joints per arm */
                 m.q[a][j] = r[a * 7 + j];
                 m.qd[a][j] = r[14 + a * 7 + j];
             }
@@ -148,7 +148,8 @@ int main(void)
     plat_stack_paint();
     plat_put_kv("CYCLES", REPLAY_N);
     plat_put_kv("INSNS_PER_TICK", PLAT_INSNS_PER_TICK);
-    for (form = 0; form < 2; ++form) {
+    plat_puts("PRESET " VDC_PRESET_NAME "\n");
+    for (form = 0; form < REPLAY_NFORMS; ++form) { /* the planar preset's data holds the planar form only */
         if (run_form(form) != 0) {
             return 1;
         }

@@ -1,0 +1,145 @@
+"""Issue #13: the one table of parameter ranges (firmware/src/vdc_params.def). Its locations agree with
+the struct layouts as cffi sees them; every entry, pushed just outside its range in the paper's
+configuration, is refused by vdc_ctrl_init with its status and its name, and by the block's own init
+with the same status (the two could disagree before); just inside, that entry passes; docs/parameters.md
+is the table's."""
+import math
+import re
+
+import numpy as np
+import pytest
+
+from dualarm_vdc import params, scenario as S
+from dualarm_vdc.lib import load
+
+V = load("d")
+SC = S.load()
+T = params.with_bound_fields(params.table())
+STRUCT_OF = {"arm": "vdc_arm_params_t", "link": "vdc_link_params_t", "joint": "vdc_joint_params_t",
+             "inner": "vdc_inner_params_t", "ifc": "vdc_ifc_params_t", "outer": "vdc_outer_params_t",
+             "kf": "vdc_kf_params_t", "ctrl": "vdc_ctrl_params_t"}
+
+
+def field_path(e):
+    """The member the entry names, from its name (the table's location is checked against it)."""
+    name = re.sub(r" \(.*\)$", "", e["name"])
+    return name if e["block"] == "ctrl" else name.split(".", 1)[1]
+
+
+def test_every_entry_sits_where_its_name_says():
+    seen = set()
+    for e in T:
+        path = field_path(e)
+        off = V.ffi.offsetof(STRUCT_OF[e["block"]], *path.split("."))
+        extra = e["offset"] - off
+        assert extra == 0 or (path == "safety.stop" and extra == 3), e   # stop[3]: the LAW class's own entry
+        assert params._member_at(V, e["struct"], e["offset"]) == path
+        seen.add((e["block"], path, extra))
+    assert len(seen) == len(T)
+
+
+def block_struct(p, e, arm):
+    b = e["block"]
+    if b in ("arm", "link", "joint"):
+        return getattr(p, b)[arm]
+    return p if b == "ctrl" else getattr(p, b)
+
+
+def element(p, e, arm):
+    """A cffi view of the entry's element (arm's row for the arms' rows, the last column in range)."""
+    s = block_struct(p, e, arm)
+    ty = {"real": V.ffi.typeof("vdc_real"), "u8": V.ffi.typeof("uint8_t"), "u32": V.ffi.typeof("uint32_t")}[e["type"]]
+    size = V.ffi.sizeof(ty)
+    row = arm if e["rows"] == "arm" else 0
+    off = e["offset"] + row * e["row_stride"]
+    base = V.ffi.cast("uint8_t *", V.ffi.addressof(s)) if V.ffi.typeof(s).kind == "struct" else V.ffi.cast("uint8_t *", s)
+    return V.ffi.cast(V.ffi.getctype(ty, "*"), base + off), base, row * e["row_stride"], size
+
+
+def config():
+    p = S.ctrl_params(V, SC, 1)
+    assert p.safety.enabled == 1
+    return p
+
+
+def bound_value(base, off, row_off, e):
+    ty = {"real": "vdc_real", "u8": "uint8_t", "u32": "uint32_t"}[e["type"]]
+    return float(V.ffi.cast(ty + " *", base + off + row_off)[0])
+
+
+def outside(e, base, row_off):
+    """A value just outside the entry's range, and one just inside (None: none to try that way)."""
+    f = e["flags"]
+    lo = bound_value(base, e["lo_offset"], row_off, e) if f & 4 else e["lo"]
+    if f & 16:
+        hi = V.lib.vdc_outer_alpha_bound(V.ffi.addressof(config().outer))
+    else:
+        hi = bound_value(base, e["hi_offset"], row_off, e) if f & 8 else e["hi"]
+    integer = e["type"] != "real"
+    if integer:
+        top = 255 if e["type"] == "u8" else 2 ** 32 - 1
+        if hi < top:
+            return int(hi) + 1, int(hi)
+        return int(lo) - 1, int(lo)
+    if lo <= -1e8:          # a finiteness entry
+        return float("nan"), 0.0
+    step = max(abs(lo), 1.0) * 1e-3
+    return (lo if f & 1 else lo - step), lo + step
+
+
+BLOCK_INIT = {
+    "arm": lambda p, k: V.lib.vdc_kin_init(V.ffi.addressof(p.arm[k])),
+    "link": lambda p, k: V.lib.vdc_link_init(V.ffi.addressof(p.link[k]), V.ffi.addressof(p.arm[k]), V.new("vdc_link_state_t")),
+    "joint": lambda p, k: V.lib.vdc_joint_init(V.ffi.addressof(p.joint[k]), V.new("vdc_joint_state_t")),
+    "inner": lambda p, k: V.lib.vdc_inner_init(V.ffi.addressof(p.inner), V.new("vdc_inner_state_t")),
+    "ifc": lambda p, k: V.lib.vdc_ifc_init(V.ffi.addressof(p.ifc), V.new("vdc_ifc_state_t")),
+    "outer": lambda p, k: V.lib.vdc_outer_init(V.ffi.addressof(p.outer), V.new("vdc_outer_state_t"), V.ffi.NULL),
+    "kf": lambda p, k: V.lib.vdc_kf_init(V.ffi.addressof(p.kf), V.new("vdc_kf_state_t")),
+}
+
+
+@pytest.mark.parametrize("i", range(len(T)), ids=[f"{e['name']}#{i}" for i, e in enumerate(T)])
+def test_every_entry_is_refused_just_outside_by_name_and_by_its_block(i):
+    e = T[i]
+    arm = 1 if e["block"] in ("arm", "link", "joint") or e["rows"] == "arm" else 0
+    p = config()
+    assert V.lib.vdc_ctrl_init(p, V.new("vdc_ctrl_t"), V.ffi.NULL) == 0
+    ptr, base, row_off, _ = element(p, e, arm)
+    bad, good = outside(e, base, row_off)
+    ptr[0] = bad
+    c = V.new("vdc_ctrl_t")
+    st = V.lib.vdc_ctrl_init(p, c, V.ffi.NULL)
+    want = V.lib.VDC_ERR_PARAM_NONFINITE if isinstance(bad, float) and math.isnan(bad) else e["status"]
+    assert st == want, (e["name"], bad, st)
+    assert V.ffi.string(c.param_error).decode() == e["name"]
+    if not math.isnan(bad):
+        assert c.param_lo <= c.param_hi
+    if e["block"] in BLOCK_INIT:
+        assert BLOCK_INIT[e["block"]](p, arm) == want, e["name"]     # the block's own init agrees
+    ptr[0] = good                                                    # just inside: this entry passes
+    c = V.new("vdc_ctrl_t")
+    st = V.lib.vdc_ctrl_init(p, c, V.ffi.NULL)
+    assert c.param_error == V.ffi.NULL or V.ffi.string(c.param_error).decode() != e["name"], (e["name"], good)
+
+
+def test_the_preset_build_has_the_same_table():
+    """The planar3 build's table differs only in the maxima of the preset (and its float rounding)."""
+    a, b = params.table("d"), params.table("f3")
+    assert [e["name"] for e in a] == [e["name"] for e in b]
+    preset = {"arm.n_dof": 3, "arm.m": 3, "joint.n_dof": 3, "inner.m": 3, "ifc.m": 3, "kf.n_ch": 7}
+    for x, y in zip(a, b):
+        assert (x["flags"], x["status"], x["cond"], x["type"]) == (y["flags"], y["status"], y["cond"], y["type"])
+        assert np.float32(x["lo"]) == np.float32(y["lo"])
+        assert np.float32(x["hi"]) == np.float32(y["hi"]) or y["hi"] == preset[x["name"]], x["name"]
+
+
+def test_the_docs_are_the_tables():
+    assert params.main(["docs", "--check"]) == 0
+    text = params.DOC.read_text()
+    assert all(f"`{e['name']}`" in text for e in T)
+
+
+def test_a_refusal_names_unit_range_and_equation():
+    from dualarm_vdc.sim import Sim, SimError
+    with pytest.raises(SimError, match=r"outer\.H must lie in \[0, 1e\+09\] \(\[kg\] in \(0, 1e\+09\], \(30\)"):
+        Sim(S.load(sets=["controller.H_o=0.0"]), 1)
