@@ -28,15 +28,9 @@
 #define LF VDC_PF_LF
 #define HF VDC_PF_HF
 #define HA VDC_PF_HA
-#ifdef VDC_PARAM_DOCS
-#define VDC_PDOC(unit, eq, doc) unit, eq, doc
-#else
-#define VDC_PDOC(unit, eq, doc) NULL, NULL, NULL /* the images keep the names only */
-#endif
-
 #define VDC_PARAM(block, name, type, field, rows, cols, lo, hi, bounds, lo_field, hi_field, status, cond, unit, \
                   eq, doc)                                                                                        \
-    {name, VDC_PDOC(unit, eq, doc), (uint16_t)offsetof(VDC_PT_##block, field),                                    \
+    {name, (uint16_t)offsetof(VDC_PT_##block, field),                                                             \
      VDC_PSTRIDE_##rows(VDC_PT_##block, field), (uint16_t)offsetof(VDC_PT_##block, lo_field),                     \
      (uint16_t)offsetof(VDC_PT_##block, hi_field), (uint8_t)VDC_PB_##block, (uint8_t)VDC_PTY_##type,              \
      (uint8_t)VDC_PD_##rows, (uint8_t)VDC_PD_##cols, bounds, (uint8_t)VDC_PC_##cond,                   \
@@ -45,6 +39,25 @@
 static const vdc_param_t TABLE[] = {
 #include "vdc_params.def"
 };
+#undef VDC_PARAM
+
+#ifdef VDC_PARAM_DOCS
+#define VDC_PARAM(block, name, type, field, rows, cols, lo, hi, bounds, lo_field, hi_field, status, cond, unit, \
+                  eq, doc)                                                                                        \
+    {unit, eq, doc},
+const vdc_param_doc_t *vdc_param_docs(void)
+{
+    static const vdc_param_doc_t DOCS[] = {
+#include "vdc_params.def"
+    };
+    return DOCS;
+}
+#else
+const vdc_param_doc_t *vdc_param_docs(void)
+{
+    return NULL; /* the images keep the names only */
+}
+#endif
 
 enum { TABLE_N = sizeof TABLE / sizeof TABLE[0] };
 

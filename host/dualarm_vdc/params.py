@@ -34,12 +34,15 @@ def table(variant: str = "d") -> tuple[dict, ...]:
     v = load(variant)
     n = v.ffi.new("int *")
     t = v.lib.vdc_param_table(n)
+    docs = v.lib.vdc_param_docs()
+    if docs == v.ffi.NULL:
+        raise RuntimeError(f"the {variant} library was built without VDC_PARAM_DOCS")
     out = []
     for i in range(n[0]):
-        e = t[i]
+        e, d = t[i], docs[i]
         status = int(e.status)
         out.append({
-            "name": _s(v.ffi, e.name), "unit": _s(v.ffi, e.unit), "eq": _s(v.ffi, e.eq), "doc": _s(v.ffi, e.doc),
+            "name": _s(v.ffi, e.name), "unit": _s(v.ffi, d.unit), "eq": _s(v.ffi, d.eq), "doc": _s(v.ffi, d.doc),
             "block": BLOCKS[e.block][0], "struct": BLOCKS[e.block][1], "type": TYPES[e.type],
             "offset": int(e.offset), "row_stride": int(e.row_stride),
             "lo_offset": int(e.lo_offset), "hi_offset": int(e.hi_offset),

@@ -60,9 +60,6 @@ typedef enum {
 /** One entry of the table. */
 typedef struct {
     const char *name;        /**< e.g. "outer.H" (what param_error gives) */
-    const char *unit;        /**< NULL in a build without VDC_PARAM_DOCS (the target images) */
-    const char *eq;          /**< the paper's equation, or "-" */
-    const char *doc;
     uint16_t offset;         /**< of element [0][0] in the block's struct [bytes] */
     uint16_t row_stride;     /**< between rows [bytes] (0: one row) */
     uint16_t lo_offset;      /**< VDC_PF_LF: the lower bound's field */
@@ -89,8 +86,18 @@ typedef struct {
     vdc_real lo, hi;
 } vdc_param_err_t;
 
+/** An entry's documentation (vdc_param_docs(), the same order as the table). */
+typedef struct {
+    const char *unit;
+    const char *eq;          /**< the paper's equation, or "-" */
+    const char *doc;
+} vdc_param_doc_t;
+
 /** The table and its length. */
 const vdc_param_t *vdc_param_table(int *count);
+/** The entries' units, equations and descriptions; NULL in a build without VDC_PARAM_DOCS (the target
+ *  images keep the names only: 12 bytes an entry less flash). */
+const vdc_param_doc_t *vdc_param_docs(void);
 /**
  * Check every entry of `block` on the struct at `base`, in the table's order, over the extents `d`.
  * Returns VDC_OK, or the first violation's status with `err` (may be NULL) naming it.

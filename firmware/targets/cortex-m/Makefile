@@ -11,6 +11,14 @@ CONTRACT ?= off
 # PRESET (issue #13): empty for the default build (two spatial arms of up to 7 joints, vdc_config.h), planar3 for
 # the paper's board (3 joints per arm, the planar VDC form only)
 PRESET ?=
+# OPT: -O2 for the default build; the planar3 preset builds with -Os, measured better on both counts there
+# (M4F, the paper's scenario: 8,044 against 8,071 instructions per cycle, 26,039 against 29,898 B of linked
+# library, the same bits; docs/targets.md). On the spatial form -Os costs more (16,356 against 15,495).
+ifeq ($(PRESET),planar3)
+  OPT ?= -Os
+else
+  OPT ?= -O2
+endif
 ROOT := ../../..
 COMMON := ../common
 CC := arm-none-eabi-gcc
@@ -24,7 +32,7 @@ else
   $(error unknown BOARD $(BOARD): mps2-an386 or mps2-an500)
 endif
 
-CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
+CFLAGS := $(CPU) $(OPT) -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) -I$(dir $(DATA))
 ifeq ($(PRESET),planar3)
   CFLAGS += -DVDC_PRESET_PLANAR3
