@@ -284,8 +284,9 @@ def timing(ref=None) -> dict:
             "instructions_per_cycle_max": doc["forms"]["planar"]["instructions_per_cycle_max"],
             "per_block": doc["forms"]["planar"]["per_block_instructions_mean"],
             "max_abs_error_vs_host": max(doc["forms"][f]["max_abs_error_vs_host"] for f in doc["forms"]),
-            "flash_bytes": sz["text"] + sz["data"],
-            "ram_bytes": sz["data"] + sz["bss"] + main["RAM_CTRL"],
+            # the default build's objects as a whole (before the linker drops what is never called)
+            "objects_flash_bytes": sz["text"] + sz["data"],
+            "objects_ram_bytes": sz["data"] + sz["bss"] + main["RAM_CTRL"],
             "ram_note": "the library's static data plus one vdc_ctrl_params_t, vdc_ctrl_t and vdc_output_t",
             "stack_bytes": main["STACK"],
             "stack_note": "high-water mark of the painted stack over the whole program (the cycle is its deepest call)",
@@ -317,6 +318,10 @@ def timing(ref=None) -> dict:
         doc["presets_note"] = ("flash: the library's sections kept in the linked replay image (--gc-sections); RAM: its "
                                "static data plus one vdc_ctrl_params_t, vdc_ctrl_t and vdc_output_t; both presets replay "
                                "the planar form, compared with the host's default float build")
+        # issue 13's output: flash_bytes and ram_bytes are the planar preset's (the paper's board)
+        doc["flash_bytes"] = doc["presets"]["planar3"]["flash_bytes"]
+        doc["ram_bytes"] = doc["presets"]["planar3"]["ram_bytes"]
+        doc["flash_ram_preset"] = "planar3"
         doc["host_preset_builds_agree"] = bool(np.array_equal(ref_np["planar3_tau"], ref_np["planar_tau"]) and
                                                np.array_equal(ref_np["planar3_status"], ref_np["planar_status"]))
         (OUT / f"{name}.json").write_text(json.dumps(doc, indent=2) + "\n")
@@ -362,7 +367,8 @@ def check(results) -> int:
                   f"max {d['instructions_per_cycle_max']}, {d['us_per_cycle_at_mhz']['mean_us'][0]}-"
                   f"{d['us_per_cycle_at_mhz']['mean_us'][1]} us at {d['us_per_cycle_at_mhz']['mhz']} MHz; "
                   f"vs host: max {d['max_abs_error_vs_host']:.3g} N m, {d['bit_identical_cycles']} bit-identical cycles")
-        print(f"{name:9s} flash {doc['flash_bytes']} B, RAM {doc['ram_bytes']} B, stack {doc['stack_bytes']} B")
+        print(f"{name:9s} default build's objects: flash {doc['objects_flash_bytes']} B, RAM {doc['objects_ram_bytes']} B, "
+              f"stack {doc['stack_bytes']} B")
         for pname, d in doc["presets"].items():
             print(f"{name:9s} preset {pname:8s}: flash {d['flash_bytes']} B (linked), RAM {d['ram_bytes']} B, stack "
                   f"{d['stack_bytes']} B, {d['instructions_per_cycle_mean']} instructions/cycle (planar form), "

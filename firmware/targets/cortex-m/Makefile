@@ -62,9 +62,15 @@ all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
 pil: $(OUT)/pil.elf
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
-	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
 $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
-	$(CC) $(CFLAGS) -DVDC_PROFILE -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(FILE_OPT) -DVDC_PROFILE -MMD -MP -c $< -o $@
+# The default build compiles the VDC recursions (vdc_link.c) with -O3: measured on the M4F, the spatial form
+# 15,495 -> 13,634 instructions per cycle, the planar form unchanged, the same bits, +1.6 kB of flash
+# (docs/targets.md). The last -O on the command line is the one GCC takes.
+ifeq ($(PRESET),)
+$(OUT)/lib/vdc_link.o $(OUT)/lib_prof/vdc_link.o: FILE_OPT := -O3
+endif
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 
