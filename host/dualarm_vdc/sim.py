@@ -6,6 +6,7 @@ import functools
 import subprocess
 
 import cffi
+import numpy as np
 
 from . import params, scenario as S
 from .lib import ROOT, build_dir, load as load_vdc
@@ -36,10 +37,27 @@ class SimError(RuntimeError):
     pass
 
 
+def sample_dtype(ffi) -> np.dtype:
+    """dp_sim_sample_t as a numpy dtype, from cffi's layout of the struct (names, offsets, C types)."""
+    base = {"int64_t": np.int64, "int32_t": np.int32, "double": np.float64, "float": np.float32}
+    names, formats, offsets = [], [], []
+    for name, f in ffi.typeof("dp_sim_sample_t").fields:
+        ty, shape = f.type, []
+        while ty.kind == "array":
+            shape.append(ty.length)
+            ty = ty.item
+        names.append(name)
+        formats.append((base[ty.cname], tuple(shape)) if shape else base[ty.cname])
+        offsets.append(f.offset)
+    return np.dtype({"names": names, "formats": formats, "offsets": offsets,
+                     "itemsize": ffi.sizeof("dp_sim_sample_t")})
+
+
 class Sim:
     """One closed-loop run of a scenario for one algorithm."""
 
-    def __init__(self, sc: dict, algorithm: int, log_path=None, variant=None):
+    def __init__(self, sc: dict, algorithm: int, log_path=None, variant=None, samples: int = 0):
+        """samples: record that many cycles' metric values in memory (dp_sim_sample_t; read by samples())."""
         self.s = None
         variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
         self.vdc = load_vdc(variant)
@@ -63,6 +81,9 @@ class Sim:
         self._log = self.sl.ffi.new("char[]", str(log_path).encode()) if log_path else self.sl.ffi.NULL
         self.opts.log_path = self._log
         self.opts.channel_prefix = self.sl.ffi.NULL
+        self._samples = self.sl.ffi.new("dp_sim_sample_t[]", samples) if samples > 0 else self.sl.ffi.NULL
+        self.opts.samples = self._samples
+        self.opts.samples_cap = samples
         out = self.sl.ffi.new("dp_sim_t **")
         size = self.vdc.ffi.sizeof("vdc_ctrl_params_t")
         # the structs live in other cffi instances: pass them by address
@@ -78,6 +99,13 @@ class Sim:
 
     def run(self, n: int) -> int:
         return int(self.sl.lib.dp_sim_run(self.s, n))
+
+    def samples(self, n: int) -> np.ndarray:
+        """The first n recorded cycles as a numpy structured array (a view on the C records)."""
+        ffi = self.sl.ffi
+        if self._samples == ffi.NULL or n > self.opts.samples_cap:
+            raise SimError("not that many cycles recorded")
+        return np.frombuffer(ffi.buffer(self._samples, n * ffi.sizeof("dp_sim_sample_t")), dtype=sample_dtype(ffi))
 
     def stats(self) -> dict:
         st = self.sl.ffi.new("dp_sim_stats_t *")

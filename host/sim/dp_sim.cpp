@@ -45,6 +45,8 @@ struct dp_sim {
     std::string prefix = "DUALARM_";
     dp::LcmLogWriter log;
     std::vector<int64_t> cycle_ns, plant_ns;
+    dp_sim_sample_t *samples = nullptr;
+    int64_t samples_cap = 0;
     dp_sim_stats_t st{};
     double tau[DP_NARMS][DP_MAX_DOF] = {};
 };
@@ -65,6 +67,8 @@ int32_t dp_sim_create(const dp_plant_params_t *plant, const void *ctrl_params, u
     std::memcpy(&s->p, ctrl_params, sizeof s->p);
     s->dt = opts->dt;
     if (opts->channel_prefix) s->prefix = opts->channel_prefix;
+    s->samples = opts->samples;
+    s->samples_cap = opts->samples ? opts->samples_cap : 0;
     int32_t st = dp_plant_create(plant, &s->plant);
     if (st != DP_OK) {
         delete s;
@@ -119,6 +123,29 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
                 s->st.max_abs_tau = std::max(s->st.max_abs_tau, std::fabs(s->tau[a][i]));
             }
         s->st.max_violation_pos = std::max(s->st.max_violation_pos, gt.violation_pos);
+
+        if (k < s->samples_cap) {   // the metrics' values, as the messages below carry them (the same casts)
+            dp_sim_sample_t &r = s->samples[k];
+            vdc_setpoint_t sp;
+            vdc_ctrl_internal_setpoint(&s->p, dg.t, &sp);
+            r.cycle = k;
+            r.t = gt.t;
+            r.f_contact = gt.f_contact;
+            copy_n(r.obj_p, gt.obj_p, 2);
+            for (int a = 0; a < 2; ++a) {
+                copy_n(r.tau_dis[a], gt.tau_disturbance[a], 3);
+                copy_n(r.f_int[a], dg.f_int[a], 6);
+                copy_n(r.f_int_d[a], dg.f_int_d[a], 6);
+                copy_n(r.tau[a], out.tau[a], 3);
+            }
+            r.violation = gt.violation_pos;
+            r.f_env_d = static_cast<float>(sp.f_env_d);
+            copy_n(r.p_d, sp.p, 2);
+            r.psi = static_cast<float>(dg.psi);
+            r.d = static_cast<float>(dg.d);
+            r.cycle_ns = t1 - t0;
+            r.status = out.status;
+        }
 
         if (s->log.is_open()) {
             dualarm::plant_state_t ps{};

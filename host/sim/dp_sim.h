@@ -21,10 +21,34 @@
 extern "C" {
 #endif
 
+/**
+ * One cycle's values that the metrics read (dualarm_vdc/metrics.py: series), recorded in memory for a run
+ * without a log (issue #15's batch runner). Each has the type of the log message field it mirrors and is
+ * converted from the same source with the same cast, so the metrics of a recorded run equal those of its log.
+ */
+typedef struct {
+    int64_t cycle;
+    double t;                  /**< TRUTH.t [s] */
+    double f_contact;          /**< TRUTH.f_contact [N] */
+    double obj_p[2];           /**< TRUTH.obj_p (x, y) [m] */
+    double tau_dis[2][3];      /**< TRUTH.tau_disturbance, the first 3 joints [N m] */
+    double violation;          /**< TRUTH.constraint_violation [m] */
+    float f_env_d;             /**< SETPOINT.f_env_d [N] */
+    float p_d[2];              /**< SETPOINT.p (x, y) [m] */
+    float f_int[2][6];         /**< DIAG.f_int */
+    float f_int_d[2][6];       /**< DIAG.f_int_d */
+    float psi, d;              /**< DIAG.psi [m], DIAG.d */
+    int64_t cycle_ns;          /**< DIAG.cycle_ns */
+    float tau[2][3];           /**< COMMAND.tau, the first 3 joints [N m] */
+    int32_t status;            /**< COMMAND.status */
+} dp_sim_sample_t;
+
 typedef struct {
     double dt;                 /**< control period [s] */
     const char *log_path;      /**< LCM log file to write, NULL = none */
     const char *channel_prefix;/**< e.g. "DUALARM_" -> DUALARM_STATE, DUALARM_COMMAND, ... (NULL = "DUALARM_") */
+    dp_sim_sample_t *samples;  /**< caller-owned: cycle k's values go to samples[k] while k < samples_cap (NULL = none) */
+    int64_t samples_cap;
 } dp_sim_opts_t;
 
 typedef struct {

@@ -1,0 +1,69 @@
+"""Issue #15, the batch runner without a log (dualarm_vdc/batch.py, dp_sim_sample_t): a run's metrics
+computed from its in-memory records equal, value for value, those computed from the LCM log of the same
+run; the stability verdict comes from every cycle and fails when a cycle's status or the contact force
+says so."""
+import math
+
+import numpy as np
+import pytest
+
+from dualarm_vdc import batch, logs, metrics, scenario as S
+from dualarm_vdc.sim import Sim
+
+
+def same(a, b):
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, list):
+        return len(a) == len(b) and all(same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and math.isnan(a):
+        return isinstance(b, float) and math.isnan(b)
+    return a == b and type(a) is type(b)
+
+
+@pytest.mark.parametrize("algorithm,sets", [(1, []), (3, ["environment.stiffness=20000.0"]),
+                                             (4, ["run.seed=7"])])
+def test_the_records_give_the_logs_metrics(tmp_path, algorithm, sets):
+    sc = S.load(sets=sets)
+    n = int(round(sc["run"]["duration"] / sc["run"]["dt"]))
+    log = tmp_path / "run.lcmlog"
+    sim = Sim(sc, algorithm, log, samples=n)
+    assert sim.run(n) == n
+    rec = sim.samples(n).copy()
+    sim.close()
+    from_log = metrics.compute(logs.read(log), sc["run"]["dt"])
+    from_rec = metrics.compute(batch.channels(rec), sc["run"]["dt"])
+    assert same(from_log, from_rec), {k: (from_log[k], from_rec.get(k)) for k in from_log if not same(from_log[k], from_rec.get(k))}
+    assert from_rec["cycles"] == n and len(from_rec["contact_force_plateaus"]) >= 2
+
+
+def test_a_batch_run_reports_status_counts_and_stability():
+    sc = S.load()
+    r = batch.run(sc, 1)
+    assert r["cycles"] == 10000 and r["status_counts"] == {0: 10000}
+    assert r["stable"] and r["unstable_because"] == []
+    assert r["metrics"]["controller_faults"] == 0
+
+
+def test_the_verdict_fails_on_a_safety_trip():
+    # an internal-force bound below the squeeze the reference demands: the monitor trips in contact
+    sc = S.load(sets=["safety.f_int_max=5.0"])
+    r = batch.run(sc, 1, cycles=4000)
+    assert not r["stable"]
+    assert any("controller status" in w for w in r["unstable_because"])
+    assert sum(k for c, k in r["status_counts"].items() if c != 0) == r["metrics"]["controller_faults"] > 0
+
+
+def test_the_verdict_reads_the_contact_force_of_every_cycle():
+    rec = np.zeros(3000, dtype=batch.Sim(S.load(), 1, None, samples=1).samples(1).dtype)
+    rec["cycle"] = np.arange(3000)
+    rec["t"] = rec["cycle"] * 1e-3
+    rec["f_env_d"] = np.where(rec["t"] >= 2.0, 10.0, 0.0)
+    rec["f_contact"] = rec["f_env_d"]
+    assert batch.stability(rec, 0, 1e-3) == (True, [])
+    rec["f_contact"][2700] = 16.0                              # one cycle on the plateau's tail
+    ok, why = batch.stability(rec, 0, 1e-3)
+    assert not ok and "left" in why[0]
+    rec["f_contact"][2700] = 10.0
+    rec["status"][5] = -21
+    assert batch.stability(rec, 0, 1e-3)[0] is False
