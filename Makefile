@@ -4,7 +4,7 @@ BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
 
-.PHONY: svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
+.PHONY: sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
 
 all: build
 
@@ -79,6 +79,10 @@ test: build firmware-check test-c timing-check test-py test-sanitizers fuzz-smok
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
 run: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
+
+# Sweeps of batch runs on Dask (issue #15, docs/sweeps.md): ARGS="--spec host/sweeps/<name>.toml ..."
+sweep: build
+	@PYTHONPATH=host $(PY) -m dualarm_vdc.sweep $(ARGS)
 
 # Host-in-the-loop: controller (vdc_ctrl_app) and plant host (dp_hil, C++) as separate
 # processes, algorithm 1 of the paper's scenario, lockstep (ARGS="--realtime" for the

@@ -4,9 +4,10 @@ the same code as from a log (metrics.compute), so a batch run's metrics equal th
 
     python -m dualarm_vdc.batch [--scenario FILE] [--set KEY=VALUE ...] [--algorithm N]
 
-Stable, the stated criterion (docs/findings.md): every cycle's controller status was 0 (no fault, no safety
+Stable, the stated criterion (docs/sweeps.md): every cycle's controller status was 0 (no fault, no safety
 trip, no refused input), the plant never failed, and on the tail of each contact plateau (its last 0.5 s)
-the contact force stayed within +-50 % of its demand (no oscillation envelope wider than that).
+the contact force's oscillation envelope (its peak-to-peak spread about its straight-line trend) stayed
+below 50 % of the demand.
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ import numpy as np
 from . import metrics, scenario as S
 from .sim import Sim
 
-ENVELOPE = 0.5   # the contact force's allowed band on a plateau's tail, a fraction of its demand
+ENVELOPE = 0.5   # the largest oscillation envelope on a plateau's tail, a fraction of its demand
 
 
 def channels(r: np.ndarray) -> dict:
@@ -45,10 +46,16 @@ def stability(r: np.ndarray, plant_status: int, dt: float) -> tuple[bool, list[s
         why.append(f"plant failed (status {plant_status})")
     for a, b, v in metrics.plateaus(r["t"], r["f_env_d"].astype(float)):
         m = metrics._mask(r["t"], max(a, b - metrics.PLATEAU_TAIL), b)
-        lo, hi = float(r["f_contact"][m].min()), float(r["f_contact"][m].max())
-        if lo < (1 - ENVELOPE) * v or hi > (1 + ENVELOPE) * v:
+        t, f = r["t"][m], r["f_contact"][m]
+        if len(t) < 3:
+            continue
+        # the oscillation envelope: the force's spread about its straight-line trend on the tail (a slow
+        # settling is a trend, not an oscillation)
+        resid = f - np.polyval(np.polyfit(t - t[0], f, 1), t - t[0])
+        env = float(resid.max() - resid.min())
+        if env > ENVELOPE * v:
             why.append(f"contact force on the plateau F_d = {v:g} N ({b - metrics.PLATEAU_TAIL:g}-{b:g} s) "
-                       f"left +-{ENVELOPE:.0%}: [{lo:.3g}, {hi:.3g}] N")
+                       f"oscillates: envelope {env:.3g} N about its trend > {ENVELOPE:.0%} of F_d")
     return not why, why
 
 

@@ -63,7 +63,12 @@ def test_the_verdict_reads_the_contact_force_of_every_cycle():
     assert batch.stability(rec, 0, 1e-3) == (True, [])
     rec["f_contact"][2700] = 16.0                              # one cycle on the plateau's tail
     ok, why = batch.stability(rec, 0, 1e-3)
-    assert not ok and "left" in why[0]
+    assert not ok and "oscillates" in why[0]
     rec["f_contact"][2700] = 10.0
+    rec["f_contact"][2000:] = 4.0 + 6.0 * (rec["t"][2000:] - 2.0)   # a slow settling is a trend: stable
+    assert batch.stability(rec, 0, 1e-3)[0] is True
+    rec["f_contact"][2000:] = 10.0 + 4.0 * np.sin(2 * np.pi * 8.0 * rec["t"][2000:])   # 8 Hz, 8 N peak to peak
+    assert "oscillates" in batch.stability(rec, 0, 1e-3)[1][0]
+    rec["f_contact"] = rec["f_env_d"]
     rec["status"][5] = -21
     assert batch.stability(rec, 0, 1e-3)[0] is False

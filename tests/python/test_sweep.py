@@ -1,0 +1,123 @@
+"""Issue #15: sweeps on Dask (dualarm_vdc.sweep). The spec's runs and their ids; a row equals the batch
+run it stands for; a rerun resumes (runs nothing twice); a killed worker and a killed client lose no
+finished row and duplicate none."""
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from dualarm_vdc import batch, scenario as S, sweep
+from dualarm_vdc.lib import ROOT
+
+SPEC = """
+[sweep]
+algorithms = [1, 3]
+cycles = {cycles}
+
+[grid]
+"environment.stiffness" = {{logspace = [2000.0, 50000.0, {n}]}}
+"""
+
+
+def spec(tmp_path, n=2, cycles=1500) -> pathlib.Path:
+    p = tmp_path / "spec.toml"
+    p.write_text(SPEC.format(n=n, cycles=cycles))
+    return p
+
+
+def test_the_spec_gives_its_runs():
+    import tomllib
+    s = tomllib.loads(SPEC.format(n=3, cycles=100) + """
+[sample]
+method = "lhs"
+n = 4
+seed = 2
+"controller.K_D" = [5.0, 80.0]
+"controller.alpha" = {log = [0.001, 0.01]}
+""")
+    runs = sweep.expand(s)
+    assert len(runs) == 2 * 3 * 4 and len({r["id"] for r in runs}) == len(runs)
+    assert runs == sweep.expand(s)                                   # deterministic, ids included
+    kd = sorted({r["sets"]["controller.K_D"] for r in runs})
+    assert len(kd) == 4 and all(5.0 <= x <= 80.0 for x in kd)
+    # Latin hypercube: one point in each quarter of each range
+    assert sorted(int((x - 5.0) / 75.0 * 4) for x in kd) == [0, 1, 2, 3]
+    st = sorted({r["sets"]["environment.stiffness"] for r in runs})
+    assert st[0] == pytest.approx(2000.0) and st[-1] == pytest.approx(50000.0)
+
+
+def test_a_sweep_writes_one_row_per_run_equal_to_the_batch_run(tmp_path):
+    out = tmp_path / "out"
+    s = sweep.sweep(spec(tmp_path), out, workers=2, progress=False)
+    assert s["runs"] == s["ran_now"] == s["rows"] == 4 and s["workers"] == 2
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 4 and df["id"].is_unique and df["git_revision"].notna().all()
+    row = df[(df["algorithm"] == 3)].sort_values("set.environment.stiffness").iloc[-1]
+    sc = S.load(sets=[f"environment.stiffness={float(row['set.environment.stiffness'])!r}"])
+    direct = batch.run(sc, 3, 1500)
+    for k, v in direct["metrics"].items():   # all but the wall-clock cycle time, which no two runs share
+        if k not in ("contact_force_plateaus", "controller_cycle_ns_median") and v is not None:
+            assert row[f"m.{k}"] == v, k
+    assert json.loads(row["m.contact_force_plateaus"]) == direct["metrics"]["contact_force_plateaus"]
+    assert json.loads(row["status_counts"]) == {str(c): n for c, n in direct["status_counts"].items()}
+    # resumed: nothing runs again
+    again = sweep.sweep(spec(tmp_path), out, workers=1, progress=False)
+    assert again["ran_now"] == 0 and again["skipped_done"] == 4 and again["rows"] == 4
+
+
+def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
+    from distributed import Client, LocalCluster
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      host="127.0.0.1") as cluster, Client(cluster) as client:
+        import threading
+        res = {}
+        th = threading.Thread(target=lambda: res.update(sweep.sweep(spec(tmp_path, n=6, cycles=6000), out,
+                                                                    scheduler=cluster.scheduler_address,
+                                                                    progress=False)))
+        th.start()
+        while not list((out / "parts").glob("*.parquet")) and th.is_alive():
+            time.sleep(0.01)
+        pids = client.run(os.getpid)
+        victim = sorted(pids.values())[0]
+        os.kill(victim, signal.SIGKILL)                              # a worker dies mid-sweep
+        at_kill = len(list((out / "parts").glob("*.parquet")))
+        th.join(timeout=300)
+        assert victim not in client.run(os.getpid).values()         # it was gone (its nanny started another)
+    assert at_kill < 12
+    assert res["runs"] == 12 and res["rows"] == 12
+    n_before_kill = res["ran_now"]
+    assert n_before_kill == 12
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 12 and df["id"].is_unique
+    assert sorted(df["id"]) == sorted(r["id"] for r in sweep.expand(__import__("tomllib").loads(
+        (tmp_path / "spec.toml").read_text())))
+
+
+def test_a_killed_client_loses_and_duplicates_nothing(tmp_path):
+    out = tmp_path / "out"
+    sp = spec(tmp_path, n=8, cycles=6000)
+    env = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+    p = subprocess.Popen([sys.executable, "-m", "dualarm_vdc.sweep", "--spec", str(sp), "--out", str(out),
+                          "--workers", "2", "--no-progress"], env=env, start_new_session=True,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while len(list((out / "parts").glob("*.parquet"))) < 3 and time.time() - t0 < 120:
+        time.sleep(0.01)
+    os.killpg(p.pid, signal.SIGKILL)                                 # the client and its cluster die
+    p.wait()
+    before = {f.name: f.stat().st_mtime_ns for f in (out / "parts").glob("*.parquet")}
+    assert 3 <= len(before) < 16
+    s = sweep.sweep(sp, out, workers=2, progress=False)
+    assert s["skipped_done"] == len(before) and s["ran_now"] == 16 - len(before) and s["rows"] == 16
+    after = {f.name: f.stat().st_mtime_ns for f in (out / "parts").glob("*.parquet")}
+    assert all(after[k] == v for k, v in before.items())             # the finished rows were kept, not redone
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 16 and df["id"].is_unique
+    assert not list((out / "parts").glob(".*.tmp"))
