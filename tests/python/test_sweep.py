@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -121,3 +122,35 @@ def test_a_killed_client_loses_and_duplicates_nothing(tmp_path):
     df = pd.read_parquet(out / "results.parquet")
     assert len(df) == 16 and df["id"].is_unique
     assert not list((out / "parts").glob(".*.tmp"))
+
+
+def test_the_figures_of_a_sweep_and_the_bound_of_eq_66(tmp_path):
+    """tools/sweep_figures.py: a heatmap over a 2-D grid with the unstable runs crossed out, the 1-D plot, and
+    Eq. (66)'s bound taken from the firmware, checked here against the formula written out."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import sweep_figures
+    sp = tmp_path / "spec.toml"
+    sp.write_text('''
+[sweep]
+algorithms = [1]
+cycles = 1200
+[grid]
+"environment.stiffness" = [3000.0, 30000.0]
+"controller.alpha" = [0.005, 0.01]
+''')
+    out = tmp_path / "out"
+    assert sweep.sweep(sp, out, workers=2, progress=False)["rows"] == 4
+    res = out / "results.parquet"
+    assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--y", "controller.alpha",
+                               "--metric", "internal_force_max_error_N", "--bound", "alpha", "--out", str(tmp_path / "f")]) == 0
+    assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--where", "controller.alpha=0.01",
+                               "--out", str(tmp_path / "f")]) == 0
+    pngs = sorted(p.name for p in (tmp_path / "f").glob("*.png"))
+    assert len(pngs) == 2 and all((tmp_path / "f" / p).stat().st_size > 10_000 for p in pngs)
+    assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--out", str(tmp_path / "f")]) == 1  # alpha varies
+    sc = S.load()
+    c = sc["controller"]
+    k = np.array([1000.0, 8000.0, 100000.0])
+    cc = 2.0 * sc["run"]["dt"] * np.sqrt(c["K_o"] * c["H_o"])
+    want = cc * (c["K_o"] + k) / ((c["H_o"] + cc) * k)                        # (66)
+    assert np.allclose(sweep_figures.alpha_bound(k, {}), want, rtol=1e-12)

@@ -1,0 +1,121 @@
+#!/usr/bin/env python3
+"""Figures of a sweep's results (issue #15): a Parquet file of `make sweep` to PNG.
+
+    tools/sweep_figures.py runs/sweeps/<name>/results.parquet --x environment.stiffness \
+        [--y controller.alpha] [--metric contact_force_steady_error_N] [--out DIR] [--bound alpha]
+
+One figure per algorithm. With --y it is a heatmap of the metric over the (x, y) grid, with the unstable runs
+crossed out (the verdict of dualarm_vdc.batch) and the stable region's edge drawn. Without --y, it is the
+metric against x, with the unstable runs marked. `--bound alpha` overlays the Routh bound of Eq. (66) on the
+y axis (y must be controller.alpha and x environment.stiffness): alpha_max(K_env) from the firmware's own
+vdc_outer_alpha_bound, with the scenario's H_o, K_o, beta, d0 and dt. A key of the grid that the figure does
+not show must be fixed by --where KEY=VALUE.
+"""
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "host"))
+
+
+def alpha_bound(k_env: np.ndarray, sets: dict) -> np.ndarray:
+    """Eq. (66) at each K_env, from the firmware (the paper scenario's outer loop, with `sets` applied)."""
+    from dualarm_vdc import scenario as S
+    from dualarm_vdc.lib import load
+    v = load("d")
+    out = []
+    for k in k_env:
+        sc = S.load(sets=[f"{a}={b!r}" for a, b in sets.items()] + [f"controller.env_stiffness_max={float(k)!r}"])
+        p = S.ctrl_params(v, sc, 1)
+        out.append(v.lib.vdc_outer_alpha_bound(v.ffi.addressof(p.outer)))
+    return np.array(out)
+
+
+def main(argv=None) -> int:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import pandas as pd
+
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("results")
+    ap.add_argument("--x", required=True, help="a scenario key of the sweep (its column is set.<key>)")
+    ap.add_argument("--y", default=None)
+    ap.add_argument("--metric", default="contact_force_steady_error_N", help="a metric of metrics.json")
+    ap.add_argument("--where", action="append", default=[], metavar="KEY=VALUE", help="fix another swept key")
+    ap.add_argument("--bound", choices=("alpha",), default=None)
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    path = pathlib.Path(a.results)
+    df = pd.read_parquet(path)
+    out = pathlib.Path(a.out) if a.out else path.parent / "figures"
+    out.mkdir(parents=True, exist_ok=True)
+    xc, yc, mc = f"set.{a.x}", f"set.{a.y}" if a.y else None, f"m.{a.metric}"
+    for c in [xc, mc] + ([yc] if yc else []):
+        if c not in df.columns:
+            print(f"sweep_figures: no column {c} in {path} (columns: {', '.join(df.columns)})", file=sys.stderr)
+            return 1
+    fixed = {}
+    for w in a.where:
+        k, v = w.split("=", 1)
+        fixed[k] = float(v)
+        df = df[np.isclose(df[f"set.{k}"], float(v))]
+    shown = {xc, yc}
+    for c in df.columns:
+        if c.startswith("set.") and c not in shown and df[c].nunique() > 1:
+            print(f"sweep_figures: {c} varies too; fix it with --where {c[4:]}=VALUE", file=sys.stderr)
+            return 1
+    written = []
+    for alg, d in df.groupby("algorithm"):
+        fig, ax = plt.subplots(figsize=(7, 5))
+        xs = np.sort(d[xc].unique())
+        logx = xs.min() > 0 and xs.max() / xs.min() > 20
+        if yc:
+            ys = np.sort(d[yc].unique())
+            logy = ys.min() > 0 and ys.max() / ys.min() > 20
+            Z = np.full((len(ys), len(xs)), np.nan)
+            U = np.zeros_like(Z, dtype=bool)
+            for _, r in d.iterrows():
+                i, j = np.searchsorted(ys, r[yc]), np.searchsorted(xs, r[xc])
+                Z[i, j] = r[mc] if r[mc] is not None else np.nan
+                U[i, j] = not bool(r["stable"])
+            im = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="viridis")
+            fig.colorbar(im, ax=ax, label=a.metric)
+            iy, ix = np.nonzero(U)
+            ax.plot(xs[ix], ys[iy], "x", color="red", ms=8, mew=2, label="unstable (batch verdict)")
+            if U.any() and (~U).any():
+                ax.contour(xs, ys, U.astype(float), levels=[0.5], colors="white", linewidths=1.5)
+            if a.bound == "alpha":
+                kk = np.geomspace(xs.min(), xs.max(), 60) if logx else np.linspace(xs.min(), xs.max(), 60)
+                ax.plot(kk, alpha_bound(kk, fixed), "w--", lw=2, label="Eq. (66)")
+            ax.set_ylabel(a.y)
+            if logy:
+                ax.set_yscale("log")
+        else:
+            d = d.sort_values(xc)
+            ax.plot(d[xc], d[mc], "o-", label=a.metric)
+            bad = d[~d["stable"].astype(bool)]
+            ax.plot(bad[xc], bad[mc], "x", color="red", ms=9, mew=2, label="unstable (batch verdict)")
+            ax.set_ylabel(a.metric)
+        if logx:
+            ax.set_xscale("log")
+        ax.set_xlabel(a.x)
+        ax.set_title(f"{path.parent.name}: algorithm {alg}, {len(d)} runs, {int(d['stable'].sum())} stable")
+        ax.legend(loc="best", fontsize=8)
+        fig.tight_layout()
+        f = out / f"{a.metric}_{a.x}{'_' + a.y if a.y else ''}_alg{alg}.png"
+        fig.savefig(f, dpi=110)
+        plt.close(fig)
+        written.append(f)
+    for f in written:
+        print(f"written: {f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
