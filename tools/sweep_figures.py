@@ -9,11 +9,14 @@ crossed out (the verdict of dualarm_vdc.batch) and the stable region's edge draw
 metric against x, with the unstable runs marked. `--bound alpha` overlays the Routh bound of Eq. (66) on the
 y axis (y must be controller.alpha and x environment.stiffness): alpha_max(K_env) from the firmware's own
 vdc_outer_alpha_bound, with the scenario's H_o, K_o, beta, d0 and dt. A key of the grid that the figure does
-not show must be fixed by --where KEY=VALUE.
+not show must be fixed by --where KEY=VALUE. A heatmap also writes boundary_<x>_<y>_alg<N>.json and prints
+it as a table: at each x, the largest y whose run and every run below it were stable, the first unstable y,
+and (with --bound alpha) Eq. (66) and whether any run below it was unstable.
 """
 from __future__ import annotations
 
 import argparse
+import json
 import pathlib
 import sys
 
@@ -93,6 +96,27 @@ def main(argv=None) -> int:
             if a.bound == "alpha":
                 kk = np.geomspace(xs.min(), xs.max(), 60) if logx else np.linspace(xs.min(), xs.max(), 60)
                 ax.plot(kk, alpha_bound(kk, fixed), "w--", lw=2, label="Eq. (66)")
+            # the measured boundary along y at each x: the largest y stable with every y below it stable
+            bnd = []
+            bx = alpha_bound(xs, fixed) if a.bound == "alpha" else [None] * len(xs)
+            for j, x in enumerate(xs):
+                col = U[:, j]
+                first = int(np.argmax(col)) if col.any() else None
+                bnd.append({"x": float(x), "stable_up_to": float(ys[first - 1]) if first else (None if first == 0 else float(ys[-1])),
+                            "first_unstable": float(ys[first]) if first is not None else None,
+                            "bound": float(bx[j]) if bx[j] is not None else None,
+                            "unstable_below_bound": bool(bx[j] is not None and U[:, j][ys < bx[j]].any())})
+            ax.plot([b["x"] for b in bnd if b["stable_up_to"]], [b["stable_up_to"] for b in bnd if b["stable_up_to"]],
+                    "s", color="white", mfc="none", ms=9, label="largest stable (all below stable)")
+            bf = out / f"boundary_{a.x}_{a.y}_alg{alg}.json"
+            bf.write_text(json.dumps({"x": a.x, "y": a.y, "algorithm": int(alg), "rows": bnd}, indent=1) + "\n")
+            print(f"| {a.x} | {a.y} stable up to | first unstable |" + (" Eq. (66) | unstable below (66) |" if a.bound else ""))
+            print("| --- | --- | --- |" + (" --- | --- |" if a.bound else ""))
+            for b in bnd:
+                f = lambda v: "-" if v is None else f"{v:.4g}"  # noqa: E731
+                print(f"| {b['x']:,.0f} | {f(b['stable_up_to'])} | {f(b['first_unstable'])} |" +
+                      (f" {f(b['bound'])} | {'yes' if b['unstable_below_bound'] else 'no'} |" if a.bound else ""))
+            written.append(bf)
             ax.set_ylabel(a.y)
             if logy:
                 ax.set_yscale("log")
