@@ -11,7 +11,8 @@ y axis (y must be controller.alpha and x environment.stiffness): alpha_max(K_env
 vdc_outer_alpha_bound, with the scenario's H_o, K_o, beta, d0 and dt. A key of the grid that the figure does
 not show must be fixed by --where KEY=VALUE. A heatmap also writes boundary_<x>_<y>_alg<N>.json and prints
 it as a table: at each x, the largest y whose run and every run below it were stable, the first unstable y,
-and (with --bound alpha) Eq. (66) and whether any run below it was unstable.
+and (with --bound alpha) Eq. (66) and whether any run below it was unstable. --ratio-to ALG draws, for each
+other algorithm, its metric divided by ALG's on every cell, and prints the table.
 """
 from __future__ import annotations
 
@@ -39,6 +40,37 @@ def alpha_bound(k_env: np.ndarray, sets: dict) -> np.ndarray:
     return np.array(out)
 
 
+def ratio_figures(df, a, xc, yc, mc, out, plt) -> int:
+    """metric(algorithm) / metric(--ratio-to algorithm) on each grid cell, as a heatmap and a table."""
+    if not yc:
+        print("sweep_figures: --ratio-to needs --y", file=sys.stderr)
+        return 1
+    ref = df[df["algorithm"] == a.ratio_to].set_index([xc, yc])[mc]
+    for alg, d in df[df["algorithm"] != a.ratio_to].groupby("algorithm"):
+        r = d.set_index([xc, yc])[mc] / ref
+        xs, ys = np.sort(d[xc].unique()), np.sort(d[yc].unique())
+        Z = np.array([[r.get((x, y), np.nan) for x in xs] for y in ys], dtype=float)
+        fig, ax = plt.subplots(figsize=(7, 5))
+        im = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="RdBu_r", vmin=0.0, vmax=2.0)
+        fig.colorbar(im, ax=ax, label=f"{a.metric}: algorithm {alg} / algorithm {a.ratio_to}")
+        for i, y in enumerate(ys):
+            for j, x in enumerate(xs):
+                ax.text(x, y, f"{Z[i, j]:.2f}", ha="center", va="center", fontsize=8)
+        ax.set_xlabel(a.x)
+        ax.set_ylabel(a.y)
+        ax.set_title(f"{a.metric}: algorithm {alg} / {a.ratio_to}")
+        fig.tight_layout()
+        f = out / f"ratio_{a.metric}_{a.x}_{a.y}_alg{alg}_to_{a.ratio_to}.png"
+        fig.savefig(f, dpi=110)
+        plt.close(fig)
+        print(f"| {a.y} \\ {a.x} | " + " | ".join(f"{x:g}" for x in xs) + " |")
+        print("| --- |" + " --- |" * len(xs))
+        for i, y in enumerate(ys):
+            print(f"| {y:g} | " + " | ".join(f"{Z[i, j]:.2f}" for j in range(len(xs))) + " |")
+        print(f"written: {f}")
+    return 0
+
+
 def main(argv=None) -> int:
     import matplotlib
     matplotlib.use("Agg")
@@ -52,6 +84,8 @@ def main(argv=None) -> int:
     ap.add_argument("--metric", default="contact_force_steady_error_N", help="a metric of metrics.json")
     ap.add_argument("--where", action="append", default=[], metavar="KEY=VALUE", help="fix another swept key")
     ap.add_argument("--bound", choices=("alpha",), default=None)
+    ap.add_argument("--ratio-to", type=int, default=None, metavar="ALG",
+                    help="plot each other algorithm's metric divided by this algorithm's, cell by cell")
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
     path = pathlib.Path(a.results)
@@ -74,6 +108,8 @@ def main(argv=None) -> int:
             print(f"sweep_figures: {c} varies too; fix it with --where {c[4:]}=VALUE", file=sys.stderr)
             return 1
     written = []
+    if a.ratio_to is not None:
+        return ratio_figures(df, a, xc, yc, mc, out, plt)
     for alg, d in df.groupby("algorithm"):
         fig, ax = plt.subplots(figsize=(7, 5))
         xs = np.sort(d[xc].unique())

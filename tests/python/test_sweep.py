@@ -132,21 +132,30 @@ def test_the_figures_of_a_sweep_and_the_bound_of_eq_66(tmp_path):
     sp = tmp_path / "spec.toml"
     sp.write_text('''
 [sweep]
-algorithms = [1]
+algorithms = [1, 4]
 cycles = 1200
 [grid]
 "environment.stiffness" = [3000.0, 30000.0]
 "controller.alpha" = [0.005, 0.01]
 ''')
     out = tmp_path / "out"
-    assert sweep.sweep(sp, out, workers=2, progress=False)["rows"] == 4
+    assert sweep.sweep(sp, out, workers=2, progress=False)["rows"] == 8
     res = out / "results.parquet"
     assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--y", "controller.alpha",
                                "--metric", "internal_force_max_error_N", "--bound", "alpha", "--out", str(tmp_path / "f")]) == 0
     assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--where", "controller.alpha=0.01",
                                "--out", str(tmp_path / "f")]) == 0
     pngs = sorted(p.name for p in (tmp_path / "f").glob("*.png"))
-    assert len(pngs) == 2 and all((tmp_path / "f" / p).stat().st_size > 10_000 for p in pngs)
+    assert len(pngs) == 4 and all((tmp_path / "f" / p).stat().st_size > 10_000 for p in pngs)
+    b = json.loads((tmp_path / "f" / "boundary_environment.stiffness_controller.alpha_alg1.json").read_text())
+    assert [r["x"] for r in b["rows"]] == [3000.0, 30000.0] and all(r["bound"] > 0 for r in b["rows"])
+    assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--y", "controller.alpha", "--ratio-to", "1",
+                               "--metric", "internal_force_max_error_N", "--out", str(tmp_path / "r")]) == 0
+    df = pd.read_parquet(res)
+    m = "m.internal_force_max_error_N"
+    one = df[(df["algorithm"] == 1) & (df["set.controller.alpha"] == 0.01) & (df["set.environment.stiffness"] == 3000.0)][m]
+    four = df[(df["algorithm"] == 4) & (df["set.controller.alpha"] == 0.01) & (df["set.environment.stiffness"] == 3000.0)][m]
+    assert float(four.iloc[0]) / float(one.iloc[0]) > 0 and len(list((tmp_path / "r").glob("ratio_*.png"))) == 1
     assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--out", str(tmp_path / "f")]) == 1  # alpha varies
     sc = S.load()
     c = sc["controller"]
