@@ -84,6 +84,7 @@ def main(argv=None) -> int:
     ap.add_argument("--metric", default="contact_force_steady_error_N", help="a metric of metrics.json")
     ap.add_argument("--where", action="append", default=[], metavar="KEY=VALUE", help="fix another swept key")
     ap.add_argument("--bound", choices=("alpha",), default=None)
+    ap.add_argument("--table", action="store_true", help="heatmap: also print the metric's grid as a table")
     ap.add_argument("--ratio-to", type=int, default=None, metavar="ALG",
                     help="plot each other algorithm's metric divided by this algorithm's, cell by cell")
     ap.add_argument("--out", default=None)
@@ -123,6 +124,13 @@ def main(argv=None) -> int:
                 i, j = np.searchsorted(ys, r[yc]), np.searchsorted(xs, r[xc])
                 Z[i, j] = r[mc] if r[mc] is not None else np.nan
                 U[i, j] = not bool(r["stable"])
+            if a.table:   # the metric on the grid, as the figure shows it (* = unstable)
+                print(f"algorithm {alg}: {a.metric}")
+                print(f"| {a.y} \\ {a.x} | " + " | ".join(f"{x:,.0f}" if x >= 100 else f"{x:g}" for x in xs) + " |")
+                print("| --- |" + " --- |" * len(xs))
+                for i, y in enumerate(ys):
+                    print(f"| {y:g} | " + " | ".join(("-" if np.isnan(Z[i, j]) else f"{Z[i, j]:.3g}") + ("*" if U[i, j] else "")
+                                                    for j in range(len(xs))) + " |")
             im = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="viridis")
             fig.colorbar(im, ax=ax, label=a.metric)
             iy, ix = np.nonzero(U)

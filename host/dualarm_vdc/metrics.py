@@ -115,6 +115,18 @@ def compute(L: dict, dt: float = 1e-3, fill: bool = False) -> dict:
     def mean(x):
         return float(np.mean(x)) if np.size(x) else None
 
+    # overshoot: on each contact plateau, once the force has reached its demand, its largest excursion past
+    # the demand on the far side from where it came (coming from below: above F_d; from above: below it) [N];
+    # the largest over the plateaus (0: it never crossed, or never went past)
+    over = []
+    for a, b, v in plateaus(t, fd):
+        e = f[_mask(t, a, b)] - v
+        side = np.sign(e[0]) if e.size and e[0] != 0.0 else 1.0
+        crossed = np.nonzero(side * e <= 0.0)[0]
+        over.append(float(max(0.0, np.max(-side * e[crossed[0]:]))) if crossed.size else 0.0)
+    # contact losses: cycles where the true force drops to 0 from above while a force is demanded (2-8 s)
+    lost = (f[1:] <= 0.0) & (f[:-1] > 0.0) & (fd[1:] > 0.0) & mc[1:]
+
     return {
         "contact_force_rmse_N": rms(err[mc]),
         "contact_force_ripple_N": rms(ripple[mc]),
@@ -122,6 +134,8 @@ def compute(L: dict, dt: float = 1e-3, fill: bool = False) -> dict:
         "contact_force_plateaus": steady,
         "contact_force_steady_bias_N": mean([p["mean_error_N"] for p in steady]),
         "contact_force_plateau_std_N": mean([p["std_N"] for p in steady]),
+        "contact_force_overshoot_N": max(over) if over else None,
+        "contact_losses": int(np.count_nonzero(lost)),
         "internal_force_max_error_N": float(fi_err[mi].max()) if fi_err[mi].size else None,
         "internal_force_rms_error_contact_N": rms(fi_err[mc]),
         "object_position_rmse_m_free": rms(pe[mf]),

@@ -72,3 +72,27 @@ def test_the_verdict_reads_the_contact_force_of_every_cycle():
     rec["f_contact"] = rec["f_env_d"]
     rec["status"][5] = -21
     assert batch.stability(rec, 0, 1e-3)[0] is False
+
+
+def test_overshoot_and_contact_losses_are_counted_from_every_cycle():
+    n = 9000
+    rec = np.zeros(n, dtype=batch.Sim(S.load(), 1, None, samples=1).samples(1).dtype)
+    rec["cycle"] = np.arange(n)
+    rec["t"] = rec["cycle"] * 1e-3
+    rec["f_env_d"] = np.where((rec["t"] >= 2.0) & (rec["t"] < 8.0), 10.0, 0.0)
+    rec["f_contact"] = rec["f_env_d"]
+    rec["f_contact"][2000:2050] = np.linspace(0.0, 9.9, 50)   # rising toward the demand ...
+    rec["f_contact"][2100] = 13.5                      # ... then 3.5 N past it once
+    rec["f_contact"][3000:3010] = 0.0                  # contact lost twice in the contact stage
+    rec["f_contact"][5000:5003] = 0.0
+    rec["f_contact"][8500:8600] = 0.0                  # after the stage: not counted
+    m = metrics.compute(batch.channels(rec), 1e-3)
+    assert m["contact_force_overshoot_N"] == pytest.approx(3.5)
+    assert m["contact_losses"] == 2
+    rec["f_contact"] = rec["f_env_d"] * 0.9            # never reaches its demand: overshoot 0
+    assert metrics.compute(batch.channels(rec), 1e-3)["contact_force_overshoot_N"] == 0.0
+    rec["f_env_d"] = np.where((rec["t"] >= 2.0) & (rec["t"] < 5.0), 15.0, rec["f_env_d"])
+    rec["f_contact"] = rec["f_env_d"].copy()
+    rec["f_contact"][5000:5100] = np.linspace(15.0, 10.5, 100)  # a step down from 15 N: coming from above
+    rec["f_contact"][5150] = 8.0                                # 2 N past the 10 N demand, below it
+    assert metrics.compute(batch.channels(rec), 1e-3)["contact_force_overshoot_N"] == pytest.approx(2.0)
