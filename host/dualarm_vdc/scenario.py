@@ -3,6 +3,7 @@ parameter structs of the plant and of the controller built from it."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import pathlib
 import tomllib
 
@@ -127,6 +128,9 @@ def check(sc: dict) -> None:
     r = sc["run"]
     if not (r["duration"] > 0 and 0 < r["dt"] <= 0.01):
         raise ScenarioError("run.duration must be > 0 and run.dt in (0, 0.01] s")
+    for k, v in sc["model_error"].items():
+        if not (isinstance(v, (int, float)) and 0.1 <= v <= 10.0):
+            raise ScenarioError(f"model_error.{k} must be a factor in [0.1, 10], got {v!r}")
     if not r["algorithms"] or any(a not in (1, 2, 3, 4) for a in r["algorithms"]):
         raise ScenarioError(f"run.algorithms must be a list of 1..4, got {r['algorithms']}")
     if r["controller_scalar"] not in ("float", "double"):
@@ -186,13 +190,16 @@ def plant_params(pl, sc: dict):
     from .plant import write_arm
     p = pl.new("dp_plant_params_t")
     a, b = arms(sc)
+    me = sc["model_error"]   # the plant's truth against the controller's nominal model
     for k, arm in enumerate((a, b)):
-        write_arm(pl, arm, p.arm[k])
+        true_arm = dataclasses.replace(arm, mass=arm.mass * me["arm_mass"],
+                                       inertia_c=arm.inertia_c * (me["arm_mass"] * me["arm_inertia"]))
+        write_arm(pl, true_arm, p.arm[k])
     pp = sc["plant"]
     pl.arr(p.gravity)[:] = [*pp["gravity"], 0.0]
     o = sc["object"]
-    p.obj_mass = o["mass"]
-    p.obj_izz = o["izz"]
+    p.obj_mass = o["mass"] * me["object_mass"]
+    p.obj_izz = o["izz"] * me["object_izz"]
     _, _, r, Rg = grasp(sc)
     for k in range(2):
         pl.arr(p.grasp_r[k])[:] = r[k]

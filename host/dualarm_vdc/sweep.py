@@ -20,6 +20,7 @@ A spec (TOML) names the scenario keys and their values:
     n = 100
     seed = 3
     "controller.alpha" = [0.002, 0.02]     # uniform in [lo, hi]; {log = [lo, hi]} for log-uniform
+    "run.seed" = {int = [1, 1000000]}      # an integer in [lo, hi]
 
 Every run has an id: a hash of its algorithm, cycles and overrides. Its result is one row, written the
 moment it arrives as its own Parquet file (`parts/<id>.parquet`, written to a temporary name and renamed),
@@ -84,6 +85,9 @@ def _sample(sec: dict) -> list[dict]:
             if isinstance(b, dict) and "log" in b:
                 lo, hi = b["log"]
                 p[k] = float(np.exp(np.log(lo) + x * (np.log(hi) - np.log(lo))))
+            elif isinstance(b, dict) and "int" in b:   # an integer in [lo, hi], each equally likely
+                lo, hi = b["int"]
+                p[k] = int(lo + min(int(x * (hi - lo + 1)), hi - lo))
             else:
                 lo, hi = b
                 p[k] = float(lo + x * (hi - lo))

@@ -163,3 +163,52 @@ cycles = 1200
     cc = 2.0 * sc["run"]["dt"] * np.sqrt(c["K_o"] * c["H_o"])
     want = cc * (c["K_o"] + k) / ((c["H_o"] + cc) * k)                        # (66)
     assert np.allclose(sweep_figures.alpha_bound(k, {}), want, rtol=1e-12)
+
+
+def test_model_errors_change_the_plant_not_the_controllers_model():
+    from dualarm_vdc.lib import load
+    from dualarm_vdc.plant import load as load_plant
+    pl, v = load_plant(), load("d")
+    nominal = S.load()
+    sc = S.load(sets=["model_error.arm_mass=1.3", "model_error.arm_inertia=0.8", "model_error.object_mass=0.7",
+                      "model_error.object_izz=1.2"])
+    p0, p1 = S.plant_params(pl, nominal), S.plant_params(pl, sc)
+    assert p1.obj_mass == pytest.approx(0.7 * p0.obj_mass) and p1.obj_izz == pytest.approx(1.2 * p0.obj_izz)
+    m0, m1 = pl.arr(p0.arm[0].mass)[:3], pl.arr(p1.arm[0].mass)[:3]
+    assert np.allclose(m1, 1.3 * m0)
+    I0, I1 = pl.arr(p0.arm[1].inertia_c)[:27], pl.arr(p1.arm[1].inertia_c)[:27]
+    assert np.allclose(I1, 1.3 * 0.8 * I0)
+    c0, c1 = S.ctrl_params(v, nominal, 1), S.ctrl_params(v, sc, 1)     # the controller's model: nominal
+    assert bytes(v.ffi.buffer(c0)) == bytes(v.ffi.buffer(c1))
+    with pytest.raises(S.ScenarioError, match="model_error.arm_mass"):
+        S.check(S.load(sets=["model_error.arm_mass=0.0"]))
+
+
+def test_the_monte_carlo_report_judges_every_sample_on_its_four_runs(tmp_path):
+    sys.path.insert(0, str(ROOT / "tools"))
+    import monte_carlo_report as mc
+    sp = tmp_path / "mc.toml"
+    sp.write_text('''
+[sweep]
+algorithms = [1, 2, 3, 4]
+[sample]
+method = "random"
+n = 3
+seed = 15
+"run.seed" = {int = [1, 1000000]}
+"model_error.arm_mass" = [0.7, 1.3]
+"model_error.object_mass" = [0.7, 1.3]
+''')
+    out = tmp_path / "out"
+    assert sweep.sweep(sp, out, workers=2, progress=False)["rows"] == 12
+    df = pd.read_parquet(out / "results.parquet")
+    r = mc.report(df)
+    assert r["runs"] == 12 and r["samples_judged"] == 3 and r["samples_apart"] == 0
+    for f, v in r["findings"].items():
+        assert v["samples"] == r["samples_judged"] and 0 <= v["held"] <= v["samples"]
+    # F1 by hand on the first judged sample
+    g = next(g for _, g in df.groupby(sorted(c for c in df.columns if c.startswith("set."))))
+    rip = {int(a): float(x) for a, x in zip(g["algorithm"], g["m.contact_force_ripple_N"])}
+    assert mc.FINDINGS["F1"][1]({a: {"contact_force_ripple_N": rip[a]} for a in rip}) == (rip[1] < 0.5 * rip[2])
+    assert mc.main([str(out / "results.parquet"), "--json", str(tmp_path / "mc.json")]) == 0
+    assert json.loads((tmp_path / "mc.json").read_text())["runs"] == 12
