@@ -124,10 +124,11 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             }
         s->st.max_violation_pos = std::max(s->st.max_violation_pos, gt.violation_pos);
 
-        if (k < s->samples_cap) {   // the metrics' values, as the messages below carry them (the same casts)
+        const bool sample = k < s->samples_cap;
+        vdc_setpoint_t sp;   // the internal reference of this cycle, for the records and the log
+        if (sample || s->log.is_open()) vdc_ctrl_internal_setpoint(&s->p, dg.t, &sp);
+        if (sample) {   // the metrics' values, as the messages below carry them (the same casts)
             dp_sim_sample_t &r = s->samples[k];
-            vdc_setpoint_t sp;
-            vdc_ctrl_internal_setpoint(&s->p, dg.t, &sp);
             r.cycle = k;
             r.t = gt.t;
             r.f_contact = gt.f_contact;
@@ -165,8 +166,6 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             cm.status = out.status;
             cm.flags = static_cast<int32_t>(out.flags);
             cm.bad_index = out.bad_index;
-            vdc_setpoint_t sp;
-            vdc_ctrl_internal_setpoint(&s->p, dg.t, &sp);
             const dualarm::setpoint_t sm = dp::setpoint_msg(k, utime, sp);
             dualarm::diagnostics_t d{};
             d.utime = utime;
