@@ -112,10 +112,11 @@ class ArmDyn:
 class Plant:
     """The closed-chain plant of a scenario, stepped from Python (tests, tools)."""
 
-    def __init__(self, sc: dict):
+    def __init__(self, sc: dict | None, params=None):
+        """From a scenario, or (sc = None) from a filled dp_plant_params_t *."""
         from . import scenario as S
         self.pl = load()
-        self.p = S.plant_params(self.pl, sc)
+        self.p = S.plant_params(self.pl, sc) if params is None else params
         out = self.pl.ffi.new("dp_plant_t **")
         st = self.pl.lib.dp_plant_create(self.p, out)
         if st != 0:
@@ -135,6 +136,21 @@ class Plant:
         t[:] = 0.0
         t[:, : self.n] = tau
         return int(self.pl.lib.dp_plant_step(self.h, self._tau, dt))
+
+    def evaluate(self, z, zd, tau, t=0.0, generic=False, runtime_sizes=False):
+        """z'' and lambda (6) at any state (dp_plant_evaluate): the planar
+        form the plant integrates, with generic=True the general 3-D form,
+        with runtime_sizes=True the planar form without its fixed-size code."""
+        nz = 2 * self.n + 3
+        zb, zdb = self.pl.ffi.new(f"double[{nz}]", list(z)), self.pl.ffi.new(f"double[{nz}]", list(zd))
+        tb = self.pl.ffi.new("double[2][7]")
+        self.pl.arr(tb, (2, 7))[:, : self.n] = tau
+        zdd, lam = self.pl.ffi.new(f"double[{nz}]"), self.pl.ffi.new("double[6]")
+        st = self.pl.lib.dp_plant_evaluate(self.h, 1 if generic else (2 if runtime_sizes else 0), t, zb, zdb, tb, zdd,
+                                           lam)
+        if st != 0:
+            raise ValueError(self.pl.status_str(st))
+        return self.pl.arr(zdd).copy(), self.pl.arr(lam).copy()
 
     def measure(self) -> dict:
         self.pl.lib.dp_plant_measure(self.h, self._m)

@@ -145,6 +145,19 @@ int32_t dp_arm_inverse_dynamics(const dp_arm_t *arm, const double gravity[3], co
 /** One arm's mass matrix (row-major n x n). */
 int32_t dp_arm_mass_matrix(const dp_arm_t *arm, const double *q, double *M);
 
+/**
+ * The closed chain's dynamics at any state, for tests: z'' and the constraint
+ * wrenches lambda[6] at time t, coordinates z and rates zd (each
+ * n_a + n_b + 3 long: q_a, q_b, x_o, y_o, phi_o) and motor torques tau.
+ * generic = 0: the planar form the plant integrates (planar_arm.hpp);
+ * generic = 1: the general 3-D form (arm_dynamics.hpp) it is checked against;
+ * generic = 2: the planar form with run-time sizes (the plant compiles the
+ * 3-joint case with fixed sizes; the two must be bit for bit equal).
+ * Does not change the plant's state. Returns DP_OK or DP_ERR_SINGULAR.
+ */
+int32_t dp_plant_evaluate(const dp_plant_t *pl, int32_t generic, double t, const double *z, const double *zd,
+                          const double tau[DP_NARMS][DP_MAX_DOF], double *zdd, double lambda[6]);
+
 #ifdef __cplusplus
 }
 #endif

@@ -40,6 +40,20 @@ void dp_plant_truth(const dp_plant_t *pl, dp_truth_t *gt) {
     if (pl && gt) pl->plant.truth(*gt);
 }
 
+int32_t dp_plant_evaluate(const dp_plant_t *pl, int32_t generic, double t, const double *z, const double *zd,
+                          const double tau[DP_NARMS][DP_MAX_DOF], double *zdd, double lambda[6]) {
+    if (!pl || !z || !zd || !tau || !zdd || !lambda) return DP_ERR_NULL;
+    const dp::Plant &p = pl->plant;
+    const int nz = p.nz();
+    const dp::VecZ vz = Eigen::Map<const dp::VecZ>(z, nz), vzd = Eigen::Map<const dp::VecZ>(zd, nz);
+    dp::Eval e;
+    const bool ok = generic == 1 ? p.evaluate_generic(t, vz, vzd, tau, e) : p.evaluate_planar(t, vz, vzd, tau, e, generic == 2);
+    if (!ok) return DP_ERR_SINGULAR;
+    for (int i = 0; i < nz; ++i) zdd[i] = e.zdd(i);
+    for (int i = 0; i < 6; ++i) lambda[i] = e.lambda(i);
+    return DP_OK;
+}
+
 const char *dp_status_str(int32_t s) {
     switch (s) {
         case DP_OK: return "DP_OK";

@@ -25,7 +25,11 @@ double Rng::normal() {
 }
 
 // ------------------------------------------------------------------ helpers
-static double wrap(double a) { return std::atan2(std::sin(a), std::cos(a)); }
+// an angle into [-pi, pi] (by whole turns: no transcendental function)
+static double wrap(double a) {
+    if (a >= -M_PI && a <= M_PI) return a;
+    return a - 2.0 * M_PI * std::nearbyint(a * (0.5 / M_PI));
+}
 static double angle_z(const Mat3 &R) { return std::atan2(R(1, 0), R(0, 0)); }
 static bool finite_all(const double *v, int n) {
     for (int i = 0; i < n; ++i)
@@ -44,7 +48,10 @@ static dp_arm_t clamped(const dp_arm_t &a) {
 }
 
 Plant::Plant(const dp_plant_params_t &p)
-    : p_(p), arm_{ArmDynamics(clamped(p.arm[0])), ArmDynamics(clamped(p.arm[1]))}, rng_(p.seed) {
+    : p_(p),
+      arm_{ArmDynamics(clamped(p.arm[0])), ArmDynamics(clamped(p.arm[1]))},
+      parm_{PlanarArm(clamped(p.arm[0])), PlanarArm(clamped(p.arm[1]))},
+      rng_(p.seed) {
     n_[0] = clamp_dof(p.arm[0].n_dof);
     n_[1] = clamp_dof(p.arm[1].n_dof);
     off_[0] = 0;
@@ -134,31 +141,22 @@ void Plant::reset() {
         for (double &v : row) v = 0.0;
     have_prev_enc_ = false;
     rng_.seed(p_.seed);
-    evaluate(t_, z_, zd_, tau_, last_);
+    if (!(prepare(t_, disturbance(t_), z_, zd_, pre_) && finish(pre_, tau_, last_))) pre_.valid = false;
 }
 
-void Plant::constraint_error(const VecZ &z, double pos[DP_NARMS], double rot[DP_NARMS],
-                             Eigen::Matrix<double, 6, 1> *phi) const {
+void Plant::constraint_error(const VecZ &z, const Prepared &pr, double pos[DP_NARMS], double rot[DP_NARMS]) const {
     const double phi_o = z(io_ + 2);
-    const Mat3 Ro = rotz(phi_o);
-    const Vec3 po(z(io_), z(io_ + 1), 0.0);
     for (int k = 0; k < DP_NARMS; ++k) {
-        ArmKin kk;
-        arm_[k].kinematics(z.data() + off_[k], kk);
-        const Vec3 e = kk.p_ee - po - Ro * vec3(p_.grasp_r[k]);
-        const double er = wrap(angle_z(kk.R_ee) - phi_o - grasp_phi_[k]);
-        if (pos) pos[k] = e.head<2>().norm();
-        if (rot) rot[k] = std::fabs(er);
-        if (phi) {
-            (*phi)(3 * k) = e.x();
-            (*phi)(3 * k + 1) = e.y();
-            (*phi)(3 * k + 2) = er;
-        }
+        const PlanarKin &kk = pr.kin[k];
+        const double ex = kk.ex - z(io_) - (pr.co * p_.grasp_r[k][0] - pr.so * p_.grasp_r[k][1]);
+        const double ey = kk.ey - z(io_ + 1) - (pr.so * p_.grasp_r[k][0] + pr.co * p_.grasp_r[k][1]);
+        pos[k] = std::hypot(ex, ey);
+        rot[k] = std::fabs(wrap(kk.eth - phi_o - grasp_phi_[k]));
     }
 }
 
-bool Plant::evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF],
-                     Eval &e) const {
+bool Plant::evaluate_generic(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF],
+                             Eval &e) const {
     // Block form of the KKT system (M is block diagonal: arm a, arm b, object):
     //   M z'' = Q - h + G^T lambda,   G z'' = gamma
     // with G = [J_a 0 G_oa; 0 J_b G_ob]. Per arm X_k = M_k^-1 J_k^T, u_k = M_k^-1 (Q_k - h_k);
@@ -266,22 +264,224 @@ bool Plant::evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[D
     return e.zdd.allFinite();
 }
 
-double Plant::energy(const VecZ &z, const VecZ &zd) const {
+// The planar form of the same KKT system (planar_arm.hpp for the arm terms).
+// With M_k = L_k L_k^T and Y_k = L_k^-1 J_k^T:
+//   J_k M_k^-1 J_k^T = Y_k^T Y_k,   J_k M_k^-1 r = Y_k^T (L_k^-1 r),
+//   q_k'' = L_k^-T (L_k^-1 (tau_k + tau_dis - h_k) + Y_k lambda_k).
+// L_k^-1 (tau_k + tau_dis - h_k) is formed as v0_k + L_k^-1 tau_k, so that a
+// stage finished from a cached preparation is bit for bit a fresh one.
+double Plant::disturbance(double t) const {
+    return p_.dis_amp[0] * std::sin(p_.dis_omega[0] * t) + p_.dis_amp[1] * std::sin(p_.dis_omega[1] * t);
+}
+
+bool Plant::prepare(double t, double dis, const VecZ &z, const VecZ &zd, Prepared &pr, const Prepared *near,
+                    bool runtime_sizes) const {
+    if (n_[0] == 3 && n_[1] == 3 && !runtime_sizes) return prepare_n<3>(t, dis, z, zd, pr, near);
+    return prepare_n<0>(t, dis, z, zd, pr, near);
+}
+
+bool Plant::finish(const Prepared &pr, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e, bool runtime_sizes) const {
+    if (n_[0] == 3 && n_[1] == 3 && !runtime_sizes) return finish_n<3>(pr, tau, e);
+    return finish_n<0>(pr, tau, e);
+}
+
+template <int N>
+bool Plant::prepare_n(double t, double dis, const VecZ &z, const VecZ &zd, Prepared &pr, const Prepared *near) const {
+    Eval &e = pr.e;
+    pr.valid = false;
+    const double phi_o = z(io_ + 2), w_o = zd(io_ + 2);
+    double co, so;
+    if (!(near && rotate_near(near->co, near->so, phi_o - near->phi_o, co, so))) {
+        co = std::cos(phi_o);
+        so = std::sin(phi_o);
+    }
+    pr.phi_o = phi_o;
+    pr.co = co;
+    pr.so = so;
+    pr.in_contact = false;
+    const double vo[3] = {zd(io_), zd(io_ + 1), w_o};
+    const double wb = p_.baumgarte_omega;
+    double (&A)[6][6] = pr.A;
+    for (int k = 0; k < DP_NARMS; ++k) {
+        const int n = N > 0 ? N : n_[k];
+        const double *q = z.data() + off_[k];
+        const double *qd = zd.data() + off_[k];
+        PlanarKin &kk = pr.kin[k];
+        parm_[k].kinematics<N>(q, kk, near ? &near->kin[k] : nullptr);
+        double J[3][DP_MAX_DOF];
+        parm_[k].jacobian<N>(kk, J);
+        double h[DP_MAX_DOF], acc[2];
+        parm_[k].bias<N>(kk, qd, g_.x(), g_.y(), h, acc);
+        MatD &L = pr.L[k];
+        parm_[k].mass_matrix<N>(kk, L);
+        if (!cholesky_t<N>(L, n)) return false;
+        for (int i = 0; i < n; ++i) {
+            const double fr = p_.fric_coulomb[k][i] * std::tanh(qd[i] / p_.fric_eps) + p_.fric_viscous[k][i] * qd[i];
+            e.tau_dis[k][i] = -fr + p_.dis_joint_mask[k][i] * dis;   // (79), (80)
+            pr.v0[k][i] = e.tau_dis[k][i] - h[i];
+        }
+        forward_sub_t<N>(L, n, pr.v0[k]);
+        for (int r = 0; r < 3; ++r) {
+            for (int i = 0; i < n; ++i) pr.Y[k][r][i] = J[r][i];
+            forward_sub_t<N>(L, n, pr.Y[k][r]);
+        }
+        for (int r = 0; r < 3; ++r)
+            for (int c = 0; c <= r; ++c) {
+                double a = 0.0;
+                for (int i = 0; i < n; ++i) a += pr.Y[k][r][i] * pr.Y[k][c][i];
+                A[3 * k + r][3 * k + c] = a;
+            }
+        // the object's columns: minus the grasp point's twist map [v + w x rr; w]
+        const double rx = co * p_.grasp_r[k][0] - so * p_.grasp_r[k][1];
+        const double ry = so * p_.grasp_r[k][0] + co * p_.grasp_r[k][1];
+        double (&Go)[3][3] = pr.Go[k];
+        Go[0][0] = -1.0, Go[0][1] = 0.0, Go[0][2] = ry;
+        Go[1][0] = 0.0, Go[1][1] = -1.0, Go[1][2] = -rx;
+        Go[2][0] = 0.0, Go[2][1] = 0.0, Go[2][2] = -1.0;
+        // G' z' = Jdot qd + w_o^2 rr (the end-effector's angular acceleration at q'' = 0 is 0)
+        double *gm = pr.gamma + 3 * k;
+        gm[0] = -(acc[0] + w_o * w_o * rx);
+        gm[1] = -(acc[1] + w_o * w_o * ry);
+        gm[2] = 0.0;
+        if (wb > 0.0) {   // Baumgarte: Phi'' + 2 w Phi' + w^2 Phi = 0
+            const double phi[3] = {kk.ex - z(io_) - rx, kk.ey - z(io_ + 1) - ry, wrap(kk.eth - phi_o - grasp_phi_[k])};
+            double phid[3];
+            for (int r = 0; r < 3; ++r) phid[r] = Go[r][0] * vo[0] + Go[r][1] * vo[1] + Go[r][2] * vo[2];
+            for (int i = 0; i < n; ++i) {
+                phid[0] += J[0][i] * qd[i];
+                phid[1] += J[1][i] * qd[i];
+                phid[2] += qd[i];
+            }
+            for (int r = 0; r < 3; ++r) gm[r] -= 2.0 * wb * phid[r] + wb * wb * phi[r];
+        }
+    }
+    // object: gravity, environment (50), disturbance (81)
+    double Fx = p_.obj_mass * g_.x(), Fy = p_.obj_mass * g_.y(), Mz = 0.0;
+    e.f_contact = 0.0;
+    e.penetration = 0.0;
+    if (p_.env_enabled) {
+        const double nx = p_.env_normal[0], ny = p_.env_normal[1];
+        const double rcx = co * p_.contact_point[0] - so * p_.contact_point[1];
+        const double rcy = so * p_.contact_point[0] + co * p_.contact_point[1];
+        const double pcx = z(io_) + rcx, pcy = z(io_ + 1) + rcy;
+        const double delta = (pcx - p_.env_point[0]) * nx + (pcy - p_.env_point[1]) * ny;
+        e.penetration = delta;
+        if (delta > 0.0 && pcx >= p_.env_x_min && pcx <= p_.env_x_max) {
+            pr.in_contact = true;
+            const double vcx = zd(io_) - w_o * rcy, vcy = zd(io_ + 1) + w_o * rcx;
+            double f = p_.env_stiffness * delta + p_.env_damping * (vcx * nx + vcy * ny);
+            if (f < 0.0) f = 0.0;
+            e.f_contact = f;
+            const double Fex = -f * nx, Fey = -f * ny;
+            Fx += Fex;
+            Fy += Fey;
+            Mz += rcx * Fey - rcy * Fex;
+        }
+    }
+    e.f_dis = (t >= p_.f_dis_t0 && t < p_.f_dis_t1) ? vec3(p_.f_dis) : Vec3::Zero();
+    Fx += e.f_dis.x();
+    Fy += e.f_dis.y();
+    double *Mi = pr.Moinv;
+    Mi[0] = 1.0 / p_.obj_mass;
+    Mi[1] = Mi[0];
+    Mi[2] = 1.0 / p_.obj_izz;
+    pr.uo[0] = Fx * Mi[0];
+    pr.uo[1] = Fy * Mi[1];
+    pr.uo[2] = Mz * Mi[2];
+    // A += G_o M_o^-1 G_o^T (lower triangle). With G_ok = -[[1, 0, -r_y], [0, 1, r_x], [0, 0, 1]]
+    // (r = r_k) and M_o^-1 = diag(m, m, i): block (k, l) =
+    //   [[m + i ry_k ry_l, -i ry_k rx_l, -i ry_k], [-i rx_k ry_l, m + i rx_k rx_l, i rx_k], [-i ry_l, i rx_l, i]]
+    for (int k = 0; k < DP_NARMS; ++k)
+        for (int l = 0; l <= k; ++l) {
+            const double rxk = -pr.Go[k][1][2], ryk = pr.Go[k][0][2], rxl = -pr.Go[l][1][2], ryl = pr.Go[l][0][2];
+            const double m = Mi[0], i = Mi[2];
+            const double B[3][3] = {{m + i * ryk * ryl, -i * ryk * rxl, -i * ryk},
+                                    {-i * rxk * ryl, m + i * rxk * rxl, i * rxk},
+                                    {-i * ryl, i * rxl, i}};
+            for (int r = 0; r < 3; ++r)
+                for (int c = 0; c < 3; ++c) {
+                    if (k == l && c > r) continue;
+                    if (k == l)
+                        A[3 * k + r][3 * l + c] += B[r][c];
+                    else
+                        A[3 * k + r][3 * l + c] = B[r][c];
+                }
+        }
+    if (!cholesky_n<6, 6>(A)) return false;
+    pr.valid = true;
+    return true;
+}
+
+template <int N>
+bool Plant::finish_n(const Prepared &pr, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e) const {
+    e.zdd.resize(nz_);
+    e.f_contact = pr.e.f_contact;
+    e.penetration = pr.e.penetration;
+    e.f_dis = pr.e.f_dis;
+    double v[DP_NARMS][DP_MAX_DOF];
+    double lam[6];
+    for (int k = 0; k < DP_NARMS; ++k) {
+        const int n = N > 0 ? N : n_[k];
+        double lt[DP_MAX_DOF];
+        for (int i = 0; i < n; ++i) {
+            e.tau_dis[k][i] = pr.e.tau_dis[k][i];
+            lt[i] = tau[k][i];
+        }
+        forward_sub_t<N>(pr.L[k], n, lt);
+        for (int i = 0; i < n; ++i) v[k][i] = pr.v0[k][i] + lt[i];
+        // lambda's right-hand side: gamma - G M^-1 (Q - h); G_ok u_o = [-u_x + r_y u_w, -u_y - r_x u_w, -u_w]
+        const double rx = -pr.Go[k][1][2], ry = pr.Go[k][0][2];
+        const double gu[3] = {-pr.uo[0] + ry * pr.uo[2], -pr.uo[1] - rx * pr.uo[2], -pr.uo[2]};
+        for (int r = 0; r < 3; ++r) {
+            double a = 0.0;
+            for (int i = 0; i < n; ++i) a += pr.Y[k][r][i] * v[k][i];
+            lam[3 * k + r] = pr.gamma[3 * k + r] - (a + gu[r]);
+        }
+    }
+    forward_sub_n<6, 6>(pr.A, lam);
+    backward_sub_n<6, 6>(pr.A, lam);
+    for (int i = 0; i < 6; ++i) e.lambda(i) = lam[i];
+    double ao[3] = {pr.uo[0], pr.uo[1], pr.uo[2]};
+    for (int k = 0; k < DP_NARMS; ++k) {
+        const int n = N > 0 ? N : n_[k];
+        const double *l = lam + 3 * k;
+        double x[DP_MAX_DOF];
+        for (int i = 0; i < n; ++i) x[i] = v[k][i] + pr.Y[k][0][i] * l[0] + pr.Y[k][1][i] * l[1] + pr.Y[k][2][i] * l[2];
+        backward_sub_t<N>(pr.L[k], n, x);
+        for (int i = 0; i < n; ++i) e.zdd(off_[k] + i) = x[i];
+        // G_ok^T lambda_k = [-l_x, -l_y, r_y l_x - r_x l_y - l_w]
+        const double rx = -pr.Go[k][1][2], ry = pr.Go[k][0][2];
+        ao[0] += pr.Moinv[0] * -l[0];
+        ao[1] += pr.Moinv[1] * -l[1];
+        ao[2] += pr.Moinv[2] * (ry * l[0] - rx * l[1] - l[2]);
+    }
+    for (int c = 0; c < 3; ++c) e.zdd(io_ + c) = ao[c];
+    return e.zdd.allFinite();
+}
+
+bool Plant::evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF],
+                     Eval &e) const {
+    Prepared pr;
+    return prepare(t, disturbance(t), z, zd, pr) && finish(pr, tau, e);
+}
+
+double Plant::energy(const VecZ &z, const VecZ &zd, const Prepared &pr) const {
     double E = 0.0;
     for (int k = 0; k < DP_NARMS; ++k) {
-        ArmKin kk;
-        arm_[k].kinematics(z.data() + off_[k], kk);
-        E += arm_[k].kinetic(kk, zd.data() + off_[k]) + arm_[k].potential(kk, g_);
+        const int n = n_[k];
+        const double *qd = zd.data() + off_[k];
+        // T_k = |L_k^T q'|^2 / 2 (M_k = L_k L_k^T; the factor's diagonal holds 1 / L_ii)
+        double T = 0.0;
+        for (int i = 0; i < n; ++i) {
+            double v = qd[i] / pr.L[k][i][i];
+            for (int r = i + 1; r < n; ++r) v += pr.L[k][r][i] * qd[r];
+            T += v * v;
+        }
+        E += 0.5 * T + parm_[k].potential(pr.kin[k], g_.x(), g_.y());
     }
-    const Vec3 po(z(io_), z(io_ + 1), 0.0);
     E += 0.5 * p_.obj_mass * (zd(io_) * zd(io_) + zd(io_ + 1) * zd(io_ + 1)) +
-         0.5 * p_.obj_izz * zd(io_ + 2) * zd(io_ + 2) - p_.obj_mass * g_.dot(po);
-    if (p_.env_enabled) {
-        const Vec3 pc = po + rotz(z(io_ + 2)) * vec3(p_.contact_point);
-        const double delta = (pc - vec3(p_.env_point)).dot(vec3(p_.env_normal));
-        if (delta > 0.0 && pc.x() >= p_.env_x_min && pc.x() <= p_.env_x_max)
-            E += 0.5 * p_.env_stiffness * delta * delta;
-    }
+         0.5 * p_.obj_izz * zd(io_ + 2) * zd(io_ + 2) - p_.obj_mass * (g_.x() * z(io_) + g_.y() * z(io_ + 1));
+    if (pr.in_contact) E += 0.5 * p_.env_stiffness * pr.e.penetration * pr.e.penetration;
     return E;
 }
 
@@ -295,15 +495,27 @@ int32_t Plant::step(const double tau[DP_NARMS][DP_MAX_DOF], double dt) {
     const double h = dt / p_.substeps;
     const double t_start = t_;
     Eval e1, e2, e3, e4;
+    Prepared pr;
+    // the stages' sin/cos are rotated from the step's start (prepare's near)
+    const Prepared *near = pre_.valid ? &pre_ : nullptr;
+    const auto stage = [&](double t, double dis, const VecZ &z, const VecZ &zd, Eval &e) {
+        return prepare(t, dis, z, zd, pr, near) && finish(pr, tau_, e);
+    };
     for (int s = 0; s < p_.substeps; ++s) {
         const VecZ z0 = z_, v0 = zd_;
-        if (!evaluate(t_, z0, v0, tau_, e1)) return DP_ERR_SINGULAR;
+        const double dis_mid = disturbance(t_ + 0.5 * h);   // (80) at the two middle stages
+        // the first stage of the first sub-step is the state the last step ended in
+        if (s == 0 && pre_.valid) {
+            if (!finish(pre_, tau_, e1)) return DP_ERR_SINGULAR;
+        } else if (!stage(t_, disturbance(t_), z0, v0, e1)) {
+            return DP_ERR_SINGULAR;
+        }
         const VecZ z2 = z0 + 0.5 * h * v0, v2 = v0 + 0.5 * h * e1.zdd;
-        if (!evaluate(t_ + 0.5 * h, z2, v2, tau_, e2)) return DP_ERR_SINGULAR;
+        if (!stage(t_ + 0.5 * h, dis_mid, z2, v2, e2)) return DP_ERR_SINGULAR;
         const VecZ z3 = z0 + 0.5 * h * v2, v3 = v0 + 0.5 * h * e2.zdd;
-        if (!evaluate(t_ + 0.5 * h, z3, v3, tau_, e3)) return DP_ERR_SINGULAR;
+        if (!stage(t_ + 0.5 * h, dis_mid, z3, v3, e3)) return DP_ERR_SINGULAR;
         const VecZ z4 = z0 + h * v3, v4 = v0 + h * e3.zdd;
-        if (!evaluate(t_ + h, z4, v4, tau_, e4)) return DP_ERR_SINGULAR;
+        if (!stage(t_ + h, disturbance(t_ + h), z4, v4, e4)) return DP_ERR_SINGULAR;
         z_ = z0 + (h / 6.0) * (v0 + 2.0 * v2 + 2.0 * v3 + v4);
         zd_ = v0 + (h / 6.0) * (e1.zdd + 2.0 * e2.zdd + 2.0 * e3.zdd + e4.zdd);
         t_ = t_start + (s + 1) * h;
@@ -313,7 +525,10 @@ int32_t Plant::step(const double tau[DP_NARMS][DP_MAX_DOF], double dt) {
     t_ = static_cast<double>(t_ns_) * 1e-9;
     last_dt_ = dt;
     ++steps_;
-    if (!evaluate(t_, z_, zd_, tau_, last_)) return DP_ERR_SINGULAR;
+    if (!prepare(t_, disturbance(t_), z_, zd_, pre_) || !finish(pre_, tau_, last_)) {
+        pre_.valid = false;
+        return DP_ERR_SINGULAR;
+    }
     return DP_OK;
 }
 
@@ -368,11 +583,18 @@ void Plant::truth(dp_truth_t &gt) const {
     gt.f_contact = last_.f_contact;
     gt.penetration = last_.penetration;
     for (int j = 0; j < 3; ++j) gt.f_disturbance[j] = last_.f_dis(j);
+    // the kinematics of the current state, from its preparation
+    Prepared fresh;
+    const Prepared *pr = &pre_;
+    if (!pre_.valid) {
+        prepare(t_, disturbance(t_), z_, zd_, fresh);
+        pr = &fresh;
+    }
     double pos[DP_NARMS], rot[DP_NARMS];
-    constraint_error(z_, pos, rot, nullptr);
+    constraint_error(z_, *pr, pos, rot);
     gt.violation_pos = std::fmax(pos[0], pos[1]);
     gt.violation_rot = std::fmax(rot[0], rot[1]);
-    gt.energy = energy(z_, zd_);
+    gt.energy = energy(z_, zd_, *pr);
 }
 
 }  // namespace dp

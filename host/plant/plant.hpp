@@ -4,6 +4,7 @@
 #include <cstdint>
 
 #include "arm_dynamics.hpp"
+#include "planar_arm.hpp"
 
 namespace dp {
 
@@ -35,6 +36,25 @@ struct Eval {
     Vec3 f_dis = Vec3::Zero();
 };
 
+// The part of an evaluation that does not depend on the motor torques (the
+// state's kinematics, mass matrices, constraint system and its factor): a
+// step's first RK4 stage starts at the state the last step ended in, where
+// only the torques are new, so it reuses this from the post-step evaluation.
+struct Prepared {
+    bool valid = false;
+    double L[DP_NARMS][DP_MAX_DOF][DP_MAX_DOF];   // Cholesky factor of M_k
+    double Y[DP_NARMS][3][DP_MAX_DOF];            // rows: L_k^-1 J_k^T
+    double v0[DP_NARMS][DP_MAX_DOF];              // L_k^-1 (tau_dis - h)
+    double A[6][6];                               // Cholesky factor of G M^-1 G^T
+    double gamma[6];
+    double Go[DP_NARMS][3][3];                    // the object's columns of G
+    double uo[3], Moinv[3];                       // object: M_o^-1 F_ext, diag M_o^-1
+    Eval e;                                       // the torque-free fields of the result
+    PlanarKin kin[DP_NARMS];                      // the state's kinematics (for the ground truth)
+    double phi_o = 0.0, co = 1.0, so = 0.0;       // the object's angle, its cos and sin
+    bool in_contact = false;                      // the environment's spring is compressed
+};
+
 class Plant {
 public:
     explicit Plant(const dp_plant_params_t &p);
@@ -46,13 +66,40 @@ public:
 
 private:
     int32_t validate() const;
-    // z'' and lambda at (t, z, z'), motor torques tau
+    // z'' and lambda at (t, z, z'), motor torques tau: the planar form
+    // (prepare + finish), and the general 3-D form it is checked against
     bool evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e) const;
-    void constraint_error(const VecZ &z, double pos[DP_NARMS], double rot[DP_NARMS], Eigen::Matrix<double, 6, 1> *phi) const;
-    double energy(const VecZ &z, const VecZ &zd) const;
+    // near: a preparation at a nearby state (the step's start) whose sin/cos
+    // the stage's are rotated from; nullptr: libm throughout
+    // runtime_sizes: the run-time-sized form even where a compile-time one
+    // exists (both arms with 3 joints: prepare_n<3>); the two are bit for bit equal
+    bool prepare(double t, double dis, const VecZ &z, const VecZ &zd, Prepared &pr,
+                 const Prepared *near = nullptr, bool runtime_sizes = false) const;
+    template <int N>
+    bool prepare_n(double t, double dis, const VecZ &z, const VecZ &zd, Prepared &pr, const Prepared *near) const;
+    template <int N>
+    bool finish_n(const Prepared &pr, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e) const;
+    double disturbance(double t) const;   // the joint torque disturbance (80) at t [N m]
+    bool finish(const Prepared &pr, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e, bool runtime_sizes = false) const;
+
+public:
+    bool evaluate_generic(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF],
+                          Eval &e) const;
+    bool evaluate_planar(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e,
+                         bool runtime_sizes = false) const {
+        Prepared pr;
+        return prepare(t, disturbance(t), z, zd, pr, nullptr, runtime_sizes) && finish(pr, tau, e, runtime_sizes);
+    }
+    int nz() const { return nz_; }
+
+private:
+    // at the state pr was prepared at (z, z')
+    void constraint_error(const VecZ &z, const Prepared &pr, double pos[DP_NARMS], double rot[DP_NARMS]) const;
+    double energy(const VecZ &z, const VecZ &zd, const Prepared &pr) const;
 
     dp_plant_params_t p_;
-    ArmDynamics arm_[DP_NARMS];
+    ArmDynamics arm_[DP_NARMS];   // general 3-D form: the reference
+    PlanarArm parm_[DP_NARMS];    // planar form: the working path
     int n_[DP_NARMS];
     int off_[DP_NARMS];   // offset of arm k's joints in z
     int io_;              // offset of the object's coordinates in z
@@ -70,6 +117,7 @@ private:
     double q_enc_prev_[DP_NARMS][DP_MAX_DOF] = {};
     bool have_prev_enc_ = false;
     Eval last_;           // evaluation at the current state with the held torques
+    Prepared pre_;        // its torque-free part, for the next step's first stage
     Rng rng_;
 };
 

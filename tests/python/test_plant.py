@@ -153,3 +153,64 @@ def test_closed_chain_matches_mujoco(vd):
     assert max(dp) <= 50e-6
     assert np.sqrt(np.mean(df ** 2)) <= 0.1
     assert viol <= 1e-7
+
+
+def test_planar_evaluation_equals_the_general_3d_form():
+    """The plant integrates a planar form of the closed chain (angle sums,
+    planar CRBA and RNEA, planar_arm.hpp). On random states (off the grasp
+    manifold too, so that Baumgarte's terms count), random torques and times,
+    its z'' and lambda equal the general 3-D form's (arm_dynamics.hpp, the
+    form checked against Pinocchio above) to 1e-12 relative (and the form
+    compiled for 3 joints equals its run-time-sized twin bit for bit): both are exact
+    algorithms in double, so they differ by rounding only (about 1e-15 times
+    the condition of the 6 x 6 constraint system). Also with off-diagonal
+    link inertias and out-of-line centres of mass, which only the general
+    form carries explicitly."""
+    rng = np.random.default_rng(11)
+    base = Plant(S.load(sets=["environment.stiffness=20000"]))
+    variant_params = base.pl.ffi.new("dp_plant_params_t *", base.p[0])
+    for k in range(2):
+        a = variant_params.arm[k]
+        for i in range(3):
+            a.com[i][1] = 0.05 * (i + 1) * (-1) ** k
+            a.com[i][2] = 0.1
+            for d in (0, 4, 8):
+                a.inertia_c[i][d] += 0.05
+            a.inertia_c[i][2] = a.inertia_c[i][6] = 0.01
+            a.inertia_c[i][5] = a.inertia_c[i][7] = -0.02
+    variant_params.gravity[2] = 1.5   # out of the plane: no effect on either form
+    worst = 0.0
+    for p in (base, Plant(None, params=variant_params)):
+        g0 = p.truth()
+        z0 = np.concatenate([g0["q"][0], g0["q"][1], g0["obj_p"][:2], [0.0]])
+        for _ in range(200):
+            z = z0 + rng.normal(size=z0.size) * 0.05
+            zd = rng.normal(size=z0.size) * 1.5
+            tau = rng.normal(size=(2, 3)) * 30
+            t = rng.uniform(0, 10)
+            a1, l1 = p.evaluate(z, zd, tau, t)
+            a2, l2 = p.evaluate(z, zd, tau, t, generic=True)
+            a3, l3 = p.evaluate(z, zd, tau, t, runtime_sizes=True)
+            # the 3-joint code with compile-time sizes is the run-time-sized code unrolled: bit for bit
+            assert np.array_equal(a1, a3) and np.array_equal(l1, l3)
+            worst = max(worst, np.max(np.abs(a1 - a2)) / max(1.0, np.max(np.abs(a2))),
+                        np.max(np.abs(l1 - l2)) / max(1.0, np.max(np.abs(l2))))
+    print("worst relative difference", worst)
+    assert worst < 1e-12, worst
+
+
+def test_plant_accuracy_against_16_substeps():
+    """docs/plant.md's accuracy, measured as make bench measures it: the
+    whole closed loop (double controller, noise off) at the default 2 RK4
+    sub-steps against 16. Bounds: 1 um on the object's centre, 10 mN on the
+    contact force, 1e-10 m constraint violation (measured 0.47 um, 3.3 mN,
+    1.6e-12 m; one sub-step gives 220 um and 0.32 N, so the bounds separate
+    the integrators by orders of magnitude)."""
+    from dualarm_vdc.bench import plant_accuracy
+    a = plant_accuracy([])
+    assert a["substeps"] == 2 and a["reference_substeps"] == 16 and a["cycles"] == 10000
+    assert a["object_centre_max_error_m"] < 1e-6, a
+    assert a["contact_force_max_error_N"] < 1e-2, a
+    assert a["constraint_violation_max_m"] < 1e-10, a
+    one = plant_accuracy(["plant.substeps=1"])
+    assert one["object_centre_max_error_m"] > 1e-5   # the measure tells integrators apart
