@@ -3,7 +3,7 @@
 algorithms (host/sweeps/monte_carlo.toml) to each metric's distribution per algorithm and the fraction of
 samples in which each of the paper's findings holds (docs/findings.md), as markdown and JSON.
 
-    tools/monte_carlo_report.py runs/sweeps/monte_carlo/results.parquet [--json OUT]
+    tools/monte_carlo_report.py runs/sweeps/monte_carlo.parquet [--json OUT]
 
 The findings are judged per sample, on its four runs, with the bounds of the repository's own tests of them
 (tests/python/test_paper_findings.py and docs/findings.md):

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Figures of a sweep's results (issue #15): a Parquet file of `make sweep` to PNG.
 
-    tools/sweep_figures.py runs/sweeps/<name>/results.parquet --x environment.stiffness \
+    tools/sweep_figures.py runs/sweeps/<name>.parquet --x environment.stiffness \
         [--y controller.alpha] [--metric contact_force_steady_error_N] [--out DIR] [--bound alpha]
 
 One figure per algorithm. With --y it is a heatmap of the metric over the (x, y) grid, with the unstable runs

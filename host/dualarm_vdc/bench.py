@@ -32,13 +32,13 @@ ROWS = [("controller_cycle_ns_median", "controller cycle, both arms (float build
         ("plant_step_ns_median", "plant step (1 ms, RK4 sub-steps)", "ns"),
         ("mujoco_step_ns_median", "MuJoCo mj_step (1 ms, RK4)", "ns"),
         ("mujoco_1ms_in_4_steps_ns_median", "MuJoCo, 1 ms as 4 x 0.25 ms (oracle setting)", "ns"),
-        ("closed_loop_realtime_factor", "closed loop real-time factor (batch path, best of 5)", "x"),
+        ("closed_loop_realtime_factor", "closed loop real-time factor (batch path, best of 7)", "x"),
         ("closed_loop_realtime_factor_median", "closed loop real-time factor (batch path, median)", "x"),
         ("closed_loop_realtime_factor_cpp", "closed loop real-time factor (bench.cpp's loop)", "x"),
         ("closed_loop_realtime_factor_logged", "closed loop real-time factor (LCM log)", "x")]
 
 
-REPEATS = 5
+REPEATS = 7
 REFERENCE_SUBSTEPS = 16
 QUIET = ["sensors.force_noise=0", "sensors.moment_noise=0", "sensors.contact_noise=0",
          "sensors.encoder_counts_per_rev=0", 'sensors.velocity="true"']

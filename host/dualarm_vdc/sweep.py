@@ -5,7 +5,7 @@
 A spec (TOML) names the scenario keys and their values:
 
     [sweep]
-    name = "env_map"                       # the output directory's name (default: the file's stem)
+    name = "environment"                   # the output directory's name (default: the file's stem)
     scenario = "host/scenarios/paper.toml" # optional
     algorithms = [1, 3]                    # default [1]
     cycles = 10000                         # default: the scenario's duration
@@ -26,8 +26,9 @@ Every run has an id: a hash of its algorithm, cycles and overrides. Its result i
 moment it arrives as its own Parquet file (`parts/<id>.parquet`, written to a temporary name and renamed),
 so a killed client loses no finished run, and a rerun skips the ids already there: a sweep resumes and
 never duplicates a row. A killed worker's runs are run again by Dask on another worker; only the client
-writes rows, once per id. At the end the parts are merged into `results.parquet` (one row per run: the
-overrides, the metrics, the status counts, the verdict, the versions and the git revision).
+writes rows, once per id. At the end the parts are merged into `runs/sweeps/NAME.parquet` (one row per run:
+the overrides, the metrics, the status counts, the verdict, the versions and the git revision), beside the
+directory `runs/sweeps/NAME/` that holds the parts, the spec and `summary.json`.
 
 By default the sweep starts a `distributed.LocalCluster` with one worker process per core (one thread
 each); `--scheduler` runs the same sweep on an existing cluster, unchanged.
@@ -165,6 +166,11 @@ def write_part(parts: pathlib.Path, row: dict) -> None:
     os.replace(tmp, parts / f"{row['id']}.parquet")   # atomic: a part is whole or absent
 
 
+def results_path(out: pathlib.Path) -> pathlib.Path:
+    """The merged results of the sweep whose working directory is out: out's sibling NAME.parquet."""
+    return out.parent / (out.name + ".parquet")
+
+
 def merge(out: pathlib.Path) -> "pd.DataFrame":
     import pandas as pd
     files = sorted((out / "parts").glob("*.parquet"))
@@ -173,7 +179,7 @@ def merge(out: pathlib.Path) -> "pd.DataFrame":
         df = df.sort_values("id", kind="stable").reset_index(drop=True)
     tmp = out / ".results.tmp"
     df.to_parquet(tmp, index=False)
-    os.replace(tmp, out / "results.parquet")
+    os.replace(tmp, results_path(out))
     return df
 
 
@@ -232,7 +238,7 @@ def sweep(spec_path: pathlib.Path, out: pathlib.Path | None = None, workers: int
                "workers": n_workers, "wall_s": round(wall, 3), "cluster_start_s": round(t_ready - t0, 3),
                "runs_per_s": round(len(todo) / wall, 2) if todo and wall > 0 else None,
                "dask_overhead_per_run_s": round((wall * n_workers - worker_s) / len(todo), 4) if todo else None,
-               "stable": int(df["stable"].sum()) if len(df) else 0, "results": str(out / "results.parquet")}
+               "stable": int(df["stable"].sum()) if len(df) else 0, "results": str(results_path(out))}
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     return summary
 

@@ -57,7 +57,7 @@ def test_a_sweep_writes_one_row_per_run_equal_to_the_batch_run(tmp_path):
     out = tmp_path / "out"
     s = sweep.sweep(spec(tmp_path), out, workers=2, progress=False)
     assert s["runs"] == s["ran_now"] == s["rows"] == 4 and s["workers"] == 2
-    df = pd.read_parquet(out / "results.parquet")
+    df = pd.read_parquet(sweep.results_path(out))
     assert len(df) == 4 and df["id"].is_unique and df["git_revision"].notna().all()
     row = df[(df["algorithm"] == 3)].sort_values("set.environment.stiffness").iloc[-1]
     sc = S.load(sets=[f"environment.stiffness={float(row['set.environment.stiffness'])!r}"])
@@ -73,13 +73,15 @@ def test_a_sweep_writes_one_row_per_run_equal_to_the_batch_run(tmp_path):
 
 
 def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
+    """Issue 15's check: a sweep of 8 runs on a local cluster of 2 workers, one worker SIGKILLed
+    as soon as the first row is written; the sweep completes with 8 rows, each id once."""
     from distributed import Client, LocalCluster
     out = tmp_path / "out"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                       host="127.0.0.1") as cluster, Client(cluster) as client:
         import threading
         res = {}
-        th = threading.Thread(target=lambda: res.update(sweep.sweep(spec(tmp_path, n=6, cycles=6000), out,
+        th = threading.Thread(target=lambda: res.update(sweep.sweep(spec(tmp_path, n=4, cycles=6000), out,
                                                                     scheduler=cluster.scheduler_address,
                                                                     progress=False)))
         th.start()
@@ -91,12 +93,12 @@ def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
         at_kill = len(list((out / "parts").glob("*.parquet")))
         th.join(timeout=300)
         assert victim not in client.run(os.getpid).values()         # it was gone (its nanny started another)
-    assert at_kill < 12
-    assert res["runs"] == 12 and res["rows"] == 12
+    assert at_kill < 8
+    assert res["runs"] == 8 and res["rows"] == 8
     n_before_kill = res["ran_now"]
-    assert n_before_kill == 12
-    df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 12 and df["id"].is_unique
+    assert n_before_kill == 8
+    df = pd.read_parquet(sweep.results_path(out))
+    assert len(df) == 8 and df["id"].is_unique
     assert sorted(df["id"]) == sorted(r["id"] for r in sweep.expand(__import__("tomllib").loads(
         (tmp_path / "spec.toml").read_text())))
 
@@ -119,7 +121,7 @@ def test_a_killed_client_loses_and_duplicates_nothing(tmp_path):
     assert s["skipped_done"] == len(before) and s["ran_now"] == 16 - len(before) and s["rows"] == 16
     after = {f.name: f.stat().st_mtime_ns for f in (out / "parts").glob("*.parquet")}
     assert all(after[k] == v for k, v in before.items())             # the finished rows were kept, not redone
-    df = pd.read_parquet(out / "results.parquet")
+    df = pd.read_parquet(sweep.results_path(out))
     assert len(df) == 16 and df["id"].is_unique
     assert not list((out / "parts").glob(".*.tmp"))
 
@@ -140,7 +142,7 @@ cycles = 1200
 ''')
     out = tmp_path / "out"
     assert sweep.sweep(sp, out, workers=2, progress=False)["rows"] == 8
-    res = out / "results.parquet"
+    res = sweep.results_path(out)
     assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--y", "controller.alpha",
                                "--metric", "internal_force_max_error_N", "--bound", "alpha", "--out", str(tmp_path / "f")]) == 0
     assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--where", "controller.alpha=0.01",
@@ -201,7 +203,7 @@ seed = 15
 ''')
     out = tmp_path / "out"
     assert sweep.sweep(sp, out, workers=2, progress=False)["rows"] == 12
-    df = pd.read_parquet(out / "results.parquet")
+    df = pd.read_parquet(sweep.results_path(out))
     r = mc.report(df)
     assert r["runs"] == 12 and r["samples_judged"] == 3 and r["samples_apart"] == 0
     for f, v in r["findings"].items():
@@ -210,5 +212,5 @@ seed = 15
     g = next(g for _, g in df.groupby(sorted(c for c in df.columns if c.startswith("set."))))
     rip = {int(a): float(x) for a, x in zip(g["algorithm"], g["m.contact_force_ripple_N"])}
     assert mc.FINDINGS["F1"][1]({a: {"contact_force_ripple_N": rip[a]} for a in rip}) == (rip[1] < 0.5 * rip[2])
-    assert mc.main([str(out / "results.parquet"), "--json", str(tmp_path / "mc.json")]) == 0
+    assert mc.main([str(sweep.results_path(out)), "--json", str(tmp_path / "mc.json")]) == 0
     assert json.loads((tmp_path / "mc.json").read_text())["runs"] == 12
