@@ -81,13 +81,12 @@ def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
     idx = np.nonzero(m)[0]
     if len(idx) == 0:
         return out
-    start = idx[0]
-    for k in list(idx[1:]) + [None]:
-        if k is None or f_d[k] != f_d[start] or k != idx[np.searchsorted(idx, k) - 1] + 1:
-            end = (k - 1) if k is not None else idx[-1]
-            if f_d[start] > 0:
-                out.append((float(t[start]), float(t[end]), float(f_d[start])))
-            start = k
+    # a stretch ends where F_d changes or the samples inside [lo, hi] stop being consecutive
+    brk = np.nonzero((f_d[idx[1:]] != f_d[idx[:-1]]) | (idx[1:] != idx[:-1] + 1))[0] + 1
+    for a, b in zip(np.r_[0, brk], np.r_[brk - 1, len(idx) - 1]):
+        start, end = idx[a], idx[b]
+        if f_d[start] > 0:
+            out.append((float(t[start]), float(t[end]), float(f_d[start])))
     return out
 
 

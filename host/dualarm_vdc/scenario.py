@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import pathlib
 import tomllib
 
@@ -97,14 +98,26 @@ def _flat_numeric(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+@functools.lru_cache(maxsize=16)
+def _parsed(path: str, mtime_ns: int, size: int) -> dict:
+    """A TOML file parsed once per version of it (a sweep's worker loads the same scenario for every run);
+    callers deep-copy it before changing anything."""
+    return tomllib.loads(pathlib.Path(path).read_bytes().decode("utf-8"))
+
+
+def _parse(path: pathlib.Path) -> dict:
+    st = path.stat()
+    return _parsed(str(path.resolve()), st.st_mtime_ns, st.st_size)
+
+
 def _reference() -> dict:
-    return tomllib.loads(PAPER.read_text())
+    return _parse(PAPER)   # read only
 
 
 def load(path=None, sets=()) -> dict:
     path = pathlib.Path(path) if path else PAPER
     try:
-        sc = tomllib.loads(path.read_bytes().decode("utf-8"))
+        sc = _parse(path)
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
         raise ScenarioError(f"{path}: {e}") from e
     sc = copy.deepcopy(sc)

@@ -96,3 +96,30 @@ def test_overshoot_and_contact_losses_are_counted_from_every_cycle():
     rec["f_contact"][5000:5100] = np.linspace(15.0, 10.5, 100)  # a step down from 15 N: coming from above
     rec["f_contact"][5150] = 8.0                                # 2 N past the 10 N demand, below it
     assert metrics.compute(batch.channels(rec), 1e-3)["contact_force_overshoot_N"] == pytest.approx(2.0)
+
+
+def test_plateaus_match_a_sample_by_sample_scan():
+    """metrics.plateaus (vectorised) against the plain scan it replaced: a stretch ends where F_d
+    changes or the samples inside [lo, hi] stop being consecutive; random piecewise-constant demands
+    with zeros and NaN, regular and irregular times."""
+    from dualarm_vdc import metrics
+
+    def scan(t, f_d, lo, hi):
+        out, idx = [], np.nonzero(metrics._mask(t, lo, hi))[0]
+        if len(idx) == 0:
+            return out
+        start = 0
+        for j in range(1, len(idx) + 1):
+            if j == len(idx) or not (f_d[idx[j]] == f_d[idx[start]]) or idx[j] != idx[j - 1] + 1:
+                if f_d[idx[start]] > 0:
+                    out.append((float(t[idx[start]]), float(t[idx[j - 1]]), float(f_d[idx[start]])))
+                start = j
+        return out
+
+    rng = np.random.default_rng(1)
+    for trial in range(300):
+        n = int(rng.integers(1, 300))
+        t = np.sort(rng.uniform(0, 10, n)) if trial % 3 else np.arange(n) * 0.05
+        f = np.repeat(rng.choice([0.0, 10.0, 20.0, np.nan], (n + 4) // 5), 5)[:n]
+        lo, hi = rng.uniform(0, 5), rng.uniform(5, 11)
+        assert metrics.plateaus(t, f, lo, hi) == scan(t, f, lo, hi), trial
