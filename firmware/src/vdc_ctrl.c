@@ -44,7 +44,7 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
  * hold is left to vdc_link_init (VDC_ERR_DIM, VDC_ERR_PRESET). */
 static vdc_status_t check_ranges(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
-    vdc_param_err_t e = {NULL, VDC_R(0.0), VDC_R(0.0)};
+    vdc_param_err_t e = {NULL, VDC_R(0.0), VDC_R(0.0), -1};
     vdc_param_dims_t d = {{0u, 0u}, 0u, 0u, 0u};
     vdc_outer_params_t o = p->outer;
     vdc_status_t st = VDC_OK;
@@ -92,6 +92,7 @@ static vdc_status_t check_ranges(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     }
     if (st != VDC_OK) {
         c->param_error = e.name;
+        c->param_index = e.index;
         c->param_lo = e.lo;
         c->param_hi = e.hi;
     }
@@ -196,6 +197,7 @@ vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *
         return VDC_ERR_NULL;
     }
     c->param_error = NULL; /* stays NULL for a structural error (rotation, rows, schedule): the status names it */
+    c->param_index = -1;
     c->initialised = 0u;
     st = check_ranges(p, c);
     if (st == VDC_ERR_ALPHA_BOUND && alpha_bound != NULL) {
@@ -252,6 +254,7 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
         return VDC_ERR_NULL;
     }
     c->param_error = NULL;
+    c->param_index = -1;
     c->initialised = 0u;
     m = p->arm[0].m;
     for (k = 0; k < VDC_NARMS; ++k) {

@@ -28,9 +28,14 @@
 #define LF VDC_PF_LF
 #define HF VDC_PF_HF
 #define HA VDC_PF_HA
+#if VDC_PARAM_NAMES
+#define VDC_PNAME(name) name,
+#else
+#define VDC_PNAME(name)
+#endif
 #define VDC_PARAM(block, name, type, field, rows, cols, lo, hi, bounds, lo_field, hi_field, status, cond, unit, \
                   eq, doc)                                                                                        \
-    {name, (uint16_t)offsetof(VDC_PT_##block, field),                                                             \
+    {VDC_PNAME(name)(uint16_t)offsetof(VDC_PT_##block, field),                                                             \
      VDC_PSTRIDE_##rows(VDC_PT_##block, field), (uint16_t)offsetof(VDC_PT_##block, lo_field),                     \
      (uint16_t)offsetof(VDC_PT_##block, hi_field), (uint8_t)VDC_PB_##block, (uint8_t)VDC_PTY_##type,              \
      (uint8_t)VDC_PD_##rows, (uint8_t)VDC_PD_##cols, bounds, (uint8_t)VDC_PC_##cond,                   \
@@ -138,7 +143,12 @@ vdc_status_t vdc_param_check(vdc_param_block_t block, const void *base, const vd
                 if (!vdc_isfinite(v) || !((e->flags & VDC_PF_LO_OPEN) != 0u ? (v > lo) : (v >= lo)) ||
                     !((e->flags & VDC_PF_HI_OPEN) != 0u ? (v < hi) : (v <= hi))) {
                     if (err != NULL) {
+#if VDC_PARAM_NAMES
                         err->name = e->name;
+#else
+                        err->name = NULL;
+#endif
+                        err->index = (int16_t)k;
                         err->lo = lo;
                         err->hi = hi;
                     }

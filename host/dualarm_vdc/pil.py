@@ -58,6 +58,22 @@ class PilError(RuntimeError):
     pass
 
 
+
+def name_parameter(message: str) -> str:
+    """An image without the parameter names (VDC_NO_PARAM_NAMES) says "parameter #N": add the name,
+    unit and range from the host's copy of the same table (the image and the host build one .def)."""
+    import re
+    m = re.search(r"parameter #(\d+)", message)
+    if not m:
+        return message
+    from . import params
+    t = params.table()
+    k = int(m.group(1))
+    if k >= len(t):
+        return message
+    extra = params.describe(t[k]["name"])
+    return message.replace(m.group(0), f"{m.group(0)} ({t[k]['name']}" + (f", {extra}" if extra else "") + ")")
+
 def build(target: str, tick: bool = False) -> pathlib.Path:
     out = ROOT / "build" / "fw" / target
     t = TARGETS[target]
@@ -230,7 +246,7 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
         q.wait_for("PIL ready")
         ack = send_params(q, (out / "ctrl_params.bin").read_bytes())
         if ack["code"] != 0:
-            raise PilError(f"the image refused the parameters: {ack['message']}")
+            raise PilError(f"the image refused the parameters: {name_parameter(ack['message'])}")
         t0 = time.time()
         hil_can(out, cycles, sets, f"{q.ptys['a']},{q.ptys['b']}", resend_ms)
         wall = time.time() - t0

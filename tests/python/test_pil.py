@@ -113,3 +113,28 @@ def test_a_bad_parameter_set_is_refused_over_the_link(tmp_path, case):
     assert ack["code"] == 2
     assert ("CRC" in ack["message"]) if case == "crc" else ("8-byte scalars" in ack["message"] and
                                                             "4-byte" in ack["message"])
+
+
+def test_a_configuration_refused_by_the_image_is_named_by_the_host(tmp_path):
+    """The images carry no parameter names (VDC_NO_PARAM_NAMES, 1.3 kB of flash): a well-formed file
+    whose outer.H is 0 (the range is (0, 1e9]) is refused with code 3 and "parameter #N", N the entry's
+    index in the table; the host's copy of the same table turns it into the name, unit and range."""
+    from dualarm_vdc import params
+    sc = S.load()
+    v = load("f")
+    cp = S.ctrl_params(v, sc, 1)
+    cp.outer.H = 0.0
+    f = tmp_path / "p.bin"
+    write_params(f, v, cp)
+    q = pil.Qemu("cortex-m4", pil.build("cortex-m4"), tmp_path)
+    try:
+        q.wait_for("PIL ready")
+        ack = pil.send_params(q, f.read_bytes())
+    finally:
+        q.stop()
+    k = [e["name"] for e in params.table()].index("outer.H")
+    assert ack["code"] == 3 and f"parameter #{k}" in ack["message"], ack
+    assert "outer.H" not in ack["message"]                        # the image has no names
+    named = pil.name_parameter(ack["message"])
+    print(named)
+    assert f"parameter #{k} (outer.H, " in named and params.describe("outer.H") in named

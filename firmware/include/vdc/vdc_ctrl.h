@@ -273,6 +273,7 @@ typedef struct {
     uint32_t monitor_cycle;                      /**< the cycle (cycles) it was found in */
     const char *param_error;                     /**< after a failed init: the first parameter outside its allowed range (e.g. "inner.K", "outer.alpha (Eq. (66))"), NULL for a structural error */
     vdc_real param_lo, param_hi;                 /**< its allowed range */
+    int16_t param_index;                         /**< its index in vdc_param_table() (-1: none); a build without names (VDC_NO_PARAM_NAMES) gives this only */
     uint32_t cycles;                             /**< cycles run */
     uint32_t faults;                             /**< cycles that ended in the safe output */
     uint32_t initialised;

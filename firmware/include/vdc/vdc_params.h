@@ -58,8 +58,19 @@ typedef enum {
 } vdc_param_cond_t;
 
 /** One entry of the table. */
+/* VDC_NO_PARAM_NAMES (a build option, the target images' default): the table carries no names, 1,348 bytes
+ * less flash for the 79 entries; a refusal then names its entry by index (vdc_ctrl_t.param_index), which
+ * the host turns into the name with its own copy of the same table (host/dualarm_vdc/params.py). */
+#ifndef VDC_NO_PARAM_NAMES
+#define VDC_PARAM_NAMES 1
+#else
+#define VDC_PARAM_NAMES 0
+#endif
+
 typedef struct {
+#if VDC_PARAM_NAMES
     const char *name;        /**< e.g. "outer.H" (what param_error gives) */
+#endif
     uint16_t offset;         /**< of element [0][0] in the block's struct [bytes] */
     uint16_t row_stride;     /**< between rows [bytes] (0: one row) */
     uint16_t lo_offset;      /**< VDC_PF_LF: the lower bound's field */
@@ -80,10 +91,12 @@ typedef struct {
     uint8_t m, np, nch;
 } vdc_param_dims_t;
 
-/** What vdc_param_check found outside: the entry's name and the bounds that applied. */
+/** What vdc_param_check found outside: the entry (its index in the table; its name, NULL in a build
+ *  without names) and the bounds that applied. */
 typedef struct {
     const char *name;
     vdc_real lo, hi;
+    int16_t index;
 } vdc_param_err_t;
 
 /** An entry's documentation (vdc_param_docs(), the same order as the table). */

@@ -121,7 +121,23 @@ static void param_end(uint32_t len)
     }
     if (app_init_params(&APP, &PARAMS, 0.001) != 0) {
         char *p = err;
+        char idx[24] = "parameter #";
         const char *what = APP.c.param_error != NULL ? APP.c.param_error : vdc_status_str((vdc_status_t)APP.init_status);
+        if (APP.c.param_error == NULL && APP.c.param_index >= 0) {
+            /* an image without the names (VDC_NO_PARAM_NAMES): the table's index, which the host names */
+            int v = APP.c.param_index, n = 11, k;
+            char dg[6];
+            int nd = 0;
+            do {
+                dg[nd++] = (char)('0' + v % 10);
+                v /= 10;
+            } while (v > 0 && nd < 5);
+            for (k = nd - 1; k >= 0; --k) {
+                idx[n++] = dg[k];
+            }
+            idx[n] = '\0';
+            what = idx;
+        }
         memcpy(p, "the configuration is refused: ", 30);
         p += 30;
         while (*what != '\0' && p < err + sizeof err - 1) {

@@ -34,6 +34,12 @@ endif
 
 CFLAGS := $(CPU) $(OPT) -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) -I$(dir $(DATA))
+# PARAM_NAMES=1 keeps the parameter table's names in the image (1.3 kB of flash); by default a refusal names
+# its entry by index, which the host resolves (vdc_params.h: VDC_NO_PARAM_NAMES)
+PARAM_NAMES ?= 0
+ifneq ($(PARAM_NAMES),1)
+  CFLAGS += -DVDC_NO_PARAM_NAMES
+endif
 ifeq ($(PRESET),planar3)
   CFLAGS += -DVDC_PRESET_PLANAR3
 else ifneq ($(PRESET),)

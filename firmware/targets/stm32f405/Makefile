@@ -24,6 +24,11 @@ CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) \
           -I$(dir $(SVD_H)) -I$(POSIX) -I$(CANGEN)
+# as the Cortex-M images: the parameter names stay on the host (PARAM_NAMES=1 keeps them)
+PARAM_NAMES ?= 0
+ifneq ($(PARAM_NAMES),1)
+  CFLAGS += -DVDC_NO_PARAM_NAMES
+endif
 LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -L.
 # QEMU 7.2's netduinoplus2 has no CCM RAM: the QEMU images put that region in its SRAM (stm32f405_qemu.ld)
 LD_QEMU := -Tstm32f405_qemu.ld
