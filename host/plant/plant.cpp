@@ -501,23 +501,39 @@ int32_t Plant::step(const double tau[DP_NARMS][DP_MAX_DOF], double dt) {
     const auto stage = [&](double t, double dis, const VecZ &z, const VecZ &zd, Eval &e) {
         return prepare(t, dis, z, zd, pr, near) && finish(pr, tau_, e);
     };
+    const int nz = nz_;
+    VecZ z0(nz), v0(nz), z2(nz), v2(nz), z3(nz), v3(nz), z4(nz), v4(nz);
     for (int s = 0; s < p_.substeps; ++s) {
-        const VecZ z0 = z_, v0 = zd_;
+        z0 = z_;
+        v0 = zd_;
         const double dis_mid = disturbance(t_ + 0.5 * h);   // (80) at the two middle stages
+        const double hh = 0.5 * h, h6 = h / 6.0;
         // the first stage of the first sub-step is the state the last step ended in
         if (s == 0 && pre_.valid) {
             if (!finish(pre_, tau_, e1)) return DP_ERR_SINGULAR;
         } else if (!stage(t_, disturbance(t_), z0, v0, e1)) {
             return DP_ERR_SINGULAR;
         }
-        const VecZ z2 = z0 + 0.5 * h * v0, v2 = v0 + 0.5 * h * e1.zdd;
+        // the stage states element by element, in the order the vector expressions evaluated them
+        for (int i = 0; i < nz; ++i) {
+            z2(i) = z0(i) + hh * v0(i);
+            v2(i) = v0(i) + hh * e1.zdd(i);
+        }
         if (!stage(t_ + 0.5 * h, dis_mid, z2, v2, e2)) return DP_ERR_SINGULAR;
-        const VecZ z3 = z0 + 0.5 * h * v2, v3 = v0 + 0.5 * h * e2.zdd;
+        for (int i = 0; i < nz; ++i) {
+            z3(i) = z0(i) + hh * v2(i);
+            v3(i) = v0(i) + hh * e2.zdd(i);
+        }
         if (!stage(t_ + 0.5 * h, dis_mid, z3, v3, e3)) return DP_ERR_SINGULAR;
-        const VecZ z4 = z0 + h * v3, v4 = v0 + h * e3.zdd;
+        for (int i = 0; i < nz; ++i) {
+            z4(i) = z0(i) + h * v3(i);
+            v4(i) = v0(i) + h * e3.zdd(i);
+        }
         if (!stage(t_ + h, disturbance(t_ + h), z4, v4, e4)) return DP_ERR_SINGULAR;
-        z_ = z0 + (h / 6.0) * (v0 + 2.0 * v2 + 2.0 * v3 + v4);
-        zd_ = v0 + (h / 6.0) * (e1.zdd + 2.0 * e2.zdd + 2.0 * e3.zdd + e4.zdd);
+        for (int i = 0; i < nz; ++i) {
+            z_(i) = z0(i) + h6 * (((v0(i) + 2.0 * v2(i)) + 2.0 * v3(i)) + v4(i));
+            zd_(i) = v0(i) + h6 * (((e1.zdd(i) + 2.0 * e2.zdd(i)) + 2.0 * e3.zdd(i)) + e4.zdd(i));
+        }
         t_ = t_start + (s + 1) * h;
     }
     // the clock counts whole nanoseconds, so that t_k = k dt exactly (no drift of a float sum)
