@@ -52,7 +52,7 @@ def report(df) -> dict:
         if sorted(g["algorithm"]) != [1, 2, 3, 4] or g["error"].notna().any():
             apart += 1
             continue
-        per_sample.append({int(r["algorithm"]): {m: r[f"m.{m}"] for m in METRICS} for _, r in g.iterrows()})
+        per_sample.append({int(r["algorithm"]): {m: r[m] for m in METRICS} for _, r in g.iterrows()})
     frac = {}
     for f, (text, test) in FINDINGS.items():
         held = sum(1 for m in per_sample if test(m))
@@ -63,7 +63,7 @@ def report(df) -> dict:
         d = df[df["algorithm"] == alg]
         dist[alg] = {}
         for m in METRICS:
-            x = d[f"m.{m}"].dropna().to_numpy(dtype=float)
+            x = d[m].dropna().to_numpy(dtype=float)
             if x.size:
                 q = np.percentile(x, [5, 50, 95])
                 dist[alg][m] = {"p5": float(q[0]), "median": float(q[1]), "p95": float(q[2]),

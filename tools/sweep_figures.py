@@ -93,7 +93,7 @@ def main(argv=None) -> int:
     df = pd.read_parquet(path)
     out = pathlib.Path(a.out) if a.out else path.parent / "figures"
     out.mkdir(parents=True, exist_ok=True)
-    xc, yc, mc = f"set.{a.x}", f"set.{a.y}" if a.y else None, f"m.{a.metric}"
+    xc, yc, mc = f"set.{a.x}", f"set.{a.y}" if a.y else None, a.metric
     for c in [xc, mc] + ([yc] if yc else []):
         if c not in df.columns:
             print(f"sweep_figures: no column {c} in {path} (columns: {', '.join(df.columns)})", file=sys.stderr)

@@ -124,9 +124,9 @@ def expand(spec: dict) -> list[dict]:
 def run_one(run: dict, scenario: str | None) -> dict:
     """One run on a worker: the row of its result."""
     from . import batch, scenario as S
-    sc = S.load(scenario, sets=[f"{k}={json.dumps(v)}" for k, v in sorted(run["sets"].items())])
     t0 = time.perf_counter()
     try:
+        sc = S.load(scenario, sets=[f"{k}={json.dumps(v)}" for k, v in sorted(run["sets"].items())])
         r = batch.run(sc, run["algorithm"], run["cycles"])
         err = None
     except Exception as e:   # a refused configuration is a result too (its row says why)
@@ -134,14 +134,15 @@ def run_one(run: dict, scenario: str | None) -> dict:
     row = {"id": run["id"], "algorithm": run["algorithm"], "worker_wall_s": time.perf_counter() - t0,
            **{f"set.{k}": v for k, v in run["sets"].items()}}
     if r is None:
-        row.update({"error": err, "stable": False})
+        row.update({"status": "error", "error": err, "stable": False})
         return row
     m = r["metrics"]
-    row.update({f"m.{k}": v for k, v in m.items() if k not in SKIP})
-    row.update({"m.contact_force_plateaus": json.dumps(m["contact_force_plateaus"]), "error": None,
+    # the metrics under metrics.json's own names (the overrides carry "set.")
+    row.update({k: v for k, v in m.items() if k not in SKIP})
+    row.update({"status": "stable" if r["stable"] else "unstable",
+                "contact_force_plateaus": json.dumps(m["contact_force_plateaus"]), "error": None,
                 "status_counts": json.dumps(r["status_counts"]), "stable": bool(r["stable"]),
-                "unstable_because": json.dumps(r["unstable_because"]), "cycles": r["cycles"],
-                "run_wall_s": r["wall_s"]})
+                "unstable_because": json.dumps(r["unstable_because"]), "run_wall_s": r["wall_s"]})
     return row
 
 
@@ -183,6 +184,15 @@ def merge(out: pathlib.Path) -> "pd.DataFrame":
         with ThreadPoolExecutor(max_workers=4) as ex:
             tables = list(ex.map(pq.read_table, files))
         df = pa.concat_tables(tables, promote_options="permissive").to_pandas()
+        # parts written before the metric columns lost their "m." prefix
+        legacy = [c for c in df.columns if c.startswith("m.")]
+        if legacy:
+            for c in legacy:
+                df[c[2:]] = df[c] if c[2:] not in df.columns else df[c[2:]].fillna(df[c])
+            df = df.drop(columns=legacy)
+        if "status" not in df.columns or df["status"].isna().any():
+            st = np.where(df["error"].notna(), "error", np.where(df["stable"].astype(bool), "stable", "unstable"))
+            df["status"] = df["status"].fillna(pd.Series(st, index=df.index)) if "status" in df.columns else st
         df = df.sort_values("id", kind="stable").reset_index(drop=True)
     else:
         df = pd.DataFrame()

@@ -64,9 +64,13 @@ def test_a_sweep_writes_one_row_per_run_equal_to_the_batch_run(tmp_path):
     direct = batch.run(sc, 3, 1500)
     for k, v in direct["metrics"].items():   # all but the wall-clock cycle time, which no two runs share
         if k not in ("contact_force_plateaus", "controller_cycle_ns_median") and v is not None:
-            assert row[f"m.{k}"] == v, k
-    assert json.loads(row["m.contact_force_plateaus"]) == direct["metrics"]["contact_force_plateaus"]
+            assert row[k] == v, k
+    assert json.loads(row["contact_force_plateaus"]) == direct["metrics"]["contact_force_plateaus"]
     assert json.loads(row["status_counts"]) == {str(c): n for c, n in direct["status_counts"].items()}
+    # issue 15's columns: every row has status and metrics.json's metrics under their own names
+    assert set(direct["metrics"]) <= set(df.columns)
+    assert set(df["status"]) <= {"stable", "unstable", "error"} and df["status"].notna().all()
+    assert (df["status"] == "stable").tolist() == df["stable"].tolist()
     # resumed: nothing runs again
     again = sweep.sweep(spec(tmp_path), out, workers=1, progress=False)
     assert again["ran_now"] == 0 and again["skipped_done"] == 4 and again["rows"] == 4
@@ -154,7 +158,7 @@ cycles = 1200
     assert sweep_figures.main([str(res), "--x", "environment.stiffness", "--y", "controller.alpha", "--ratio-to", "1",
                                "--metric", "internal_force_max_error_N", "--out", str(tmp_path / "r")]) == 0
     df = pd.read_parquet(res)
-    m = "m.internal_force_max_error_N"
+    m = "internal_force_max_error_N"
     one = df[(df["algorithm"] == 1) & (df["set.controller.alpha"] == 0.01) & (df["set.environment.stiffness"] == 3000.0)][m]
     four = df[(df["algorithm"] == 4) & (df["set.controller.alpha"] == 0.01) & (df["set.environment.stiffness"] == 3000.0)][m]
     assert float(four.iloc[0]) / float(one.iloc[0]) > 0 and len(list((tmp_path / "r").glob("ratio_*.png"))) == 1
@@ -210,7 +214,19 @@ seed = 15
         assert v["samples"] == r["samples_judged"] and 0 <= v["held"] <= v["samples"]
     # F1 by hand on the first judged sample
     g = next(g for _, g in df.groupby(sorted(c for c in df.columns if c.startswith("set."))))
-    rip = {int(a): float(x) for a, x in zip(g["algorithm"], g["m.contact_force_ripple_N"])}
+    rip = {int(a): float(x) for a, x in zip(g["algorithm"], g["contact_force_ripple_N"])}
     assert mc.FINDINGS["F1"][1]({a: {"contact_force_ripple_N": rip[a]} for a in rip}) == (rip[1] < 0.5 * rip[2])
     assert mc.main([str(sweep.results_path(out)), "--json", str(tmp_path / "mc.json")]) == 0
     assert json.loads((tmp_path / "mc.json").read_text())["runs"] == 12
+
+
+def test_a_refused_configuration_is_a_row_with_status_error():
+    """A run whose configuration the controller refuses (here an outer-loop inertia of 0, whose range
+    is (0, 1e9]) or whose key does not exist is a row like any other: status "error", the reason in
+    "error", no metrics; the sweep goes on."""
+    bad = sweep.run_one({"id": "x", "algorithm": 1, "cycles": 100, "sets": {"controller.H_o": 0.0}}, None)
+    assert bad["status"] == "error" and bad["stable"] is False and "outer.H" in bad["error"], bad
+    unknown = sweep.run_one({"id": "y", "algorithm": 1, "cycles": 100, "sets": {"controller.no_such_key": 1.0}}, None)
+    assert unknown["status"] == "error" and "no_such_key" in unknown["error"], unknown
+    good = sweep.run_one({"id": "z", "algorithm": 1, "cycles": 100, "sets": {}}, None)
+    assert good["status"] in ("stable", "unstable") and good["error"] is None and "contact_force_rmse_N" in good
