@@ -68,3 +68,63 @@ def arm(base_p=(0.0, 0.0, 0.0), base_R=np.eye(3), task_rows=(0, 1, 2, 3, 4, 5)) 
                     base_p=np.asarray(base_p, dtype=float), base_R=np.asarray(base_R, dtype=float),
                     tool_p=np.array(tool.translation), tool_R=np.array(tool.rotation), task_rows=tuple(task_rows),
                     q_min=np.array(m.lowerPositionLimit), q_max=np.array(m.upperPositionLimit))
+
+
+# ---------------------------------------------------------------- two Pandas facing each other
+READY = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])   # Franka's "ready" posture
+
+
+def _newton_ik(m, d, fid, target, q, q_min, q_max, tol, iters):
+    import pinocchio as pin
+    for _ in range(iters):
+        pin.framesForwardKinematics(m, d, q)
+        err = pin.log6(d.oMf[fid].actInv(target)).vector
+        if np.linalg.norm(err) < tol:
+            return q
+        J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL)
+        lam2 = 1e-4 if np.linalg.norm(err) > 1e-4 else 1e-14   # damped far away, plain Newton near
+        dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
+        step = np.abs(dq).max()
+        q = np.clip(q + (dq * (0.2 / step) if step > 0.2 else dq), q_min, q_max)
+    return None
+
+
+def solve_ik(arm: ArmModel, target, seeds: int = 24, tol: float = 1e-12, iters: int = 300, margin: float = 0.1):
+    """q (within the joint limits less `margin`) with the tool frame of `arm` at the SE3 `target`:
+    damped Newton on log6 of the pose error, projected on the limits, from Franka's ready posture and
+    `seeds` deterministic random postures; of the solutions, the one farthest from its limits
+    (the arm has one joint more than the task: a self-motion remains). Raises if none converges."""
+    import pinocchio as pin
+    m = arm.pinocchio((0.0, 0.0, -9.81))
+    d = m.createData()
+    fid = m.getFrameId("ee")
+    lo, hi = arm.q_min + margin, arm.q_max - margin
+    rng = np.random.default_rng(0)
+    best, best_room = None, -1.0
+    for q0 in [READY] + [rng.uniform(lo, hi) for _ in range(seeds)]:
+        q = _newton_ik(m, d, fid, target, np.clip(np.array(q0, dtype=float), lo, hi), lo, hi, tol, iters)
+        if q is not None:
+            room = float(np.min(np.minimum(q - arm.q_min, arm.q_max - q)))
+            if room > best_room:
+                best, best_room = q, room
+    if best is None:
+        raise ValueError("no IK solution within the joint limits")
+    return best
+
+
+def dual_setup(separation: float = 1.2, box_width: float = 0.3, height: float = 0.5):
+    """Two Pandas on the x axis facing each other (bases at x = -+separation / 2, arm b turned by pi
+    about z), their flanges on the two faces of a box of width box_width centred at (0, 0, height),
+    each flange's z axis (the tool axis) pointing into the box, its x axis up. Returns
+    (arm_a, arm_b, q_a, q_b, box_centre); the grasp poses are reached to 1e-12 by solve_ik. The three
+    lengths are ASSUMPTIONs of issue 14's scenario, not Franka's."""
+    import pinocchio as pin
+    a = arm(base_p=(-separation / 2, 0.0, 0.0))
+    b = arm(base_p=(separation / 2, 0.0, 0.0), base_R=np.diag([-1.0, -1.0, 1.0]))
+    centre = np.array([0.0, 0.0, height])
+    # columns: the flange's x, y, z in the world
+    Ra = np.column_stack([(0.0, 0.0, 1.0), (0.0, -1.0, 0.0), (1.0, 0.0, 0.0)])
+    Rb = np.column_stack([(0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (-1.0, 0.0, 0.0)])
+    qa = solve_ik(a, pin.SE3(Ra, centre - np.array([box_width / 2, 0.0, 0.0])))
+    qb = solve_ik(b, pin.SE3(Rb, centre + np.array([box_width / 2, 0.0, 0.0])))
+    return a, b, qa, qb, centre

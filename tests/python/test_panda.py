@@ -77,3 +77,25 @@ def test_the_spatial_vdc_equals_rnea_on_the_panda(variant, request):
         assert err <= bound, (variant, err, bound)
         worst = max(worst, err)
     print(f"{variant}: largest difference {worst:.3g} N m")
+
+
+def test_two_pandas_hold_the_box_between_their_flanges():
+    """dual_setup's postures (the IK of issue 14's scenario, its lengths ASSUMPTIONs): checked on the
+    URDF model, placed at each base, independently of the IK's own model: the flanges are on the box's
+    two faces (box_width apart, centred on the box), their z axes point at each other, the joints are
+    inside their limits, and the two arms' postures mirror each other."""
+    m = panda.model()
+    a, b, qa, qb, centre = panda.dual_setup(separation=1.2, box_width=0.3, height=0.5)
+    poses = []
+    for arm_k, q in ((a, qa), (b, qb)):
+        assert np.all(q > arm_k.q_min) and np.all(q < arm_k.q_max)
+        d = m.createData()
+        pin.framesForwardKinematics(m, d, q)
+        base = pin.SE3(np.asarray(arm_k.base_R), np.asarray(arm_k.base_p))
+        poses.append(base * d.oMf[m.getFrameId(panda.FLANGE)])
+    pa, pb = poses
+    assert np.allclose(pa.translation, centre - [0.15, 0.0, 0.0], atol=1e-9)
+    assert np.allclose(pb.translation, centre + [0.15, 0.0, 0.0], atol=1e-9)
+    assert np.allclose(pa.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-9)
+    assert np.allclose(pb.rotation[:, 2], [-1.0, 0.0, 0.0], atol=1e-9)
+    assert np.allclose(qa, qb, atol=1e-9)                       # the mirror image
