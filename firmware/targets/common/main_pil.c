@@ -125,17 +125,7 @@ static void param_end(uint32_t len)
         const char *what = APP.c.param_error != NULL ? APP.c.param_error : vdc_status_str((vdc_status_t)APP.init_status);
         if (APP.c.param_error == NULL && APP.c.param_index >= 0) {
             /* an image without the names (VDC_NO_PARAM_NAMES): the table's index, which the host names */
-            int v = APP.c.param_index, n = 11, k;
-            char dg[6];
-            int nd = 0;
-            do {
-                dg[nd++] = (char)('0' + v % 10);
-                v /= 10;
-            } while (v > 0 && nd < 5);
-            for (k = nd - 1; k >= 0; --k) {
-                idx[n++] = dg[k];
-            }
-            idx[n] = '\0';
+            *plat_fmt_dec(&idx[11], (uint32_t)APP.c.param_index) = '\0';
             what = idx;
         }
         memcpy(p, "the configuration is refused: ", 30);
