@@ -117,17 +117,4 @@ void ArmDynamics::mass_matrix(const ArmKin &k, MatN &M) const {
     }
 }
 
-double ArmDynamics::potential(const ArmKin &k, const Vec3 &g) const {
-    double V = 0.0;
-    for (int i = 0; i < n_; ++i) V -= m_[i] * g.dot(k.c[i]);
-    return V;
-}
-
-double ArmDynamics::kinetic(const ArmKin &k, const double *qd) const {
-    MatN M;
-    mass_matrix(k, M);
-    Eigen::Map<const VecN> v(qd, n_);
-    return 0.5 * v.dot(M * v);
-}
-
 }  // namespace dp

@@ -61,9 +61,6 @@ public:
               Eigen::Matrix<double, 6, 1> *ee_acc) const;
     // CRBA: M(q).
     void mass_matrix(const ArmKin &k, MatN &M) const;
-    // Potential (gravity) and kinetic energy.
-    double potential(const ArmKin &k, const Vec3 &g) const;
-    double kinetic(const ArmKin &k, const double *qd) const;
 
 private:
     int n_;

@@ -40,13 +40,4 @@ double PlanarArm::potential(const PlanarKin &k, double gx, double gy) const {
     return V;
 }
 
-double PlanarArm::kinetic(const PlanarKin &k, const double *qd) const {
-    double M[DP_MAX_DOF][DP_MAX_DOF];
-    mass_matrix(k, M);
-    double T = 0.0;
-    for (int i = 0; i < n_; ++i)
-        for (int j = 0; j < n_; ++j) T += qd[i] * M[i][j] * qd[j];
-    return 0.5 * T;
-}
-
 }  // namespace dp

@@ -26,7 +26,6 @@
 namespace dp {
 
 struct PlanarKin {
-    int n = 0;
     double th[DP_MAX_DOF], c[DP_MAX_DOF], s[DP_MAX_DOF];   // link angles theta_i (not wrapped), cos, sin
     double px[DP_MAX_DOF], py[DP_MAX_DOF];   // joint origins [m]
     double cx[DP_MAX_DOF], cy[DP_MAX_DOF];   // centres of mass [m]
@@ -52,7 +51,6 @@ public:
     template <int N = 0>
     void mass_matrix(const PlanarKin &k, double M[DP_MAX_DOF][DP_MAX_DOF]) const;
     double potential(const PlanarKin &k, double gx, double gy) const;   // [J], up to a constant
-    double kinetic(const PlanarKin &k, const double *qd) const;         // [J]
 
 private:
     int n_;
@@ -171,7 +169,6 @@ inline void backward_sub_t(const MatD &L, int n, double *x) {
 template <int N>
 inline void PlanarArm::kinematics(const double *q, PlanarKin &k, const PlanarKin *near) const {
     const int n = N > 0 ? N : n_;
-    k.n = n;
     double x = bx_, y = by_, c = bc_, s = bs_, th = 0.0;
     for (int i = 0; i < n; ++i) {
         x += c * jx_[i] - s * jy_[i];   // p_i = p_{i-1} + R(theta_{i-1}) p_i^{i-1}

@@ -60,6 +60,8 @@ Plant::Plant(const dp_plant_params_t &p)
     nz_ = io_ + 3;
     g_ = vec3(p.gravity);
     for (int k = 0; k < DP_NARMS; ++k) grasp_phi_[k] = angle_z(mat3(p.grasp_R[k]));
+    m_inv_ = 1.0 / p.obj_mass;
+    izz_inv_ = 1.0 / p.obj_izz;
     status_ = validate();
     if (status_ == DP_OK) reset();
 }
@@ -334,10 +336,8 @@ bool Plant::prepare_n(double t, double dis, const VecZ &z, const VecZ &zd, Prepa
         // the object's columns: minus the grasp point's twist map [v + w x rr; w]
         const double rx = co * p_.grasp_r[k][0] - so * p_.grasp_r[k][1];
         const double ry = so * p_.grasp_r[k][0] + co * p_.grasp_r[k][1];
-        double (&Go)[3][3] = pr.Go[k];
-        Go[0][0] = -1.0, Go[0][1] = 0.0, Go[0][2] = ry;
-        Go[1][0] = 0.0, Go[1][1] = -1.0, Go[1][2] = -rx;
-        Go[2][0] = 0.0, Go[2][1] = 0.0, Go[2][2] = -1.0;
+        pr.rx[k] = rx;
+        pr.ry[k] = ry;
         // G' z' = Jdot qd + w_o^2 rr (the end-effector's angular acceleration at q'' = 0 is 0)
         double *gm = pr.gamma + 3 * k;
         gm[0] = -(acc[0] + w_o * w_o * rx);
@@ -345,8 +345,7 @@ bool Plant::prepare_n(double t, double dis, const VecZ &z, const VecZ &zd, Prepa
         gm[2] = 0.0;
         if (wb > 0.0) {   // Baumgarte: Phi'' + 2 w Phi' + w^2 Phi = 0
             const double phi[3] = {kk.ex - z(io_) - rx, kk.ey - z(io_ + 1) - ry, wrap(kk.eth - phi_o - grasp_phi_[k])};
-            double phid[3];
-            for (int r = 0; r < 3; ++r) phid[r] = Go[r][0] * vo[0] + Go[r][1] * vo[1] + Go[r][2] * vo[2];
+            double phid[3] = {-vo[0] + ry * vo[2], -vo[1] - rx * vo[2], -vo[2]};   // G_ok v_o, then + J_k q'
             for (int i = 0; i < n; ++i) {
                 phid[0] += J[0][i] * qd[i];
                 phid[1] += J[1][i] * qd[i];
@@ -381,20 +380,16 @@ bool Plant::prepare_n(double t, double dis, const VecZ &z, const VecZ &zd, Prepa
     e.f_dis = (t >= p_.f_dis_t0 && t < p_.f_dis_t1) ? vec3(p_.f_dis) : Vec3::Zero();
     Fx += e.f_dis.x();
     Fy += e.f_dis.y();
-    double *Mi = pr.Moinv;
-    Mi[0] = 1.0 / p_.obj_mass;
-    Mi[1] = Mi[0];
-    Mi[2] = 1.0 / p_.obj_izz;
-    pr.uo[0] = Fx * Mi[0];
-    pr.uo[1] = Fy * Mi[1];
-    pr.uo[2] = Mz * Mi[2];
+    pr.uo[0] = Fx * m_inv_;
+    pr.uo[1] = Fy * m_inv_;
+    pr.uo[2] = Mz * izz_inv_;
     // A += G_o M_o^-1 G_o^T (lower triangle). With G_ok = -[[1, 0, -r_y], [0, 1, r_x], [0, 0, 1]]
     // (r = r_k) and M_o^-1 = diag(m, m, i): block (k, l) =
     //   [[m + i ry_k ry_l, -i ry_k rx_l, -i ry_k], [-i rx_k ry_l, m + i rx_k rx_l, i rx_k], [-i ry_l, i rx_l, i]]
     for (int k = 0; k < DP_NARMS; ++k)
         for (int l = 0; l <= k; ++l) {
-            const double rxk = -pr.Go[k][1][2], ryk = pr.Go[k][0][2], rxl = -pr.Go[l][1][2], ryl = pr.Go[l][0][2];
-            const double m = Mi[0], i = Mi[2];
+            const double rxk = pr.rx[k], ryk = pr.ry[k], rxl = pr.rx[l], ryl = pr.ry[l];
+            const double m = m_inv_, i = izz_inv_;
             const double B[3][3] = {{m + i * ryk * ryl, -i * ryk * rxl, -i * ryk},
                                     {-i * rxk * ryl, m + i * rxk * rxl, i * rxk},
                                     {-i * ryl, i * rxl, i}};
@@ -430,7 +425,7 @@ bool Plant::finish_n(const Prepared &pr, const double tau[DP_NARMS][DP_MAX_DOF],
         forward_sub_t<N>(pr.L[k], n, lt);
         for (int i = 0; i < n; ++i) v[k][i] = pr.v0[k][i] + lt[i];
         // lambda's right-hand side: gamma - G M^-1 (Q - h); G_ok u_o = [-u_x + r_y u_w, -u_y - r_x u_w, -u_w]
-        const double rx = -pr.Go[k][1][2], ry = pr.Go[k][0][2];
+        const double rx = pr.rx[k], ry = pr.ry[k];
         const double gu[3] = {-pr.uo[0] + ry * pr.uo[2], -pr.uo[1] - rx * pr.uo[2], -pr.uo[2]};
         for (int r = 0; r < 3; ++r) {
             double a = 0.0;
@@ -450,19 +445,12 @@ bool Plant::finish_n(const Prepared &pr, const double tau[DP_NARMS][DP_MAX_DOF],
         backward_sub_t<N>(pr.L[k], n, x);
         for (int i = 0; i < n; ++i) e.zdd(off_[k] + i) = x[i];
         // G_ok^T lambda_k = [-l_x, -l_y, r_y l_x - r_x l_y - l_w]
-        const double rx = -pr.Go[k][1][2], ry = pr.Go[k][0][2];
-        ao[0] += pr.Moinv[0] * -l[0];
-        ao[1] += pr.Moinv[1] * -l[1];
-        ao[2] += pr.Moinv[2] * (ry * l[0] - rx * l[1] - l[2]);
+        ao[0] += m_inv_ * -l[0];
+        ao[1] += m_inv_ * -l[1];
+        ao[2] += izz_inv_ * (pr.ry[k] * l[0] - pr.rx[k] * l[1] - l[2]);
     }
     for (int c = 0; c < 3; ++c) e.zdd(io_ + c) = ao[c];
     return e.zdd.allFinite();
-}
-
-bool Plant::evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF],
-                     Eval &e) const {
-    Prepared pr;
-    return prepare(t, disturbance(t), z, zd, pr) && finish(pr, tau, e);
 }
 
 double Plant::energy(const VecZ &z, const VecZ &zd, const Prepared &pr) const {

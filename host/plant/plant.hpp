@@ -47,8 +47,9 @@ struct Prepared {
     double v0[DP_NARMS][DP_MAX_DOF];              // L_k^-1 (tau_dis - h)
     double A[6][6];                               // Cholesky factor of G M^-1 G^T
     double gamma[6];
-    double Go[DP_NARMS][3][3];                    // the object's columns of G
-    double uo[3], Moinv[3];                       // object: M_o^-1 F_ext, diag M_o^-1
+    double rx[DP_NARMS], ry[DP_NARMS];            // grasp point k from the object's centre, world [m]:
+                                                  // G_ok = -[[1, 0, -ry], [0, 1, rx], [0, 0, 1]]
+    double uo[3];                                 // object: M_o^-1 F_ext
     Eval e;                                       // the torque-free fields of the result
     PlanarKin kin[DP_NARMS];                      // the state's kinematics (for the ground truth)
     double phi_o = 0.0, co = 1.0, so = 0.0;       // the object's angle, its cos and sin
@@ -66,9 +67,8 @@ public:
 
 private:
     int32_t validate() const;
-    // z'' and lambda at (t, z, z'), motor torques tau: the planar form
-    // (prepare + finish), and the general 3-D form it is checked against
-    bool evaluate(double t, const VecZ &z, const VecZ &zd, const double tau[DP_NARMS][DP_MAX_DOF], Eval &e) const;
+    // z'' and lambda at (t, z, z'), motor torques tau: the planar form in two parts
+    // (evaluate_planar below), and the general 3-D form it is checked against (evaluate_generic)
     // near: a preparation at a nearby state (the step's start) whose sin/cos
     // the stage's are rotated from; nullptr: libm throughout
     // runtime_sizes: the run-time-sized form even where a compile-time one
@@ -105,6 +105,7 @@ private:
     int io_;              // offset of the object's coordinates in z
     int nz_;
     double grasp_phi_[DP_NARMS];
+    double m_inv_, izz_inv_;   // the object's M_o^-1 = diag(m_inv_, m_inv_, izz_inv_)
     Vec3 g_;
     int32_t status_;
     // state
