@@ -58,7 +58,6 @@ class PilError(RuntimeError):
     pass
 
 
-
 def name_parameter(message: str) -> str:
     """An image without the parameter names (VDC_NO_PARAM_NAMES) says "parameter #N": add the name,
     unit and range from the host's copy of the same table (the image and the host build one .def)."""
@@ -73,6 +72,7 @@ def name_parameter(message: str) -> str:
         return message
     extra = params.describe(t[k]["name"])
     return message.replace(m.group(0), f"{m.group(0)} ({t[k]['name']}" + (f", {extra}" if extra else "") + ")")
+
 
 def build(target: str, tick: bool = False) -> pathlib.Path:
     out = ROOT / "build" / "fw" / target

@@ -190,9 +190,8 @@ def merge(out: pathlib.Path) -> "pd.DataFrame":
             for c in legacy:
                 df[c[2:]] = df[c] if c[2:] not in df.columns else df[c[2:]].fillna(df[c])
             df = df.drop(columns=legacy)
-        if "status" not in df.columns or df["status"].isna().any():
-            st = np.where(df["error"].notna(), "error", np.where(df["stable"].astype(bool), "stable", "unstable"))
-            df["status"] = df["status"].fillna(pd.Series(st, index=df.index)) if "status" in df.columns else st
+        # status follows from error and stable (run_one writes the same); older parts lack it
+        df["status"] = np.where(df["error"].notna(), "error", np.where(df["stable"].astype(bool), "stable", "unstable"))
         df = df.sort_values("id", kind="stable").reset_index(drop=True)
     else:
         df = pd.DataFrame()
