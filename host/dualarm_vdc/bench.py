@@ -21,27 +21,27 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from . import mujoco_model as MJ
 from . import scenario as S
 from .lib import ROOT, load as load_vdc
 from .plant import load as load_plant
 from .sim import Sim
 
+REPEATS = 7
 ROWS = [("controller_cycle_ns_median", "controller cycle, both arms (float build)", "ns"),
         ("pinocchio_rnea_both_arms_ns_median", "Pinocchio RNEA, both arms (C++)", "ns"),
         ("plant_step_ns_median", "plant step (1 ms, RK4 sub-steps)", "ns"),
         ("mujoco_step_ns_median", "MuJoCo mj_step (1 ms, RK4)", "ns"),
         ("mujoco_1ms_in_4_steps_ns_median", "MuJoCo, 1 ms as 4 x 0.25 ms (oracle setting)", "ns"),
-        ("closed_loop_realtime_factor", "closed loop real-time factor (batch path, best of 7)", "x"),
+        ("closed_loop_realtime_factor", f"closed loop real-time factor (batch path, best of {REPEATS})", "x"),
         ("closed_loop_realtime_factor_median", "closed loop real-time factor (batch path, median)", "x"),
         ("closed_loop_realtime_factor_cpp", "closed loop real-time factor (bench.cpp's loop)", "x"),
         ("closed_loop_realtime_factor_logged", "closed loop real-time factor (LCM log)", "x")]
 
 
-REPEATS = 7
 REFERENCE_SUBSTEPS = 16
-QUIET = ["sensors.force_noise=0", "sensors.moment_noise=0", "sensors.contact_noise=0",
-         "sensors.encoder_counts_per_rev=0", 'sensors.velocity="true"']
 
 
 def batch_realtime_factor(sc: dict, n: int) -> float:
@@ -56,7 +56,7 @@ def batch_realtime_factor(sc: dict, n: int) -> float:
 
 def closed_loop_records(sets: list[str], substeps: int | None):
     """The whole scenario in closed loop (double controller, noise off), its per-cycle records."""
-    sc = S.load(sets=QUIET + list(sets) + ([f"plant.substeps={substeps}"] if substeps else []))
+    sc = S.load(sets=list(S.QUIET) + list(sets) + ([f"plant.substeps={substeps}"] if substeps else []))
     n = int(round(sc["run"]["duration"] / sc["run"]["dt"]))
     sim = Sim(sc, 1, None, variant="d", samples=n)
     done = sim.run(n)
@@ -71,7 +71,6 @@ def plant_accuracy(sets: list[str]) -> dict:
     and the largest constraint violation."""
     sc, r = closed_loop_records(sets, None)
     _, ref = closed_loop_records(sets, REFERENCE_SUBSTEPS)
-    import numpy as np
     m = min(len(r), len(ref))
     return {"substeps": int(sc["plant"]["substeps"]), "reference_substeps": REFERENCE_SUBSTEPS, "cycles": int(m),
             "object_centre_max_error_m": float(np.max(np.abs(r["obj_p"][:m] - ref["obj_p"][:m]))),

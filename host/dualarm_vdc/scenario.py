@@ -14,6 +14,9 @@ from .arm import ArmModel, planar_arm, rotz
 from .lib import ROOT
 
 PAPER = ROOT / "host" / "scenarios" / "paper.toml"
+# overrides that take the sensors' noise and quantisation away (true velocities): the plant's checks
+QUIET = ("sensors.force_noise=0", "sensors.moment_noise=0", "sensors.contact_noise=0",
+         "sensors.encoder_counts_per_rev=0", 'sensors.velocity="true"')
 
 
 class ScenarioError(ValueError):

@@ -11,8 +11,7 @@ from dualarm_vdc.arm import planar_arm, random_spatial_arm
 from dualarm_vdc.blocks import Ctrl
 from dualarm_vdc.plant import ArmDyn, Plant
 
-QUIET = ["sensors.force_noise=0", "sensors.moment_noise=0", "sensors.contact_noise=0",
-         "sensors.encoder_counts_per_rev=0", 'sensors.velocity="true"']
+QUIET = list(S.QUIET)
 NO_DIST = ["disturbance.coulomb=0", "disturbance.viscous=0", "disturbance.torque_amp=[0,0]",
            "disturbance.object_force=[0,0]"]
 
