@@ -48,7 +48,6 @@ def model():
 
 def arm(base_p=(0.0, 0.0, 0.0), base_R=np.eye(3), task_rows=(0, 1, 2, 3, 4, 5)) -> ArmModel:
     """The Panda as our arm table, mounted at (base_p, base_R) in the world."""
-    import pinocchio as pin
     m = model()
     n = m.nq
     for j in range(1, m.njoints):
@@ -63,7 +62,6 @@ def arm(base_p=(0.0, 0.0, 0.0), base_R=np.eye(3), task_rows=(0, 1, 2, 3, 4, 5)) 
     if f.parentJoint != n:
         raise ValueError(f"{FLANGE} is not on the last joint")
     tool = f.placement
-    assert isinstance(tool, pin.SE3)
     return ArmModel(joint_p=jp, joint_R=jR, mass=mass, com=com, inertia_c=Ic,
                     base_p=np.asarray(base_p, dtype=float), base_R=np.asarray(base_R, dtype=float),
                     tool_p=np.array(tool.translation), tool_R=np.array(tool.rotation), task_rows=tuple(task_rows),
@@ -79,10 +77,11 @@ def _newton_ik(m, d, fid, target, q, q_min, q_max, tol, iters):
     for _ in range(iters):
         pin.framesForwardKinematics(m, d, q)
         err = pin.log6(d.oMf[fid].actInv(target)).vector
-        if np.linalg.norm(err) < tol:
+        e = np.linalg.norm(err)
+        if e < tol:
             return q
         J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL)
-        lam2 = 1e-4 if np.linalg.norm(err) > 1e-4 else 1e-14   # damped far away, plain Newton near
+        lam2 = 1e-4 if e > 1e-4 else 1e-14   # damped far away, plain Newton near
         dq = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), err)
         step = np.abs(dq).max()
         q = np.clip(q + (dq * (0.2 / step) if step > 0.2 else dq), q_min, q_max)
@@ -94,7 +93,6 @@ def solve_ik(arm: ArmModel, target, seeds: int = 24, tol: float = 1e-12, iters: 
     damped Newton on log6 of the pose error, projected on the limits, from Franka's ready posture and
     `seeds` deterministic random postures; of the solutions, the one farthest from its limits
     (the arm has one joint more than the task: a self-motion remains). Raises if none converges."""
-    import pinocchio as pin
     m = arm.pinocchio((0.0, 0.0, -9.81))
     d = m.createData()
     fid = m.getFrameId("ee")
