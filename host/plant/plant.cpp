@@ -150,8 +150,8 @@ void Plant::constraint_error(const VecZ &z, const Prepared &pr, double pos[DP_NA
     const double phi_o = z(io_ + 2);
     for (int k = 0; k < DP_NARMS; ++k) {
         const PlanarKin &kk = pr.kin[k];
-        const double ex = kk.ex - z(io_) - (pr.co * p_.grasp_r[k][0] - pr.so * p_.grasp_r[k][1]);
-        const double ey = kk.ey - z(io_ + 1) - (pr.so * p_.grasp_r[k][0] + pr.co * p_.grasp_r[k][1]);
+        const double ex = kk.ex - z(io_) - pr.rx[k];
+        const double ey = kk.ey - z(io_ + 1) - pr.ry[k];
         pos[k] = std::hypot(ex, ey);
         rot[k] = std::fabs(wrap(kk.eth - phi_o - grasp_phi_[k]));
     }
