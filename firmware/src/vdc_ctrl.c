@@ -678,12 +678,11 @@ static void stage_kinematics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vd
 }
 
 /* 3. Kalman filter: task rows of both wrenches, then the contact force */
-static vdc_status_t stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m)
+static void stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m)
 {
     vdc_work_t *w = &c->w;
     const int mm = (int)p->arm[0].m;
     const uint8_t *rows = p->arm[0].task_rows;
-    vdc_status_t st;
     int k, j;
     for (k = 0; k < VDC_NARMS; ++k) {
         for (j = 0; j < mm; ++j) {
@@ -691,12 +690,10 @@ static vdc_status_t stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         }
     }
     w->z[2 * mm] = m->f_contact;
-    st = vdc_kf_step(&p->kf, &c->kf, w->z, w->dt_kf, w->F); /* F: the filtered wrist rows, then the contact force */
-    if (st != VDC_OK) {
-        return st;
-    }
+    /* F: the filtered wrist rows, then the contact force. vdc_kf_step's checks are made: the z are measurements
+     * check_meas found finite, dt_kf lies in (0, dt_max], the filter was initialised by vdc_ctrl_init */
+    vdc_kf_update(&p->kf, &c->kf, w->z, w->dt_kf, w->F);
     w->f_env = w->F[2 * mm];
-    return VDC_OK;
 }
 
 /* 4. the object pose from arm a's grasp, the object Jacobians and the force separation (16)-(19); the contact
@@ -1108,11 +1105,9 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     VDC_PROF(VDC_PROF_CHECK);
     stage_kinematics(p, c, m);
     VDC_PROF(VDC_PROF_KIN);
-    st = stage_filter(p, c, m);
+    stage_filter(p, c, m);
     VDC_PROF(VDC_PROF_KF);
-    if (st == VDC_OK) {
-        st = stage_object(p, c);
-    }
+    st = stage_object(p, c);
     VDC_PROF(VDC_PROF_FSEP);
     if (st == VDC_OK) {
         st = stage_outer(p, c);

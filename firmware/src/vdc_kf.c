@@ -50,6 +50,13 @@ vdc_status_t vdc_kf_step(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_
             return VDC_ERR_INPUT_NONFINITE;
         }
     }
+    vdc_kf_update(p, s, z, dt, out);
+    return VDC_OK;
+}
+
+void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *z, vdc_real dt, vdc_real *out)
+{
+    int c;
     if (s->started == 0u) {
         for (c = 0; c < (int)p->n_ch; ++c) {
             s->x[c][0] = z[c];
@@ -60,7 +67,7 @@ vdc_status_t vdc_kf_step(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_
             out[c] = z[c];
         }
         s->started = 1u;
-        return VDC_OK;
+        return;
     }
     for (c = 0; c < (int)p->n_ch; ++c) {
         const vdc_real q = p->q[c];
@@ -89,5 +96,4 @@ vdc_status_t vdc_kf_step(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_
         s->P[c][2] = P11;
         out[c] = x0;
     }
-    return VDC_OK;
 }

@@ -33,5 +33,8 @@ vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s);
 void vdc_kf_reset(vdc_kf_state_t *s);
 /** Filter z[n_ch] over dt [s] into out[n_ch] (out may alias z). */
 vdc_status_t vdc_kf_step(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *z, vdc_real dt, vdc_real *out);
+/** vdc_kf_step's filter without its checks, for a caller that has made them (vdc_ctrl_step: p and s its own
+ *  and initialised, dt finite and >= 0, z[0..n_ch) finite). */
+void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *z, vdc_real dt, vdc_real *out);
 
 #endif

@@ -11,16 +11,9 @@ CONTRACT ?= off
 # PRESET (issue #13): empty for the default build (two spatial arms of up to 7 joints, vdc_config.h), planar3 for
 # the paper's board (3 joints per arm, the planar VDC form only)
 PRESET ?=
-# OPT: -O2 for the default build; the planar3 preset builds with -Os, measured better on both counts there
-# (M4F, the paper's scenario: 8,044 against 8,071 instructions per cycle, 26,039 against 29,898 B of linked
-# library, the same bits; docs/targets.md). On the spatial form -Os costs more (16,356 against 15,495).
-ifeq ($(PRESET),planar3)
-  OPT ?= -Os
-else
-  OPT ?= -O2
-endif
 ROOT := ../../..
 COMMON := ../common
+include $(COMMON)/opt.mk
 CC := arm-none-eabi-gcc
 SIZE := arm-none-eabi-size
 
@@ -68,22 +61,18 @@ all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
 pil: $(OUT)/pil.elf
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
-	$(CC) $(CFLAGS) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
 $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
-	$(CC) $(CFLAGS) $(FILE_OPT) -DVDC_PROFILE -MMD -MP -c $< -o $@
-# The default build compiles the VDC recursions (vdc_link.c) with -O3: measured on the M4F, the spatial form
-# 15,495 -> 13,634 instructions per cycle, the planar form unchanged, the same bits, +1.6 kB of flash
-# (docs/targets.md). The last -O on the command line is the one GCC takes.
-ifeq ($(PRESET),)
-$(OUT)/lib/vdc_link.o $(OUT)/lib_prof/vdc_link.o: FILE_OPT := -O3
-endif
+	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -DVDC_PROFILE -MMD -MP -c $< -o $@
+# vdc_link.c at -O3 in the default build (opt.mk)
+$(eval $(call link_o3,$(OUT)/lib/vdc_link.o $(OUT)/lib_prof/vdc_link.o))
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 
 LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
 PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC))
 # defined above this line, so that a change of the flags rebuilds the objects (issue #13's defect)
-$(LIBOBJ) $(PROFOBJ): Makefile
+$(LIBOBJ) $(PROFOBJ): Makefile $(COMMON)/opt.mk
 
 -include $(LIBOBJ:.o=.d) $(PROFOBJ:.o=.d)
 

@@ -19,9 +19,12 @@ CC := arm-none-eabi-gcc
 OBJCOPY := arm-none-eabi-objcopy
 .DEFAULT_GOAL := all
 include $(COMMON)/lcm_core.mk
+# the library's optimisation flags, shared with the Cortex-M images (the default preset: -O2, vdc_link.c -O3)
+PRESET :=
+include $(COMMON)/opt.mk
 
 CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
-CFLAGS := $(CPU) -O2 -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
+CFLAGS := $(CPU) $(OPT) -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \
           -Wall -Wextra -Werror -Wdouble-promotion -I$(ROOT)/firmware/include -I$(ROOT)/firmware/src -I. -I$(COMMON) \
           -I$(dir $(SVD_H)) -I$(POSIX) -I$(CANGEN)
 # as the Cortex-M images: the parameter names stay on the host (PARAM_NAMES=1 keeps them)
@@ -36,7 +39,7 @@ LD_BOARD := -Tstm32f405.ld
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
 LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
 # a change of the flags rebuilds the objects
-$(LIBOBJ): Makefile
+$(LIBOBJ): Makefile $(COMMON)/opt.mk
 
 DRIVERS := startup.c $(COMMON)/crt0.c platform_stm32.c clock.c gpio.c usart.c timers.c
 CORE := $(COMMON)/main_pil.c $(COMMON)/plat_common.c $(POSIX)/app.c $(POSIX)/can_rx.c $(POSIX)/can_crc.c \
@@ -58,7 +61,8 @@ $(SVD_H) $(CANGEN)/dbc_rx_ids.h:
 	$(MAKE) -C $(ROOT) svd-header can-codec
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
-	$(CC) $(CFLAGS) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
+	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
+$(eval $(call link_o3,$(OUT)/lib/vdc_link.o))
 $(OUT)/lib:
 	mkdir -p $@
 -include $(LIBOBJ:.o=.d)

@@ -1,0 +1,24 @@
+# The library's optimisation flags, one copy for every target Makefile (issue #13). Set PRESET before
+# including; the including Makefile compiles each library object with $(OPT) $(LIB_OPT) $(FILE_OPT).
+#
+# OPT: -O2 for the default build; the planar3 preset builds with -Os, measured better on both counts there
+# (M4F, the paper's scenario: 8,044 against 8,071 instructions per cycle, 26,039 against 29,898 B of linked
+# library, the same bits; docs/targets.md). On the spatial form -Os costs more (16,356 against 15,495).
+ifeq ($(PRESET),planar3)
+  OPT ?= -Os
+else
+  OPT ?= -O2
+endif
+# LIB_OPT: no memset/memcpy calls made out of the library's short loops (GCC's loop distribution turns the
+# zeroing of a few floats into a call that costs more than the loop: 90 instructions per cycle in the
+# output stage, measured). Arithmetic is untouched.
+LIB_OPT := -fno-tree-loop-distribute-patterns
+# FILE_OPT: the default build compiles the VDC recursions (vdc_link.c) with -O3: measured on the M4F, the
+# spatial form 15,495 -> 13,634 instructions per cycle, the planar form unchanged, the same bits, +1.6 kB of
+# flash (docs/targets.md). The last -O on the command line is the one GCC takes. Usage, after LIBOBJ is set:
+#   $(call link_o3,$(OUT)/lib/vdc_link.o ...)
+define link_o3
+ifeq ($(PRESET),)
+$(1): FILE_OPT := -O3
+endif
+endef
