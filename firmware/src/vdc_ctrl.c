@@ -155,13 +155,14 @@ void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc
 
 /* The monitor's limits; returns the violation (status, bad index) or VDC_OK. */
 static vdc_status_t safety_violation(const vdc_ctrl_params_t *p, const vdc_meas_t *m, const vdc_real *FI, int mm,
-                                     const uint8_t *rows, vdc_real f_env, int32_t *bad)
+                                     const uint8_t *rows, vdc_real f_env, uint32_t joints_ok, int32_t *bad)
 {
     const vdc_safety_params_t *s = &p->safety;
     int k, i, j;
     for (k = 0; k < VDC_NARMS; ++k) {
         vdc_real f2 = VDC_R(0.0);
-        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+        /* the joints were compared with these limits in check_meas: looked at one by one only if one is out */
+        for (i = 0; joints_ok == 0u && i < (int)p->arm[k].n_dof; ++i) {
             if (m->q[k][i] < s->q_min[k][i] || m->q[k][i] > s->q_max[k][i]) {
                 *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
                 return VDC_ERR_SAFETY_Q;
@@ -451,30 +452,32 @@ static vdc_status_t check_meas_named(const vdc_ctrl_params_t *p, const vdc_meas_
     return VDC_OK;
 }
 
-/* the measurements: finite, in range. The fast pass ORs the finiteness bits of the values read and checks the
- * ranges; at its first range failure or a non-finite value anywhere, the slow pass names the first failure in
- * the documented order (finite before in range, value by value) */
-static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)
+/* the measurements: finite, in range. The fast pass checks the ranges only: every bound is finite (the table:
+ * vdc_params.def), so a NaN or an infinity fails its comparison too. At a failure the slow pass names the first
+ * one in the documented order (finite before in range, value by value). The same pass compares the joints with
+ * the monitor's limits (safety_violation, later in the cycle, looks at them again only if one is out). */
+static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad, uint32_t *joints_ok)
 {
+    const vdc_safety_params_t *s = &p->safety;
     int k, i;
     const int mm = (int)p->arm[0].m;
-    vdc_bits_t acc = nonfinite_bits(m->f_contact);
-    int range_ok = ((m->f_contact >= -p->f_contact_max) && (m->f_contact <= p->f_contact_max)) ? 1 : 0;
+    unsigned ok = (unsigned)(m->f_contact >= -p->f_contact_max) & (unsigned)(m->f_contact <= p->f_contact_max);
+    unsigned jl = 1u;
     for (k = 0; k < VDC_NARMS; ++k) {
         const vdc_arm_params_t *a = &p->arm[k];
         for (i = 0; i < (int)a->n_dof; ++i) {
-            const vdc_real q = m->q[k][i], qd = m->qd[k][i];
-            acc |= nonfinite_bits(q) | nonfinite_bits(qd);
-            range_ok &= ((q >= a->q_min[i]) && (q <= a->q_max[i]) && (vdc_fabs(qd) <= p->qd_max[k][i])) ? 1 : 0;
+            const vdc_real q = m->q[k][i], aqd = vdc_fabs(m->qd[k][i]);
+            ok &= (unsigned)(q >= a->q_min[i]) & (unsigned)(q <= a->q_max[i]) & (unsigned)(aqd <= p->qd_max[k][i]);
+            jl &= (unsigned)(q >= s->q_min[k][i]) & (unsigned)(q <= s->q_max[k][i]) &
+                  (unsigned)(aqd <= s->qd_limit[k][i]);
         }
         for (i = 0; i < mm; ++i) {
             const int row = (int)a->task_rows[i];
-            const vdc_real w = m->wrench[k][row];
-            acc |= nonfinite_bits(w);
-            range_ok &= (vdc_fabs(w) <= p->wrench_max[row]) ? 1 : 0;
+            ok &= (unsigned)(vdc_fabs(m->wrench[k][row]) <= p->wrench_max[row]);
         }
     }
-    if ((acc >> NONFINITE_BIT) != 0u || !range_ok) {
+    *joints_ok = jl;
+    if (ok == 0u) {
         return check_meas_named(p, m, bad);
     }
     return VDC_OK;
@@ -634,7 +637,7 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         w->bad = VDC_IDX_SETPOINT;
         return VDC_ERR_NULL;
     }
-    st = check_meas(p, m, &w->bad);
+    st = check_meas(p, m, &w->bad, &w->joints_ok);
     if (st == VDC_OK && p->reference_source != VDC_REF_INTERNAL) {
         st = check_setpoint(p, w->sp, &w->bad);
     }
@@ -791,6 +794,7 @@ static vdc_status_t stage_inner(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
  *    x_r_dot  = X_d_dot + e_dot + Lambda (X_d + e - X)
  *    x_r_ddot = X_d_ddot + e_ddot + Lambda (X_d_dot + e_dot - X_dot)
  *    qd_r = J^-1 x_r_dot (26); qdd_r = J^-1 (x_r_ddot - Jdot qd) (27) */
+#if VDC_SPATIAL
 static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
 {
     static const uint8_t NEXT1[3] = {1u, 2u, 0u}, NEXT2[3] = {2u, 0u, 1u}; /* the pairs of a cross product */
@@ -855,6 +859,71 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
     }
     st = vdc_kin_solve2(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
+    if (dls != 0) {
+        w->flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
+    }
+    return st;
+}
+#endif
+
+/* 6. and 8. for an arm on the planar path (vdc_kin_is_planar): stage_reference with the task rows x, y, theta_z
+ *    written out. The same expressions in the same order (the same bits), but for the products by the zeros of a
+ *    planar arm's R_e (its entries 2 and 5) in the orientation error and the theta_z row of Jdot (zero) */
+static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
+{
+    vdc_work_t *w = &c->w;
+    const vdc_setpoint_t *sp = w->sp;
+    const vdc_arm_params_t *a = &p->arm[k];
+    const vdc_kin_state_t *ks = &c->kin[k];
+    const vdc_real *e = c->inner.e[k], *ed = c->inner.e_dot[k], *edd = c->inner.e_ddot[k];
+    const vdc_real *qd = m->qd[k], *lam = p->lambda;
+    const int n = (int)a->n_dof;
+    vdc_real rw_[3], wxr[3], Red_[9];
+    const vdc_real *rw = rw_, *Red = Red_;
+    vdc_real xr_dot[3], xr_ddot[3], xe, xr_d, jdqd;
+    vdc_status_t st;
+    int dls = 0, i;
+    if (sp == &w->sp_int) { /* the internal reference: R_d = ref_R, the products from init */
+        rw = c->ref_rw[k];
+        Red = c->ref_Red[k];
+    } else {
+        vdc_m3_vec(sp->R, p->grasp_r[k], rw_);
+        vdc_m3_mul(sp->R, p->grasp_R[k], Red_);
+    }
+    vdc_v3_cross(sp->w, rw, wxr);
+    /* row x: X_d - X, X_d_dot, X_d_ddot = a_d + wd x R_d r + w x (w x R_d r) (1)-(4) */
+    xe = ((w->pd[0] + rw[0]) - ks->pe[0]) + e[0];
+    xr_d = (w->vd[0] + wxr[0]) + ed[0];
+    w->xerr[k][0] = xe;
+    xr_dot[0] = xr_d + lam[0] * xe;
+    jdqd = VDC_R(0.0);
+    for (i = 0; i < n; ++i) {
+        jdqd += ks->Jdot[0][i] * qd[i];
+    }
+    xr_ddot[0] = ((w->ad[0] + (sp->wd[1] * rw[2] - sp->wd[2] * rw[1]) + (sp->w[1] * wxr[2] - sp->w[2] * wxr[1])) +
+                  edd[0]) + lam[0] * (xr_d - ks->ve[0]) - jdqd;
+    /* row y */
+    xe = ((w->pd[1] + rw[1]) - ks->pe[1]) + e[1];
+    xr_d = (w->vd[1] + wxr[1]) + ed[1];
+    w->xerr[k][1] = xe;
+    xr_dot[1] = xr_d + lam[1] * xe;
+    jdqd = VDC_R(0.0);
+    for (i = 0; i < n; ++i) {
+        jdqd += ks->Jdot[1][i] * qd[i];
+    }
+    xr_ddot[1] = ((w->ad[1] + (sp->wd[2] * rw[0] - sp->wd[0] * rw[2]) + (sp->w[2] * wxr[0] - sp->w[0] * wxr[2])) +
+                  edd[1]) + lam[1] * (xr_d - ks->ve[1]) - jdqd;
+    /* row theta_z: the small-angle error, vee of R_ed R_e^T (entries (1,0) and (0,1)) */
+    {
+        const vdc_real e21 = Red[3] * ks->Re[0] + Red[4] * ks->Re[1];
+        const vdc_real e12 = Red[0] * ks->Re[3] + Red[1] * ks->Re[4];
+        xe = VDC_R(0.5) * (e21 - e12) + e[2];
+    }
+    xr_d = sp->w[2] + ed[2];
+    w->xerr[k][2] = xe;
+    xr_dot[2] = xr_d + lam[2] * xe;
+    xr_ddot[2] = (sp->wd[2] + edd[2]) + lam[2] * (xr_d - ks->ve[5]) - VDC_R(0.0);
+    st = vdc_kin_solve2_planar(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
     if (dls != 0) {
         w->flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
     }
@@ -945,7 +1014,7 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     /* the safety monitor: limits checked on this cycle's measurements and filtered forces */
     if (p->safety.enabled != 0u) {
         int32_t sbad = -1;
-        const vdc_status_t v = safety_violation(p, m, w->FI, mm, rows, w->f_used, &sbad);
+        const vdc_status_t v = safety_violation(p, m, w->FI, mm, rows, w->f_used, w->joints_ok, &sbad);
         if (v != VDC_OK) {
             vdc_safety_latch(p, c, v, sbad, w->x_obj, w->R_obj, w->sp_task);
             w->viol = (int32_t)v;
@@ -1118,7 +1187,11 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     }
     VDC_PROF(VDC_PROF_INNER);
     for (k = 0; k < VDC_NARMS && st == VDC_OK; ++k) {
-        st = stage_reference(p, c, m, k);
+#if VDC_SPATIAL
+        st = (c->kin_planar[k] != 0u) ? stage_reference_planar(p, c, m, k) : stage_reference(p, c, m, k);
+#else
+        st = stage_reference_planar(p, c, m, k); /* the preset's arms are planar (vdc_ctrl_init) */
+#endif
         VDC_PROF(k == 0 ? VDC_PROF_REF_A : VDC_PROF_REF_B);
         if (st == VDC_OK) {
             st = stage_dynamics(p, c, m, k);

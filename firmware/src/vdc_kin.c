@@ -434,6 +434,36 @@ void vdc_object_jacobian(const uint8_t *rows, uint8_t m, const vdc_real R_obj[9]
     }
 }
 
+vdc_status_t vdc_kin_solve2_planar(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1,
+                                   vdc_real *qd1, const vdc_real *x2, vdc_real *qd2, int *used_dls)
+{
+    if (p->n_dof == 3u && !(s->w < p->w_min)) {
+        /* vdc_kin_solve2's cofactors with the third task row c = (1, 1, 1): the products by c are exact and left out,
+         * the same bits */
+        const vdc_real *a = s->J[0], *b = s->J[1];
+        const vdc_real c00 = b[1] - b[2], c01 = b[2] - b[0], c02 = b[0] - b[1];
+        const vdc_real det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+        if (vdc_fabs(det) > VDC_R(1e-12)) {
+            const vdc_real c10 = a[2] - a[1], c11 = a[0] - a[2], c12 = a[1] - a[0];
+            const vdc_real c20 = a[1] * b[2] - a[2] * b[1], c21 = a[2] * b[0] - a[0] * b[2];
+            const vdc_real c22 = a[0] * b[1] - a[1] * b[0];
+            const vdc_real inv = VDC_R(1.0) / det;
+            qd1[0] = (c00 * x1[0] + c10 * x1[1] + c20 * x1[2]) * inv;
+            qd1[1] = (c01 * x1[0] + c11 * x1[1] + c21 * x1[2]) * inv;
+            qd1[2] = (c02 * x1[0] + c12 * x1[1] + c22 * x1[2]) * inv;
+            qd2[0] = (c00 * x2[0] + c10 * x2[1] + c20 * x2[2]) * inv;
+            qd2[1] = (c01 * x2[0] + c11 * x2[1] + c21 * x2[2]) * inv;
+            qd2[2] = (c02 * x2[0] + c12 * x2[1] + c22 * x2[2]) * inv;
+            *used_dls = 0;
+            return VDC_OK;
+        }
+    }
+    { /* where the cofactors do not apply, vdc_kin_solve2 declines them the same way and solves each side */
+        const vdc_status_t st = vdc_kin_solve(p, s, x1, qd1, used_dls);
+        return (st == VDC_OK) ? vdc_kin_solve(p, s, x2, qd2, NULL) : st;
+    }
+}
+
 vdc_status_t vdc_kin_solve2(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1, vdc_real *qd1,
                             const vdc_real *x2, vdc_real *qd2, int *used_dls)
 {

@@ -226,6 +226,7 @@ typedef struct {
     int32_t vbad;                                /**< its bad_index */
     int32_t bad;                                 /**< the bad_index of a failed check */
     uint32_t flags;                              /**< VDC_FLAG_* of this cycle */
+    uint32_t joints_ok;                          /**< 1 if every joint is within the monitor's q and qd limits */
 } vdc_work_t;
 
 typedef struct {

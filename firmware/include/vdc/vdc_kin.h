@@ -87,6 +87,12 @@ vdc_status_t vdc_kin_solve(const vdc_arm_params_t *p, const vdc_kin_state_t *s, 
 vdc_status_t vdc_kin_solve2(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1, vdc_real *qd1,
                             const vdc_real *x2, vdc_real *qd2, int *used_dls);
 
+/** vdc_kin_solve2 for an arm on the planar path (vdc_kin_is_planar: task rows x, y, theta_z, whose theta_z row of
+ *  J is all ones): the 3-joint case with the products by those ones left out (the same bits), every other case
+ *  vdc_kin_solve2. used_dls must not be NULL. */
+vdc_status_t vdc_kin_solve2_planar(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1,
+                                   vdc_real *qd1, const vdc_real *x2, vdc_real *qd2, int *used_dls);
+
 /** tau = J_t^T f for a task-space wrench f[m] (world axes, at the end-effector). */
 void vdc_kin_jt_mul(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *f, vdc_real *tau);
 
