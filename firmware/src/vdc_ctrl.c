@@ -35,6 +35,7 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     vdc_ctrl_safety_reset(c);
     vdc_safety_state_reset(c);
     vdc_safety_set_adapt(p, c, 1); /* a stop froze the adaptation: the parameters' own switches again */
+    vdc_ctrl_internal_setpoint(p, VDC_R(0.0), &c->w.sp_int); /* R, w, wd and f_int_d stay; the cycle moves the rest */
 }
 
 /* The whole configuration against the table of ranges (vdc_params.def), in one pass that names the first
@@ -353,10 +354,17 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
     return VDC_OK;
 }
 
+/* the internal reference's fields that change with t: the cycloid (75) and the contact-force schedule (76) */
+static void internal_setpoint_moving(const vdc_ctrl_params_t *p, vdc_real t, vdc_setpoint_t *sp)
+{
+    vdc_cycloid_eval(&p->traj, t, sp->p, sp->v, sp->a);
+    sp->f_env_d = vdc_schedule_eval(&p->f_env_schedule, t);
+}
+
 void vdc_ctrl_internal_setpoint(const vdc_ctrl_params_t *p, vdc_real t, vdc_setpoint_t *sp)
 {
     int k, j;
-    vdc_cycloid_eval(&p->traj, t, sp->p, sp->v, sp->a);
+    internal_setpoint_moving(p, t, sp);
     for (k = 0; k < 9; ++k) {
         sp->R[k] = p->ref_R[k];
     }
@@ -364,7 +372,6 @@ void vdc_ctrl_internal_setpoint(const vdc_ctrl_params_t *p, vdc_real t, vdc_setp
         sp->w[k] = VDC_R(0.0);
         sp->wd[k] = VDC_R(0.0);
     }
-    sp->f_env_d = vdc_schedule_eval(&p->f_env_schedule, t);
     for (k = 0; k < VDC_NARMS; ++k) {
         for (j = 0; j < VDC_TASK_MAX; ++j) {
             sp->f_int_d[k][j] = p->ref_f_int_d[k][j];
@@ -631,7 +638,7 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     w->flags = 0u;
     w->dt = dt;
     if (p->reference_source == VDC_REF_INTERNAL) {
-        vdc_ctrl_internal_setpoint(p, c->t, &w->sp_int);
+        internal_setpoint_moving(p, c->t, &w->sp_int); /* its constant fields are vdc_ctrl_reset's */
         w->sp = &w->sp_int;
     } else if (w->sp == NULL) {
         w->bad = VDC_IDX_SETPOINT;
@@ -713,7 +720,14 @@ static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     {
         /* R_obj = R_e,a R_grasp,a^T, P_c = P_a - R_obj r_a (Eq. (1)) */
         vdc_real rw[3];
-        vdc_m3_mul_nt(c->kin[0].Re, p->grasp_R[0], w->R_obj);
+#if VDC_SPATIAL
+        if (c->kin_planar[0] == 0u) {
+            vdc_m3_mul_nt(c->kin[0].Re, p->grasp_R[0], w->R_obj);
+        } else
+#endif
+        {
+            vdc_m3_mul_nt_rotz(c->kin[0].Re, p->grasp_R[0], w->R_obj); /* a planar arm's R_e is a rotation about z */
+        }
         vdc_m3_vec(w->R_obj, p->grasp_r[0], rw);
         for (i = 0; i < 3; ++i) {
             w->x_obj[i] = c->kin[0].pe[i] - rw[i];

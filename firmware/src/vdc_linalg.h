@@ -104,6 +104,19 @@ static inline void vdc_m3_tvec(const vdc_real A[9], const vdc_real x[3], vdc_rea
     out[2] = c;
 }
 
+/** A B^T for A a rotation about z (A's entries 2, 5, 6, 7 zero, 8 one): vdc_m3_mul_nt less the products by
+ *  those entries (the same values; a product by zero left out changes at most the sign of a zero sum) */
+static inline void vdc_m3_mul_nt_rotz(const vdc_real A[9], const vdc_real B[9], vdc_real out[9])
+{
+    int c;
+    for (c = 0; c < 3; ++c) {
+        const vdc_real b0 = B[3 * c], b1 = B[3 * c + 1];
+        out[c] = A[0] * b0 + A[1] * b1;
+        out[3 + c] = A[3] * b0 + A[4] * b1;
+        out[6 + c] = B[3 * c + 2];
+    }
+}
+
 static inline vdc_real vdc_clamp(vdc_real x, vdc_real lo, vdc_real hi)
 {
     if (x < lo) {

@@ -200,12 +200,12 @@ typedef struct {
 /**
  * The cycle's intermediates, kept with the state (as Pinocchio's Data) so that the stages of
  * vdc_ctrl_step pass nothing but (p, c) and read like the steps above. Written and read within one
- * cycle only: nothing in it carries over.
+ * cycle only: nothing in it carries over, but the internal reference's constant fields, set by vdc_ctrl_reset.
  */
 typedef struct {
     const vdc_setpoint_t *sp;                    /**< the setpoint the law runs on (the task's, or the stop's) */
     const vdc_setpoint_t *sp_task;               /**< the task's setpoint (streamed or internal) */
-    vdc_setpoint_t sp_int;                       /**< the internal reference of this cycle */
+    vdc_setpoint_t sp_int;                       /**< the internal reference of this cycle (its constant fields R, w, wd, f_int_d: vdc_ctrl_reset's) */
     vdc_setpoint_t sp_stop;                      /**< the controlled stop's setpoint */
     vdc_real dt, dt_kf;                          /**< the period [s]; the filter's prediction span over a gap [s] */
     uint32_t lost;                               /**< periods lost before this cycle */
