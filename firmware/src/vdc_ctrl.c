@@ -1,6 +1,7 @@
 #include "vdc/vdc_ctrl.h"
 #include "vdc/vdc_params.h"
 #include "vdc/vdc_prof.h"
+#include "vdc_bits.h"
 #include "vdc_linalg.h"
 #include "vdc_safety.h"
 
@@ -388,27 +389,6 @@ static void advance_time(vdc_ctrl_t *c, vdc_real dt)
 
 /* ------------------------------------------------------------ validation */
 
-/* The finiteness of a value by its bit pattern: the exponent field all ones is an infinity or a NaN, and adding
- * one to that field carries into the sign bit only then. OR-ed over the values checked; no branch per value. */
-#ifdef VDC_REAL_DOUBLE
-typedef uint64_t vdc_bits_t; /* the size of vdc_real, by the same switch */
-#define EXP_MASK 0x7FF0000000000000ull /* the exponent field */
-#define EXP_ONE 0x0010000000000000ull  /* one in it */
-#define NONFINITE_BIT 63
-#else
-typedef uint32_t vdc_bits_t;
-#define EXP_MASK 0x7F800000u
-#define EXP_ONE 0x00800000u
-#define NONFINITE_BIT 31
-#endif
-
-static inline vdc_bits_t nonfinite_bits(vdc_real x)
-{
-    vdc_bits_t u;
-    memcpy(&u, &x, sizeof u);
-    return (u & EXP_MASK) + EXP_ONE;
-}
-
 /* the measurements one by one, finite before in range, the first failure named (the slow path) */
 static vdc_status_t check_meas_named(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad)
 {
@@ -652,6 +632,17 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         return st;
     }
     w->sp_task = w->sp;
+    {   /* the filter's input: the task rows of both wrenches, then the contact force */
+        const int mm = (int)p->arm[0].m;
+        const uint8_t *rows = p->arm[0].task_rows;
+        int k, j;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (j = 0; j < mm; ++j) {
+                w->z[k * mm + j] = m->wrench[k][rows[j]];
+            }
+        }
+        w->z[2 * mm] = m->f_contact;
+    }
     /* periods lost before this cycle (vdc_ctrl_sync): the filter predicts across them */
     w->lost = c->gap_lost;
     c->gap_lost = 0u;
@@ -663,7 +654,7 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         vdc_safety_begin_return(p, c); /* vdc_ctrl_safety_reset() cleared the latch */
     }
     if (p->safety.enabled != 0u) {
-        w->viol = (int32_t)vdc_safety_plausible(p, c, m, w->lost, &w->vbad);
+        w->viol = (int32_t)vdc_safety_plausible(p, c, m, w->z, w->lost, &w->vbad);
         if (w->viol == (int32_t)VDC_OK && w->lost > p->safety.gap_stop_cycles) {
             w->viol = (int32_t)VDC_ERR_SAFETY_GAP;
             w->vbad = (w->lost > 0x7FFFFFFFu) ? 0x7FFFFFFF : (int32_t)w->lost;
@@ -687,19 +678,11 @@ static void stage_kinematics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vd
     }
 }
 
-/* 3. Kalman filter: task rows of both wrenches, then the contact force */
-static void stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m)
+/* 3. Kalman filter: task rows of both wrenches, then the contact force (z, gathered by stage_checks) */
+static void stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     vdc_work_t *w = &c->w;
     const int mm = (int)p->arm[0].m;
-    const uint8_t *rows = p->arm[0].task_rows;
-    int k, j;
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < mm; ++j) {
-            w->z[k * mm + j] = m->wrench[k][rows[j]];
-        }
-    }
-    w->z[2 * mm] = m->f_contact;
     /* F: the filtered wrist rows, then the contact force. vdc_kf_step's checks are made: the z are measurements
      * check_meas found finite, dt_kf lies in (0, dt_max], the filter was initialised by vdc_ctrl_init */
     vdc_kf_update(&p->kf, &c->kf, w->z, w->dt_kf, w->F);
@@ -1006,10 +989,10 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
             }
             for (i = 0; i < n; ++i) {
                 w->tau[k][i] = w->tl[k][i] + w->tj[k][i] + w->tf[k][i]; /* (22) + (28) */
-                acc |= nonfinite_bits(w->tau[k][i]);
+                acc |= vdc_nonfinite_bits(w->tau[k][i]);
             }
         }
-        if ((acc >> NONFINITE_BIT) != 0u) {
+        if ((acc >> VDC_BITS_SIGN_SHIFT) != 0u) {
             return VDC_ERR_NUMERIC;
         }
     }
@@ -1188,7 +1171,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     VDC_PROF(VDC_PROF_CHECK);
     stage_kinematics(p, c, m);
     VDC_PROF(VDC_PROF_KIN);
-    stage_filter(p, c, m);
+    stage_filter(p, c);
     VDC_PROF(VDC_PROF_KF);
     st = stage_object(p, c);
     VDC_PROF(VDC_PROF_FSEP);

@@ -2,6 +2,7 @@
  * (docs/safety.md). vdc_ctrl_step calls these; the limits themselves and the
  * output stage are in vdc_ctrl.c. */
 #include "vdc_safety.h"
+#include "vdc_bits.h"
 #include "vdc_linalg.h"
 
 /* the stop and monitor parameters' ranges are in the table (vdc_params.def) */
@@ -45,65 +46,87 @@ static void note(vdc_ctrl_t *c, vdc_status_t st, int32_t bad)
     }
 }
 
-/* one channel: count cycles whose reading equals the last one to the bit */
-static inline int stuck(vdc_ctrl_t *c, int ch, vdc_real z, uint32_t limit, int seen)
+/* The plausibility monitors in one pass that keeps their counters, then, only if a counter reached its limit,
+ * a second look that names the first finding in the documented order: the wrist rows (arm a, then b), the
+ * contact sensor, then the joints' encoders. */
+
+/* the first finding of a pass that found one, from the counters it left */
+static vdc_status_t plausible_name(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, int enc, int32_t *bad)
 {
-    const uint32_t run = (limit > 0u && seen && z == c->z_prev[ch]) ? c->stuck_run[ch] + 1u : 0u;
-    c->stuck_run[ch] = run;
-    c->z_prev[ch] = z;
-    return limit > 0u && run >= limit;
+    const vdc_safety_params_t *s = &p->safety;
+    const int mm = (int)p->arm[0].m;
+    int k, i;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < mm; ++i) {
+            if (s->stuck_cycles_wrench > 0u && c->stuck_run[k * mm + i] >= s->stuck_cycles_wrench) {
+                *bad = (int32_t)VDC_IDX_WRENCH + k * 6 + (int32_t)p->arm[k].task_rows[i];
+                return VDC_ERR_SENSOR_STUCK;
+            }
+        }
+    }
+    if (s->stuck_cycles_contact > 0u && c->stuck_run[2 * mm] >= s->stuck_cycles_contact) {
+        *bad = (int32_t)VDC_IDX_CONTACT;
+        return VDC_ERR_SENSOR_STUCK;
+    }
+    for (k = 0; enc != 0 && k < VDC_NARMS; ++k) {
+        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+            if (c->enc_run[k][i] >= s->encoder_cycles) {
+                *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
+                return VDC_ERR_SENSOR_ENCODER;
+            }
+        }
+    }
+    return VDC_OK; /* not reached: the pass found one */
 }
 
-vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, uint32_t lost,
-                                  int32_t *bad)
+vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, const vdc_real *z,
+                                  uint32_t lost, int32_t *bad)
 {
     const vdc_safety_params_t *s = &p->safety;
     const int mm = (int)p->arm[0].m;
     const vdc_real dt = p->outer.dt_nominal;
-    vdc_status_t found = VDC_OK;
-    int k, i, j;
-    /* stuck-at: a live sensor's noise changes its reading every cycle; a frozen one repeats it to the bit
-     * (a channel with a limit of 0 is not watched: its counter stays 0) */
-    {
-        const uint32_t lim_w = s->stuck_cycles_wrench, lim_c = s->stuck_cycles_contact;
-        const int seen = (c->prev_ok != 0u) ? 1 : 0;
-        for (k = 0; k < VDC_NARMS; ++k) {
-            for (j = 0; j < mm; ++j) {
-                const int row = (int)p->arm[k].task_rows[j];
-                if (stuck(c, k * mm + j, m->wrench[k][row], lim_w, seen) && found == VDC_OK) {
-                    found = VDC_ERR_SENSOR_STUCK;
-                    *bad = (int32_t)VDC_IDX_WRENCH + k * 6 + row;
-                }
-            }
-        }
-        if (stuck(c, 2 * mm, m->f_contact, lim_c, seen) && found == VDC_OK) {
-            found = VDC_ERR_SENSOR_STUCK;
-            *bad = (int32_t)VDC_IDX_CONTACT;
-        }
-    }
+    const uint32_t seen = c->prev_ok;
     /* encoder rate: the position step over one period against the velocity, |dq - qd dt| (backward
      * difference: exact for an encoder-differenced velocity, 0.5 qdd dt^2 for a true one); not
      * across a gap, where the step spans many periods */
-    {
-        const int check = (s->encoder_cycles > 0u && c->prev_ok != 0u && lost == 0u) ? 1 : 0;
-        for (k = 0; k < VDC_NARMS; ++k) {
-            for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
-                const vdc_real q = m->q[k][i];
-                if (check) {
-                    const vdc_real r = q - c->q_prev[k][i] - m->qd[k][i] * dt;
-                    const uint32_t run = (vdc_fabs(r) > s->encoder_tol) ? c->enc_run[k][i] + 1u : 0u;
-                    c->enc_run[k][i] = run;
-                    if (run >= s->encoder_cycles && found == VDC_OK) {
-                        found = VDC_ERR_SENSOR_ENCODER;
-                        *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
-                    }
+    const int enc = (s->encoder_cycles > 0u && seen != 0u && lost == 0u) ? 1 : 0;
+    unsigned hit = 0u;
+    vdc_status_t found = VDC_OK;
+    int k, i;
+    /* stuck-at: cycles each channel's reading (z: the wrist rows, then the contact sensor) has equalled the
+     * last one to the bit; a channel with a limit of 0 is not watched, its counter stays 0 */
+    for (i = 0; i <= 2 * mm; ++i) {
+        const uint32_t lim = (i < 2 * mm) ? s->stuck_cycles_wrench : s->stuck_cycles_contact;
+        const vdc_bits_t b = vdc_bits(z[i]);
+        uint32_t run = 0u;
+        if (lim > 0u && seen != 0u && b == vdc_bits(c->z_prev[i])) {
+            run = c->stuck_run[i] + 1u;
+            hit |= (unsigned)(run >= lim);
+        }
+        c->stuck_run[i] = run;
+        c->z_prev[i] = z[i];
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        const vdc_real *q = m->q[k], *qd = m->qd[k];
+        vdc_real *qp = c->q_prev[k];
+        uint32_t *run = c->enc_run[k];
+        const int n = (int)p->arm[k].n_dof;
+        for (i = 0; i < n; ++i) {
+            if (enc != 0) {
+                const vdc_real r = q[i] - qp[i] - qd[i] * dt;
+                uint32_t rk = 0u;
+                if (vdc_fabs(r) > s->encoder_tol) {
+                    rk = run[i] + 1u;
+                    hit |= (unsigned)(rk >= s->encoder_cycles);
                 }
-                c->q_prev[k][i] = q;
+                run[i] = rk;
             }
+            qp[i] = q[i];
         }
     }
     c->prev_ok = 1u;
-    if (found != VDC_OK) {
+    if (hit != 0u) {
+        found = plausible_name(p, c, enc, bad);
         note(c, found, *bad);
     }
     return found;

@@ -10,9 +10,10 @@ void vdc_safety_set_adapt(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int on);
 void vdc_safety_state_reset(vdc_ctrl_t *c);
 
 /* Plausibility of this cycle's raw measurements against the last cycle's (stuck channels,
- * encoder rate). lost: periods lost before this cycle. Returns the first finding (or VDC_OK). */
-vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, uint32_t lost,
-                                  int32_t *bad);
+ * encoder rate). z: the raw task rows of both wrists, then the contact force (the filter's input).
+ * lost: periods lost before this cycle. Returns the first finding (or VDC_OK). */
+vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, const vdc_real *z,
+                                  uint32_t lost, int32_t *bad);
 /* The wrists' estimate of the contact force, n . (F_a + F_b) + m_o n . (g - a_d) [N], from the
  * filtered task rows F (arm a rows, then arm b rows), and its comparison with the filtered
  * contact force f_env: counts disagreement, latches degraded mode or reports
