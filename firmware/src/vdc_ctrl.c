@@ -732,7 +732,6 @@ static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     for (k = 0; k < VDC_NARMS; ++k) { /* per arm, the task rows (the blocks read no more) */
         for (j = 0; j < mm; ++j) {
             w->FIk[k][j] = w->FI[k * mm + j];
-            w->FIdk[k][j] = w->sp->f_int_d[k][j];
         }
     }
     /* plausibility of the contact sensor against the wrists; a finding of this cycle latches now,
@@ -778,12 +777,11 @@ static vdc_status_t stage_outer(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     return VDC_OK;
 }
 
-/* 7. inner loop (23)-(25) on the internal force */
-static vdc_status_t stage_inner(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
+/* 7. inner loop (23)-(25) on the internal force, against the task's F_Id (vdc_inner_step's checks are made) */
+static void stage_inner(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     vdc_work_t *w = &c->w;
-    return vdc_inner_step(&p->inner, &c->inner, (const vdc_real(*)[VDC_TASK_MAX])w->FIk,
-                          (const vdc_real(*)[VDC_TASK_MAX])w->FIdk, w->dt);
+    vdc_inner_update(&p->inner, &c->inner, (const vdc_real(*)[VDC_TASK_MAX])w->FIk, w->sp_task->f_int_d, w->dt);
 }
 
 /* 6. and 8. arm k: the end-effector's desired motion from the object's, Eqs. (1)-(4); the required task
@@ -928,14 +926,13 @@ static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_
 }
 
 /* 9. arm k: the VDC link dynamics (lines 1-14) and the joint dynamics (20)-(22) */
-static vdc_status_t stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
+static void stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
 {
     vdc_work_t *w = &c->w;
     const int mm = (int)p->arm[0].m;
     const uint8_t *rows = p->arm[0].task_rows;
     vdc_real Ftip[6];
     const vdc_real *ftip = NULL;
-    vdc_status_t st;
     int j;
     if (p->tip_wrench_ff != 0u) {
         for (j = 0; j < VDC_TWIST_DIM; ++j) {
@@ -946,15 +943,14 @@ static vdc_status_t stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, co
         }
         ftip = Ftip;
     }
-    st = vdc_link_step(&c->link_p[k], &p->arm[k], &c->kin[k], m->qd[k], w->qd_r[k], w->qdd_r[k], ftip, w->dt,
-                       &c->link[k], w->tl[k]);
-    if (st == VDC_OK) {
-        st = vdc_joint_step(&c->joint_p[k], &c->joint[k], m->qd[k], w->qd_r[k], w->qdd_r[k], w->dt, w->tj[k]);
-    }
-    if (st == VDC_OK && (c->link[k].clamped | c->joint[k].clamped) != 0u) {
+    /* the blocks' step checks are made: their states are this controller's, initialised by vdc_ctrl_init, and
+     * dt lies in (0, dt_max] */
+    vdc_link_update(&c->link_p[k], &p->arm[k], &c->kin[k], m->qd[k], w->qd_r[k], w->qdd_r[k], ftip, w->dt,
+                    &c->link[k], w->tl[k]);
+    vdc_joint_update(&c->joint_p[k], &c->joint[k], m->qd[k], w->qd_r[k], w->qdd_r[k], w->dt, w->tj[k]);
+    if ((c->link[k].clamped | c->joint[k].clamped) != 0u) {
         w->flags |= VDC_FLAG_THETA_CLAMP;
     }
-    return st;
 }
 
 /* 10. and 11. the internal-force PI (28) and tau_F = J^T u; the sum tau = tau_link + tau* + tau_F with its
@@ -966,14 +962,9 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     const int mm = (int)p->arm[0].m;
     const uint8_t *rows = p->arm[0].task_rows;
     const vdc_real dt = w->dt;
-    vdc_status_t st;
     uint32_t flags = w->flags;
     int k, i;
-    st = vdc_ifc_step(&p->ifc, &c->ifc, (const vdc_real(*)[VDC_TASK_MAX])w->FIk,
-                      (const vdc_real(*)[VDC_TASK_MAX])w->FIdk, dt, w->u);
-    if (st != VDC_OK) {
-        return st;
-    }
+    vdc_ifc_update(&p->ifc, &c->ifc, (const vdc_real(*)[VDC_TASK_MAX])w->FIk, w->sp_task->f_int_d, dt, w->u);
     {
         vdc_bits_t acc = 0u;
         for (k = 0; k < VDC_NARMS; ++k) {
@@ -1180,7 +1171,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     }
     VDC_PROF(VDC_PROF_OUTER);
     if (st == VDC_OK) {
-        st = stage_inner(p, c);
+        stage_inner(p, c);
     }
     VDC_PROF(VDC_PROF_INNER);
     for (k = 0; k < VDC_NARMS && st == VDC_OK; ++k) {
@@ -1191,7 +1182,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
 #endif
         VDC_PROF(k == 0 ? VDC_PROF_REF_A : VDC_PROF_REF_B);
         if (st == VDC_OK) {
-            st = stage_dynamics(p, c, m, k);
+            stage_dynamics(p, c, m, k);
         }
         VDC_PROF(k == 0 ? VDC_PROF_VDC_A : VDC_PROF_VDC_B);
     }

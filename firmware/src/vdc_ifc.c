@@ -35,8 +35,6 @@ vdc_status_t vdc_ifc_init(const vdc_ifc_params_t *p, vdc_ifc_state_t *s)
 vdc_status_t vdc_ifc_step(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
                           const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt, vdc_real u[VDC_NARMS][VDC_TASK_MAX])
 {
-    int k, j;
-    uint32_t clamped = 0u;
     if (p == NULL || s == NULL || FI == NULL || FId == NULL || u == NULL) {
         return VDC_ERR_NULL;
     }
@@ -46,6 +44,15 @@ vdc_status_t vdc_ifc_step(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const v
     if (!vdc_isfinite(dt) || dt < VDC_R(0.0)) {
         return VDC_ERR_DT;
     }
+    vdc_ifc_update(p, s, FI, FId, dt, u);
+    return VDC_OK;
+}
+
+void vdc_ifc_update(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
+                    const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt, vdc_real u[VDC_NARMS][VDC_TASK_MAX])
+{
+    int k, j;
+    uint32_t clamped = 0u;
     for (k = 0; k < VDC_NARMS; ++k) {
         for (j = 0; j < (int)p->m; ++j) {
             const vdc_real err = FId[k][j] - FI[k][j];
@@ -60,5 +67,4 @@ vdc_status_t vdc_ifc_step(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const v
         }
     }
     s->clamped = clamped;
-    return VDC_OK;
 }

@@ -36,8 +36,6 @@ vdc_status_t vdc_inner_init(const vdc_inner_params_t *p, vdc_inner_state_t *s)
 vdc_status_t vdc_inner_step(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
                             const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt)
 {
-    int k, j;
-    uint32_t clamped = 0u;
     if (p == NULL || s == NULL || FI == NULL || FId == NULL) {
         return VDC_ERR_NULL;
     }
@@ -47,6 +45,15 @@ vdc_status_t vdc_inner_step(const vdc_inner_params_t *p, vdc_inner_state_t *s, c
     if (!vdc_isfinite(dt) || dt < VDC_R(0.0)) {
         return VDC_ERR_DT;
     }
+    vdc_inner_update(p, s, FI, FId, dt);
+    return VDC_OK;
+}
+
+void vdc_inner_update(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
+                      const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt)
+{
+    int k, j;
+    uint32_t clamped = 0u;
     for (k = 0; k < VDC_NARMS; ++k) {
         for (j = 0; j < (int)p->m; ++j) {
             /* Eq. (23)/(24): edd = H^-1 (F_Id - F_I - D e_dot - K e) */
@@ -65,5 +72,4 @@ vdc_status_t vdc_inner_step(const vdc_inner_params_t *p, vdc_inner_state_t *s, c
         }
     }
     s->clamped = clamped;
-    return VDC_OK;
 }

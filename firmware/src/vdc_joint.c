@@ -35,8 +35,6 @@ vdc_status_t vdc_joint_init(const vdc_joint_params_t *p, vdc_joint_state_t *s)
 vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, const vdc_real *qd,
                             const vdc_real *qd_r, const vdc_real *qdd_r, vdc_real dt, vdc_real *tau_star)
 {
-    int i;
-    uint32_t clamped = 0u;
     if (p == NULL || s == NULL || qd == NULL || qd_r == NULL || qdd_r == NULL || tau_star == NULL) {
         return VDC_ERR_NULL;
     }
@@ -46,6 +44,15 @@ vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, c
     if (!vdc_isfinite(dt) || dt < VDC_R(0.0)) {
         return VDC_ERR_DT;
     }
+    vdc_joint_update(p, s, qd, qd_r, qdd_r, dt, tau_star);
+    return VDC_OK;
+}
+
+void vdc_joint_update(const vdc_joint_params_t *p, vdc_joint_state_t *s, const vdc_real *qd,
+                      const vdc_real *qd_r, const vdc_real *qdd_r, vdc_real dt, vdc_real *tau_star)
+{
+    int i;
+    uint32_t clamped = 0u;
     for (i = 0; i < (int)p->n_dof; ++i) {
         /* (14): Y = [qdd_r, sgn(qd_r), qd_r, 1], theta = [B, k_c, k_v, c] */
         const vdc_real y0 = qdd_r[i], y1 = vdc_sign_sat(qd_r[i], p->sgn_eps), y2 = qd_r[i];
@@ -61,5 +68,4 @@ vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, c
         }
     }
     s->clamped = clamped;
-    return VDC_OK;
 }

@@ -451,12 +451,19 @@ vdc_status_t vdc_link_step(const vdc_link_params_t *p, const vdc_arm_params_t *a
     if (!vdc_isfinite(dt) || dt < VDC_R(0.0)) {
         return VDC_ERR_DT;
     }
+    vdc_link_update(p, arm, ks, qd, qd_r, qdd_r, F_tip, dt, s, tau);
+    return VDC_OK;
+}
+
+void vdc_link_update(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
+                     const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r,
+                     const vdc_real *F_tip, vdc_real dt, vdc_link_state_t *s, vdc_real *tau)
+{
 #if VDC_SPATIAL
     if (p->form != (uint8_t)VDC_FORM_PLANAR) {
         step_spatial(p, arm, ks, qd, qd_r, qdd_r, F_tip, dt, s, tau);
-        return VDC_OK;
+        return;
     }
 #endif
     step_planar(p, arm, ks, qd, qd_r, qdd_r, F_tip, dt, s, tau);
-    return VDC_OK;
 }

@@ -212,7 +212,7 @@ typedef struct {
     vdc_real z[VDC_KF_MAX_CH];                   /**< raw, then filtered task rows of both wrenches and the contact force */
     vdc_real F[VDC_KF_MAX_CH];                   /**< filtered wrist wrenches, task rows, arm a then arm b [N | N m]; then the contact force */
     vdc_real FE[2 * VDC_TASK_MAX], FI[2 * VDC_TASK_MAX]; /**< external and internal parts, Eq. (19) */
-    vdc_real FIk[VDC_NARMS][VDC_TASK_MAX], FIdk[VDC_NARMS][VDC_TASK_MAX]; /**< F_I and F_Id per arm (the task rows only) */
+    vdc_real FIk[VDC_NARMS][VDC_TASK_MAX];       /**< F_I per arm (the task rows only) */
     vdc_real u[VDC_NARMS][VDC_TASK_MAX];         /**< internal-force PI output (28) */
     vdc_real f_env, f_used;                      /**< filtered contact force; the one the outer loop uses [N] */
     vdc_real R_obj[9], x_obj[3];                 /**< object pose from arm a's grasp, Eq. (1) */

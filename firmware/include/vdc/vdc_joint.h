@@ -38,5 +38,8 @@ void vdc_joint_reset(const vdc_joint_params_t *p, vdc_joint_state_t *s);
 /** tau_star[n] of Eq. (20); adapts by Eq. (21) over dt [s]. */
 vdc_status_t vdc_joint_step(const vdc_joint_params_t *p, vdc_joint_state_t *s, const vdc_real *qd,
                             const vdc_real *qd_r, const vdc_real *qdd_r, vdc_real dt, vdc_real *tau_star);
+/** vdc_joint_step without its checks, for a caller that has made them (vdc_ctrl_step). */
+void vdc_joint_update(const vdc_joint_params_t *p, vdc_joint_state_t *s, const vdc_real *qd,
+                      const vdc_real *qd_r, const vdc_real *qdd_r, vdc_real dt, vdc_real *tau_star);
 
 #endif

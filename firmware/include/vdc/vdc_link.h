@@ -79,6 +79,11 @@ void vdc_link_reset(const vdc_link_params_t *p, const vdc_arm_params_t *arm, vdc
 vdc_status_t vdc_link_step(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
                            const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r,
                            const vdc_real *F_tip, vdc_real dt, vdc_link_state_t *s, vdc_real *tau);
+/** vdc_link_step without its checks, for a caller that has made them (vdc_ctrl_step: p, arm, s its own and
+ *  initialised, dt finite and >= 0). */
+void vdc_link_update(const vdc_link_params_t *p, const vdc_arm_params_t *arm, const vdc_kin_state_t *ks,
+                     const vdc_real *qd, const vdc_real *qd_r, const vdc_real *qdd_r,
+                     const vdc_real *F_tip, vdc_real dt, vdc_link_state_t *s, vdc_real *tau);
 
 #if VDC_SPATIAL
 /** Spatial regressor Y (6 x 10, row-major) of M Vd_r + C(w) V_r (not in the planar preset). */
