@@ -10,10 +10,15 @@
 #define DP3 7.54978995489188216e-8f
 #define TWO_OVER_PI 0.63661977236758134308f
 
-static float rnd_nearest(float x)
+static int32_t rnd_nearest_i(float x)
 {
-    /* round half away from zero without libm; |x| < 2^22 here */
-    return (float)(int32_t)(x + (x >= 0.0f ? 0.5f : -0.5f));
+    /* round half away from zero without libm or a branch: x + copysign(0.5, x), truncated; |x| < 2^22 here */
+    uint32_t b, h;
+    float half;
+    memcpy(&b, &x, sizeof b);
+    h = 0x3F000000u | (b & 0x80000000u);
+    memcpy(&half, &h, sizeof half);
+    return (int32_t)(x + half);
 }
 
 /* sin and cos of r in [-pi/4, pi/4] (Cephes sinf / cosf coefficients) */
@@ -36,9 +41,10 @@ static float sincos_quadrant(float x, int want_cos)
     if (x != x) {
         return x; /* NaN */
     }
-    k = rnd_nearest(x * TWO_OVER_PI);
+    q = rnd_nearest_i(x * TWO_OVER_PI);
+    k = (float)q;
     r = ((x - k * DP1) - k * DP2) - k * DP3;
-    q = ((int32_t)k + (want_cos ? 1 : 0)) & 3;
+    q = (q + (want_cos ? 1 : 0)) & 3;
     switch (q) {
     case 0:
         return sin_kernel(r);
@@ -66,11 +72,12 @@ void vdc_sincosf(float x, float *s, float *c)
         *c = x;
         return;
     }
-    k = rnd_nearest(x * TWO_OVER_PI);
+    q = rnd_nearest_i(x * TWO_OVER_PI);
+    k = (float)q;
     r = ((x - k * DP1) - k * DP2) - k * DP3;
     sk = sin_kernel(r);
     ck = cos_kernel(r);
-    q = (int32_t)k & 3;
+    q &= 3;
     switch (q) {
     case 0:
         *s = sk;
@@ -157,11 +164,11 @@ float vdc_expf(float x)
     if (x < -87.33654f) {
         return 0.0f;
     }
-    n = rnd_nearest(x * 1.44269504088896341f);
+    e = rnd_nearest_i(x * 1.44269504088896341f);
+    n = (float)e;
     r = (x - n * 0.693359375f) - n * (-2.12194440e-4f);
     p = (((((1.9875691500e-4f * r + 1.3981999507e-3f) * r + 8.3334519073e-3f) * r + 4.1665795894e-2f) * r +
           1.6666665459e-1f) * r + 5.0000001201e-1f) * r * r + r + 1.0f;
-    e = (int32_t)n;
     /* 2^e as a float: e in [-126, 127] for the range above, except at the very ends */
     if (e < -126) {
         p *= 5.9604644775390625e-8f; /* 2^-24, then the remaining power */
