@@ -448,19 +448,18 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, 
     const vdc_safety_params_t *s = &p->safety;
     int k, i;
     const int mm = (int)p->arm[0].m;
-    unsigned ok = (unsigned)(m->f_contact >= -p->f_contact_max) & (unsigned)(m->f_contact <= p->f_contact_max);
+    unsigned ok = ((m->f_contact >= -p->f_contact_max) && (m->f_contact <= p->f_contact_max)) ? 1u : 0u;
     unsigned jl = 1u;
     for (k = 0; k < VDC_NARMS; ++k) {
         const vdc_arm_params_t *a = &p->arm[k];
         for (i = 0; i < (int)a->n_dof; ++i) {
             const vdc_real q = m->q[k][i], aqd = vdc_fabs(m->qd[k][i]);
-            ok &= (unsigned)(q >= a->q_min[i]) & (unsigned)(q <= a->q_max[i]) & (unsigned)(aqd <= p->qd_max[k][i]);
-            jl &= (unsigned)(q >= s->q_min[k][i]) & (unsigned)(q <= s->q_max[k][i]) &
-                  (unsigned)(aqd <= s->qd_limit[k][i]);
+            ok &= ((q >= a->q_min[i]) && (q <= a->q_max[i]) && (aqd <= p->qd_max[k][i])) ? 1u : 0u;
+            jl &= ((q >= s->q_min[k][i]) && (q <= s->q_max[k][i]) && (aqd <= s->qd_limit[k][i])) ? 1u : 0u;
         }
         for (i = 0; i < mm; ++i) {
             const int row = (int)a->task_rows[i];
-            ok &= (unsigned)(vdc_fabs(m->wrench[k][row]) <= p->wrench_max[row]);
+            ok &= (vdc_fabs(m->wrench[k][row]) <= p->wrench_max[row]) ? 1u : 0u;
         }
     }
     *joints_ok = jl;

@@ -101,7 +101,7 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
         uint32_t run = 0u;
         if (lim > 0u && seen != 0u && b == vdc_bits(c->z_prev[i])) {
             run = c->stuck_run[i] + 1u;
-            hit |= (unsigned)(run >= lim);
+            hit |= (run >= lim) ? 1u : 0u;
         }
         c->stuck_run[i] = run;
         c->z_prev[i] = z[i];
@@ -117,7 +117,7 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
                 uint32_t rk = 0u;
                 if (vdc_fabs(r) > s->encoder_tol) {
                     rk = run[i] + 1u;
-                    hit |= (unsigned)(rk >= s->encoder_cycles);
+                    hit |= (rk >= s->encoder_cycles) ? 1u : 0u;
                 }
                 run[i] = rk;
             }

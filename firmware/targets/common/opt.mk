@@ -13,12 +13,16 @@ endif
 # zeroing of a few floats into a call that costs more than the loop: 90 instructions per cycle in the
 # output stage, measured). Arithmetic is untouched.
 LIB_OPT := -fno-tree-loop-distribute-patterns
-# FILE_OPT: the default build compiles the VDC recursions (vdc_link.c) with -O3: measured on the M4F, the
-# spatial form 15,495 -> 13,634 instructions per cycle, the planar form unchanged, the same bits, +1.6 kB of
-# flash (docs/targets.md). The last -O on the command line is the one GCC takes. Usage, after LIBOBJ is set:
-#   $(call link_o3,$(OUT)/lib/vdc_link.o ...)
-define link_o3
+# FILE_OPT, per file, measured on the M4F (docs/targets.md), the same bits in every case:
+#   vdc_link_spatial.c (the spatial VDC recursions) at -O3: the spatial form 15,495 -> 13,634 instructions per
+#     cycle (+1.6 kB of flash);
+#   vdc_link.c (the planar recursion) at -Os: the planar form 7,303 -> 7,088 in the default build (-O2 and -O3
+#     spill in its backward pass).
+# The last -O on the command line is the one GCC takes. Usage, after the objects' directories are known:
+#   $(call link_opt,$(OUT)/lib)
+define link_opt
 ifeq ($(PRESET),)
-$(1): FILE_OPT := -O3
+$(1)/vdc_link_spatial.o: FILE_OPT := -O3
+$(1)/vdc_link.o: FILE_OPT := -Os
 endif
 endef

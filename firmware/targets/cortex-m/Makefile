@@ -64,8 +64,9 @@ $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
 	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
 $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
 	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -DVDC_PROFILE -MMD -MP -c $< -o $@
-# vdc_link.c at -O3 in the default build (opt.mk)
-$(eval $(call link_o3,$(OUT)/lib/vdc_link.o $(OUT)/lib_prof/vdc_link.o))
+# the VDC recursions' own levels in the default build (opt.mk)
+$(eval $(call link_opt,$(OUT)/lib))
+$(eval $(call link_opt,$(OUT)/lib_prof))
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 

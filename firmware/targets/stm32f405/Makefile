@@ -19,7 +19,7 @@ CC := arm-none-eabi-gcc
 OBJCOPY := arm-none-eabi-objcopy
 .DEFAULT_GOAL := all
 include $(COMMON)/lcm_core.mk
-# the library's optimisation flags, shared with the Cortex-M images (the default preset: -O2, vdc_link.c -O3)
+# the library's optimisation flags, shared with the Cortex-M images (the default preset: -O2, the VDC recursions at their own levels)
 PRESET :=
 include $(COMMON)/opt.mk
 
@@ -62,7 +62,7 @@ $(SVD_H) $(CANGEN)/dbc_rx_ids.h:
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
 	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
-$(eval $(call link_o3,$(OUT)/lib/vdc_link.o))
+$(eval $(call link_opt,$(OUT)/lib))
 $(OUT)/lib:
 	mkdir -p $@
 -include $(LIBOBJ:.o=.d)
