@@ -38,4 +38,20 @@ static inline vdc_bits_t vdc_nonfinite_bits(vdc_real x)
     return (vdc_bits(x) & VDC_BITS_EXP) + VDC_BITS_EXP_ONE;
 }
 
+/** x's bit pattern as an integer that orders as x does, two's complement read (the sign-magnitude pattern of a
+ *  negative x with its magnitude bits flipped): a < b gives ordered(a) < ordered(b) for every a, b but -0 and +0
+ *  (-0 orders below +0), and a NaN orders beyond the infinities of its sign. Compare as signed values, or test
+ *  a range [lo, hi] as (vdc_bits_t)(ordered(x) - ordered(lo)) <= (vdc_bits_t)(ordered(hi) - ordered(lo)). */
+static inline vdc_bits_t vdc_ordered(vdc_real x)
+{
+    const vdc_bits_t b = vdc_bits(x);
+    return b ^ ((((vdc_bits_t)0u) - (b >> VDC_BITS_SIGN_SHIFT)) >> 1);
+}
+
+/** |x|'s bit pattern: for finite L >= 0, vdc_abs_bits(x) <= vdc_bits(L) exactly when |x| <= L (a NaN fails). */
+static inline vdc_bits_t vdc_abs_bits(vdc_real x)
+{
+    return vdc_bits(x) & ((~((vdc_bits_t)0u)) >> 1);
+}
+
 #endif

@@ -248,6 +248,30 @@ static vdc_status_t check_internal_reference(const vdc_ctrl_params_t *p)
     return VDC_OK;
 }
 
+/* the bit patterns of the fast input check (vdc_meas_limits_t): every bound is finite and q_min < q_max (the
+ * table), so the spans do not wrap */
+static void meas_limits(const vdc_ctrl_params_t *p, vdc_meas_limits_t *l)
+{
+    int k, i;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            const int in = (i < (int)p->arm[k].n_dof) ? 1 : 0;
+            const vdc_real lo = in ? p->arm[k].q_min[i] : VDC_R(0.0), hi = in ? p->arm[k].q_max[i] : VDC_R(0.0);
+            const vdc_real slo = in ? p->safety.q_min[k][i] : VDC_R(0.0), shi = in ? p->safety.q_max[k][i] : VDC_R(0.0);
+            l->q_lo[k][i] = vdc_ordered(lo);
+            l->q_span[k][i] = vdc_ordered(hi) - vdc_ordered(lo);
+            l->qs_lo[k][i] = vdc_ordered(slo);
+            l->qs_span[k][i] = vdc_ordered(shi) - vdc_ordered(slo);
+            l->qd_max[k][i] = vdc_bits(in ? p->qd_max[k][i] : VDC_R(0.0));
+            l->qd_lim[k][i] = vdc_bits(in ? p->safety.qd_limit[k][i] : VDC_R(0.0));
+        }
+        for (i = 0; i < VDC_TASK_MAX; ++i) {
+            l->w_max[k][i] = vdc_bits((i < (int)p->arm[k].m) ? p->wrench_max[p->arm[k].task_rows[i]] : VDC_R(0.0));
+        }
+    }
+    l->fc_max = vdc_bits(p->f_contact_max);
+}
+
 static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound)
 {
     vdc_status_t st;
@@ -350,6 +374,7 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
             return st;
         }
     }
+    meas_limits(p, &c->lim);
     vdc_ctrl_reset(p, c);
     c->initialised = 1u;
     return VDC_OK;
@@ -439,31 +464,33 @@ static vdc_status_t check_meas_named(const vdc_ctrl_params_t *p, const vdc_meas_
     return VDC_OK;
 }
 
-/* the measurements: finite, in range. The fast pass checks the ranges only: every bound is finite (the table:
- * vdc_params.def), so a NaN or an infinity fails its comparison too. At a failure the slow pass names the first
- * one in the documented order (finite before in range, value by value). The same pass compares the joints with
- * the monitor's limits (safety_violation, later in the cycle, looks at them again only if one is out). */
-static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_meas_t *m, int32_t *bad, uint32_t *joints_ok)
+/* the measurements: finite, in range. The fast pass compares bit patterns with the limits' (c->lim, from init):
+ * every bound is finite (the table: vdc_params.def), so a NaN or an infinity fails its comparison too, and -0
+ * against a bound of +0 fails where it passes. At a failure the slow pass names the first one in the documented
+ * order (finite before in range, value by value), or finds none. The same pass compares the joints with the
+ * monitor's limits (safety_violation, later in the cycle, looks at them again only if one is out). */
+static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, const vdc_meas_t *m, int32_t *bad,
+                               uint32_t *joints_ok)
 {
-    const vdc_safety_params_t *s = &p->safety;
+    const vdc_meas_limits_t *l = &c->lim;
     int k, i;
     const int mm = (int)p->arm[0].m;
-    unsigned ok = ((m->f_contact >= -p->f_contact_max) && (m->f_contact <= p->f_contact_max)) ? 1u : 0u;
-    unsigned jl = 1u;
+    unsigned out = (vdc_abs_bits(m->f_contact) > l->fc_max) ? 1u : 0u; /* one bit: an input out of range */
+    unsigned jout = 0u;                                                 /* one bit: a joint beyond the monitor's */
     for (k = 0; k < VDC_NARMS; ++k) {
-        const vdc_arm_params_t *a = &p->arm[k];
-        for (i = 0; i < (int)a->n_dof; ++i) {
-            const vdc_real q = m->q[k][i], aqd = vdc_fabs(m->qd[k][i]);
-            ok &= ((q >= a->q_min[i]) && (q <= a->q_max[i]) && (aqd <= p->qd_max[k][i])) ? 1u : 0u;
-            jl &= ((q >= s->q_min[k][i]) && (q <= s->q_max[k][i]) && (aqd <= s->qd_limit[k][i])) ? 1u : 0u;
+        const int n = (int)p->arm[k].n_dof;
+        const uint8_t *rows = p->arm[k].task_rows;
+        for (i = 0; i < n; ++i) {
+            const vdc_bits_t oq = vdc_ordered(m->q[k][i]), aqd = vdc_abs_bits(m->qd[k][i]);
+            out |= ((vdc_bits_t)(oq - l->q_lo[k][i]) > l->q_span[k][i] || aqd > l->qd_max[k][i]) ? 1u : 0u;
+            jout |= ((vdc_bits_t)(oq - l->qs_lo[k][i]) > l->qs_span[k][i] || aqd > l->qd_lim[k][i]) ? 1u : 0u;
         }
         for (i = 0; i < mm; ++i) {
-            const int row = (int)a->task_rows[i];
-            ok &= (vdc_fabs(m->wrench[k][row]) <= p->wrench_max[row]) ? 1u : 0u;
+            out |= (vdc_abs_bits(m->wrench[k][rows[i]]) > l->w_max[k][i]) ? 1u : 0u;
         }
     }
-    *joints_ok = jl;
-    if (ok == 0u) {
+    *joints_ok = (jout == 0u) ? 1u : 0u;
+    if (out != 0u) {
         return check_meas_named(p, m, bad);
     }
     return VDC_OK;
@@ -623,7 +650,7 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         w->bad = VDC_IDX_SETPOINT;
         return VDC_ERR_NULL;
     }
-    st = check_meas(p, m, &w->bad, &w->joints_ok);
+    st = check_meas(p, c, m, &w->bad, &w->joints_ok);
     if (st == VDC_OK && p->reference_source != VDC_REF_INTERNAL) {
         st = check_setpoint(p, w->sp, &w->bad);
     }

@@ -403,9 +403,20 @@ def write_budget(results, margin: float = 0.05, stage_floor: int = 40) -> dict:
                              "instructions_per_cycle_mean": int(round(d["instructions_per_cycle_mean"] * (1 + margin), -1))}
                         for pn, d in doc["presets"].items()}
         t["max_abs_error_vs_host"] = 0.0
-        out[name] = t
+        out[name] = _no_higher(t, old.get(name, {}))
     BUDGET.write_text(json.dumps(out, indent=2) + "\n")
     return out
+
+
+def _no_higher(new, old):
+    """A budget written from a run only ever comes down: each figure is the lower of the run's (with its margin)
+    and the budget's before (a goal written into it, as planar3's 24,000 B of flash, stays). Raising one is a
+    decision to make by hand, with its reason in _about."""
+    if isinstance(new, dict):
+        return {k: (_no_higher(v, old[k]) if isinstance(old, dict) and k in old else v) for k, v in new.items()}
+    if isinstance(new, (int, float)) and isinstance(old, (int, float)) and not isinstance(old, bool):
+        return min(new, old)
+    return new
 
 
 def main(argv=None) -> int:

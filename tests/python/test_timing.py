@@ -81,3 +81,12 @@ def test_the_planar3_preset_is_smaller_and_agrees_bit_for_bit(results):
         assert p["planar3"]["ram_bytes"] < p["spatial7"]["ram_bytes"]
         assert p["planar3"]["flash_bytes"] < p["spatial7"]["flash_bytes"]
         assert d["host_preset_builds_agree"]
+
+
+def test_a_budget_written_from_a_run_never_goes_up():
+    old = {"planar": {"instructions_per_cycle_mean": 7100, "per_stage": {"check": 900}}, "flash_bytes": 24000}
+    new = {"planar": {"instructions_per_cycle_mean": 7300, "per_stage": {"check": 800, "new_stage": 50}},
+           "flash_bytes": 24400}
+    got = timing._no_higher(new, old)
+    assert got == {"planar": {"instructions_per_cycle_mean": 7100, "per_stage": {"check": 800, "new_stage": 50}},
+                   "flash_bytes": 24000}

@@ -229,6 +229,25 @@ typedef struct {
     uint32_t joints_ok;                          /**< 1 if every joint is within the monitor's q and qd limits */
 } vdc_work_t;
 
+/**
+ * The input ranges and the monitor's joint limits as bit patterns (vdc_ctrl_init), for the cycle's fast input
+ * check: q in [lo, lo + span] as ordered bits, |qd| and |wrench| below a bound's bits. A value the fast check
+ * rejects is looked at again against the parameters themselves, which name it.
+ */
+typedef struct {
+#ifdef VDC_REAL_DOUBLE
+    uint64_t q_lo[VDC_NARMS][VDC_MAX_DOF], q_span[VDC_NARMS][VDC_MAX_DOF];   /**< arm.q_min, arm.q_max */
+    uint64_t qs_lo[VDC_NARMS][VDC_MAX_DOF], qs_span[VDC_NARMS][VDC_MAX_DOF]; /**< safety.q_min, safety.q_max */
+    uint64_t qd_max[VDC_NARMS][VDC_MAX_DOF], qd_lim[VDC_NARMS][VDC_MAX_DOF]; /**< qd_max, safety.qd_limit */
+    uint64_t w_max[VDC_NARMS][VDC_TASK_MAX], fc_max;                         /**< wrench_max of the task rows, f_contact_max */
+#else
+    uint32_t q_lo[VDC_NARMS][VDC_MAX_DOF], q_span[VDC_NARMS][VDC_MAX_DOF];
+    uint32_t qs_lo[VDC_NARMS][VDC_MAX_DOF], qs_span[VDC_NARMS][VDC_MAX_DOF];
+    uint32_t qd_max[VDC_NARMS][VDC_MAX_DOF], qd_lim[VDC_NARMS][VDC_MAX_DOF];
+    uint32_t w_max[VDC_NARMS][VDC_TASK_MAX], fc_max;
+#endif
+} vdc_meas_limits_t;
+
 typedef struct {
     /* effective per-block parameters (algorithm switches applied at init) */
     vdc_link_params_t link_p[VDC_NARMS];
@@ -281,6 +300,7 @@ typedef struct {
     uint8_t kin_planar[VDC_NARMS];               /**< 1: the arm's kinematics take the planar path (vdc_kin_is_planar) */
     vdc_real ref_rw[VDC_NARMS][3];               /**< internal reference: ref_R grasp_r[k], constant (set at init) [m] */
     vdc_real ref_Red[VDC_NARMS][9];              /**< internal reference: ref_R grasp_R[k], the end-effector's desired orientation */
+    vdc_meas_limits_t lim;                       /**< the input and joint limits as bit patterns (init) */
     vdc_work_t w;                                /**< the cycle's intermediates */
 } vdc_ctrl_t;
 

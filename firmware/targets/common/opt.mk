@@ -26,3 +26,8 @@ $(1)/vdc_link_spatial.o: FILE_OPT := -O3
 $(1)/vdc_link.o: FILE_OPT := -Os
 endif
 endef
+# FILE_OPTS (for measurements): per-file levels whatever the preset, e.g. FILE_OPTS="vdc_ctrl:-O2 vdc_kin:-O3"
+FILE_OPTS ?=
+define file_opts
+$(foreach fo,$(FILE_OPTS),$(eval $(1)/$(word 1,$(subst :, ,$(fo))).o: FILE_OPT := $(word 2,$(subst :, ,$(fo)))))
+endef

@@ -67,6 +67,8 @@ $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
 # the VDC recursions' own levels in the default build (opt.mk)
 $(eval $(call link_opt,$(OUT)/lib))
 $(eval $(call link_opt,$(OUT)/lib_prof))
+$(call file_opts,$(OUT)/lib)
+$(call file_opts,$(OUT)/lib_prof)
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 
