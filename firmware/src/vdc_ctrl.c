@@ -164,7 +164,7 @@ static vdc_status_t safety_violation(const vdc_ctrl_params_t *p, const vdc_meas_
     for (k = 0; k < VDC_NARMS; ++k) {
         vdc_real f2 = VDC_R(0.0);
         /* the joints were compared with these limits in check_meas: looked at one by one only if one is out */
-        for (i = 0; joints_ok == 0u && i < (int)p->arm[k].n_dof; ++i) {
+        for (i = 0; joints_ok == 0u && i < VDC_N_DOF(p->arm[k].n_dof); ++i) {
             if (m->q[k][i] < s->q_min[k][i] || m->q[k][i] > s->q_max[k][i]) {
                 *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
                 return VDC_ERR_SAFETY_Q;
@@ -474,11 +474,11 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, 
 {
     const vdc_meas_limits_t *l = &c->lim;
     int k, i;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     unsigned out = (vdc_abs_bits(m->f_contact) > l->fc_max) ? 1u : 0u; /* one bit: an input out of range */
     unsigned jout = 0u;                                                 /* one bit: a joint beyond the monitor's */
     for (k = 0; k < VDC_NARMS; ++k) {
-        const int n = (int)p->arm[k].n_dof;
+        const int n = VDC_N_DOF(p->arm[k].n_dof);
         const uint8_t *rows = p->arm[k].task_rows;
         for (i = 0; i < n; ++i) {
             const vdc_bits_t oq = vdc_ordered(m->q[k][i]), aqd = vdc_abs_bits(m->qd[k][i]);
@@ -659,7 +659,7 @@ static vdc_status_t stage_checks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     }
     w->sp_task = w->sp;
     {   /* the filter's input: the task rows of both wrenches, then the contact force */
-        const int mm = (int)p->arm[0].m;
+        const int mm = VDC_N_TASK(p->arm[0].m);
         const uint8_t *rows = p->arm[0].task_rows;
         int k, j;
         for (k = 0; k < VDC_NARMS; ++k) {
@@ -708,7 +708,7 @@ static void stage_kinematics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vd
 static void stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     vdc_work_t *w = &c->w;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     /* F: the filtered wrist rows, then the contact force. vdc_kf_step's checks are made: the z are measurements
      * check_meas found finite, dt_kf lies in (0, dt_max], the filter was initialised by vdc_ctrl_init */
     vdc_kf_update(&p->kf, &c->kf, w->z, w->dt_kf, w->F);
@@ -720,7 +720,7 @@ static void stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 static vdc_status_t stage_object(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
 {
     vdc_work_t *w = &c->w;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
 #if VDC_SPATIAL
     const uint8_t *rows = p->arm[0].task_rows;
 #endif
@@ -898,7 +898,7 @@ static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_
     const vdc_kin_state_t *ks = &c->kin[k];
     const vdc_real *e = c->inner.e[k], *ed = c->inner.e_dot[k], *edd = c->inner.e_ddot[k];
     const vdc_real *qd = m->qd[k], *lam = p->lambda;
-    const int n = (int)a->n_dof;
+    const int n = VDC_N_DOF(a->n_dof);
     vdc_real rw_[3], wxr[3], Red_[9];
     const vdc_real *rw = rw_, *Red = Red_;
     vdc_real xr_dot[3], xr_ddot[3], xe, xr_d, jdqd;
@@ -955,7 +955,7 @@ static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_
 static void stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
 {
     vdc_work_t *w = &c->w;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     const uint8_t *rows = p->arm[0].task_rows;
     vdc_real Ftip[6];
     const vdc_real *ftip = NULL;
@@ -985,7 +985,7 @@ static void stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
 static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, vdc_output_t *out)
 {
     vdc_work_t *w = &c->w;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     const uint8_t *rows = p->arm[0].task_rows;
     const vdc_real dt = w->dt;
     uint32_t flags = w->flags;
@@ -994,7 +994,7 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
     {
         vdc_bits_t acc = 0u;
         for (k = 0; k < VDC_NARMS; ++k) {
-            const int n = (int)p->arm[k].n_dof;
+            const int n = VDC_N_DOF(p->arm[k].n_dof);
             if (c->kin_planar[k] != 0u) {
                 /* tau_F = J_t^T u with the planar task rows (x, y, theta_z): the theta_z row of J is all ones */
                 const vdc_kin_state_t *ks = &c->kin[k];
@@ -1083,7 +1083,7 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
         const int resync = (c->resync_left > 0u) ? 1 : 0, rate = (p->safety.enabled != 0u) ? 1 : 0;
         const vdc_real dmax = p->safety.tau_rate_max * dt;
         for (k = 0; k < VDC_NARMS; ++k) {
-            const int n = (int)p->arm[k].n_dof;
+            const int n = VDC_N_DOF(p->arm[k].n_dof);
             for (i = 0; i < n; ++i) {
                 const vdc_real lim = p->tau_max[k][i], prev = c->tau_prev[k][i];
                 vdc_real t = w->tau[k][i];
@@ -1125,7 +1125,7 @@ static void stage_diag(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag
 {
     const vdc_work_t *w = &c->w;
     const vdc_setpoint_t *sp = w->sp;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     int k, i, j;
     diag_estimates(p, c, diag);
     diag->fresh = 1u;
@@ -1142,7 +1142,7 @@ static void stage_diag(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag
             diag->f_int_d[k][j] = sp->f_int_d[k][j];
             diag->x_err[k][j] = w->xerr[k][j];
         }
-        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+        for (i = 0; i < VDC_N_DOF(p->arm[k].n_dof); ++i) {
             diag->qd_r[k][i] = w->qd_r[k][i];
             diag->qdd_r[k][i] = w->qdd_r[k][i];
             diag->tau_link[k][i] = w->tl[k][i];

@@ -27,6 +27,9 @@ vdc_status_t vdc_ifc_init(const vdc_ifc_params_t *p, vdc_ifc_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
+    if (VDC_FIXED_DIMS && (p->m != VDC_TASK_MAX)) {
+        return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
+    }
     vdc_ifc_reset(s);
     s->initialised = 1u;
     return VDC_OK;
@@ -48,13 +51,13 @@ vdc_status_t vdc_ifc_step(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const v
     return VDC_OK;
 }
 
-void vdc_ifc_update(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
-                    const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt, vdc_real u[VDC_NARMS][VDC_TASK_MAX])
+void vdc_ifc_update(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real (*FI)[VDC_TASK_MAX],
+                    const vdc_real (*FId)[VDC_TASK_MAX], vdc_real dt, vdc_real (*u)[VDC_TASK_MAX])
 {
     int k, j;
     uint32_t clamped = 0u;
     for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < (int)p->m; ++j) {
+        for (j = 0; j < VDC_N_TASK(p->m); ++j) {
             const vdc_real err = FId[k][j] - FI[k][j];
             vdc_real z = s->z[k][j] + dt * p->Ki[k][j] * err;
             if (z > p->z_max[k][j] || z < -p->z_max[k][j]) {

@@ -28,6 +28,9 @@ vdc_status_t vdc_inner_init(const vdc_inner_params_t *p, vdc_inner_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
+    if (VDC_FIXED_DIMS && (p->m != VDC_TASK_MAX)) {
+        return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
+    }
     vdc_inner_reset(s);
     s->initialised = 1u;
     return VDC_OK;
@@ -49,13 +52,13 @@ vdc_status_t vdc_inner_step(const vdc_inner_params_t *p, vdc_inner_state_t *s, c
     return VDC_OK;
 }
 
-void vdc_inner_update(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
-                      const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt)
+void vdc_inner_update(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real (*FI)[VDC_TASK_MAX],
+                      const vdc_real (*FId)[VDC_TASK_MAX], vdc_real dt)
 {
     int k, j;
     uint32_t clamped = 0u;
     for (k = 0; k < VDC_NARMS; ++k) {
-        for (j = 0; j < (int)p->m; ++j) {
+        for (j = 0; j < VDC_N_TASK(p->m); ++j) {
             /* Eq. (23)/(24): edd = H^-1 (F_Id - F_I - D e_dot - K e) */
             const vdc_real edd =
                 (FId[k][j] - FI[k][j] - p->D[k][j] * s->e_dot[k][j] - p->K[k][j] * s->e[k][j]) / p->H[k][j];

@@ -26,6 +26,9 @@ vdc_status_t vdc_joint_init(const vdc_joint_params_t *p, vdc_joint_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
+    if (VDC_FIXED_DIMS && (p->n_dof != VDC_MAX_DOF)) {
+        return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
+    }
     vdc_joint_reset(p, s);
     s->initialised = 1u;
     return VDC_OK;
@@ -53,7 +56,7 @@ void vdc_joint_update(const vdc_joint_params_t *p, vdc_joint_state_t *s, const v
 {
     int i;
     uint32_t clamped = 0u;
-    for (i = 0; i < (int)p->n_dof; ++i) {
+    for (i = 0; i < VDC_N_DOF(p->n_dof); ++i) {
         /* (14): Y = [qdd_r, sgn(qd_r), qd_r, 1], theta = [B, k_c, k_v, c] */
         const vdc_real y0 = qdd_r[i], y1 = vdc_sign_sat(qd_r[i], p->sgn_eps), y2 = qd_r[i];
         const vdc_real e = qd_r[i] - qd[i];

@@ -28,6 +28,9 @@ vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
+    if (VDC_FIXED_DIMS && p->n_ch != VDC_KF_MAX_CH) {
+        return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
+    }
     vdc_kf_reset(s);
     s->initialised = 1u;
     return VDC_OK;
@@ -58,7 +61,7 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
 {
     int c;
     if (s->started == 0u) {
-        for (c = 0; c < (int)p->n_ch; ++c) {
+        for (c = 0; c < VDC_N_CH(p->n_ch); ++c) {
             s->x[c][0] = z[c];
             s->x[c][1] = VDC_R(0.0);
             s->P[c][0] = p->r[c];
@@ -69,7 +72,7 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
         s->started = 1u;
         return;
     }
-    for (c = 0; c < (int)p->n_ch; ++c) {
+    for (c = 0; c < VDC_N_CH(p->n_ch); ++c) {
         const vdc_real q = p->q[c];
         const vdc_real dt2 = dt * dt;
         vdc_real P00 = s->P[c][0], P01 = s->P[c][1], P11 = s->P[c][2];

@@ -18,6 +18,9 @@ vdc_status_t vdc_kin_init(const vdc_arm_params_t *p)
     if (st != VDC_OK) {
         return st;
     }
+    if (VDC_FIXED_DIMS && (p->n_dof != VDC_MAX_DOF || p->m != VDC_TASK_MAX)) {
+        return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
+    }
     if (p->m > p->n_dof) {
         return VDC_ERR_TASK_ROWS;
     }
@@ -245,7 +248,7 @@ void vdc_kin_reset(vdc_kin_state_t *s)
 
 void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s)
 {
-    const int n = (int)p->n_dof;
+    const int n = VDC_N_DOF(p->n_dof);
     /* the frame angle phi_i = phi_base + q_1 + ... + q_i as (cos, sin), by the angle-sum identities */
     vdc_real cf = p->base_R[0], sf = p->base_R[3];
     vdc_real px = p->base_p[0], py = p->base_p[1];  /* origin of frame i-1, world [m] */

@@ -72,6 +72,9 @@ vdc_status_t vdc_link_init(const vdc_link_params_t *p, const vdc_arm_params_t *a
     if (st != VDC_OK) {
         return st;
     }
+    if (VDC_FIXED_DIMS && arm->n_dof != VDC_MAX_DOF) {
+        return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
+    }
     if (p->form == (uint8_t)VDC_FORM_PLANAR) {
         if (!arm_is_planar(arm) || vdc_fabs(p->gravity[2]) > PLANAR_TOL) {
             return VDC_ERR_NOT_PLANAR;
@@ -110,7 +113,7 @@ static void step_planar(const vdc_link_params_t *p, const vdc_arm_params_t *arm,
 {
     /* 3-D twists (v_x, v_y, w_z); R_rel = RotZ(phi): c = R[0], s = R[3]. The products by the regressor's
      * known zeros are not formed (Eq. (13) and line 11 on its nonzero entries only). */
-    const int n = (int)arm->n_dof;
+    const int n = VDC_N_DOF(arm->n_dof);
     vdc_real V0 = VDC_R(0.0), V1 = VDC_R(0.0), V2 = VDC_R(0.0);   /* ^{i-1}V_{i-1} */
     vdc_real R0 = VDC_R(0.0), R1 = VDC_R(0.0), R2 = VDC_R(0.0);   /* ^{i-1}V_{i-1,r} */
     vdc_real A0, A1, A2;                                          /* ^{i-1}Vd_{i-1,r} */

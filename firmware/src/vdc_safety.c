@@ -54,7 +54,7 @@ static void note(vdc_ctrl_t *c, vdc_status_t st, int32_t bad)
 static vdc_status_t plausible_name(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, int enc, int32_t *bad)
 {
     const vdc_safety_params_t *s = &p->safety;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     int k, i;
     for (k = 0; k < VDC_NARMS; ++k) {
         for (i = 0; i < mm; ++i) {
@@ -69,7 +69,7 @@ static vdc_status_t plausible_name(const vdc_ctrl_params_t *p, const vdc_ctrl_t 
         return VDC_ERR_SENSOR_STUCK;
     }
     for (k = 0; enc != 0 && k < VDC_NARMS; ++k) {
-        for (i = 0; i < (int)p->arm[k].n_dof; ++i) {
+        for (i = 0; i < VDC_N_DOF(p->arm[k].n_dof); ++i) {
             if (c->enc_run[k][i] >= s->encoder_cycles) {
                 *bad = (int32_t)VDC_IDX_Q + k * VDC_MAX_DOF + i;
                 return VDC_ERR_SENSOR_ENCODER;
@@ -83,7 +83,7 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
                                   uint32_t lost, int32_t *bad)
 {
     const vdc_safety_params_t *s = &p->safety;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     const vdc_real dt = p->outer.dt_nominal;
     const uint32_t seen = c->prev_ok;
     /* encoder rate: the position step over one period against the velocity, |dq - qd dt| (backward
@@ -110,7 +110,7 @@ vdc_status_t vdc_safety_plausible(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, con
         const vdc_real *q = m->q[k], *qd = m->qd[k];
         vdc_real *qp = c->q_prev[k];
         uint32_t *run = c->enc_run[k];
-        const int n = (int)p->arm[k].n_dof;
+        const int n = VDC_N_DOF(p->arm[k].n_dof);
         for (i = 0; i < n; ++i) {
             if (enc != 0) {
                 const vdc_real r = q[i] - qp[i] - qd[i] * dt;
@@ -136,7 +136,7 @@ vdc_status_t vdc_safety_contact(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const
                                 const vdc_real a_d[3], vdc_real *f_used, int32_t *bad)
 {
     const vdc_safety_params_t *s = &p->safety;
-    const int mm = (int)p->arm[0].m;
+    const int mm = VDC_N_TASK(p->arm[0].m);
     const vdc_real *n = p->contact_n, *g = p->link[0].gravity;
     vdc_real est = VDC_R(0.0);
     int k, j;

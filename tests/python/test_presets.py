@@ -37,6 +37,31 @@ def test_planar3_refuses_what_it_left_out():
     assert d.lib.vdc_ctrl_init(q, d.new("vdc_ctrl_t"), d.ffi.NULL) != d.lib.VDC_ERR_PRESET
 
 
+def test_planar3_refuses_other_dimensions_than_its_fixed_loop_bounds():
+    """planar3's cycle loops over 3 joints and 3 task rows as constants (VDC_N_DOF, VDC_N_TASK): every block that
+    runs such a loop refuses another size at init, the controller too, and the default build takes it."""
+    v, d = load("f3"), load("f")
+    sc = S.load()
+    p = S.ctrl_params(v, sc, 1)
+    p.arm[1].n_dof = 2                                   # in the table's range, not the preset's
+    assert v.lib.vdc_ctrl_init(p, v.new("vdc_ctrl_t"), v.ffi.NULL) == v.lib.VDC_ERR_PRESET
+    assert v.lib.vdc_kin_init(v.ffi.addressof(p.arm[1])) == v.lib.VDC_ERR_PRESET
+    pj = S.ctrl_params(v, sc, 1)                         # (the parent kept alive: cffi's views do not own it)
+    pj.joint[0].n_dof = 2
+    assert v.lib.vdc_joint_init(v.ffi.addressof(pj.joint[0]), v.new("vdc_joint_state_t")) == v.lib.VDC_ERR_PRESET
+    for name, block in (("inner", "vdc_inner_state_t"), ("ifc", "vdc_ifc_state_t")):
+        q = S.ctrl_params(v, sc, 1)
+        getattr(q, name).m = 2
+        init = getattr(v.lib, f"vdc_{name}_init")
+        assert init(v.ffi.addressof(getattr(q, name)), v.new(block)) == v.lib.VDC_ERR_PRESET
+    pk = S.ctrl_params(v, sc, 1)
+    pk.kf.n_ch = 5
+    assert v.lib.vdc_kf_init(v.ffi.addressof(pk.kf), v.new("vdc_kf_state_t")) == v.lib.VDC_ERR_PRESET
+    pd = S.ctrl_params(d, sc, 1)
+    pd.joint[0].n_dof = 2
+    assert d.lib.vdc_joint_init(d.ffi.addressof(pd.joint[0]), d.new("vdc_joint_state_t")) == 0
+
+
 def test_planar3_runs_the_scenario_bit_for_bit_as_the_default_build(tmp_path):
     sc = S.load()
     n = 1500                                              # free motion and the first contact

@@ -54,6 +54,20 @@ typedef float vdc_real;
 #define VDC_KF_MAX_CH 13     /**< 2 arms x 6 wrench rows + contact force */
 #define VDC_SPATIAL 1        /**< the generic 3-D kinematics, force separation and spatial VDC form */
 #endif
+/* The cycle's loop bounds. The planar3 preset fixes them at build time: its arms have 3 joints and 3 task
+ * rows, which every block's init requires (VDC_ERR_PRESET otherwise), so a loop over them has a constant trip
+ * count the compiler can plan for. Elsewhere they are the configuration's. */
+#if defined(VDC_PRESET_PLANAR3)
+#define VDC_FIXED_DIMS 1     /**< the inits refuse n_dof != VDC_MAX_DOF, m != VDC_TASK_MAX, n_ch != VDC_KF_MAX_CH (VDC_ERR_PRESET) */
+#define VDC_N_DOF(n) (VDC_MAX_DOF)
+#define VDC_N_TASK(m) (VDC_TASK_MAX)
+#define VDC_N_CH(n) (VDC_KF_MAX_CH)
+#else
+#define VDC_FIXED_DIMS 0
+#define VDC_N_DOF(n) ((int)(n))
+#define VDC_N_TASK(m) ((int)(m))
+#define VDC_N_CH(n) ((int)(n))
+#endif
 #define VDC_TWIST_DIM 6      /**< spatial twist / wrench [v; w] or [f; n] */
 #define VDC_NARMS 2
 #define VDC_LINK_NP_SPATIAL 10 /**< [m, m c_x, m c_y, m c_z, Ixx, Iyy, Izz, Ixy, Ixz, Iyz] (inertia about the link frame origin) */

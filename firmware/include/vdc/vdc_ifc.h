@@ -31,8 +31,9 @@ vdc_status_t vdc_ifc_init(const vdc_ifc_params_t *p, vdc_ifc_state_t *s);
 void vdc_ifc_reset(vdc_ifc_state_t *s);
 vdc_status_t vdc_ifc_step(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
                           const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt, vdc_real u[VDC_NARMS][VDC_TASK_MAX]);
-/** vdc_ifc_step without its checks, for a caller that has made them (vdc_ctrl_step). */
-void vdc_ifc_update(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
-                    const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt, vdc_real u[VDC_NARMS][VDC_TASK_MAX]);
+/** vdc_ifc_step without its checks, for a caller that has made them (vdc_ctrl_step). FI, FId and u point to
+ *  VDC_NARMS rows. */
+void vdc_ifc_update(const vdc_ifc_params_t *p, vdc_ifc_state_t *s, const vdc_real (*FI)[VDC_TASK_MAX],
+                    const vdc_real (*FId)[VDC_TASK_MAX], vdc_real dt, vdc_real (*u)[VDC_TASK_MAX]);
 
 #endif

@@ -41,8 +41,8 @@ void vdc_inner_reset(vdc_inner_state_t *s);
 vdc_status_t vdc_inner_step(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
                             const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt);
 /** vdc_inner_step without its checks, for a caller that has made them (vdc_ctrl_step: p and s its own and
- *  initialised, dt finite and >= 0, the forces finite). */
-void vdc_inner_update(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real FI[VDC_NARMS][VDC_TASK_MAX],
-                      const vdc_real FId[VDC_NARMS][VDC_TASK_MAX], vdc_real dt);
+ *  initialised, dt finite and >= 0, the forces finite). FI and FId point to VDC_NARMS rows. */
+void vdc_inner_update(const vdc_inner_params_t *p, vdc_inner_state_t *s, const vdc_real (*FI)[VDC_TASK_MAX],
+                      const vdc_real (*FId)[VDC_TASK_MAX], vdc_real dt);
 
 #endif
