@@ -105,10 +105,11 @@ vdc_real vdc_schedule_eval(const vdc_schedule_params_t *p, vdc_real t)
 {
     vdc_real v = p->value[0];
     int k;
-    for (k = 1; k < (int)p->n; ++k) {
-        if (t >= p->t[k]) {
-            v = p->value[k];
+    for (k = 1; k < (int)p->n; ++k) { /* the times increase (vdc_schedule_init): the first later one ends it */
+        if (!(t >= p->t[k])) {
+            break;
         }
+        v = p->value[k];
     }
     return v;
 }
