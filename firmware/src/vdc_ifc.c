@@ -27,7 +27,7 @@ vdc_status_t vdc_ifc_init(const vdc_ifc_params_t *p, vdc_ifc_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
-    if (VDC_FIXED_DIMS && (p->m != VDC_TASK_MAX)) {
+    if (VDC_FIXED_DIMS && ((int)p->m != VDC_TASK_MAX)) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
     vdc_ifc_reset(s);

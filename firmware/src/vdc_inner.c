@@ -28,7 +28,7 @@ vdc_status_t vdc_inner_init(const vdc_inner_params_t *p, vdc_inner_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
-    if (VDC_FIXED_DIMS && (p->m != VDC_TASK_MAX)) {
+    if (VDC_FIXED_DIMS && ((int)p->m != VDC_TASK_MAX)) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
     vdc_inner_reset(s);

@@ -26,7 +26,7 @@ vdc_status_t vdc_joint_init(const vdc_joint_params_t *p, vdc_joint_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
-    if (VDC_FIXED_DIMS && (p->n_dof != VDC_MAX_DOF)) {
+    if (VDC_FIXED_DIMS && ((int)p->n_dof != VDC_MAX_DOF)) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
     vdc_joint_reset(p, s);

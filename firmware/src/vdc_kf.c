@@ -28,7 +28,7 @@ vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s)
     if (st != VDC_OK) {
         return st;
     }
-    if (VDC_FIXED_DIMS && p->n_ch != VDC_KF_MAX_CH) {
+    if (VDC_FIXED_DIMS && ((int)p->n_ch != VDC_KF_MAX_CH)) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
     vdc_kf_reset(s);

@@ -18,7 +18,7 @@ vdc_status_t vdc_kin_init(const vdc_arm_params_t *p)
     if (st != VDC_OK) {
         return st;
     }
-    if (VDC_FIXED_DIMS && (p->n_dof != VDC_MAX_DOF || p->m != VDC_TASK_MAX)) {
+    if (VDC_FIXED_DIMS && (((int)p->n_dof != VDC_MAX_DOF) || ((int)p->m != VDC_TASK_MAX))) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
     if (p->m > p->n_dof) {

@@ -72,7 +72,7 @@ vdc_status_t vdc_link_init(const vdc_link_params_t *p, const vdc_arm_params_t *a
     if (st != VDC_OK) {
         return st;
     }
-    if (VDC_FIXED_DIMS && arm->n_dof != VDC_MAX_DOF) {
+    if (VDC_FIXED_DIMS && ((int)arm->n_dof != VDC_MAX_DOF)) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
     if (p->form == (uint8_t)VDC_FORM_PLANAR) {
