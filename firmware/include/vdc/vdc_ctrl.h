@@ -307,6 +307,9 @@ typedef struct {
 /**
  * Validate every block's parameters and reset. On VDC_ERR_ALPHA_BOUND,
  * *alpha_bound (if not NULL) holds the bound of (66).
+ * The controller keeps what it derives from p (the blocks' effective parameters, the internal
+ * reference's constant products and fields, the input limits as bit patterns): a changed p takes
+ * effect through another vdc_ctrl_init, not between steps.
  */
 vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *alpha_bound);
 /** Leave a latched safety state (the explicit way back when recover_cycles = 0); a controlled stop returns along its blend. */
