@@ -133,11 +133,14 @@ def settling(cycles: np.ndarray, e: np.ndarray, k0: int, hold: int = STALL_SETTL
     return None
 
 
-def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5000, cycles: int = 6000) -> dict:
+def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5500, cycles: int = 6500) -> dict:
     """The controller is killed at cycle k and started again after 300 ms, once with its A/B store
-    (--ctrl-persist) and once cold. Pass: the restarted process restored a slot, and its first 100
+    (--ctrl-persist) and once cold. Pass: the restarted process restored the newest slot, and its first 100
     cycles have a smaller true internal-force error (20 ms average, mean) than the cold start's;
-    the object held in both."""
+    the object held in both. The store is offered the state once per second (cycles 999, 1999, ...), so the
+    kill comes 500 cycles after an offer: a kill at 5000 raced the writer, and on a loaded machine the
+    restart restored the state of a second earlier, worse than a cold start (a CI run: 0.692 against 0.503
+    N, as test_persist.py once saw)."""
     res = {"name": "restart_persisted", "stop": "none"}
     errs = {}
     for mode in ("persisted", "cold"):
@@ -161,10 +164,11 @@ def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5000, cycles: int =
         if mode == "persisted":
             log = (out / "controller.log").read_text()
             res["restored"] = "restored slot" in log
+            res["restored_newest"] = f"stored at t = {(k // 1000):d}.000 s" in log  # the last offer before the kill
             res["controller_said"] = [ln for ln in log.splitlines() if "state" in ln and "persist" not in ln
                                       and ("restored" in ln or "cold start" in ln)][-2:]
     res.update(errs)
-    res["detected"] = bool(res.get("restored"))          # the stored state was found and restored
+    res["detected"] = bool(res.get("restored") and res.get("restored_newest"))  # the newest stored state restored
     res["detection_cycles"] = 0 if res["detected"] else None
     res["object_held"] = errs["persisted"]["object_held"] and errs["cold"]["object_held"]
     res["pass"] = bool(res["detected"] and res["object_held"] and
