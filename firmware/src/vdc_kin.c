@@ -437,6 +437,14 @@ void vdc_object_jacobian(const uint8_t *rows, uint8_t m, const vdc_real R_obj[9]
     }
 }
 
+/* each side by vdc_kin_solve, where the cofactors of a square task Jacobian do not apply */
+static vdc_status_t solve_each(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1, vdc_real *qd1,
+                               const vdc_real *x2, vdc_real *qd2, int *used_dls)
+{
+    const vdc_status_t st = vdc_kin_solve(p, s, x1, qd1, used_dls);
+    return (st == VDC_OK) ? vdc_kin_solve(p, s, x2, qd2, NULL) : st;
+}
+
 vdc_status_t vdc_kin_solve2_planar(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1,
                                    vdc_real *qd1, const vdc_real *x2, vdc_real *qd2, int *used_dls)
 {
@@ -461,16 +469,12 @@ vdc_status_t vdc_kin_solve2_planar(const vdc_arm_params_t *p, const vdc_kin_stat
             return VDC_OK;
         }
     }
-    { /* where the cofactors do not apply, vdc_kin_solve2 declines them the same way and solves each side */
-        const vdc_status_t st = vdc_kin_solve(p, s, x1, qd1, used_dls);
-        return (st == VDC_OK) ? vdc_kin_solve(p, s, x2, qd2, NULL) : st;
-    }
+    return solve_each(p, s, x1, qd1, x2, qd2, used_dls); /* vdc_kin_solve2 declines the cofactors the same way */
 }
 
 vdc_status_t vdc_kin_solve2(const vdc_arm_params_t *p, const vdc_kin_state_t *s, const vdc_real *x1, vdc_real *qd1,
                             const vdc_real *x2, vdc_real *qd2, int *used_dls)
 {
-    vdc_status_t st;
     if (p->m == 3u && p->n_dof == 3u && !(s->w < p->w_min)) {
         /* square 3 x 3 task Jacobian away from singularity: its inverse as adj(J_t) / det(J_t), the cofactors
          * C_ij once for both right-hand sides; qd_i = sum_j C_ji x_j / det */
@@ -494,9 +498,5 @@ vdc_status_t vdc_kin_solve2(const vdc_arm_params_t *p, const vdc_kin_state_t *s,
             return VDC_OK;
         }
     }
-    st = vdc_kin_solve(p, s, x1, qd1, used_dls);
-    if (st == VDC_OK) {
-        st = vdc_kin_solve(p, s, x2, qd2, NULL);
-    }
-    return st;
+    return solve_each(p, s, x1, qd1, x2, qd2, used_dls);
 }
