@@ -161,6 +161,7 @@ static vdc_status_t safety_violation(const vdc_ctrl_params_t *p, const vdc_meas_
 {
     const vdc_safety_params_t *s = &p->safety;
     int k, i, j;
+    VDC_UNROLL
     for (k = 0; k < VDC_NARMS; ++k) {
         vdc_real f2 = VDC_R(0.0);
         /* the joints were compared with these limits in check_meas: looked at one by one only if one is out */
@@ -174,6 +175,7 @@ static vdc_status_t safety_violation(const vdc_ctrl_params_t *p, const vdc_meas_
                 return VDC_ERR_SAFETY_QD;
             }
         }
+        VDC_UNROLL
         for (j = 0; j < mm; ++j) {
             if (rows[j] < 3u) {
                 f2 += FI[k * mm + j] * FI[k * mm + j];
@@ -477,6 +479,7 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, 
     const int mm = VDC_N_TASK(p->arm[0].m);
     unsigned out = (vdc_abs_bits(m->f_contact) > l->fc_max) ? 1u : 0u; /* one bit: an input out of range */
     unsigned jout = 0u;                                                 /* one bit: a joint beyond the monitor's */
+    VDC_UNROLL
     for (k = 0; k < VDC_NARMS; ++k) {
         const int n = VDC_N_DOF(p->arm[k].n_dof);
         const uint8_t *rows = p->arm[k].task_rows;
@@ -485,6 +488,7 @@ static vdc_status_t check_meas(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, 
             out |= ((vdc_bits_t)(oq - l->q_lo[k][i]) > l->q_span[k][i] || aqd > l->qd_max[k][i]) ? 1u : 0u;
             jout |= ((vdc_bits_t)(oq - l->qs_lo[k][i]) > l->qs_span[k][i] || aqd > l->qd_lim[k][i]) ? 1u : 0u;
         }
+        VDC_UNROLL
         for (i = 0; i < mm; ++i) {
             out |= (vdc_abs_bits(m->wrench[k][rows[i]]) > l->w_max[k][i]) ? 1u : 0u;
         }
@@ -998,12 +1002,14 @@ static vdc_status_t stage_output(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, cons
             if (c->kin_planar[k] != 0u) {
                 /* tau_F = J_t^T u with the planar task rows (x, y, theta_z): the theta_z row of J is all ones */
                 const vdc_kin_state_t *ks = &c->kin[k];
+                VDC_UNROLL
                 for (i = 0; i < n; ++i) {
                     w->tf[k][i] = ks->J[0][i] * w->u[k][0] + ks->J[1][i] * w->u[k][1] + w->u[k][2];
                 }
             } else {
                 vdc_kin_jt_mul(&p->arm[k], &c->kin[k], w->u[k], w->tf[k]);
             }
+            VDC_UNROLL
             for (i = 0; i < n; ++i) {
                 w->tau[k][i] = w->tl[k][i] + w->tj[k][i] + w->tf[k][i]; /* (22) + (28) */
                 acc |= vdc_nonfinite_bits(w->tau[k][i]);

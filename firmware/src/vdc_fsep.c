@@ -58,6 +58,7 @@ vdc_status_t vdc_fsep_planar(const vdc_real R_obj[9], const vdc_real r_a[3], con
     }
     r[0] = r_a;
     r[1] = r_b;
+    VDC_UNROLL
     for (k = 0; k < 2; ++k) {
         a[k] = -(R_obj[3] * r[k][0] + R_obj[4] * r[k][1] + R_obj[5] * r[k][2]);
         b[k] = R_obj[0] * r[k][0] + R_obj[1] * r[k][1] + R_obj[2] * r[k][2];
@@ -76,6 +77,7 @@ vdc_status_t vdc_fsep_planar(const vdc_real R_obj[9], const vdc_real r_a[3], con
         x0 = VDC_R(0.5) * (y0 - A13 * x2);
         x1 = VDC_R(0.5) * (y1 - A23 * x2);
     }
+    VDC_UNROLL
     for (k = 0; k < 2; ++k) { /* Eq. (18): F_E,k = J_o,k x; (19): F_I = F - F_E */
         FE[3 * k] = x0 + a[k] * x2;
         FE[3 * k + 1] = x1 + b[k] * x2;

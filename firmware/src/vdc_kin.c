@@ -257,6 +257,7 @@ void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc
     vdc_real pdx[VDC_MAX_DOF], pdy[VDC_MAX_DOF];     /* velocity of the origin of frame i */
     vdc_real pex, pey, vex, vey;
     int i;
+    VDC_UNROLL
     for (i = 0; i < n; ++i) {
         vdc_real cq, sq;
         vdc_sincos(q[i], &sq, &cq);
@@ -308,6 +309,7 @@ void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc
     }
     /* J_i = [z x (pe - p_i); z], Jdot_i = [z x (ped - pd_i); 0] (z_i = e_z for every joint: zd_i = 0); rows 2-4
      * and the columns past n stay vdc_kin_reset's zeros */
+    VDC_UNROLL
     for (i = 0; i < n; ++i) {
         s->J[0][i] = -(pey - s->p[i][1]);
         s->J[1][i] = pex - s->p[i][0];

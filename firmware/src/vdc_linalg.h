@@ -9,6 +9,16 @@
 #include "vdc/vdc_config.h"
 #include "vdc/vdc_math.h"
 
+/* VDC_UNROLL, before a loop over the preset's fixed dimensions (arms, joints, task rows): GCC unrolls it
+ * completely even at -Os. Only in a preset with fixed dimensions (VDC_FIXED_DIMS), where the bounds are
+ * constants; elsewhere nothing, so a loop with a run-time bound is never unrolled with a remainder. Each use
+ * was measured (docs/targets.md, "Issue 13, third round"). */
+#if VDC_FIXED_DIMS && defined(__GNUC__)
+#define VDC_UNROLL _Pragma("GCC unroll 8")
+#else
+#define VDC_UNROLL
+#endif
+
 /* 3-vectors and 3x3 rotations (row-major R[3*r + c]) */
 void vdc_m3_rotz(vdc_real c, vdc_real s, vdc_real out[9]);
 void vdc_m3_identity(vdc_real out[9]);

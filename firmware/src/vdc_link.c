@@ -127,6 +127,7 @@ static void step_planar(const vdc_link_params_t *p, const vdc_arm_params_t *arm,
         A1 = -(-sn * gx + c * gy);
         A2 = VDC_R(0.0);
     }
+    VDC_UNROLL
     for (i = 0; i < n; ++i) {
         const vdc_real c = ks->R_rel[i][0], sn = ks->R_rel[i][3];
         const vdc_real px = arm->joint_p[i][0], py = arm->joint_p[i][1];

@@ -26,8 +26,10 @@ $(1)/vdc_link_spatial.o: FILE_OPT := -O3
 $(1)/vdc_link.o: FILE_OPT := -Os
 endif
 endef
-# FILE_OPTS (for measurements): per-file levels whatever the preset, e.g. FILE_OPTS="vdc_ctrl:-O2 vdc_kin:-O3"
+# FILE_OPTS (for measurements): per-file flags whatever the preset, commas between one file's flags, e.g.
+# FILE_OPTS="vdc_ctrl:-O2 vdc_kin:-O3,-fno-inline-functions"
 FILE_OPTS ?=
+opt_comma := ,
 define file_opts
-$(foreach fo,$(FILE_OPTS),$(eval $(1)/$(word 1,$(subst :, ,$(fo))).o: FILE_OPT := $(word 2,$(subst :, ,$(fo)))))
+$(foreach fo,$(FILE_OPTS),$(eval $(1)/$(word 1,$(subst :, ,$(fo))).o: FILE_OPT := $(subst $(opt_comma), ,$(word 2,$(subst :, ,$(fo))))))
 endef
