@@ -21,7 +21,8 @@ set(LCM_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/lcm CACHE PATH "lcm-gen out
 set(LCM_INCLUDE_DIR "" CACHE PATH "directory holding lcm/lcm_coretypes.h (the lcm wheel's include/)")
 
 # The plant: C++17/Eigen, C API in plant/dp_plant.h.
-add_library(dp_plant_obj OBJECT plant/arm_dynamics.cpp plant/planar_arm.cpp plant/plant.cpp plant/dp_plant_capi.cpp)
+add_library(dp_plant_obj OBJECT plant/arm_dynamics.cpp plant/planar_arm.cpp plant/plant.cpp plant/dp_plant_capi.cpp
+            plant/spatial_chain.cpp)
 target_include_directories(dp_plant_obj PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/plant)
 target_link_libraries(dp_plant_obj PUBLIC Eigen3::Eigen)
 target_compile_options(dp_plant_obj PRIVATE ${DP_WARN} -O3 -fno-math-errno)

@@ -1,0 +1,181 @@
+"""Cross-checks of the spatial closed chain (issue 14, item 3) against Pinocchio's constrained
+dynamics: the same two Pandas (built here from the URDF model, not from our arm table), the box as a
+free-flyer, one 6-D rigid constraint model per grasp (`pin.RigidConstraintModel(CONTACT_6D)`), solved
+by `pin.constraintDynamics`.
+
+The states are consistent with the grasps (the chain's positions and velocities satisfy both
+constraints), so the Baumgarte terms vanish and both sides solve the same acceleration-level problem:
+    python -m dualarm_vdc.spatial_check           # prints the largest differences over 50 states
+"""
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+
+from . import panda
+from . import spatial_plant as sp
+
+
+def pinocchio_model(s: sp.DualSetup, gravity=(0.0, 0.0, -9.81)):
+    """(model, flange joint ids, flange placements, box joint id): two copies of the URDF's reduced
+    Panda on their bases, then the box on a free-flyer joint."""
+    import pinocchio as pin
+    m0 = panda.model()
+    fl = m0.frames[m0.getFrameId(panda.FLANGE)]
+    model = pin.Model()
+    model.gravity.linear = np.asarray(gravity, dtype=float)
+    tips = []
+    for tag, arm in (("a", s.arm_a), ("b", s.arm_b)):
+        parent = 0
+        for j in range(1, m0.njoints):
+            M = m0.jointPlacements[j]
+            if j == 1:
+                M = pin.SE3(np.asarray(arm.base_R, dtype=float), np.asarray(arm.base_p, dtype=float)) * M
+            parent = model.addJoint(parent, pin.JointModelRZ(), M, f"{tag}_{m0.names[j]}")
+            model.appendBodyToJoint(parent, m0.inertias[j], pin.SE3.Identity())
+        tips.append(parent)
+    box = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "box")
+    model.appendBodyToJoint(box, pin.Inertia(float(s.box_mass), np.zeros(3), np.asarray(s.box_inertia_c, float)),
+                            pin.SE3.Identity())
+    return model, tips, [fl.placement, fl.placement], box
+
+
+def constraint_models(model, tips, flange, box, s: sp.DualSetup):
+    import pinocchio as pin
+    cms = pin.StdVec_RigidConstraintModel()
+    for k in range(2):
+        cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_6D, model, tips[k], flange[k], box,
+                                      pin.SE3(np.asarray(s.grasp_R[k]), np.asarray(s.grasp_p[k])),
+                                      pin.ReferenceFrame.LOCAL)
+        bp = cm.m_baumgarte_parameters   # no Baumgarte terms (the states are consistent)
+        bp.Kp = 0.0
+        bp.Kd = 0.0
+        cm.setBaumgarteCorrectorParameters(bp)
+        cms.append(cm)
+    return cms
+
+
+def _quat_R(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _R_quat(R):
+    import pinocchio as pin
+    q = pin.Quaternion(R)   # coeffs x y z w
+    c = q.coeffs()
+    return np.array([c[3], c[0], c[1], c[2]])
+
+
+def consistent_state(s: sp.DualSetup, rng, pos=0.05, ang=0.3, vel=0.3, wvel=0.6, qd_null=0.5):
+    """A state of the chain near the setup's: the box moved by up to `pos` [m] and turned by up to
+    `ang` [rad], each arm's joints by Newton from the setup's onto its grasp (to 1e-13), a random box
+    twist and each arm's joint rates mapping onto it plus a random self-motion. Returns
+    (x in dp_spatial's layout, box R, its p)."""
+    import pinocchio as pin
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    R = pin.exp3(axis * rng.uniform(-ang, ang)) @ s.box_R
+    p = s.box_p + rng.uniform(-pos, pos, size=3)
+    v, w = rng.uniform(-vel, vel, size=3), rng.uniform(-wvel, wvel, size=3)
+    qs, qds = [], []
+    for k, (arm, q0) in enumerate(((s.arm_a, s.q_a), (s.arm_b, s.q_b))):
+        m = arm.pinocchio((0.0, 0.0, -9.81))
+        d = m.createData()
+        fid = m.getFrameId("ee")
+        target = pin.SE3(R @ s.grasp_R[k], p + R @ s.grasp_p[k])
+        q = np.array(q0, dtype=float)
+        for _ in range(100):
+            pin.framesForwardKinematics(m, d, q)
+            err = pin.log6(d.oMf[fid].actInv(target)).vector
+            if np.linalg.norm(err) < 1e-13:
+                break
+            J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL)
+            q = q + np.linalg.pinv(J) @ err
+        else:
+            raise RuntimeError("consistent_state: no IK convergence")
+        pin.framesForwardKinematics(m, d, q)
+        J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)   # [v; w] of the flange origin, world
+        r = R @ s.grasp_p[k]
+        twist = np.concatenate([v + np.cross(w, r), w])
+        Jp = np.linalg.pinv(J)
+        N = np.eye(arm.n) - Jp @ J
+        qds.append(Jp @ twist + N @ rng.uniform(-qd_null, qd_null, size=arm.n))
+        qs.append(q)
+    x = np.concatenate([qs[0], qs[1], p, _R_quat(R), qds[0], qds[1], v, w])
+    return x, R, p
+
+
+def compare(s: sp.DualSetup, n_states: int = 50, seed: int = 0, with_contact: bool = True) -> dict:
+    """Our chain (Baumgarte off) against pin.constraintDynamics on n_states consistent states with
+    random torques; with_contact: the table 1 cm into the box's travel, so that about half the states
+    press it (the table's wrench enters Pinocchio as the box joint's generalised force, computed
+    here from the contact law). Returns the largest absolute differences."""
+    import pinocchio as pin
+    rng = np.random.default_rng(seed)
+    table = s.box_p[2] - s.box_size[2] / 2 + (0.01 if with_contact else -1.0)
+    k_env, d_env = 5e4, 200.0
+    p = sp.params(s, table_height=table, stiffness=k_env, damping=d_env, baumgarte=0.0)
+    pl = sp.SpatialPlant(p)
+    model, tips, flange, box = pinocchio_model(s)
+    data = model.createData()
+    cms = constraint_models(model, tips, flange, box, s)
+    cds = pin.StdVec_RigidConstraintData()
+    for cm in cms:
+        cds.append(cm.createData())
+    pin.initConstraintDynamics(model, data, cms, cds)
+    prox = pin.ProximalSettings(1e-14, 0.0, 1)
+    err_qdd = err_box = err_lam = 0.0
+    contacts = 0
+    c_box = np.array([0.0, 0.0, -s.box_size[2] / 2])
+    for _ in range(n_states):
+        x, R, pbox = consistent_state(s, rng)
+        tau = rng.uniform(-20.0, 20.0, size=(2, 7))
+        qdd, acc_o, lam = pl.evaluate(x, tau)
+        # Pinocchio: q = [arm a, arm b, box (p, quat x y z w)], v = [.., .., box v, w in the box frame]
+        v_w, w_w = x[35:38], x[38:41]
+        qpin = np.concatenate([x[:14], pbox, x[18:21], x[17:18]])
+        vpin = np.concatenate([x[21:35], R.T @ v_w, R.T @ w_w])
+        taupin = np.concatenate([tau[0], tau[1], np.zeros(6)])
+        # the table's force at the contact point, as our contact law (50) gives it
+        rc = R @ c_box
+        delta = -(pbox[2] + rc[2] - table)
+        if delta > 0:
+            vc = v_w + np.cross(w_w, rc)
+            fmag = max(0.0, k_env * delta + d_env * (-vc[2]))
+            F = np.array([0.0, 0.0, fmag])
+            taupin[14:17] += R.T @ F
+            taupin[17:20] += R.T @ np.cross(rc, F)
+            contacts += 1
+        ddq = pin.constraintDynamics(model, data, qpin, vpin, taupin, cms, cds, prox)
+        err_qdd = max(err_qdd, float(np.max(np.abs(ddq[:14] - qdd))))
+        # the box: classical acceleration of its centre, world = R (vdot_local + w_local x v_local)
+        a_pin = R @ (ddq[14:17] + np.cross(R.T @ w_w, R.T @ v_w))
+        wd_pin = R @ ddq[17:20]
+        err_box = max(err_box, float(np.max(np.abs(np.concatenate([a_pin, wd_pin]) - acc_o))))
+        # lambda: Pinocchio's contact wrench in the flange frame (LOCAL), on arm k's flange from the box;
+        # ours, the same wrench in world axes at the flange origin
+        pin.framesForwardKinematics(model, data, qpin)
+        for k in range(2):
+            oMf = data.oMi[tips[k]] * flange[k]
+            f_loc = cds[k].contact_force if hasattr(cds[k], "contact_force") else None
+            lam_loc = np.asarray(data.lambda_c[6 * k:6 * k + 6]) if f_loc is None else f_loc.vector
+            ours = np.concatenate([oMf.rotation @ lam_loc[:3], oMf.rotation @ lam_loc[3:]])
+            err_lam = max(err_lam, float(np.max(np.abs(ours - lam[6 * k:6 * k + 6]))))
+    return {"states": n_states, "states_in_contact": contacts, "pinocchio_max_abs_error_qdd": err_qdd,
+            "pinocchio_max_abs_error_box_acc": err_box, "pinocchio_max_abs_error_lambda": err_lam}
+
+
+def main(argv=None) -> int:
+    s = sp.dual_panda_setup()
+    r = compare(s)
+    print(json.dumps(r, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
