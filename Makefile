@@ -109,7 +109,7 @@ timing-check: build
 # plant, loop, controller process, codec) rebuilt into build/asan; the cmocka tests,
 # and the Python tests that drive those libraries and processes, run against it.
 SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
-SAN_TESTS := tests/python/test_plant.py tests/python/test_cycle.py tests/python/test_loops.py \
+SAN_TESTS := tests/python/test_plant.py tests/python/test_spatial_plant.py tests/python/test_cycle.py tests/python/test_loops.py \
   tests/python/test_vdc_pinocchio.py tests/python/test_kinematics.py tests/python/test_force_separation.py \
   tests/python/test_fastmath.py tests/python/test_hil_lcm.py::test_lcm_faults \
   tests/python/test_hil_lcm.py::test_controller_refuses_a_bad_parameter_file \
