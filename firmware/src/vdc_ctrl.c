@@ -883,7 +883,34 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         }
         xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
     }
-    st = vdc_kin_solve2(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
+    if (a->posture_gain > VDC_R(0.0) && (int)a->m < (int)a->n_dof) {
+        /* redundancy (issue 14): qd_r = J_t^+ x_r_dot + (I - J_t^+ J_t) z with z = k_0 (q_p - q), the posture
+         * term in the null space of the task; qdd_r takes z_dot = -k_0 qd (the null-space projector's rate is
+         * left out). J_t^+ (x - J_t z) + z is that projection with the solve's one inverse, so the task rows are
+         * solved as before: x_r_dot - J_t z1 and x_r_ddot - J_t z2 go in, z1 and z2 are added after */
+        vdc_real z1[VDC_MAX_DOF], z2[VDC_MAX_DOF];
+        for (i = 0; i < (int)a->n_dof; ++i) {
+            z1[i] = a->posture_gain * (a->q_posture[i] - m->q[k][i]);
+            z2[i] = -a->posture_gain * m->qd[k][i];
+        }
+        for (j = 0; j < mm; ++j) {
+            const vdc_real *Jr = ks->J[rows[j]];
+            vdc_real j1 = VDC_R(0.0), j2 = VDC_R(0.0);
+            for (i = 0; i < (int)a->n_dof; ++i) {
+                j1 += Jr[i] * z1[i];
+                j2 += Jr[i] * z2[i];
+            }
+            xr_dot[j] -= j1;
+            xr_ddot[j] -= j2;
+        }
+        st = vdc_kin_solve2(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
+        for (i = 0; i < (int)a->n_dof; ++i) {
+            w->qd_r[k][i] += z1[i];
+            w->qdd_r[k][i] += z2[i];
+        }
+    } else {
+        st = vdc_kin_solve2(a, ks, xr_dot, w->qd_r[k], xr_ddot, w->qdd_r[k], &dls);
+    }
     if (dls != 0) {
         w->flags |= (k == 0) ? VDC_FLAG_DLS_A : VDC_FLAG_DLS_B;
     }

@@ -70,6 +70,10 @@ void vdc_paper_arm(vdc_arm_params_t *a, int k)
     vdc_m3_identity(a->tool_R);
     a->w_min = VDC_R(0.05);     /* |det J| of the planar arm; along (77) it stays above 0.45 */
     a->lambda_max = VDC_R(0.1);
+    a->posture_gain = VDC_R(0.0); /* square task Jacobian: no null space */
+    for (i = 0; i < VDC_MAX_DOF; ++i) {
+        a->q_posture[i] = VDC_R(0.0);
+    }
 }
 
 void vdc_paper_defaults(vdc_ctrl_params_t *p)

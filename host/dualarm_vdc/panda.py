@@ -88,23 +88,58 @@ def _newton_ik(m, d, fid, target, q, q_min, q_max, tol, iters):
     return None
 
 
+def limit_fraction(arm: ArmModel, q) -> float:
+    """The largest |q_i - mid_i| / half-range_i: 0 at the middle of every range, 1 at a limit."""
+    mid, half = 0.5 * (arm.q_min + arm.q_max), 0.5 * (arm.q_max - arm.q_min)
+    return float(np.max(np.abs(np.asarray(q) - mid) / half))
+
+
+def _centre_self_motion(m, d, fid, target, q, arm: ArmModel, lo, hi, iters: int = 400):
+    """Move q along the arm's self-motion (the null space of its 6 x 7 Jacobian) toward the middle of
+    the joint ranges, gradient steps on sum(((q - mid) / half)^p) with p = 8 (close to the largest
+    fraction, but smooth), each followed by a Newton correction back onto the target pose."""
+    import pinocchio as pin
+    mid, half = 0.5 * (arm.q_min + arm.q_max), 0.5 * (arm.q_max - arm.q_min)
+    best, best_f = q.copy(), limit_fraction(arm, q)
+    for _ in range(iters):
+        u = (q - mid) / half
+        grad = 8.0 * u ** 7 / half
+        J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL)
+        N = np.eye(len(q)) - np.linalg.pinv(J) @ J
+        step = N @ grad
+        ns = np.linalg.norm(step)
+        if ns < 1e-12:
+            break
+        q2 = _newton_ik(m, d, fid, target, np.clip(q - 0.02 * step / ns, lo, hi), lo, hi, 1e-12, 50)
+        if q2 is None:
+            break
+        f2 = limit_fraction(arm, q2)
+        if f2 >= best_f - 1e-9:
+            break
+        q, best, best_f = q2, q2.copy(), f2
+    return best
+
+
 def solve_ik(arm: ArmModel, target, seeds: int = 24, tol: float = 1e-12, iters: int = 300, margin: float = 0.1):
     """q (within the joint limits less `margin`) with the tool frame of `arm` at the SE3 `target`:
     damped Newton on log6 of the pose error, projected on the limits, from Franka's ready posture and
-    `seeds` deterministic random postures; of the solutions, the one farthest from its limits
-    (the arm has one joint more than the task: a self-motion remains). Raises if none converges."""
+    `seeds` deterministic random postures. The arm has one joint more than the task, so each solution
+    is then moved along its self-motion toward the middle of the joint ranges (_centre_self_motion);
+    of the solutions, the one with the smallest largest limit fraction (limit_fraction). Raises if
+    none converges."""
     m = arm.pinocchio((0.0, 0.0, -9.81))
     d = m.createData()
     fid = m.getFrameId("ee")
     lo, hi = arm.q_min + margin, arm.q_max - margin
     rng = np.random.default_rng(0)
-    best, best_room = None, -1.0
+    best, best_f = None, np.inf
     for q0 in [READY] + [rng.uniform(lo, hi) for _ in range(seeds)]:
         q = _newton_ik(m, d, fid, target, np.clip(np.array(q0, dtype=float), lo, hi), lo, hi, tol, iters)
         if q is not None:
-            room = float(np.min(np.minimum(q - arm.q_min, arm.q_max - q)))
-            if room > best_room:
-                best, best_room = q, room
+            q = _centre_self_motion(m, d, fid, target, q, arm, lo, hi)
+            f = limit_fraction(arm, q)
+            if f < best_f:
+                best, best_f = q, f
     if best is None:
         raise ValueError("no IK solution within the joint limits")
     return best

@@ -36,6 +36,8 @@ typedef struct {
     vdc_real q_max[VDC_MAX_DOF];
     vdc_real w_min;                         /**< manipulability sqrt(det(J J^T)) below which DLS is used [m^k] */
     vdc_real lambda_max;                    /**< DLS damping at w = 0 (Nakamura-Hanafusa schedule) */
+    vdc_real posture_gain;                  /**< redundant arm (m < n_dof): null-space posture gain k_0 [1/s]; 0 = off */
+    vdc_real q_posture[VDC_MAX_DOF];        /**< the posture the null-space term draws the joints toward [rad] */
 } vdc_arm_params_t;
 
 typedef struct {
