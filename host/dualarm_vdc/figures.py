@@ -123,3 +123,79 @@ def paper_figures(out: pathlib.Path, S: dict, extra3: dict | None = None) -> lis
             fig_torque(p, S[1], j)
             files.append(p)
     return files
+
+
+def spatial_figures(out: pathlib.Path, recs: dict, f_int: dict, ang_err: dict) -> list[pathlib.Path]:
+    """The spatial scenario's figures (issue 14), every curve from the per-cycle ground truth: contact
+    force against its demand, the internal wrench's error, the box's pose error, the joint torques."""
+    files = []
+    algs = sorted(recs)
+    fig, axes = plt.subplots(len(algs), 1, figsize=(8, 2.2 * len(algs)), sharex=True, squeeze=False)
+    for ax, a in zip(axes[:, 0], algs):
+        r = recs[a]
+        ax.plot(r["t"], r["f_contact"], lw=0.8, label="contact force (truth)")
+        ax.plot(r["t"], r["f_contact_d"], "k--", lw=0.8, label="demand (76)")
+        ax.set_ylabel("N")
+        ax.set_title(f"algorithm {a}", fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.suptitle("dual Panda: contact force on the table")
+    fig.tight_layout()
+    files.append(out / "fig_spatial_contact.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    r, fi = recs[algs[0]], f_int[algs[0]]
+    e = fi - r["f_int_d"]
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for k, arm in enumerate("ab"):
+        for j, ax_name in enumerate("xyz"):
+            a1.plot(r["t"], e[:, k, j], lw=0.6, label=f"arm {arm} f_{ax_name}")
+            a2.plot(r["t"], e[:, k, 3 + j], lw=0.6, label=f"arm {arm} n_{ax_name}")
+    a1.set_ylabel("force error [N]")
+    a2.set_ylabel("moment error [N m]")
+    a2.set_xlabel("t [s]")
+    late = r["t"] >= 1.0   # the axes show the run after its first second (the start-up transient is off scale)
+    for ax, rows in ((a1, slice(0, 3)), (a2, slice(3, 6))):
+        lim = 1.2 * float(np.abs(e[late][:, :, rows]).max()) if late.any() else 1.0
+        ax.set_ylim(-lim, lim)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=3)
+    fig.suptitle(f"dual Panda, algorithm {algs[0]}: internal wrench error (truth, 6-D; scale of t >= 1 s)")
+    fig.tight_layout()
+    files.append(out / "fig_spatial_internal.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for a in algs:
+        rr = recs[a]
+        a1.plot(rr["t"], 1e3 * np.linalg.norm(rr["box_p"] - rr["box_p_d"], axis=1), lw=0.7, label=f"algorithm {a}")
+        a2.plot(rr["t"], ang_err[a], lw=0.7, label=f"algorithm {a}")
+    a1.set_ylabel("|p - p_d| [mm]")
+    a2.set_ylabel("orientation error [deg]")
+    a2.set_xlabel("t [s]")
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("dual Panda: box pose error (truth)")
+    fig.tight_layout()
+    files.append(out / "fig_spatial_pose.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for k, ax in enumerate(axes):
+        for i in range(r["tau"].shape[2]):
+            ax.plot(r["t"], r["tau"][:, k, i], lw=0.6, label=f"joint {i + 1}")
+        ax.set_ylabel(f"arm {'ab'[k]} [N m]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, ncol=7)
+    axes[-1].set_xlabel("t [s]")
+    fig.suptitle(f"dual Panda, algorithm {algs[0]}: joint torques")
+    fig.tight_layout()
+    files.append(out / "fig_spatial_torques.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    return files

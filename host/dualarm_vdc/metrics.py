@@ -91,7 +91,13 @@ def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
 
 
 def compute(L: dict, dt: float = 1e-3, fill: bool = False) -> dict:
-    s = series(L, fill)
+    return compute_series(series(L, fill), dt)
+
+
+def compute_series(s: dict, dt: float = 1e-3, force_rows: int = 2, normal_axis: int = 1) -> dict:
+    """The metrics of a run's series (series() of a log, or the spatial scenario's records):
+    force_rows, the internal wrench's force rows (2 planar: x, y; 3 spatial); normal_axis, the world
+    axis of object_y_deviation_contact_m (y for the paper's surface, z for the spatial table)."""
     t, f, fd = s["t"], s["f"], s["f_d"]
     mc = _mask(t, *CONTACT)
     err = f - fd
@@ -102,12 +108,12 @@ def compute(L: dict, dt: float = 1e-3, fill: bool = False) -> dict:
         steady.append({"t": [a, b], "f_d": v, "mean_abs_error_N": float(np.mean(np.abs(err[m]))),
                        "mean_error_N": float(np.mean(err[m])), "std_N": float(np.std(f[m]))})
     mi = _mask(t, *INTERNAL)
-    fi_err = np.abs(s["f_int"][:, :, :2] - s["f_int_d"][:, :, :2])   # force rows (x, y) of both arms [N]
+    fi_err = np.abs(s["f_int"][:, :, :force_rows] - s["f_int_d"][:, :, :force_rows])   # force rows of both arms [N]
     mf = np.zeros_like(t, dtype=bool)
     for a, b in FREE:
         mf |= _mask(t, a, b)
     pe = np.linalg.norm(s["p"] - s["p_d"], axis=1)
-    ye = s["p"][:, 1] - s["p_d"][:, 1]
+    ye = s["p"][:, normal_axis] - s["p_d"][:, normal_axis]
     def rms(x):
         return float(np.sqrt(np.mean(x ** 2))) if x.size else None   # None: the run is shorter than the window
 

@@ -98,7 +98,17 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "runs" / "paper"), help="output directory")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto")
-    args = ap.parse_args(argv)
+    args, rest = ap.parse_known_args(argv)
+    from . import spatial_run
+    if spatial_run.is_spatial(args.scenario):   # two spatial arms (issue 14): its own loop and metrics
+        fwd = ["--scenario", args.scenario, *sum((["--set", s] for s in args.sets), [])] + rest
+        if args.out != str(ROOT / "runs" / "paper"):
+            fwd += ["--out", args.out]
+        if args.no_figures:
+            fwd.append("--no-figures")
+        return spatial_run.main(fwd)
+    if rest:
+        ap.error(f"unrecognized arguments: {' '.join(rest)}")
     try:
         sc = S.load(args.scenario, args.sets)
     except S.ScenarioError as e:

@@ -9,14 +9,18 @@ stepped with the plant in lockstep), written in Python around the spatial plant
 """
 from __future__ import annotations
 
-import copy
+import argparse
 import functools
+import json
 import pathlib
+import sys
+import time
 import tomllib
 
 import numpy as np
 
 from . import lib as vdclib
+from . import metrics as M
 from . import panda
 from . import spatial_plant as sp
 from .lib import ROOT
@@ -220,7 +224,8 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
            "box_p": np.zeros((n, 3)), "box_p_d": np.zeros((n, 3)), "box_R": np.zeros((n, 3, 3)),
            "box_R_d": s.box_R.copy(), "wrench": np.zeros((n, 2, 6)), "f_int_d": np.zeros((n, 2, 6)),
            "q": np.zeros((n, 2, 7)), "tau": np.zeros((n, 2, 7)), "status": np.zeros(n, np.int32),
-           "flags": np.zeros(n, np.uint32), "violation_pos": np.zeros(n), "psi": np.zeros(n)}
+           "flags": np.zeros(n, np.uint32), "violation_pos": np.zeros(n), "psi": np.zeros(n),
+           "cycle_ns": np.zeros(n, np.int64)}
     x_d = vdc.arr(diag.x_obj_d)
     for i in range(n):
         gt = pl.truth()
@@ -230,7 +235,9 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         mw[:] = mm["wrench"]
         meas.f_contact = mm["f_contact"]
         vdc.lib.vdc_ctrl_sync(p, c, int(round(i * dt * 1e6)), dt)
-        st = vdc.lib.vdc_ctrl_step(p, c, meas, vdc.ffi.NULL, dt, out, diag)
+        t0 = time.perf_counter_ns()
+        vdc.lib.vdc_ctrl_step(p, c, meas, vdc.ffi.NULL, dt, out, diag)
+        rec["cycle_ns"][i] = time.perf_counter_ns() - t0
         vdc.lib.vdc_ctrl_internal_setpoint(p, diag.t, spt)
         rec["t"][i] = gt["t"]
         rec["f_contact"][i] = gt["f_contact"]
@@ -247,7 +254,136 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         rec["flags"][i] = out.flags
         rec["violation_pos"][i] = gt["violation_pos"]
         rec["psi"][i] = diag.psi
-        if st != 0 and out.status != 0 and not (out.flags & vdc.lib.VDC_FLAG_SAFETY):
-            pass
         pl.step(otau[:, :7].astype(float), dt)
     return rec
+
+
+# ------------------------------------------------------------------ metrics
+def internal_wrench(rec: dict, s: sp.DualSetup) -> np.ndarray:
+    """(n, 2, 6): the internal part of the true wrist wrenches at every cycle, by the grasp matrix of the
+    true box pose: W = [G_a^T, G_b^T] (the wrenches at the box's centre), F_E = W^+ W F, F_I = F - F_E
+    (the force separation (16)-(19) in 6-D, computed here independently of the firmware's)."""
+    n = len(rec["t"])
+    W = np.zeros((n, 6, 12))
+    for k in range(2):
+        r = np.einsum("nij,j->ni", rec["box_R"], s.grasp_p[k])
+        S = np.zeros((n, 3, 3))
+        S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+        S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
+        W[:, :3, 6 * k:6 * k + 3] = np.eye(3)
+        W[:, 3:, 6 * k:6 * k + 3] = S
+        W[:, 3:, 6 * k + 3:6 * k + 6] = np.eye(3)
+    F = rec["wrench"].reshape(n, 12)
+    FE = np.einsum("nij,nj->ni", np.linalg.pinv(W), np.einsum("nij,nj->ni", W, F))
+    return (F - FE).reshape(n, 2, 6)
+
+
+def orientation_error_deg(rec: dict) -> np.ndarray:
+    A = np.einsum("nij,kj->nik", rec["box_R"], rec["box_R_d"])
+    c = np.clip(0.5 * (np.trace(A, axis1=1, axis2=2) - 1.0), -1.0, 1.0)
+    return np.degrees(np.arccos(c))
+
+
+def metrics_of(rec: dict, s: sp.DualSetup, dt: float) -> dict:
+    """The paper's metrics (metrics.compute_series) of the spatial run, each from the ground truth of every
+    cycle, and issue 14's: the internal moments' largest error after the first second, the box's
+    orientation error in free motion, the joints' largest limit fraction."""
+    fi = internal_wrench(rec, s)
+    ser = {"t": rec["t"], "f": rec["f_contact"], "f_d": rec["f_contact_d"], "p": rec["box_p"], "p_d": rec["box_p_d"],
+           "f_int": fi, "f_int_d": rec["f_int_d"], "tau": rec["tau"], "status": rec["status"],
+           "cycle_ns": rec["cycle_ns"], "violation": rec["violation_pos"]}
+    out = M.compute_series(ser, dt, force_rows=3, normal_axis=2)
+    t = rec["t"]
+    mi = M._mask(t, *M.INTERNAL)
+    out["internal_moment_max_error_Nm"] = float(np.abs(fi[:, :, 3:] - rec["f_int_d"][:, :, 3:])[mi].max()) \
+        if mi.any() else None
+    mf = np.zeros_like(t, dtype=bool)
+    for a, b in M.FREE:
+        mf |= M._mask(t, a, b)
+    ang = orientation_error_deg(rec)
+    out["object_orientation_rmse_deg_free"] = float(np.sqrt(np.mean(ang[mf] ** 2))) if mf.any() else None
+    out["object_orientation_max_error_deg"] = float(ang.max())
+    lo, hi = panda.model().lowerPositionLimit, panda.model().upperPositionLimit
+    frac = np.abs(rec["q"] - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
+    out["max_joint_limit_fraction"] = float(frac.max())
+    return out
+
+
+ROBUSTNESS = (("stiffness x0.5", "environment.stiffness", 0.5, "scale"),
+              ("stiffness x2.5", "environment.stiffness", 2.5, "scale"),
+              ("table +1 cm", "environment.table_z", 0.01, "add"),
+              ("table -1 cm", "environment.table_z", -0.01, "add"))
+
+
+def variant(sc: dict, key: str, value: float, how: str) -> dict:
+    v = json.loads(json.dumps(sc))
+    sec, leaf = key.split(".")
+    v[sec][leaf] = v[sec][leaf] * value if how == "scale" else v[sec][leaf] + value
+    return v
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description="the spatial scenario: two Pandas, the box, the table")
+    ap.add_argument("--scenario", default=str(DUAL_PANDA))
+    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE")
+    ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda"))
+    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--no-robustness", action="store_true", help="skip the table's stiffness and height variants")
+    ap.add_argument("--no-crosscheck", action="store_true")
+    ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto")
+    args = ap.parse_args(argv)
+    try:
+        sc = load(args.scenario, args.sets)
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    s = setup(sc)
+    dt = sc["run"]["dt"]
+    t0 = time.time()
+    doc, recs = {}, {}
+    for a in sc["run"]["algorithms"]:
+        rec = run(sc, a)
+        np.savez_compressed(out / f"algorithm_{a}.npz", **rec)
+        recs[a] = rec
+        res = metrics_of(rec, s, dt)
+        if not args.no_robustness:
+            res["robustness"] = []
+            for name, key, value, how in ROBUSTNESS:
+                r2 = metrics_of(run(variant(sc, key, value, how), a), s, dt)
+                res["robustness"].append({"variant": name, "contact_force_steady_error_N": r2["contact_force_steady_error_N"],
+                                          "contact_force_plateaus": r2["contact_force_plateaus"],
+                                          "controller_faults": r2["controller_faults"]})
+        doc[f"algorithm_{a}"] = res
+        def f(key, scale=1.0, spec=".3f"):
+            return "-" if res[key] is None else format(scale * res[key], spec)
+        print(f"algorithm {a}: contact steady error {f('contact_force_steady_error_N')} N, internal force "
+              f"{f('internal_force_max_error_N')} N, internal moment {f('internal_moment_max_error_Nm')} N m, "
+              f"free position RMSE {f('object_position_rmse_m_free', 1e3, '.2f')} mm, orientation "
+              f"{f('object_orientation_rmse_deg_free')} deg, joints at {f('max_joint_limit_fraction', 100, '.1f')} % "
+              f"of their range, faults {res['controller_faults']}", flush=True)
+    t_sim = time.time() - t0
+    doc["_about"] = {"scenario": str(args.scenario), "overrides": args.sets,
+                     "controller_scalar": sc["run"]["controller_scalar"], "seed": sc["run"]["seed"],
+                     "source": "computed from the per-cycle ground truth of each run (algorithm_<n>.npz here)",
+                     "sim_wall_time_s": round(t_sim, 2)}
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+    if not args.no_crosscheck:
+        from . import spatial_check
+        cc = spatial_check.compare(s)
+        (out / "crosscheck.json").write_text(json.dumps(cc, indent=2) + "\n")
+        print(f"plant against Pinocchio: qdd {cc['pinocchio_max_abs_error_qdd']:.1e}, "
+              f"lambda {cc['pinocchio_max_abs_error_lambda']:.1e}")
+    files = []
+    if not args.no_figures:
+        from . import figures
+        files = figures.spatial_figures(out, recs, {a: internal_wrench(r, s) for a, r in recs.items()},
+                                        {a: orientation_error_deg(r) for a, r in recs.items()})
+    print(f"{len(recs)} algorithms in {t_sim:.1f} s; written to {out}/: metrics.json, "
+          f"{'crosscheck.json, ' if not args.no_crosscheck else ''}{len(recs)} records, {len(files)} figures")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""The spatial scenario (issue 14): two Pandas hold a box and press it onto a table, the controller in
+6-D (force separation, internal-wrench impedance and PI, outer loop along the table's normal, the
+spatial VDC, the null-space posture term). Every figure checked here is computed by the run from the
+ground truth of every cycle (spatial_run.metrics_of)."""
+import json
+
+import numpy as np
+import pytest
+
+from dualarm_vdc import metrics as M
+from dualarm_vdc import spatial_run as sr
+from dualarm_vdc import spatial_plant as sp
+
+PAPER_KEYS = ("contact_force_rmse_N", "contact_force_ripple_N", "contact_force_steady_error_N",
+              "contact_force_plateaus", "contact_force_steady_bias_N", "contact_force_plateau_std_N",
+              "contact_force_overshoot_N", "contact_losses", "internal_force_max_error_N",
+              "internal_force_rms_error_contact_N", "object_position_rmse_m_free", "object_y_deviation_contact_m",
+              "max_abs_joint_torque_Nm", "controller_cycle_ns_median", "constraint_violation_max_m",
+              "controller_faults", "cycles")
+SPATIAL_KEYS = ("internal_moment_max_error_Nm", "object_orientation_rmse_deg_free", "max_joint_limit_fraction",
+                "robustness")
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dual_panda")
+    assert sr.main(["--out", str(out), "--progress", "never"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def doc(run_dir):
+    return json.loads((run_dir / "metrics.json").read_text())
+
+
+def test_the_run_writes_the_paper_keys_and_issue_14s_for_every_algorithm(run_dir, doc):
+    for a in (1, 2, 3, 4):
+        d = doc[f"algorithm_{a}"]
+        assert set(PAPER_KEYS) | set(SPATIAL_KEYS) <= set(d), set(PAPER_KEYS) | set(SPATIAL_KEYS) - set(d)
+        assert d["cycles"] == 10000
+        assert [r["variant"] for r in d["robustness"]] == [v[0] for v in sr.ROBUSTNESS]
+        assert (run_dir / f"algorithm_{a}.npz").exists()
+    for f in ("fig_spatial_contact.png", "fig_spatial_internal.png", "fig_spatial_pose.png", "fig_spatial_torques.png"):
+        assert (run_dir / f).stat().st_size > 10_000
+    cc = json.loads((run_dir / "crosscheck.json").read_text())
+    assert cc["pinocchio_max_abs_error_qdd"] <= 1e-8 and cc["pinocchio_max_abs_error_lambda"] <= 1e-8
+
+
+def test_algorithm_1_meets_the_goals_of_issue_14_that_it_meets(doc):
+    d = doc["algorithm_1"]
+    assert d["controller_faults"] == 0
+    assert len(d["contact_force_plateaus"]) == 4
+    for p in d["contact_force_plateaus"]:                       # every plateau, not the mean
+        assert p["mean_abs_error_N"] <= 0.5, p
+    assert d["object_position_rmse_m_free"] <= 2e-3
+    assert d["object_orientation_rmse_deg_free"] <= 0.2
+    assert d["max_joint_limit_fraction"] <= 0.95
+    assert d["constraint_violation_max_m"] <= 1e-6
+
+
+def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
+    # the table's stiffness x0.5 and x2.5 and its height +-1 cm, unknown to the controller: on every plateau
+    # the force's level (its mean over the plateau's last 0.5 s) within 0.5 N of the demand. (By the mean
+    # absolute error, which counts the ringing too, the first plateau of the soft table and of the low one
+    # are at 0.75 and 0.61 N, the rest within 0.5 N: docs/spatial.md)
+    worst_abs = 0.0
+    for r in doc["algorithm_1"]["robustness"]:
+        assert r["controller_faults"] == 0, r["variant"]
+        assert len(r["contact_force_plateaus"]) == 4, r["variant"]
+        for p in r["contact_force_plateaus"]:
+            assert abs(p["mean_error_N"]) <= 0.5, (r["variant"], p)
+            worst_abs = max(worst_abs, p["mean_abs_error_N"])
+    assert worst_abs <= 1.0
+
+
+def test_the_internal_wrench_stays_near_its_demand(doc):
+    # issue 14's goals are 0.5 N and 0.05 N m (after the first second, at every cycle, from the truth):
+    # NOT met (1.7 N and 0.59 N m measured, docs/spatial.md). These bounds guard what is reached.
+    d = doc["algorithm_1"]
+    assert d["internal_force_max_error_N"] <= 2.5
+    assert d["internal_moment_max_error_Nm"] <= 1.0
+    assert d["internal_force_rms_error_contact_N"] <= 0.6
+
+
+def test_the_papers_findings_hold_in_3d(doc):
+    a1, a2, a3, a4 = (doc[f"algorithm_{a}"] for a in (1, 2, 3, 4))
+    # without the dynamic damping the contact bounces (the paper's Figure 4)
+    assert a2["contact_force_steady_error_N"] > 10 * a1["contact_force_steady_error_N"]
+    assert a2["contact_losses"] > 5 and a1["contact_losses"] == 0
+    # without the adaptive position psi the force stays short of its demand on the unknown table (Figure 5)
+    assert a3["contact_force_steady_bias_N"] < -0.5 and abs(a1["contact_force_steady_bias_N"]) < 0.25
+    # without the VDC adaptation the free motion is tracked worse (Figure 8)
+    assert a4["object_position_rmse_m_free"] > 1.5 * a1["object_position_rmse_m_free"]
+
+
+def test_the_internal_part_of_a_pure_squeeze_is_the_squeeze():
+    # the metric's force separation, independently of the run: equal and opposite forces along the grasp
+    # axis plus any external wrench shared by the grasp matrix give back the squeeze
+    s = sp.dual_panda_setup()
+    n = 3
+    rec = {"t": np.zeros(n), "box_R": np.stack([np.eye(3)] * n), "wrench": np.zeros((n, 2, 6))}
+    rec["wrench"][:, 0, 0], rec["wrench"][:, 1, 0] = 20.0, -20.0
+    ext = np.array([1.0, -2.0, 9.81, 0.1, 0.2, -0.3])   # a wrench at the centre, split by W^+
+    W = np.zeros((6, 12))
+    for k in range(2):
+        r = s.grasp_p[k]
+        W[:3, 6 * k:6 * k + 3] = np.eye(3)
+        W[3:, 6 * k:6 * k + 3] = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+        W[3:, 6 * k + 3:6 * k + 6] = np.eye(3)
+    rec["wrench"] += (np.linalg.pinv(W) @ ext).reshape(2, 6)
+    fi = sr.internal_wrench(rec, s)
+    assert np.allclose(fi[:, 0, 0], 20.0, atol=1e-12) and np.allclose(fi[:, 1, 0], -20.0, atol=1e-12)
+    assert np.allclose(fi[:, :, 1:], 0.0, atol=1e-12)
+
+
+def test_the_make_run_entry_point_takes_the_spatial_scenario(tmp_path):
+    from dualarm_vdc import run
+    assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "run.duration=0.5",
+                     "--set", "run.algorithms=[1]", "--no-robustness", "--no-crosscheck", "--no-figures"]) == 0
+    d = json.loads((tmp_path / "metrics.json").read_text())
+    assert d["algorithm_1"]["cycles"] == 500
+
+
+def test_a_bad_spatial_scenario_is_refused_by_name(tmp_path):
+    from dualarm_vdc import run
+    assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "object.mass=-1.0"]) == 2
+    assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "robot.nonsense=1"]) == 2
