@@ -25,6 +25,8 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
     echo "smoke: $name ok ($((SECONDS - t0)) s)"
 }
 step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
+step run-dual-panda "$S/dual_panda/metrics.json" make run ARGS="--scenario host/scenarios/dual_panda.toml \
+    --set run.duration=1.0 --set run.algorithms=[1] --no-robustness --out $S/dual_panda --progress never"
 step hil-lcm runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --no-figures"
 step hil-can runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --no-figures"
 step hil-lcm-persist runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 1500 --ctrl-persist $S/state.bin --fault restart@1200:100 --no-figures"
