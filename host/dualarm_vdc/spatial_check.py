@@ -179,3 +179,174 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+# ------------------------------------------------------------------ MuJoCo over the whole scenario
+def _f(v) -> str:
+    return " ".join(f"{x:.17g}" for x in np.ravel(v))
+
+
+def _mj_quat(R) -> np.ndarray:
+    import mujoco
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(R, float).ravel())
+    return q
+
+
+def mjcf(s: sp.DualSetup, gravity, timestep: float) -> str:
+    """The two arms (the table's joints, links and inertias), the box on a free joint, the grasps as
+    weld equalities, contacts off: the table's spring is applied as a force (MjSpatial.step)."""
+    parts = []
+    for arm, name in ((s.arm_a, "a"), (s.arm_b, "b")):
+        op, cl = [], []
+        for i in range(arm.n):
+            pos, R = arm.joint_p[i], arm.joint_R[i]
+            if i == 0:
+                pos = arm.base_p + arm.base_R @ pos
+                R = arm.base_R @ R
+            I = arm.inertia_c[i]
+            op.append(f'<body name="{name}{i + 1}" pos="{_f(pos)}" quat="{_f(_mj_quat(R))}">'
+                      f'<joint name="{name}_j{i + 1}" type="hinge" axis="0 0 1"/>'
+                      f'<inertial pos="{_f(arm.com[i])}" mass="{arm.mass[i]:.17g}" '
+                      f'fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>')
+            cl.append("</body>")
+        parts.append("".join(op) + "".join(cl))
+    welds = []
+    for k, (arm, name) in enumerate(((s.arm_a, "a"), (s.arm_b, "b"))):
+        # the box frame in the last link's frame: T_link->ee * (T_box->ee)^-1
+        R_eo, p_eo = s.grasp_R[k].T, -s.grasp_R[k].T @ s.grasp_p[k]
+        R_lo, p_lo = arm.tool_R @ R_eo, arm.tool_p + arm.tool_R @ p_eo
+        welds.append(f'<weld body1="{name}{arm.n}" body2="box" relpose="{_f(p_lo)} {_f(_mj_quat(R_lo))}" '
+                     f'solref="0.002 1" solimp="0.999 0.9999 0.0001"/>')
+    I = s.box_inertia_c
+    return f"""<mujoco model="dualarm-vdc spatial closed chain">
+  <option timestep="{timestep}" gravity="{_f(gravity)}" integrator="RK4"><flag contact="disable"/></option>
+  <worldbody>
+    {parts[0]}
+    {parts[1]}
+    <body name="box" pos="{_f(s.box_p)}" quat="{_f(_mj_quat(s.box_R))}">
+      <freejoint name="box"/>
+      <inertial pos="0 0 0" mass="{s.box_mass:.17g}" fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>
+    </body>
+  </worldbody>
+  <equality>{welds[0]}{welds[1]}</equality>
+</mujoco>
+"""
+
+
+class MjSpatial:
+    """MuJoCo twin of the spatial plant: the same disturbances (80)-(81), the table's spring (50) at the
+    box's contact point as xfrc_applied; friction (79) left out (MuJoCo's is another model)."""
+
+    def __init__(self, sc: dict, s: sp.DualSetup, dt: float = 1e-3, substeps: int = 4):
+        import mujoco
+        self.mj, self.s, self.dt, self.sub = mujoco, s, dt, substeps
+        self.model = mujoco.MjModel.from_xml_string(mjcf(s, sc["plant"]["gravity"], dt / substeps))
+        self.data = mujoco.MjData(self.model)
+        self.n = s.arm_a.n
+        self.data.qpos[:self.n], self.data.qpos[self.n:2 * self.n] = s.q_a, s.q_b
+        mujoco.mj_forward(self.model, self.data)
+        self.box = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "box")
+        self.tips = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, f"{c}{self.n}") for c in "ab"]
+        e, d = sc["environment"], sc["disturbance"]
+        self.K, self.D, self.z_w, self.nrm = e["stiffness"], e["damping"], e["table_z"], np.asarray(e["normal"], float)
+        self.c_box = np.array([0.0, 0.0, -s.box_size[2] / 2])
+        self.dis_amp, self.dis_w = d["torque_amp"], d["torque_omega"]
+        self.f_dis, self.f_dis_t = np.asarray(d["object_force"], float), d["object_force_t"]
+        self.t = 0.0
+
+    def box_pose(self):
+        return self.data.xpos[self.box].copy(), self.data.xmat[self.box].reshape(3, 3).copy()
+
+    def _contact(self):
+        p, R = self.box_pose()
+        rc = R @ self.c_box
+        delta = float(np.dot(p + rc - np.array([0.0, 0.0, self.z_w]), self.nrm))
+        if delta <= 0.0:
+            return 0.0, rc
+        # the free joint's qvel: linear velocity in world axes, angular in the body's
+        v = self.data.qvel[2 * self.n:2 * self.n + 3]
+        w = R @ self.data.qvel[2 * self.n + 3:2 * self.n + 6]
+        return max(0.0, self.K * delta + self.D * float(np.dot(v + np.cross(w, rc), self.nrm))), rc
+
+    def step(self, tau):
+        d = self.data
+        for i in range(self.sub):
+            t = self.t + i * self.dt / self.sub
+            dis = self.dis_amp[0] * np.sin(self.dis_w[0] * t) + self.dis_amp[1] * np.sin(self.dis_w[1] * t)
+            d.qfrc_applied[:] = 0.0
+            d.qfrc_applied[:self.n] = np.asarray(tau[0][:self.n]) + dis
+            d.qfrc_applied[self.n:2 * self.n] = np.asarray(tau[1][:self.n]) + dis
+            f, rc = self._contact()
+            F = -f * self.nrm + (self.f_dis if self.f_dis_t[0] <= t < self.f_dis_t[1] else 0.0)
+            d.xfrc_applied[self.box, :3] = F
+            d.xfrc_applied[self.box, 3:] = np.cross(rc, -f * self.nrm)
+            self.mj.mj_step(self.model, d)
+        self.t += self.dt
+
+    def measure(self) -> dict:
+        """q, qd and the wrench each end-effector exerts on the box, from the welds' generalised forces
+        (qfrc_constraint = J_k^T lambda_k on arm k's joints), without noise."""
+        mj, d = self.mj, self.data
+        mj.mj_forward(self.model, d)
+        W = np.zeros((2, 6))
+        arms = (self.s.arm_a, self.s.arm_b)
+        for k in range(2):
+            R = d.xmat[self.tips[k]].reshape(3, 3)
+            point = d.xpos[self.tips[k]] + R @ arms[k].tool_p
+            jp, jr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
+            mj.mj_jac(self.model, d, jp, jr, point, self.tips[k])
+            cols = slice(k * self.n, (k + 1) * self.n)
+            J = np.vstack([jp[:, cols], jr[:, cols]])
+            lam = np.linalg.lstsq(J.T, d.qfrc_constraint[cols], rcond=None)[0]
+            W[k] = -lam
+        q = d.qpos[:2 * self.n].reshape(2, self.n).copy()
+        qd = d.qvel[:2 * self.n].reshape(2, self.n).copy()
+        return {"q": q, "qd": qd, "wrench": W, "f_contact": self._contact()[0]}
+
+
+QUIET = ("sensors.force_noise=0.0", "sensors.moment_noise=0.0", "sensors.contact_noise=0.0",
+         "sensors.encoder_counts_per_rev=0", 'sensors.velocity="true"', "disturbance.coulomb=0.0",
+         "disturbance.viscous=0.0")
+
+
+def compare_mujoco(sc: dict, cycles: int | None = None, algorithm: int = 1) -> dict:
+    """The whole scenario (noise and friction off, as MuJoCo cannot share them), each plant under its own
+    copy of the controller (double build): the largest difference of the box's position and orientation,
+    and the RMS difference of the contact force."""
+    from . import lib as vdclib
+    from . import spatial_run as sr
+    s = sr.setup(sc)
+    vdc = vdclib.load("d")
+    P, Mj = sp.SpatialPlant(sr.plant_params(sc, s)), MjSpatial(sc, s, sc["run"]["dt"])
+    ctrls = []
+    for _ in range(2):
+        p = sr.ctrl_params(vdc, sc, algorithm, s)
+        c = vdc.new("vdc_ctrl_t")
+        if vdc.lib.vdc_ctrl_init(p, c, vdc.ffi.NULL) != 0:
+            raise RuntimeError("vdc_ctrl_init")
+        ctrls.append((p, c, vdc.new("vdc_meas_t"), vdc.new("vdc_output_t")))
+    dt = sc["run"]["dt"]
+    n = cycles if cycles is not None else int(round(sc["run"]["duration"] / dt))
+    dp = dR = 0.0
+    df2, faults = 0.0, 0
+    for i in range(n):
+        ours, gt, theirs = P.measure(), P.truth(), Mj.measure()
+        taus = []
+        for (p, c, m, out), mm in zip(ctrls, (ours, theirs)):
+            vdc.arr(m.q, (2, vdc.MAX_DOF))[:, :7] = mm["q"]
+            vdc.arr(m.qd, (2, vdc.MAX_DOF))[:, :7] = mm["qd"]
+            vdc.arr(m.wrench, (2, 6))[:] = mm["wrench"]
+            m.f_contact = mm["f_contact"]
+            vdc.lib.vdc_ctrl_sync(p, c, int(round(i * dt * 1e6)), dt)
+            faults += vdc.lib.vdc_ctrl_step(p, c, m, vdc.ffi.NULL, dt, out, vdc.ffi.NULL) != 0
+            taus.append(vdc.arr(out.tau, (2, vdc.MAX_DOF))[:, :7].astype(float).copy())
+        pm, Rm = Mj.box_pose()
+        dp = max(dp, float(np.linalg.norm(pm - gt["obj_p"])))
+        A = Rm @ gt["obj_R"].T
+        dR = max(dR, float(np.degrees(np.arccos(np.clip(0.5 * (np.trace(A) - 1.0), -1.0, 1.0)))))
+        df2 += (theirs["f_contact"] - gt["f_contact"]) ** 2
+        P.step(taus[0], dt)
+        Mj.step(taus[1])
+    return {"cycles": n, "controller_faults": int(faults), "mujoco_object_position_max_diff_m": dp,
+            "mujoco_object_orientation_max_diff_deg": dR, "mujoco_contact_force_rms_diff_N": float(np.sqrt(df2 / n))}

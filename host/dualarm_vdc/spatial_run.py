@@ -372,9 +372,13 @@ def main(argv=None) -> int:
     if not args.no_crosscheck:
         from . import spatial_check
         cc = spatial_check.compare(s)
+        # MuJoCo over the whole scenario, each plant under its own controller (noise and friction off)
+        cc.update(spatial_check.compare_mujoco(load(args.scenario, list(args.sets) + list(spatial_check.QUIET))))
         (out / "crosscheck.json").write_text(json.dumps(cc, indent=2) + "\n")
         print(f"plant against Pinocchio: qdd {cc['pinocchio_max_abs_error_qdd']:.1e}, "
-              f"lambda {cc['pinocchio_max_abs_error_lambda']:.1e}")
+              f"lambda {cc['pinocchio_max_abs_error_lambda']:.1e}; against MuJoCo over {cc['cycles']} cycles: box "
+              f"{1e6 * cc['mujoco_object_position_max_diff_m']:.1f} um, contact force RMS "
+              f"{cc['mujoco_contact_force_rms_diff_N']:.3f} N")
     files = []
     if not args.no_figures:
         from . import figures

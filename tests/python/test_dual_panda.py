@@ -44,6 +44,7 @@ def test_the_run_writes_the_paper_keys_and_issue_14s_for_every_algorithm(run_dir
         assert (run_dir / f).stat().st_size > 10_000
     cc = json.loads((run_dir / "crosscheck.json").read_text())
     assert cc["pinocchio_max_abs_error_qdd"] <= 1e-8 and cc["pinocchio_max_abs_error_lambda"] <= 1e-8
+    assert cc["mujoco_object_position_max_diff_m"] <= 100e-6 and cc["mujoco_contact_force_rms_diff_N"] <= 0.1
 
 
 def test_algorithm_1_meets_the_goals_of_issue_14_that_it_meets(doc):

@@ -164,3 +164,17 @@ def test_nonfinite_torques_and_states_are_refused_and_change_nothing(setup):
     with pytest.raises(ValueError, match="DP_ERR_NONFINITE"):
         pl.set_state(x)
     assert np.array_equal(pl.state(), x0)
+
+
+def test_the_whole_scenario_agrees_with_mujoco():
+    # host/scenarios/dual_panda.toml for 10 s, noise and friction off (MuJoCo cannot share them), each plant
+    # under its own copy of the controller (double build). MuJoCo: RK4 at 0.25 ms, welds for the grasps
+    # (solref 2 ms), the table's spring as xfrc_applied; ours: RK4, 2 sub-steps. The issue's bounds: box
+    # within 100 um, contact force RMS within 0.1 N; measured 61 um (the welds' compliance in the start-up
+    # transient) and 0.012 N
+    from dualarm_vdc import spatial_run as sr
+    r = spatial_check.compare_mujoco(sr.load(sets=spatial_check.QUIET))
+    assert r["cycles"] == 10000 and r["controller_faults"] == 0
+    assert r["mujoco_object_position_max_diff_m"] <= 100e-6, r
+    assert r["mujoco_contact_force_rms_diff_N"] <= 0.1, r
+    assert r["mujoco_object_orientation_max_diff_deg"] <= 0.1, r
