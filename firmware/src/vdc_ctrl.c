@@ -889,6 +889,10 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
          * left out). J_t^+ (x - J_t z) + z is that projection with the solve's one inverse, so the task rows are
          * solved as before: x_r_dot - J_t z1 and x_r_ddot - J_t z2 go in, z1 and z2 are added after */
         vdc_real z1[VDC_MAX_DOF], z2[VDC_MAX_DOF];
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            z1[i] = VDC_R(0.0);
+            z2[i] = VDC_R(0.0);
+        }
         for (i = 0; i < (int)a->n_dof; ++i) {
             z1[i] = a->posture_gain * (a->q_posture[i] - m->q[k][i]);
             z2[i] = -a->posture_gain * m->qd[k][i];

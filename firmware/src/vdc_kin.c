@@ -69,16 +69,22 @@ static void manipulability(const vdc_arm_params_t *p, vdc_kin_state_t *s)
                            a[2] * (b[0] * c[1] - b[1] * c[0]);
         s->w = vdc_fabs(d);
     } else {
-        vdc_real A[VDC_TASK_MAX * VDC_TASK_MAX];
+        vdc_real A_[VDC_TASK_MAX * VDC_TASK_MAX];
         const int m = (int)p->m;
         int r, c;
+#if VDC_SPATIAL
+        vdc_real *A = ((int)p->m < n) ? s->L : A_; /* a redundant arm keeps the factor for the solves */
+#else
+        vdc_real *A = A_;
+#endif
         for (r = 0; r < m; ++r) {
-            for (c = 0; c < m; ++c) {
+            for (c = r; c < m; ++c) { /* symmetric: the lower triangle is the mirror (the same products, bit for bit) */
                 vdc_real acc = VDC_R(0.0);
                 for (k = 0; k < n; ++k) {
                     acc += s->J[p->task_rows[r]][k] * s->J[p->task_rows[c]][k];
                 }
                 A[r * m + c] = acc;
+                A[c * m + r] = acc;
             }
         }
         if (vdc_chol(A, m) == 0) {
@@ -87,8 +93,14 @@ static void manipulability(const vdc_arm_params_t *p, vdc_kin_state_t *s)
                 d *= A[r * m + r];
             }
             s->w = d;
+#if VDC_SPATIAL
+            s->L_ok = (A == s->L) ? 1u : 0u;
+#endif
         } else {
             s->w = VDC_R(0.0);
+#if VDC_SPATIAL
+            s->L_ok = 0u;
+#endif
         }
     }
 }
@@ -244,6 +256,9 @@ void vdc_kin_reset(vdc_kin_state_t *s)
         s->ve[k] = VDC_R(0.0);
     }
     s->w = VDC_R(0.0);
+#if VDC_SPATIAL
+    s->L_ok = 0u;
+#endif
 }
 
 void vdc_kin_step_planar(const vdc_arm_params_t *p, const vdc_real *q, const vdc_real *qd, vdc_kin_state_t *s)
@@ -373,23 +388,34 @@ vdc_status_t vdc_kin_solve(const vdc_arm_params_t *p, const vdc_kin_state_t *s, 
                 lam2 = VDC_R(1e-12);
             }
         }
+        const vdc_real *L = A;
         for (r = 0; r < m; ++r) {
-            for (c = 0; c < m; ++c) {
-                vdc_real acc = (r == c) ? lam2 : VDC_R(0.0);
-                for (k = 0; k < n; ++k) {
-                    acc += s->J[p->task_rows[r]][k] * s->J[p->task_rows[c]][k];
-                }
-                A[r * m + c] = acc;
-            }
             y[r] = x[r];
         }
-        if (vdc_chol(A, m) != 0) {
-            for (c = 0; c < n; ++c) {
-                qd[c] = VDC_R(0.0);
+#if VDC_SPATIAL
+        if (!dls && s->L_ok != 0u && m < n) {
+            L = s->L; /* lam2 = 0: J_t J_t^T, factored by the manipulability of this state (the same bits) */
+        } else
+#endif
+        {
+            for (r = 0; r < m; ++r) {
+                for (c = r; c < m; ++c) { /* symmetric: the mirror has the same products, bit for bit */
+                    vdc_real acc = (r == c) ? lam2 : VDC_R(0.0);
+                    for (k = 0; k < n; ++k) {
+                        acc += s->J[p->task_rows[r]][k] * s->J[p->task_rows[c]][k];
+                    }
+                    A[r * m + c] = acc;
+                    A[c * m + r] = acc;
+                }
             }
-            return VDC_ERR_SINGULAR;
+            if (vdc_chol(A, m) != 0) {
+                for (c = 0; c < n; ++c) {
+                    qd[c] = VDC_R(0.0);
+                }
+                return VDC_ERR_SINGULAR;
+            }
         }
-        vdc_chol_solve(A, m, y);
+        vdc_chol_solve(L, m, y);
         for (c = 0; c < n; ++c) {
             vdc_real acc = VDC_R(0.0);
             for (r = 0; r < m; ++r) {

@@ -225,7 +225,9 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
            "box_R_d": s.box_R.copy(), "wrench": np.zeros((n, 2, 6)), "f_int_d": np.zeros((n, 2, 6)),
            "q": np.zeros((n, 2, 7)), "tau": np.zeros((n, 2, 7)), "status": np.zeros(n, np.int32),
            "flags": np.zeros(n, np.uint32), "violation_pos": np.zeros(n), "psi": np.zeros(n),
-           "cycle_ns": np.zeros(n, np.int64)}
+           "cycle_ns": np.zeros(n, np.int64),
+           # the controller's inputs as it received them (vdc_real), the 41 numbers of a target replay record
+           "inputs": np.zeros((n, 41), vdc.dtype)}
     x_d = vdc.arr(diag.x_obj_d)
     for i in range(n):
         gt = pl.truth()
@@ -234,6 +236,7 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         mqd[:] = mm["qd"]
         mw[:] = mm["wrench"]
         meas.f_contact = mm["f_contact"]
+        rec["inputs"][i] = np.concatenate([mq[:, :7].ravel(), mqd[:, :7].ravel(), mw.ravel(), [meas.f_contact]])
         vdc.lib.vdc_ctrl_sync(p, c, int(round(i * dt * 1e6)), dt)
         t0 = time.perf_counter_ns()
         vdc.lib.vdc_ctrl_step(p, c, meas, vdc.ffi.NULL, dt, out, diag)

@@ -90,3 +90,14 @@ def test_a_budget_written_from_a_run_never_goes_up():
     got = timing._no_higher(new, old)
     assert got == {"planar": {"instructions_per_cycle_mean": 7100, "per_stage": {"check": 800, "new_stage": 50}},
                    "flash_bytes": 24000}
+
+
+def test_two_pandas_run_on_both_targets_bit_for_bit_within_issue_14s_budget(results):
+    # the dual-Panda cycle (2 x 7 joints, 6 task rows, the spatial VDC, the null-space posture term) on the
+    # inputs of its closed loop: every cycle's torques the host float build's, bit for bit, and the M7 within
+    # issue 14's 60,000 instructions (125 us at 480 MHz at one instruction per clock)
+    for t, d in results.items():
+        dp = d["dual_panda"]
+        assert dp["cycles"] == timing.PANDA_N
+        assert dp["bit_identical_cycles_vs_host"] == dp["cycles"] and dp["status_matches_host"], t
+    assert results["cortex-m7"]["dual_panda"]["instructions_per_cycle_mean"] <= 60000

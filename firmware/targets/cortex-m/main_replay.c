@@ -17,6 +17,13 @@
 #include "vdc/vdc.h"
 #include "vdc/vdc_prof.h"
 
+#ifndef REPLAY_NTAU
+#define REPLAY_NTAU 3 /* joints per arm printed (the paper's arms; the dual-Panda data: 7) */
+#endif
+#ifndef REPLAY_LABELS
+#define REPLAY_LABELS {"planar", "spatial"}
+#endif
+
 static vdc_ctrl_params_t P;
 static vdc_ctrl_t C;
 static vdc_output_t O;
@@ -46,13 +53,18 @@ void vdc_prof_mark(int block)
 static int run_form(int form)
 {
     int k, a, j;
-    char line[160];
+    char line[16 + 9 * 2 * REPLAY_NTAU + 16];
     memcpy(&P, replay_params[form], sizeof P);
     if (vdc_ctrl_init(&P, &C, NULL) != VDC_OK) {
         plat_puts("INIT FAILED\n");
         return 1;
     }
-    plat_puts(form == 0 ? "FORM planar\n" : "FORM spatial\n");
+    {
+        static const char *const labels[] = REPLAY_LABELS;
+        plat_puts("FORM ");
+        plat_puts(labels[form]);
+        plat_puts("\n");
+    }
 #ifdef VDC_PROFILE
     memset(prof_sum, 0, sizeof prof_sum);
 #endif
@@ -80,7 +92,7 @@ static int run_form(int form)
         *p++ = ' ';
         p = put_hex(p, (uint32_t)O.status, 8);
         for (a = 0; a < 2; ++a) {
-            for (j = 0; j < 3; ++j) {
+            for (j = 0; j < REPLAY_NTAU; ++j) {
                 uint32_t bits;
                 memcpy(&bits, &O.tau[a][j], sizeof bits);
                 *p++ = ' ';
