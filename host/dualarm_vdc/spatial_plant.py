@@ -170,7 +170,8 @@ class SpatialPlant:
                 "obj_p": a(gt.obj_p).copy(), "obj_R": a(gt.obj_R, (3, 3)).copy(), "obj_v": a(gt.obj_v).copy(),
                 "obj_w": a(gt.obj_w).copy(), "wrench": a(gt.wrench, (2, 6)).copy(), "f_contact": gt.f_contact,
                 "penetration": gt.penetration, "violation_pos": gt.violation_pos,
-                "violation_rot": gt.violation_rot, "energy": gt.energy}
+                "violation_rot": gt.violation_rot, "energy": gt.energy,
+                "tau_disturbance": a(gt.tau_disturbance, (2, 7)).copy(), "f_disturbance": a(gt.f_disturbance).copy()}
 
     def measure(self) -> dict:
         m = self.L.new("dp_meas_t")

@@ -126,3 +126,19 @@ def test_a_bad_spatial_scenario_is_refused_by_name(tmp_path):
     from dualarm_vdc import run
     assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "object.mass=-1.0"]) == 2
     assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "robot.nonsense=1"]) == 2
+
+
+def test_the_lcm_lockstep_run_is_the_in_process_run_bit_for_bit(tmp_path):
+    # two Pandas over LCM (the controller process, float build; udpm on loopback in a private network
+    # namespace that spatial_hil makes): the torques of every cycle, free motion and the first contact at
+    # 2 s, are the in-process run's, bit for bit; the log holds every message, readable by lcm.EventLog
+    import lcm
+    from dualarm_vdc import spatial_hil
+    assert spatial_hil.main(["--cycles", "2500", "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "transport.json").read_text())
+    assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["controller_faults"] == 0
+    counts = {}
+    for ev in lcm.EventLog(str(tmp_path / "algorithm_1.lcmlog"), "r"):
+        counts[ev.channel] = counts.get(ev.channel, 0) + 1
+    assert counts["DUALARM_COMMAND"] == 2500 and counts["DUALARM_TRUTH"] == 2500
+    assert counts["DUALARM_STATE"] == 2500 + r["state_resends"]

@@ -1,0 +1,127 @@
+"""Host-in-the-loop of the spatial scenario over LCM (issue 14, item 5): the dual-Panda plant
+(spatial_plant) on this side, the controller process (build/host/vdc_ctrl_app, the float build, the
+parameters of spatial_run.ctrl_params) on the other, in lockstep. The LCM types already carry two arms
+of 7 joints and 6-D wrenches (lcm_types/). Every message goes into an LCM log as it is sent or received;
+the torques of every cycle are compared with the in-process run's (spatial_run.run), which must be the
+same bits.
+
+    python -m dualarm_vdc.spatial_hil --cycles 2000 --out runs/dual_panda_hil
+
+Multicast stays inside a network namespace this command makes (unshare --net, loopback only).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from . import spatial_plant as sp
+from . import spatial_run as sr
+from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, in_netns, netns_argv, write_params
+from .lib import ROOT, build_dir
+from .lib import load as load_vdc
+from .pyhost import LcmLink, LogWriter, Messages
+
+
+def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_", resend_ms: float = 20.0,
+             give_up_s: float = 10.0) -> dict:
+    out.mkdir(parents=True, exist_ok=True)
+    s = sr.setup(sc)
+    vdc = load_vdc("f")
+    alg = sc["run"]["algorithms"][0]
+    cp = sr.ctrl_params(vdc, sc, alg, s)
+    params = out / "ctrl_params.bin"
+    write_params(params, vdc, cp)
+    dt = sc["run"]["dt"]
+    plant = sp.SpatialPlant(sr.plant_params(sc, s))
+    log = LogWriter(out / f"algorithm_{alg}.lcmlog")
+    msgs = Messages(vdc, cp, 7)
+    link = LcmLink(LCM_URL_IN, prefix, log)
+    import lcm
+    tx = lcm.LCM(LCM_URL)
+    ctrl_cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "lcm",
+                "--timeout-ms", "1000", "--timeout-stop", "hold", "--dt", str(dt), "--prefix", prefix,
+                "--lcm-url", LCM_URL, "--lcm-url-out", LCM_URL_IN, "--lcm-rx", "direct"]
+    ctrl_log = open(out / "controller.log", "w")
+    ctrl = subprocess.Popen(ctrl_cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
+    time.sleep(0.3)
+    taus = np.zeros((cycles, 2, 7), np.float32)
+    status = np.zeros(cycles, np.int32)
+    resends = 0
+    t0 = time.perf_counter()
+    try:
+        for k in range(cycles):
+            utime = int(round(k * dt * 1e6))
+            m, g = plant.measure(), plant.truth()
+            state = msgs.state(k, utime, m)
+            tx.publish(prefix + "STATE", state)
+            log.write(prefix + "STATE", state)
+            t_sent = t_last = time.perf_counter()
+            while k not in link.commands:
+                link.poll(resend_ms * 1e-3)   # returns after one message (DIAG, LINK or COMMAND) or the timeout
+                if k in link.commands:
+                    break
+                if ctrl.poll() is not None:
+                    raise RuntimeError(f"the controller process exited ({ctrl.returncode}); see {out / 'controller.log'}")
+                now = time.perf_counter()
+                if now - t_sent > give_up_s:
+                    raise RuntimeError(f"no command for cycle {k} in {give_up_s} s")
+                if now - t_last >= resend_ms * 1e-3:   # lost or late: the same state again
+                    tx.publish(prefix + "STATE", state)
+                    log.write(prefix + "STATE", state)
+                    resends += 1
+                    t_last = now
+            tau, st, _, _ = link.commands.pop(k)
+            taus[k] = np.asarray(tau, np.float32).reshape(2, 7)
+            status[k] = st
+            log.write(prefix + "TRUTH", msgs.truth(k, utime, g, taus[k].astype(float)))
+            plant.step(taus[k].astype(float), dt)
+    finally:
+        ctrl.terminate()
+        try:
+            ctrl.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            ctrl.kill()
+        ctrl_log.close()
+        log.close()
+    wall = time.perf_counter() - t0
+    ref = sr.run(sc, alg, cycles=cycles, variant="f")
+    ref_tau = ref["tau"].astype(np.float32)
+    same = np.all(taus.view(np.uint32) == ref_tau.view(np.uint32), axis=(1, 2))
+    res = {"cycles": cycles, "algorithm": alg, "transport": "lcm (udpm, loopback in a private network namespace)",
+           "bit_identical_cycles_vs_in_process": int(same.sum()),
+           "first_differing_cycle": int(np.argmin(same)) if not same.all() else None,
+           "max_abs_tau_difference_Nm": float(np.max(np.abs(taus.astype(float) - ref_tau.astype(float)))),
+           "controller_faults": int(np.count_nonzero(status)), "state_resends": resends,
+           "log_events": log.events, "wall_time_s": round(wall, 2)}
+    (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
+    return res
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", default=str(sr.DUAL_PANDA))
+    ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--cycles", type=int, default=2000)
+    ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda_hil"))
+    ap.add_argument("--no-netns", action="store_true", help="already in a namespace with multicast on loopback")
+    args = ap.parse_args(argv)
+    if not args.no_netns and not in_netns():
+        env = dict(os.environ, **{NETNS_ENV: "1"})
+        argv2 = [sys.executable, "-m", "dualarm_vdc.spatial_hil"] + (argv if argv is not None else sys.argv[1:])
+        return subprocess.run(netns_argv(argv2), env=env).returncode
+    sc = sr.load(args.scenario, args.sets)
+    res = lockstep(sc, pathlib.Path(args.out), args.cycles)
+    print(json.dumps(res, indent=2))
+    ok = res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == 0
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
