@@ -110,3 +110,140 @@ def as_seen(codec: Codec, frames) -> dict:
         elif off == ID_WRIST:
             m["wrench"][b, [0, 1, 5]] = [v["Fx"], v["Fy"], v["Mz"]]
     return m
+
+
+# ------------------------------------------------------------------ CAN FD: two arms of 7 joints (issue 14)
+DBC_FD = ROOT / "firmware" / "can" / "dualarm_vdc_fd.dbc"
+ID_STATE_FD, ID_CMD_FD, ID_STATUS_FD = 0x40, 0x50, 0x1F0
+FD_BITRATES = (1_000_000, 5_000_000)   # nominal (arbitration) and data phase [bit/s]: ASSUMPTION, a common pairing
+
+
+def crc8_fd(frame_id: int, data: bytes) -> int:
+    """The classic frames' CRC-8 (SAE J1850) over the identifier and every data byte but the last, which holds it."""
+    crc = 0xFF
+    for byte in bytes([frame_id & 0xFF, (frame_id >> 8) & 0xFF]) + bytes(data[:-1]):
+        crc ^= byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+class FdCodec(Codec):
+    """Codec of the CAN FD bus (firmware/can/dualarm_vdc_fd.dbc): one bus for both arms, a 64-byte state and a
+    16-byte command frame per arm and cycle; the same range checks, SNA value, alive counter and CRC-8 (in the
+    last data byte) as the classic frames."""
+
+    def __init__(self):
+        import cantools
+        self.db = cantools.database.load_file(str(DBC_FD))
+        self.saturated = 0
+        self.not_available = 0
+
+    def encode(self, frame_id: int, values: dict, alive: int) -> bytes:
+        msg = self.db.get_message_by_frame_id(frame_id)
+        v = self._clip(msg, dict(values, Alive=alive, Crc=0))
+        data = bytearray(msg.encode(v, strict=True))
+        data[-1] = crc8_fd(frame_id, data)
+        return bytes(data)
+
+    def decode(self, frame_id: int, data: bytes):
+        try:
+            msg = self.db.get_message_by_frame_id(frame_id)
+        except KeyError:
+            return None, False
+        if len(data) != msg.length or crc8_fd(frame_id, data) != data[-1]:
+            return None, False
+        v = msg.decode(bytes(data), decode_choices=False)
+        for s in msg.signals:
+            if s.is_signed and s.name not in ("Status", "BadIndex") and v[s.name] <= s.minimum + s.scale / 2:
+                v[s.name] = float("nan")
+        return v, True
+
+
+WRENCH_FD = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
+
+
+def state_frames_fd(codec: FdCodec, k: int, m: dict) -> list[tuple[int, bytes]]:
+    """(id, data) of cycle k on the FD bus: STATE_FD_A, STATE_FD_B."""
+    out, alive = [], k & 0xF
+    for b in range(2):
+        fid = BASE[b] + ID_STATE_FD
+        v = {"Cycle": k, "ContactForce": m["f_contact"] if b == 0 else 0.0}
+        v.update({f"Q{j + 1}": m["q"][b][j] for j in range(7)})
+        v.update({f"Qd{j + 1}": m["qd"][b][j] for j in range(7)})
+        v.update({n: m["wrench"][b][i] for i, n in enumerate(WRENCH_FD)})
+        out.append((fid, codec.encode(fid, v, alive)))
+    return out
+
+
+def as_seen_fd(codec: FdCodec, frames) -> dict:
+    """What the controller decodes from the FD state frames."""
+    m = {"q": np.zeros((2, 7)), "qd": np.zeros((2, 7)), "wrench": np.zeros((2, 6)), "f_contact": 0.0}
+    for fid, data in frames:
+        v, ok = codec.decode(fid, data)
+        if not ok:
+            raise ValueError(f"frame {fid:#x} does not decode")
+        b = 0 if fid < BASE[1] else 1
+        m["q"][b] = [v[f"Q{j + 1}"] for j in range(7)]
+        m["qd"][b] = [v[f"Qd{j + 1}"] for j in range(7)]
+        m["wrench"][b] = [v[n] for n in WRENCH_FD]
+        if b == 0:
+            m["f_contact"] = v["ContactForce"]
+    return m
+
+
+def command_frames_fd(codec: FdCodec, k: int, tau, mode: int = 0) -> list[tuple[int, bytes]]:
+    out = []
+    for b in range(2):
+        fid = BASE[b] + ID_CMD_FD
+        out.append((fid, codec.encode(fid, dict({f"Tau{j + 1}": float(tau[b][j]) for j in range(7)}, Mode=mode), k & 0xF)))
+    return out
+
+
+def command_as_seen_fd(codec: FdCodec, frames) -> np.ndarray:
+    tau = np.zeros((2, 7))
+    for fid, data in frames:
+        v, ok = codec.decode(fid, data)
+        if not ok:
+            raise ValueError(f"frame {fid:#x} does not decode")
+        tau[0 if fid < BASE[1] else 1] = [v[f"Tau{j + 1}"] for j in range(7)]
+    return tau
+
+
+def fd_frame_bits(n_bytes: int) -> tuple[int, int]:
+    """(bits at the nominal rate, bits at the data rate) of one CAN FD frame with an 11-bit identifier and
+    bit-rate switching, worst-case bit stuffing (ISO 11898-1:2015). Nominal phase: SOF, 11-bit ID, RRS, IDE, FDF,
+    res, BRS (17 bits, stuffed: up to 3 more), then after the data phase the CRC delimiter, ACK, ACK delimiter,
+    EOF and intermission (1 + 1 + 1 + 7 + 3). Data phase: ESI, DLC (5), the data, the stuff count (4), the
+    CRC (17 bits up to 16 data bytes, 21 above) with its fixed stuff bits (one every 4 bits), and dynamic
+    stuffing of ESI..data worst case one bit every 4."""
+    crc = 17 if n_bytes <= 16 else 21
+    dyn = 5 + 8 * n_bytes
+    data_bits = dyn + (dyn - 1) // 4 + 4 + crc + (4 + crc + 3) // 4
+    nominal_bits = 17 + 3 + 13
+    return nominal_bits, data_bits
+
+
+def fd_bus_load(frames, cycle_s: float = 1e-3, rates=FD_BITRATES) -> dict:
+    """The bus's worst-case occupancy: frames is a list of (data bytes, frames per cycle)."""
+    t = 0.0
+    for n, per_cycle in frames:
+        nb, db_ = fd_frame_bits(n)
+        t += per_cycle * (nb / rates[0] + db_ / rates[1])
+    return {"frames": [list(f) for f in frames], "busy_us_per_cycle": round(t * 1e6, 2),
+            "load": round(t / cycle_s, 4), "nominal_bit_rate": rates[0], "data_bit_rate": rates[1]}
+
+
+# a cycle of the FD bus: two 64-byte states, two 16-byte commands, STATUS_FD every 10th cycle
+FD_CYCLE = ((64, 2), (16, 2), (8, 0.1))
+
+
+def classic_bus_load_2x7(cycle_s: float = 1e-3, rate: int = 1_000_000) -> dict:
+    """Classic CAN for one arm of 7 joints at the classic frames' resolutions (17-bit q and qd, 16-bit wrench
+    rows and torques, 4-bit alive and 8-bit CRC a frame: 52 payload bits a frame): q 3 frames (3 x 17 bits a
+    frame), qd 3, the 6-D wrench 2 (3 x 16), the sync 1, the command 3 (3 x 16); each 8-byte frame 135 bits worst
+    case."""
+    frames = 3 + 3 + 2 + 1 + 3
+    t = frames * BITS_WORST / rate
+    return {"frames_per_arm_and_cycle": frames, "busy_us_per_cycle": round(t * 1e6, 1), "load": round(t / cycle_s, 3),
+            "bit_rate": rate}

@@ -201,10 +201,13 @@ REC_FIELDS = ("t", "f_contact", "f_contact_d", "f_env_filt", "box_p", "box_p_d",
               "q", "tau", "status", "flags", "violation_pos")
 
 
-def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | None = None) -> dict:
+def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | None = None,
+        meas_filter=None, tau_filter=None) -> dict:
     """The closed loop for `cycles` periods (default the scenario's duration): per-cycle arrays of the
     ground truth (contact force, box pose, the internal wrench of each arm from the true wrist
-    wrenches), the controller's reference and torques. Raises on a controller or plant fault."""
+    wrenches), the controller's reference and torques. meas_filter(k, m) and tau_filter(k, tau), if given,
+    stand for a transport between the plant and the controller (what the other side decodes: the CAN FD
+    run's reference, spatial_can); the plant gets tau_filter's torques (rec["tau_applied"])."""
     variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
     vdc = vdclib.load(variant)
     s = setup(sc)
@@ -227,11 +230,13 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
            "flags": np.zeros(n, np.uint32), "violation_pos": np.zeros(n), "psi": np.zeros(n),
            "cycle_ns": np.zeros(n, np.int64),
            # the controller's inputs as it received them (vdc_real), the 41 numbers of a target replay record
-           "inputs": np.zeros((n, 41), vdc.dtype)}
+           "inputs": np.zeros((n, 41), vdc.dtype), "tau_applied": np.zeros((n, 2, 7))}
     x_d = vdc.arr(diag.x_obj_d)
     for i in range(n):
         gt = pl.truth()
         mm = pl.measure()
+        if meas_filter is not None:
+            mm = meas_filter(i, mm)
         mq[:] = mm["q"]
         mqd[:] = mm["qd"]
         mw[:] = mm["wrench"]
@@ -257,7 +262,9 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         rec["flags"][i] = out.flags
         rec["violation_pos"][i] = gt["violation_pos"]
         rec["psi"][i] = diag.psi
-        pl.step(otau[:, :7].astype(float), dt)
+        applied = otau[:, :7].astype(float) if tau_filter is None else tau_filter(i, otau[:, :7].copy())
+        rec["tau_applied"][i] = applied
+        pl.step(applied, dt)
     return rec
 
 

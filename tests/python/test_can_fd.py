@@ -1,0 +1,84 @@
+"""The CAN FD layout of the dual-Panda cell (issue 14, item 5): firmware/can/dualarm_vdc_fd.dbc, its codec,
+round trips, the bus load at 1 kHz, and the closed loop over an FD bus."""
+import json
+import math
+import subprocess
+
+import numpy as np
+import pytest
+
+from dualarm_vdc import can_codec as C
+from dualarm_vdc.lib import ROOT
+
+
+@pytest.fixture(scope="module")
+def codec():
+    return C.FdCodec()
+
+
+def test_the_dbc_is_a_can_fd_database_cantools_reads(codec):
+    msgs = {m.name: m for m in codec.db.messages}
+    assert set(msgs) == {"STATE_FD_A", "STATE_FD_B", "CMD_FD_A", "CMD_FD_B", "STATUS_FD"}
+    assert all(m.is_fd for m in msgs.values())
+    assert msgs["STATE_FD_A"].length == 64 and msgs["CMD_FD_A"].length == 16
+    assert len([s for s in msgs["STATE_FD_B"].signals if s.name.startswith("Q")]) == 14   # Q1..Q7, Qd1..Qd7
+
+
+def test_cantools_generates_c_that_compiles(tmp_path):
+    # the firmware's codec would come from the same DBC, as the classic one does (make can-codec)
+    subprocess.run([str(ROOT / ".venv" / "bin" / "python"), "-m", "cantools", "generate_c_source", "--use-float",
+                    str(C.DBC_FD), "-o", str(tmp_path)], check=True, capture_output=True)
+    src = next(tmp_path.glob("*.c"))
+    subprocess.run(["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", str(src), "-o", str(tmp_path / "fd.o"),
+                    f"-I{tmp_path}"], check=True)
+
+
+def test_state_and_command_round_trip_to_half_a_quantum(codec):
+    rng = np.random.default_rng(4)
+    for k in range(200):
+        m = {"q": rng.uniform(-3.9, 3.9, (2, 7)), "qd": rng.uniform(-15, 15, (2, 7)),
+             "wrench": np.concatenate([rng.uniform(-600, 600, (2, 3)), rng.uniform(-160, 160, (2, 3))], axis=1),
+             "f_contact": rng.uniform(-600, 600)}
+        seen = C.as_seen_fd(codec, C.state_frames_fd(codec, k, m))
+        assert np.all(np.abs(seen["q"] - m["q"]) <= 2 ** -15 + 1e-12)
+        assert np.all(np.abs(seen["qd"] - m["qd"]) <= 2 ** -13 + 1e-12)
+        assert np.all(np.abs(seen["wrench"][:, :3] - m["wrench"][:, :3]) <= 0.01 + 1e-9)
+        assert np.all(np.abs(seen["wrench"][:, 3:] - m["wrench"][:, 3:]) <= 0.0025 + 1e-9)
+        assert abs(seen["f_contact"] - m["f_contact"]) <= 0.01 + 1e-9
+        tau = rng.uniform(-300, 300, (2, 7))
+        assert np.all(np.abs(C.command_as_seen_fd(codec, C.command_frames_fd(codec, k, tau)) - tau) <= 0.005 + 1e-9)
+    assert codec.saturated == 0 and codec.not_available == 0
+
+
+def test_a_flipped_bit_a_short_frame_and_nan_are_caught(codec):
+    m = {"q": np.zeros((2, 7)), "qd": np.zeros((2, 7)), "wrench": np.zeros((2, 6)), "f_contact": 1.0}
+    (fid, data), _ = C.state_frames_fd(codec, 3, m)
+    for i in (0, 20, 62):
+        bad = bytearray(data)
+        bad[i] ^= 0x04
+        assert codec.decode(fid, bytes(bad)) == (None, False)
+    assert codec.decode(fid, data[:48]) == (None, False)
+    m["q"][0, 4] = math.nan
+    seen = C.as_seen_fd(codec, C.state_frames_fd(codec, 4, m))
+    assert math.isnan(seen["q"][0, 4]) and codec.not_available == 1
+
+
+def test_two_arms_of_7_joints_fit_one_fd_bus_at_1_khz_and_not_classic_can():
+    fd = C.fd_bus_load(C.FD_CYCLE)
+    assert fd["nominal_bit_rate"] == 1_000_000 and fd["data_bit_rate"] == 5_000_000
+    assert fd["load"] < 0.6                                   # worst-case stuffing: 48.6 %
+    assert C.fd_bus_load(C.FD_CYCLE, rates=(500_000, 2_000_000))["load"] > 1.0
+    assert C.classic_bus_load_2x7()["load"] > 1.0             # one arm alone overfills a 1 Mbit/s classic bus
+    nb, db = C.fd_frame_bits(64)
+    assert nb == 33 and 600 < db < 700
+
+
+def test_the_closed_loop_over_the_fd_bus_is_the_in_process_run_through_the_codec(tmp_path):
+    from dualarm_vdc import spatial_can
+    assert spatial_can.main(["--cycles", "2500", "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "transport.json").read_text())
+    assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["frames"] == 4 * 2500
+    assert r["saturated"] == 0 and r["not_available"] == 0
+    import can
+    n = sum(1 for msg in can.ASCReader(str(tmp_path / "can_fd.asc")) if msg.is_fd)
+    assert n == 4 * 2500
