@@ -230,7 +230,8 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
            "flags": np.zeros(n, np.uint32), "violation_pos": np.zeros(n), "psi": np.zeros(n),
            "cycle_ns": np.zeros(n, np.int64),
            # the controller's inputs as it received them (vdc_real), the 41 numbers of a target replay record
-           "inputs": np.zeros((n, 41), vdc.dtype), "tau_applied": np.zeros((n, 2, 7))}
+           "inputs": np.zeros((n, 41), vdc.dtype), "tau_applied": np.zeros((n, 2, 7)),
+           "f_int_est": np.zeros((n, 2, 6))}   # the controller's filtered internal wrench (diagnostics)
     x_d = vdc.arr(diag.x_obj_d)
     for i in range(n):
         gt = pl.truth()
@@ -262,6 +263,7 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         rec["flags"][i] = out.flags
         rec["violation_pos"][i] = gt["violation_pos"]
         rec["psi"][i] = diag.psi
+        rec["f_int_est"][i] = vdc.arr(diag.f_int, (2, vdc.TASK_MAX))[:, :6]
         applied = otau[:, :7].astype(float) if tau_filter is None else tau_filter(i, otau[:, :7].copy())
         rec["tau_applied"][i] = applied
         pl.step(applied, dt)
@@ -307,6 +309,12 @@ def metrics_of(rec: dict, s: sp.DualSetup, dt: float) -> dict:
     mi = M._mask(t, *M.INTERNAL)
     out["internal_moment_max_error_Nm"] = float(np.abs(fi[:, :, 3:] - rec["f_int_d"][:, :, 3:])[mi].max()) \
         if mi.any() else None
+    if "f_int_est" in rec and mi.any():
+        # the controller's own filtered estimate (what the planar scenario's internal_force_max_error_N is of):
+        # for comparison only; the verdicts above are of the truth
+        ee = np.abs(rec["f_int_est"] - rec["f_int_d"])[mi]
+        out["internal_force_max_error_estimate_N"] = float(ee[:, :, :3].max())
+        out["internal_moment_max_error_estimate_Nm"] = float(ee[:, :, 3:].max())
     mf = np.zeros_like(t, dtype=bool)
     for a, b in M.FREE:
         mf |= M._mask(t, a, b)
