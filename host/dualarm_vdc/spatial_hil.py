@@ -113,7 +113,9 @@ def main(argv=None) -> int:
     ap.add_argument("--no-netns", action="store_true", help="already in a namespace with multicast on loopback")
     args = ap.parse_args(argv)
     if not args.no_netns and not in_netns():
-        env = dict(os.environ, **{NETNS_ENV: "1"})
+        host = str(ROOT / "host")   # the re-run finds this package whatever the caller's sys.path was
+        env = dict(os.environ, **{NETNS_ENV: "1"},
+                   PYTHONPATH=os.pathsep.join(p for p in (host, os.environ.get("PYTHONPATH", "")) if p))
         argv2 = [sys.executable, "-m", "dualarm_vdc.spatial_hil"] + (argv if argv is not None else sys.argv[1:])
         return subprocess.run(netns_argv(argv2), env=env).returncode
     sc = sr.load(args.scenario, args.sets)
