@@ -88,8 +88,10 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     if getattr(args, "no_metrics", False):
         return
     L = logs.read(out / f"algorithm_{alg}.lcmlog", prefix=args.prefix)
-    # real time, or a stall: a cycle the controller never saw (or answered late) holds the last command
-    fill = bool(getattr(args, "realtime", False)) or any(f.startswith("stall") for f in getattr(args, "fault", []))
+    # real time, or a stall: a cycle the controller never saw (or answered late) holds the last command; a
+    # controller killed on purpose (restart) between its COMMAND and its DIAG of a cycle takes that DIAG with it
+    # (seen once in the sanitizer run, where the window is wide): the cycle shows the last earlier one
+    fill = bool(getattr(args, "realtime", False)) or any(f.startswith(("stall", "restart")) for f in getattr(args, "fault", []))
     if any(f.startswith("plant_restart") for f in getattr(args, "fault", [])):
         # two runs in one log (the wire's cycle counter started over): no scenario metrics
         (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")
