@@ -116,7 +116,9 @@ def test_realtime_over_can(tmp_path):
     L, t = read(tmp_path, "HIL"), transport(tmp_path)
     assert t["mode"] == "realtime" and t["completed"] and t["transport"] == "can"
     assert t["latency_samples"] + t["deadline_misses"] == 2000
-    assert t["deadline_misses"] == int(np.sum(L["HIL"]["kind"] == 1))
+    # a run without a miss (or any other host event) logs no HIL message at all: the channel is empty
+    kinds = L["HIL"].get("kind", np.zeros(0, dtype=int))
+    assert t["deadline_misses"] == int(np.sum(kinds == 1))
     assert np.array_equal(L["TRUTH"]["cycle"], np.arange(2000))
     assert t["floor"]["cycles"] == 500 and t["wake_lateness_us"]["n"] == 1999
     assert {"sched_fifo", "mlockall"} <= set(t) and t["scheduling"]["asked"] is True
