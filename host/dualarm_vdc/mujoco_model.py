@@ -27,7 +27,12 @@ def _f(v) -> str:
     return " ".join(f"{x:.17g}" for x in np.ravel(v))
 
 
-def _arm_xml(arm: ArmModel, name: str) -> tuple[str, str]:
+def fullinertia(I) -> str:
+    """MJCF's fullinertia of a symmetric 3 x 3 inertia: Ixx Iyy Izz Ixy Ixz Iyz."""
+    return _f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+
+
+def arm_xml(arm: ArmModel, name: str) -> tuple[str, str]:
     open_tags, close_tags = [], []
     for i in range(arm.n):
         pos, R = arm.joint_p[i], arm.joint_R[i]
@@ -39,9 +44,18 @@ def _arm_xml(arm: ArmModel, name: str) -> tuple[str, str]:
             f'<body name="{name}{i + 1}" pos="{_f(pos)}" quat="{_f(_quat(R))}">'
             f'<joint name="{name}_j{i + 1}" type="hinge" axis="0 0 1"/>'
             f'<inertial pos="{_f(arm.com[i])}" mass="{arm.mass[i]:.17g}" '
-            f'fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>')
+            f'fullinertia="{fullinertia(I)}"/>')
         close_tags.append("</body>")
     return "".join(open_tags), "".join(close_tags)
+
+
+def weld_xml(arm: ArmModel, name: str, body: str, r, Rg) -> str:
+    """The grasp of arm `name` as a weld between its last link and `body`, whose frame holds the end-effector
+    at (r, Rg): the body's frame in the last link's frame is T_link->ee * T_ee->body, T_ee->body = (Rg, r)^-1."""
+    R_eo, p_eo = Rg.T, -Rg.T @ r
+    R_lo, p_lo = arm.tool_R @ R_eo, arm.tool_p + arm.tool_R @ p_eo
+    return (f'<weld body1="{name}{arm.n}" body2="{body}" relpose="{_f(p_lo)} {_f(_quat(R_lo))}" '
+            f'solref="0.002 1" solimp="0.999 0.9999 0.0001"/>')
 
 
 def mjcf(sc: dict, timestep: float = 2.5e-4) -> str:
@@ -51,17 +65,9 @@ def mjcf(sc: dict, timestep: float = 2.5e-4) -> str:
     g = sc["plant"]["gravity"]
     parts = []
     for arm, name in ((a, "a"), (b, "b")):
-        op, cl = _arm_xml(arm, name)
+        op, cl = arm_xml(arm, name)
         parts.append(op + cl)
-    welds = []
-    for k, (arm, name) in enumerate(((a, "a"), (b, "b"))):
-        # object frame in the last link's frame: T_link->ee * T_ee->obj, T_ee->obj = (R_k, r_k)^-1
-        R_eo = Rg[k].T
-        p_eo = -Rg[k].T @ r[k]
-        R_lo = arm.tool_R @ R_eo
-        p_lo = arm.tool_p + arm.tool_R @ p_eo
-        welds.append(f'<weld body1="{name}{arm.n}" body2="object" relpose="{_f(p_lo)} {_f(_quat(R_lo))}" '
-                     f'solref="0.002 1" solimp="0.999 0.9999 0.0001"/>')
+    welds = [weld_xml(arm, name, "object", r[k], Rg[k]) for k, (arm, name) in enumerate(((a, "a"), (b, "b")))]
     phi0 = np.arctan2(Ro[1, 0], Ro[0, 0])
     return f"""<mujoco model="dualarm-vdc closed chain">
   <option timestep="{timestep}" gravity="{g[0]} {g[1]} 0" integrator="RK4">

@@ -182,51 +182,21 @@ if __name__ == "__main__":
 
 
 # ------------------------------------------------------------------ MuJoCo over the whole scenario
-def _f(v) -> str:
-    return " ".join(f"{x:.17g}" for x in np.ravel(v))
-
-
-def _mj_quat(R) -> np.ndarray:
-    import mujoco
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(R, float).ravel())
-    return q
-
-
 def mjcf(s: sp.DualSetup, gravity, timestep: float) -> str:
     """The two arms (the table's joints, links and inertias), the box on a free joint, the grasps as
     weld equalities, contacts off: the table's spring is applied as a force (MjSpatial.step)."""
-    parts = []
-    for arm, name in ((s.arm_a, "a"), (s.arm_b, "b")):
-        op, cl = [], []
-        for i in range(arm.n):
-            pos, R = arm.joint_p[i], arm.joint_R[i]
-            if i == 0:
-                pos = arm.base_p + arm.base_R @ pos
-                R = arm.base_R @ R
-            I = arm.inertia_c[i]
-            op.append(f'<body name="{name}{i + 1}" pos="{_f(pos)}" quat="{_f(_mj_quat(R))}">'
-                      f'<joint name="{name}_j{i + 1}" type="hinge" axis="0 0 1"/>'
-                      f'<inertial pos="{_f(arm.com[i])}" mass="{arm.mass[i]:.17g}" '
-                      f'fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>')
-            cl.append("</body>")
-        parts.append("".join(op) + "".join(cl))
-    welds = []
-    for k, (arm, name) in enumerate(((s.arm_a, "a"), (s.arm_b, "b"))):
-        # the box frame in the last link's frame: T_link->ee * (T_box->ee)^-1
-        R_eo, p_eo = s.grasp_R[k].T, -s.grasp_R[k].T @ s.grasp_p[k]
-        R_lo, p_lo = arm.tool_R @ R_eo, arm.tool_p + arm.tool_R @ p_eo
-        welds.append(f'<weld body1="{name}{arm.n}" body2="box" relpose="{_f(p_lo)} {_f(_mj_quat(R_lo))}" '
-                     f'solref="0.002 1" solimp="0.999 0.9999 0.0001"/>')
-    I = s.box_inertia_c
+    from .mujoco_model import _f, _quat, arm_xml, fullinertia, weld_xml
+    parts = ["".join(arm_xml(arm, name)) for arm, name in ((s.arm_a, "a"), (s.arm_b, "b"))]
+    welds = [weld_xml(arm, name, "box", s.grasp_p[k], s.grasp_R[k])
+             for k, (arm, name) in enumerate(((s.arm_a, "a"), (s.arm_b, "b")))]
     return f"""<mujoco model="dualarm-vdc spatial closed chain">
   <option timestep="{timestep}" gravity="{_f(gravity)}" integrator="RK4"><flag contact="disable"/></option>
   <worldbody>
     {parts[0]}
     {parts[1]}
-    <body name="box" pos="{_f(s.box_p)}" quat="{_f(_mj_quat(s.box_R))}">
+    <body name="box" pos="{_f(s.box_p)}" quat="{_f(_quat(s.box_R))}">
       <freejoint name="box"/>
-      <inertial pos="0 0 0" mass="{s.box_mass:.17g}" fullinertia="{_f([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])}"/>
+      <inertial pos="0 0 0" mass="{s.box_mass:.17g}" fullinertia="{fullinertia(s.box_inertia_c)}"/>
     </body>
   </worldbody>
   <equality>{welds[0]}{welds[1]}</equality>
