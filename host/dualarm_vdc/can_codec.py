@@ -16,25 +16,27 @@ BITS_NOMINAL, BITS_WORST = 111, 135   # classic CAN, 11-bit ID, 8 data bytes (wi
 
 
 def crc8(frame_id: int, data: bytes) -> int:
-    """CRC-8 SAE J1850 over the identifier (2 bytes, little-endian) and data bytes 0-6."""
+    """CRC-8 SAE J1850 over the identifier (2 bytes, little-endian) and every data byte but the last, which
+    holds it: bytes 0-6 of a classic frame, 0-62 of a 64-byte FD frame."""
     crc = 0xFF
-    for byte in bytes([frame_id & 0xFF, (frame_id >> 8) & 0xFF]) + bytes(data[:7]):
+    for byte in bytes([frame_id & 0xFF, (frame_id >> 8) & 0xFF]) + bytes(data[:-1]):
         crc ^= byte
         for _ in range(8):
             crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
     return crc ^ 0xFF
 
 
-def database():
+def database(path=DBC):
     import cantools
-    return cantools.database.load_file(str(DBC))
+    return cantools.database.load_file(str(path))
 
 
 class Codec:
-    """Encode / decode the DBC's frames with range checks, alive counter and CRC."""
+    """Encode / decode a DBC's frames (the classic buses' by default) with range checks, alive counter and
+    CRC (in the last data byte)."""
 
-    def __init__(self):
-        self.db = database()
+    def __init__(self, dbc=DBC):
+        self.db = database(dbc)
         self.saturated = 0
         self.not_available = 0
 
@@ -64,16 +66,16 @@ class Codec:
         msg = self.db.get_message_by_frame_id(frame_id)
         v = self._clip(msg, dict(values, Alive=alive, Crc=0))
         data = bytearray(msg.encode(v, strict=True))
-        data[7] = crc8(frame_id, data)
+        data[-1] = crc8(frame_id, data)
         return bytes(data)
 
     def decode(self, frame_id: int, data: bytes):
-        """(values, ok): ok is False for a CRC mismatch or an unknown ID."""
+        """(values, ok): ok is False for a wrong length, a CRC mismatch or an unknown ID."""
         try:
             msg = self.db.get_message_by_frame_id(frame_id)
         except KeyError:
             return None, False
-        if len(data) != 8 or crc8(frame_id, data) != data[7]:
+        if len(data) != msg.length or crc8(frame_id, data) != data[-1]:
             return None, False
         v = msg.decode(bytes(data), decode_choices=False)
         for s in msg.signals:     # SNA -> NaN
@@ -118,46 +120,13 @@ ID_STATE_FD, ID_CMD_FD, ID_STATUS_FD = 0x40, 0x50, 0x1F0
 FD_BITRATES = (1_000_000, 5_000_000)   # nominal (arbitration) and data phase [bit/s]: ASSUMPTION, a common pairing
 
 
-def crc8_fd(frame_id: int, data: bytes) -> int:
-    """The classic frames' CRC-8 (SAE J1850) over the identifier and every data byte but the last, which holds it."""
-    crc = 0xFF
-    for byte in bytes([frame_id & 0xFF, (frame_id >> 8) & 0xFF]) + bytes(data[:-1]):
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
-
-
 class FdCodec(Codec):
     """Codec of the CAN FD bus (firmware/can/dualarm_vdc_fd.dbc): one bus for both arms, a 64-byte state and a
-    16-byte command frame per arm and cycle; the same range checks, SNA value, alive counter and CRC-8 (in the
-    last data byte) as the classic frames."""
+    16-byte command frame per arm and cycle; the classic frames' range checks, SNA value, alive counter and
+    CRC-8."""
 
     def __init__(self):
-        import cantools
-        self.db = cantools.database.load_file(str(DBC_FD))
-        self.saturated = 0
-        self.not_available = 0
-
-    def encode(self, frame_id: int, values: dict, alive: int) -> bytes:
-        msg = self.db.get_message_by_frame_id(frame_id)
-        v = self._clip(msg, dict(values, Alive=alive, Crc=0))
-        data = bytearray(msg.encode(v, strict=True))
-        data[-1] = crc8_fd(frame_id, data)
-        return bytes(data)
-
-    def decode(self, frame_id: int, data: bytes):
-        try:
-            msg = self.db.get_message_by_frame_id(frame_id)
-        except KeyError:
-            return None, False
-        if len(data) != msg.length or crc8_fd(frame_id, data) != data[-1]:
-            return None, False
-        v = msg.decode(bytes(data), decode_choices=False)
-        for s in msg.signals:
-            if s.is_signed and s.name not in ("Status", "BadIndex") and v[s.name] <= s.minimum + s.scale / 2:
-                v[s.name] = float("nan")
-        return v, True
+        super().__init__(DBC_FD)
 
 
 WRENCH_FD = ("Fx", "Fy", "Fz", "Mx", "My", "Mz")
