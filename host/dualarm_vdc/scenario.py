@@ -268,41 +268,66 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
         vdc.arr(p.grasp_R[k])[:] = Rg[k].ravel()
         lp, jp = p.link[k], p.joint[k]
         vdc.arr(lp.gravity)[:] = [*sc["plant"]["gravity"], 0.0]
-        th = arm.theta_planar()
-        KD, P = vdc.arr(lp.KD, (N, 6)), vdc.arr(lp.P, (N, NP))
-        t0, tmin, tmax = vdc.arr(lp.theta0, (N, NP)), vdc.arr(lp.theta_min, (N, NP)), vdc.arr(lp.theta_max, (N, NP))
-        KD[:] = c["K_D"]
-        P[:] = c["P"]
-        t0[:] = tmin[:] = tmax[:] = 0.0
-        span = 0.5 * np.abs(th) + 0.01
-        t0[: arm.n, :4] = c["theta_init_factor"] * th
-        tmin[: arm.n, :4] = th - span
-        tmax[: arm.n, :4] = th + span
+        vdc.arr(lp.KD, (N, 6))[:] = c["K_D"]
+        vdc.arr(lp.P, (N, NP))[:] = c["P"]
+        write_link_theta(vdc, lp, arm.theta_planar(), c["theta_init_factor"])
         jp.n_dof = arm.n
         vdc.arr(jp.kd)[:] = c["joint_kd"]
         vdc.arr(jp.P, (N, 4))[:] = np.asarray(c["joint_P"], float)
         vdc.arr(p.tau_max, (2, N))[k] = c["tau_max"]
-    vdc.arr(p.wrench_max)[:] = [c["wrench_max_force"]] * 3 + [c["wrench_max_moment"]] * 3
-    vdc.arr(getattr(p, "lambda"))[:] = c["Lambda"]   # `lambda` is a Python keyword
-    p.inner.m = p.ifc.m = 3
-    for f, key in ((p.inner.H, "H_d"), (p.inner.D, "D_d"), (p.inner.K, "K_d"), (p.ifc.Kp, "K_Ip"), (p.ifc.Ki, "K_Ii")):
-        vdc.arr(f)[:] = c[key]
-    o = p.outer
-    o.H, o.K, o.alpha, o.beta, o.d0 = c["H_o"], c["K_o"], c["alpha"], c["beta"], c["d0"]
-    o.dt_nominal = sc["run"]["dt"]
-    o.env_stiffness_max = c["env_stiffness_max"]
-    o.release_rate, o.free_threshold = c["psi_release_rate"], c["free_threshold"]
+    write_gains(vdc, p, c, sc["run"]["dt"], 3)
     kq = vdc.arr(p.kf.q)
     kq[:] = c["kf_q_force"]
     kq[[2, 5]] = c["kf_q_moment"]
     kq[6] = c["kf_q_contact"]
     vdc.arr(p.contact_n)[:] = [*sc["environment"]["normal"], 0.0]
     sf = sc["safety"]
-    p.safety.enabled = int(sf["enabled"])
-    p.safety.tau_rate_max = sf["tau_rate_max"]
     vdc.arr(p.safety.q_min, (2, N))[:] = -sf["q_limit"]
     vdc.arr(p.safety.q_max, (2, N))[:] = sf["q_limit"]
     vdc.arr(p.safety.qd_limit, (2, N))[:] = sf["qd_limit"]
+    write_safety(vdc, p, sf, sc["sensors"], sc["object"]["mass"])
+    ref = sc["reference"]
+    fid = vdc.arr(p.ref_f_int_d, (2, vdc.TASK_MAX))
+    fid[:] = 0.0
+    fid[:, :3] = ref["f_int_d"]
+    write_reference(vdc, p, ref)
+    return p
+
+
+# the parts of vdc_ctrl_params_t that the planar and the spatial scenario (spatial_run.ctrl_params) fill alike
+def write_link_theta(vdc, lp, th, factor: float) -> None:
+    """A link block's estimates: theta0 = factor * th, projected onto th -+ (|th| / 2 + 0.01), on the arm's
+    links (th's rows) and the form's parameters (its columns); the rest 0."""
+    sh = (vdc.MAX_DOF, vdc.LINK_NP_MAX)
+    t0, tmin, tmax = vdc.arr(lp.theta0, sh), vdc.arr(lp.theta_min, sh), vdc.arr(lp.theta_max, sh)
+    t0[:] = tmin[:] = tmax[:] = 0.0
+    n, n_p = th.shape
+    span = 0.5 * np.abs(th) + 0.01
+    t0[:n, :n_p] = factor * th
+    tmin[:n, :n_p] = th - span
+    tmax[:n, :n_p] = th + span
+
+
+def write_gains(vdc, p, c: dict, dt: float, m: int) -> None:
+    """The input ranges of the wrenches, Lambda, the inner loop, the PI on m task rows and the outer loop from
+    a scenario's [controller]."""
+    vdc.arr(p.wrench_max)[:] = [c["wrench_max_force"]] * 3 + [c["wrench_max_moment"]] * 3
+    vdc.arr(getattr(p, "lambda"))[:] = c["Lambda"]   # `lambda` is a Python keyword
+    p.inner.m = p.ifc.m = m
+    for f, key in ((p.inner.H, "H_d"), (p.inner.D, "D_d"), (p.inner.K, "K_d"), (p.ifc.Kp, "K_Ip"), (p.ifc.Ki, "K_Ii")):
+        vdc.arr(f)[:] = c[key]
+    o = p.outer
+    o.H, o.K, o.alpha, o.beta, o.d0 = c["H_o"], c["K_o"], c["alpha"], c["beta"], c["d0"]
+    o.dt_nominal = dt
+    o.env_stiffness_max = c["env_stiffness_max"]
+    o.release_rate, o.free_threshold = c["psi_release_rate"], c["free_threshold"]
+
+
+def write_safety(vdc, p, sf: dict, sn: dict, obj_mass: float) -> None:
+    """The monitor's parameters from a scenario's [safety] and [sensors], all but its joint limits (the
+    caller's: a bound per joint in the planar scenario, the URDF's range in the spatial one)."""
+    p.safety.enabled = int(sf["enabled"])
+    p.safety.tau_rate_max = sf["tau_rate_max"]
     p.safety.f_int_max, p.safety.f_contact_limit = sf["f_int_max"], sf["f_contact_limit"]
     p.safety.recover_cycles = int(sf["recover_cycles"])
     stops = {"controlled": vdc.lib.VDC_STOP_CONTROLLED, "ramp": vdc.lib.VDC_STOP_RAMP, "zero": vdc.lib.VDC_STOP_ZERO}
@@ -311,23 +336,24 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
         p.safety.stop[cls] = stops[sf[key]]
     p.safety.stop_time, p.safety.lift = sf["stop_time"], sf["lift"]
     p.safety.resync_cycles, p.safety.gap_stop_cycles = int(sf["resync_cycles"]), int(sf["gap_stop_cycles"])
-    sn = sc["sensors"]   # a channel without noise repeats its reading legitimately: no stuck check on it
+    # a channel without noise repeats its reading legitimately: no stuck check on it
     p.safety.stuck_cycles_wrench = int(sf["stuck_cycles"]) if min(sn["force_noise"], sn["moment_noise"]) > 0 else 0
     p.safety.stuck_cycles_contact = int(sf["stuck_cycles"]) if sn["contact_noise"] > 0 else 0
     p.safety.encoder_tol, p.safety.encoder_cycles = sf["encoder_tol"], int(sf["encoder_cycles"])
-    p.safety.obj_mass = sc["object"]["mass"]   # ASSUMPTION: the payload's mass is known to the controller
+    p.safety.obj_mass = obj_mass   # ASSUMPTION: the payload's mass is known to the controller
     p.safety.contact_tol, p.safety.contact_cycles = sf["contact_tol"], int(sf["contact_cycles"])
     p.safety.degraded = int(sf["degraded"])
-    ref = sc["reference"]
-    fid = vdc.arr(p.ref_f_int_d, (2, vdc.TASK_MAX))
-    fid[:] = 0.0
-    fid[:, :3] = ref["f_int_d"]
+
+
+def write_reference(vdc, p, ref: dict) -> None:
+    """The internal reference's cycloid (77) through ref's waypoints (2 or 3 coordinates) and the contact-force
+    schedule (76)."""
     wp, T = ref["waypoints"], ref["periods"]
     p.traj.n_wp = len(wp)
     p.traj.t0 = 0.0
     w = vdc.arr(p.traj.wp, (8, 3))
     w[:] = 0.0
-    w[: len(wp), :2] = wp
+    w[: len(wp), : len(wp[0])] = wp
     vdc.arr(p.traj.T)[:] = 0.0
     vdc.arr(p.traj.T)[: len(T)] = T
     p.f_env_schedule.n = len(ref["f_env"])
@@ -335,4 +361,3 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     vdc.arr(p.f_env_schedule.value)[:] = 0.0
     vdc.arr(p.f_env_schedule.t)[: len(ref["f_env"])] = ref["f_env_t"]
     vdc.arr(p.f_env_schedule.value)[: len(ref["f_env"])] = ref["f_env"]
-    return p

@@ -24,6 +24,7 @@ from . import metrics as M
 from . import panda
 from . import spatial_plant as sp
 from .lib import ROOT
+from . import scenario as S
 from .scenario import ScenarioError, apply_set
 
 DUAL_PANDA = ROOT / "host" / "scenarios" / "dual_panda.toml"
@@ -120,17 +121,11 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
         lp, jp = p.link[k], p.joint[k]
         lp.form = 1   # VDC_FORM_SPATIAL
         vdc.arr(lp.gravity)[:] = g
-        th = arm.theta_spatial()
-        KD, P = vdc.arr(lp.KD, (N, 6)), vdc.arr(lp.P, (N, NP))
-        t0, tmin, tmax = vdc.arr(lp.theta0, (N, NP)), vdc.arr(lp.theta_min, (N, NP)), vdc.arr(lp.theta_max, (N, NP))
+        KD = vdc.arr(lp.KD, (N, 6))
         KD[:, :3] = c["K_D"]
         KD[:, 3:] = c["K_D_rot"]
-        P[:] = c["P"]
-        t0[:] = tmin[:] = tmax[:] = 0.0
-        span = 0.5 * np.abs(th) + 0.01
-        t0[:n, :10] = c["theta_init_factor"] * th
-        tmin[:n, :10] = th - span
-        tmax[:n, :10] = th + span
+        vdc.arr(lp.P, (N, NP))[:] = c["P"]
+        S.write_link_theta(vdc, lp, arm.theta_spatial(), c["theta_init_factor"])
         jp.n_dof = n
         vdc.arr(jp.kd)[:] = c["joint_kd"]
         vdc.arr(jp.P, (N, 4))[:] = np.asarray(c["joint_P"], float)
@@ -141,16 +136,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
         vdc.arr(p.safety.q_min, (2, N))[k, :n] = mid - half
         vdc.arr(p.safety.q_max, (2, N))[k, :n] = mid + half
         vdc.arr(p.safety.qd_limit, (2, N))[k, :n] = m0.velocityLimit
-    vdc.arr(p.wrench_max)[:] = [c["wrench_max_force"]] * 3 + [c["wrench_max_moment"]] * 3
-    vdc.arr(getattr(p, "lambda"))[:] = c["Lambda"]
-    p.inner.m = p.ifc.m = 6
-    for f, key in ((p.inner.H, "H_d"), (p.inner.D, "D_d"), (p.inner.K, "K_d"), (p.ifc.Kp, "K_Ip"), (p.ifc.Ki, "K_Ii")):
-        vdc.arr(f)[:] = c[key]
-    o = p.outer
-    o.H, o.K, o.alpha, o.beta, o.d0 = c["H_o"], c["K_o"], c["alpha"], c["beta"], c["d0"]
-    o.dt_nominal = sc["run"]["dt"]
-    o.env_stiffness_max = c["env_stiffness_max"]
-    o.release_rate, o.free_threshold = c["psi_release_rate"], c["free_threshold"]
+    S.write_gains(vdc, p, c, sc["run"]["dt"], 6)
     p.kf.n_ch = 13
     kq, kr = vdc.arr(p.kf.q), vdc.arr(p.kf.r)
     sn = sc["sensors"]
@@ -160,45 +146,13 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
         kr[6 * k + 3:6 * k + 6] = max(sn["moment_noise"], 0.005) ** 2
     kq[12], kr[12] = c["kf_q_contact"], max(sn["contact_noise"], 0.05) ** 2
     vdc.arr(p.contact_n)[:] = sc["environment"]["normal"]
-    p.safety.enabled = int(sf["enabled"])
-    p.safety.tau_rate_max = sf["tau_rate_max"]
-    p.safety.f_int_max, p.safety.f_contact_limit = sf["f_int_max"], sf["f_contact_limit"]
-    p.safety.recover_cycles = int(sf["recover_cycles"])
-    stops = {"controlled": vdc.lib.VDC_STOP_CONTROLLED, "ramp": vdc.lib.VDC_STOP_RAMP, "zero": vdc.lib.VDC_STOP_ZERO}
-    for cls, key in ((vdc.lib.VDC_FAULT_LIMIT, "stop_limit"), (vdc.lib.VDC_FAULT_SENSOR, "stop_sensor"),
-                     (vdc.lib.VDC_FAULT_LINK, "stop_link"), (vdc.lib.VDC_FAULT_LAW, "stop_law")):
-        p.safety.stop[cls] = stops[sf[key]]
-    p.safety.stop_time, p.safety.lift = sf["stop_time"], sf["lift"]
-    p.safety.resync_cycles, p.safety.gap_stop_cycles = int(sf["resync_cycles"]), int(sf["gap_stop_cycles"])
-    p.safety.stuck_cycles_wrench = int(sf["stuck_cycles"]) if min(sn["force_noise"], sn["moment_noise"]) > 0 else 0
-    p.safety.stuck_cycles_contact = int(sf["stuck_cycles"]) if sn["contact_noise"] > 0 else 0
-    p.safety.encoder_tol, p.safety.encoder_cycles = sf["encoder_tol"], int(sf["encoder_cycles"])
-    p.safety.obj_mass = sc["object"]["mass"]
-    p.safety.contact_tol, p.safety.contact_cycles = sf["contact_tol"], int(sf["contact_cycles"])
-    p.safety.degraded = int(sf["degraded"])
+    S.write_safety(vdc, p, sf, sn, sc["object"]["mass"])
     fid = vdc.arr(p.ref_f_int_d, (2, T))
     fid[:] = 0.0
     fid[0, 0], fid[1, 0] = ref["squeeze"], -ref["squeeze"]   # along the grasp axis (world x); moments 0
     vdc.arr(p.ref_R)[:] = s.box_R.ravel()
-    wp, Tp = ref["waypoints"], ref["periods"]
-    p.traj.n_wp = len(wp)
-    p.traj.t0 = 0.0
-    w = vdc.arr(p.traj.wp, (8, 3))
-    w[:] = 0.0
-    w[:len(wp)] = wp
-    vdc.arr(p.traj.T)[:] = 0.0
-    vdc.arr(p.traj.T)[:len(Tp)] = Tp
-    n_f = len(ref["f_env"])
-    p.f_env_schedule.n = n_f
-    vdc.arr(p.f_env_schedule.t)[:] = 0.0
-    vdc.arr(p.f_env_schedule.value)[:] = 0.0
-    vdc.arr(p.f_env_schedule.t)[:n_f] = ref["f_env_t"]
-    vdc.arr(p.f_env_schedule.value)[:n_f] = ref["f_env"]
+    S.write_reference(vdc, p, ref)
     return p
-
-
-REC_FIELDS = ("t", "f_contact", "f_contact_d", "f_env_filt", "box_p", "box_p_d", "box_R", "f_int", "f_int_d",
-              "q", "tau", "status", "flags", "violation_pos")
 
 
 def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | None = None,

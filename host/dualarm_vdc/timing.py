@@ -50,14 +50,7 @@ def spatial_params(vdc, sc):
     for k, arm in enumerate(S.arms(sc)):
         lp = p.link[k]
         lp.form = 1  # VDC_FORM_SPATIAL
-        th = arm.theta_spatial()
-        sh = (vdc.MAX_DOF, vdc.LINK_NP_MAX)
-        t0, tmin, tmax = vdc.arr(lp.theta0, sh), vdc.arr(lp.theta_min, sh), vdc.arr(lp.theta_max, sh)
-        t0[:] = tmin[:] = tmax[:] = 0.0
-        span = 0.5 * np.abs(th) + 0.01
-        t0[: arm.n] = c["theta_init_factor"] * th
-        tmin[: arm.n] = th - span
-        tmax[: arm.n] = th + span
+        S.write_link_theta(vdc, lp, arm.theta_spatial(), c["theta_init_factor"])
     return p
 
 
