@@ -35,11 +35,7 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
     s = sr.setup(sc)
     vdc = load_vdc("f")
     alg = sc["run"]["algorithms"][0]
-    p = sr.ctrl_params(vdc, sc, alg, s)
-    c = vdc.new("vdc_ctrl_t")
-    if vdc.lib.vdc_ctrl_init(p, c, vdc.ffi.NULL) != 0:
-        raise RuntimeError("vdc_ctrl_init")
-    meas, o = vdc.new("vdc_meas_t"), vdc.new("vdc_output_t")
+    ctl = sr.Controller(vdc, sr.ctrl_params(vdc, sc, alg, s))
     plant = sp.SpatialPlant(sr.plant_params(sc, s))
     dt = sc["run"]["dt"]
     bus_p = can.Bus(interface="virtual", channel=channel, fd=True)
@@ -71,13 +67,8 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
             for fid, data in C.state_frames_fd(codec, k, plant.measure()):
                 send(bus_p, fid, data)
             seen = C.as_seen_fd(codec, recv(bus_c, 2))            # the controller's end
-            vdc.arr(meas.q, (2, vdc.MAX_DOF))[:, :7] = seen["q"]
-            vdc.arr(meas.qd, (2, vdc.MAX_DOF))[:, :7] = seen["qd"]
-            vdc.arr(meas.wrench, (2, 6))[:] = seen["wrench"]
-            meas.f_contact = seen["f_contact"]
-            vdc.lib.vdc_ctrl_sync(p, c, int(round(k * dt * 1e6)), dt)
-            faults += vdc.lib.vdc_ctrl_step(p, c, meas, vdc.ffi.NULL, dt, o, vdc.ffi.NULL) != 0
-            for fid, data in C.command_frames_fd(codec, k, vdc.arr(o.tau, (2, vdc.MAX_DOF))[:, :7]):
+            faults += ctl.step(k, seen, dt, diag=False) != 0
+            for fid, data in C.command_frames_fd(codec, k, ctl.tau):
                 send(bus_c, fid, data)
             applied[k] = C.command_as_seen_fd(codec, recv(bus_p, 2))   # the plant's end
             plant.step(applied[k], dt)

@@ -289,13 +289,7 @@ def compare_mujoco(sc: dict, cycles: int | None = None, algorithm: int = 1) -> d
     s = sr.setup(sc)
     vdc = vdclib.load("d")
     P, Mj = sp.SpatialPlant(sr.plant_params(sc, s)), MjSpatial(sc, s, sc["run"]["dt"])
-    ctrls = []
-    for _ in range(2):
-        p = sr.ctrl_params(vdc, sc, algorithm, s)
-        c = vdc.new("vdc_ctrl_t")
-        if vdc.lib.vdc_ctrl_init(p, c, vdc.ffi.NULL) != 0:
-            raise RuntimeError("vdc_ctrl_init")
-        ctrls.append((p, c, vdc.new("vdc_meas_t"), vdc.new("vdc_output_t")))
+    ctrls = [sr.Controller(vdc, sr.ctrl_params(vdc, sc, algorithm, s)) for _ in range(2)]
     dt = sc["run"]["dt"]
     n = cycles if cycles is not None else int(round(sc["run"]["duration"] / dt))
     dp = dR = 0.0
@@ -303,14 +297,9 @@ def compare_mujoco(sc: dict, cycles: int | None = None, algorithm: int = 1) -> d
     for i in range(n):
         ours, gt, theirs = P.measure(), P.truth(), Mj.measure()
         taus = []
-        for (p, c, m, out), mm in zip(ctrls, (ours, theirs)):
-            vdc.arr(m.q, (2, vdc.MAX_DOF))[:, :7] = mm["q"]
-            vdc.arr(m.qd, (2, vdc.MAX_DOF))[:, :7] = mm["qd"]
-            vdc.arr(m.wrench, (2, 6))[:] = mm["wrench"]
-            m.f_contact = mm["f_contact"]
-            vdc.lib.vdc_ctrl_sync(p, c, int(round(i * dt * 1e6)), dt)
-            faults += vdc.lib.vdc_ctrl_step(p, c, m, vdc.ffi.NULL, dt, out, vdc.ffi.NULL) != 0
-            taus.append(vdc.arr(out.tau, (2, vdc.MAX_DOF))[:, :7].astype(float).copy())
+        for ctl, mm in zip(ctrls, (ours, theirs)):
+            faults += ctl.step(i, mm, dt, diag=False) != 0
+            taus.append(ctl.tau.astype(float))
         pm, Rm = Mj.box_pose()
         dp = max(dp, float(np.linalg.norm(pm - gt["obj_p"])))
         A = Rm @ gt["obj_R"].T

@@ -155,6 +155,42 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
     return p
 
 
+class Controller:
+    """One controller of the library (a loaded build, its parameters) stepped on measurement dicts (q and qd
+    2 x 7, wrench 2 x 6, f_contact), its clock set from the cycle counter as the controller process does."""
+
+    def __init__(self, vdc, p):
+        self.vdc, self.p = vdc, p
+        self.c = vdc.new("vdc_ctrl_t")
+        st = vdc.lib.vdc_ctrl_init(p, self.c, vdc.ffi.NULL)
+        if st != 0:
+            raise ScenarioError(f"vdc_ctrl_init: {vdc.status_str(st)}")
+        self.meas, self.out, self.diag = vdc.new("vdc_meas_t"), vdc.new("vdc_output_t"), vdc.new("vdc_diag_t")
+        N = vdc.MAX_DOF
+        self.q, self.qd = vdc.arr(self.meas.q, (2, N)), vdc.arr(self.meas.qd, (2, N))
+        self.wrench = vdc.arr(self.meas.wrench, (2, 6))
+        self.tau = vdc.arr(self.out.tau, (2, N))[:, :7]   # a view: this cycle's torques
+        self.step_ns = 0                                  # vdc_ctrl_step's own duration in the last cycle
+
+    def step(self, k: int, m: dict, dt: float, diag: bool = True) -> int:
+        """Cycle k on the measurements m; the status. The torques are in self.tau, the diagnostics (if diag) in
+        self.diag."""
+        v = self.vdc
+        self.q[:], self.qd[:], self.wrench[:] = m["q"], m["qd"], m["wrench"]
+        self.meas.f_contact = m["f_contact"]
+        v.lib.vdc_ctrl_sync(self.p, self.c, int(round(k * dt * 1e6)), dt)
+        t0 = time.perf_counter_ns()
+        st = v.lib.vdc_ctrl_step(self.p, self.c, self.meas, v.ffi.NULL, dt, self.out,
+                                 self.diag if diag else v.ffi.NULL)
+        self.step_ns = time.perf_counter_ns() - t0
+        return st
+
+    def inputs(self) -> np.ndarray:
+        """The last cycle's inputs as the controller received them (vdc_real): a target replay record's 41 numbers."""
+        return np.concatenate([self.q[:, :7].ravel(), self.qd[:, :7].ravel(), self.wrench.ravel(),
+                               [self.meas.f_contact]])
+
+
 def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | None = None,
         meas_filter=None, tau_filter=None) -> dict:
     """The closed loop for `cycles` periods (default the scenario's duration): per-cycle arrays of the
@@ -167,16 +203,10 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
     s = setup(sc)
     pl = sp.SpatialPlant(plant_params(sc, s))
     p = ctrl_params(vdc, sc, algorithm, s)
-    c = vdc.new("vdc_ctrl_t")
-    alpha = vdc.ffi.new("vdc_real *")
-    st = vdc.lib.vdc_ctrl_init(p, c, alpha)
-    if st != 0:
-        raise ScenarioError(f"vdc_ctrl_init: {vdc.status_str(st)}")
+    ctl = Controller(vdc, p)
+    out, diag, spt = ctl.out, ctl.diag, vdc.new("vdc_setpoint_t")
     dt = sc["run"]["dt"]
     n = cycles if cycles is not None else int(round(sc["run"]["duration"] / dt))
-    meas, out, diag, spt = vdc.new("vdc_meas_t"), vdc.new("vdc_output_t"), vdc.new("vdc_diag_t"), vdc.new("vdc_setpoint_t")
-    mq, mqd, mw = vdc.arr(meas.q, (2, vdc.MAX_DOF)), vdc.arr(meas.qd, (2, vdc.MAX_DOF)), vdc.arr(meas.wrench, (2, 6))
-    otau = vdc.arr(out.tau, (2, vdc.MAX_DOF))
     rec = {"t": np.zeros(n), "f_contact": np.zeros(n), "f_contact_d": np.zeros(n), "f_env_filt": np.zeros(n),
            "box_p": np.zeros((n, 3)), "box_p_d": np.zeros((n, 3)), "box_R": np.zeros((n, 3, 3)),
            "box_R_d": s.box_R.copy(), "wrench": np.zeros((n, 2, 6)), "f_int_d": np.zeros((n, 2, 6)),
@@ -192,15 +222,9 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         mm = pl.measure()
         if meas_filter is not None:
             mm = meas_filter(i, mm)
-        mq[:] = mm["q"]
-        mqd[:] = mm["qd"]
-        mw[:] = mm["wrench"]
-        meas.f_contact = mm["f_contact"]
-        rec["inputs"][i] = np.concatenate([mq[:, :7].ravel(), mqd[:, :7].ravel(), mw.ravel(), [meas.f_contact]])
-        vdc.lib.vdc_ctrl_sync(p, c, int(round(i * dt * 1e6)), dt)
-        t0 = time.perf_counter_ns()
-        vdc.lib.vdc_ctrl_step(p, c, meas, vdc.ffi.NULL, dt, out, diag)
-        rec["cycle_ns"][i] = time.perf_counter_ns() - t0
+        ctl.step(i, mm, dt)
+        rec["inputs"][i] = ctl.inputs()
+        rec["cycle_ns"][i] = ctl.step_ns
         vdc.lib.vdc_ctrl_internal_setpoint(p, diag.t, spt)
         rec["t"][i] = gt["t"]
         rec["f_contact"][i] = gt["f_contact"]
@@ -212,13 +236,13 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         rec["wrench"][i] = gt["wrench"]
         rec["f_int_d"][i] = vdc.arr(spt.f_int_d, (2, vdc.TASK_MAX))[:, :6]
         rec["q"][i] = gt["q"]
-        rec["tau"][i] = otau[:, :7]
+        rec["tau"][i] = ctl.tau
         rec["status"][i] = out.status
         rec["flags"][i] = out.flags
         rec["violation_pos"][i] = gt["violation_pos"]
         rec["psi"][i] = diag.psi
         rec["f_int_est"][i] = vdc.arr(diag.f_int, (2, vdc.TASK_MAX))[:, :6]
-        applied = otau[:, :7].astype(float) if tau_filter is None else tau_filter(i, otau[:, :7].copy())
+        applied = ctl.tau.astype(float) if tau_filter is None else tau_filter(i, ctl.tau.copy())
         rec["tau_applied"][i] = applied
         pl.step(applied, dt)
     return rec
