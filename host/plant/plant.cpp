@@ -31,11 +31,6 @@ static double wrap(double a) {
     return a - 2.0 * M_PI * std::nearbyint(a * (0.5 / M_PI));
 }
 static double angle_z(const Mat3 &R) { return std::atan2(R(1, 0), R(0, 0)); }
-static bool finite_all(const double *v, int n) {
-    for (int i = 0; i < n; ++i)
-        if (!std::isfinite(v[i])) return false;
-    return true;
-}
 static bool rot_about_z(const double R[9]) {
     return std::fabs(R[2]) < 1e-12 && std::fabs(R[5]) < 1e-12 && std::fabs(R[6]) < 1e-12 &&
            std::fabs(R[7]) < 1e-12 && std::fabs(R[8] - 1.0) < 1e-12;
@@ -104,10 +99,7 @@ int32_t Plant::validate() const {
             return DP_ERR_ENV;
     }
     if (!(p.fric_eps > 0.0)) return DP_ERR_NONFINITE;
-    if (!(p.noise_force >= 0.0) || !(p.noise_moment >= 0.0) || !(p.noise_contact >= 0.0) ||
-        !(p.encoder_counts_per_rev >= 0.0) || !std::isfinite(p.noise_force) || !std::isfinite(p.noise_moment) ||
-        !std::isfinite(p.noise_contact) || !std::isfinite(p.encoder_counts_per_rev))
-        return DP_ERR_NOISE;
+    if (!sensor_params_ok(p.noise_force, p.noise_moment, p.noise_contact, p.encoder_counts_per_rev)) return DP_ERR_NOISE;
     if (p.substeps < 1 || p.substeps > 1000 || !(p.baumgarte_omega >= 0.0) || !std::isfinite(p.baumgarte_omega))
         return DP_ERR_INTEGRATOR;
     // the initial state must satisfy the grasp: the object pose from arm a, then check arm b
@@ -141,7 +133,7 @@ void Plant::reset() {
     steps_ = 0;
     for (auto &row : tau_)
         for (double &v : row) v = 0.0;
-    have_prev_enc_ = false;
+    enc_.reset();
     rng_.seed(p_.seed);
     if (!(prepare(t_, disturbance(t_), z_, zd_, pre_) && finish(pre_, tau_, last_))) pre_.valid = false;
 }
@@ -539,23 +531,14 @@ int32_t Plant::step(const double tau[DP_NARMS][DP_MAX_DOF], double dt) {
 void Plant::measure(dp_meas_t &m) {
     m = dp_meas_t{};
     m.t = t_;
-    const double res = p_.encoder_counts_per_rev > 0.0 ? 2.0 * M_PI / p_.encoder_counts_per_rev : 0.0;
     for (int k = 0; k < DP_NARMS; ++k) {
-        for (int i = 0; i < n_[k]; ++i) {
-            const double q = z_(off_[k] + i);
-            const double qe = res > 0.0 ? std::round(q / res) * res : q;
-            m.q[k][i] = qe;
-            if (p_.velocity_from_encoder)
-                m.qd[k][i] = have_prev_enc_ ? (qe - q_enc_prev_[k][i]) / last_dt_ : 0.0;
-            else
-                m.qd[k][i] = zd_(off_[k] + i);
-            q_enc_prev_[k][i] = qe;
-        }
+        enc_.read(k, n_[k], z_.data() + off_[k], zd_.data() + off_[k], p_.encoder_counts_per_rev,
+                  p_.velocity_from_encoder != 0, last_dt_, m);
         // the wrench the end-effector exerts on the object is -lambda
         const double w[6] = {-last_.lambda(3 * k), -last_.lambda(3 * k + 1), 0.0, 0.0, 0.0, -last_.lambda(3 * k + 2)};
         for (int r = 0; r < 6; ++r) m.wrench[k][r] = w[r] + (r < 3 ? p_.noise_force : p_.noise_moment) * rng_.normal();
     }
-    have_prev_enc_ = true;
+    enc_.next_reading();
     // a load cell: the true force plus noise, signed (clipping at 0 would bias the filtered force)
     m.f_contact = last_.f_contact + p_.noise_contact * rng_.normal();
 }

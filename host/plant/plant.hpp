@@ -1,6 +1,7 @@
 // The closed chain: two arms, the rigid object they hold, the environment.
 // Generalised coordinates z = [q_a, q_b, x_o, y_o, phi_o]; see dp_plant.h.
 #pragma once
+#include <cmath>
 #include <cstdint>
 
 #include "arm_dynamics.hpp"
@@ -11,6 +12,43 @@ namespace dp {
 constexpr int kMaxZ = 2 * DP_MAX_DOF + 3;
 using VecZ = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxZ, 1>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+inline bool finite_all(const double *v, int n) {
+    for (int i = 0; i < n; ++i)
+        if (!std::isfinite(v[i])) return false;
+    return true;
+}
+
+// the sensors' parameters of both plants: noise levels and encoder resolution finite and not negative
+inline bool sensor_params_ok(double noise_force, double noise_moment, double noise_contact, double counts_per_rev) {
+    return noise_force >= 0.0 && noise_moment >= 0.0 && noise_contact >= 0.0 && counts_per_rev >= 0.0 &&
+           std::isfinite(noise_force) && std::isfinite(noise_moment) && std::isfinite(noise_contact) &&
+           std::isfinite(counts_per_rev);
+}
+
+// The joint encoders of both plants: positions quantised to 2 pi / counts_per_rev (0: not quantised);
+// velocities the backward difference of the quantised positions over the last period (0 at the first
+// reading after a reset), or the true rates.
+class Encoders {
+public:
+    void reset() { have_prev_ = false; }
+    // arm k's n joints at q, qd into m.q[k], m.qd[k]; then next_reading() once all arms are read
+    void read(int k, int n, const double *q, const double *qd, double counts_per_rev, bool from_encoder, double dt,
+              dp_meas_t &m) {
+        const double res = counts_per_rev > 0.0 ? 2.0 * M_PI / counts_per_rev : 0.0;
+        for (int i = 0; i < n; ++i) {
+            const double qe = res > 0.0 ? std::round(q[i] / res) * res : q[i];
+            m.q[k][i] = qe;
+            m.qd[k][i] = from_encoder ? (have_prev_ ? (qe - prev_[k][i]) / dt : 0.0) : qd[i];
+            prev_[k][i] = qe;
+        }
+    }
+    void next_reading() { have_prev_ = true; }
+
+private:
+    double prev_[DP_NARMS][DP_MAX_DOF] = {};
+    bool have_prev_ = false;
+};
 
 // Deterministic normal variates (splitmix64 + Box-Muller): identical on every platform.
 class Rng {
@@ -115,8 +153,7 @@ private:
     uint64_t steps_ = 0;
     VecZ z_, zd_;
     double tau_[DP_NARMS][DP_MAX_DOF] = {};
-    double q_enc_prev_[DP_NARMS][DP_MAX_DOF] = {};
-    bool have_prev_enc_ = false;
+    Encoders enc_;
     Eval last_;           // evaluation at the current state with the held torques
     Prepared pre_;        // its torque-free part, for the next step's first stage
     Rng rng_;

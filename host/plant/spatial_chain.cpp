@@ -8,12 +8,6 @@ namespace dp {
 
 namespace {
 
-bool finite_all(const double *v, int n) {
-    for (int i = 0; i < n; ++i)
-        if (!std::isfinite(v[i])) return false;
-    return true;
-}
-
 Mat3 skew(const Vec3 &v) {
     Mat3 S;
     S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
@@ -136,10 +130,7 @@ int32_t SpatialChain::validate() const {
             return DP_ERR_ENV;
     }
     if (!(p.fric_eps > 0.0) || !std::isfinite(p.fric_eps)) return DP_ERR_NONFINITE;
-    if (!(p.noise_force >= 0.0) || !(p.noise_moment >= 0.0) || !(p.noise_contact >= 0.0) ||
-        !(p.encoder_counts_per_rev >= 0.0) || !std::isfinite(p.noise_force) || !std::isfinite(p.noise_moment) ||
-        !std::isfinite(p.noise_contact) || !std::isfinite(p.encoder_counts_per_rev))
-        return DP_ERR_NOISE;
+    if (!sensor_params_ok(p.noise_force, p.noise_moment, p.noise_contact, p.encoder_counts_per_rev)) return DP_ERR_NOISE;
     if (p.substeps < 1 || !(p.baumgarte_omega >= 0.0) || !std::isfinite(p.baumgarte_omega))
         return DP_ERR_INTEGRATOR;
     return DP_OK;
@@ -171,7 +162,7 @@ void SpatialChain::reset() {
     t_ns_ = 0;
     steps_ = 0;
     last_dt_ = 1e-3;
-    have_prev_enc_ = false;
+    enc_.reset();
     rng_.seed(p_.seed);
     for (auto &r : tau_)
         for (double &v : r) v = 0.0;
@@ -360,22 +351,13 @@ int32_t SpatialChain::step(const double tau[DP_NARMS][DP_MAX_DOF], double dt) {
 void SpatialChain::measure(dp_meas_t &m) {
     m = dp_meas_t{};
     m.t = t_;
-    const double res = p_.encoder_counts_per_rev > 0.0 ? 2.0 * M_PI / p_.encoder_counts_per_rev : 0.0;
     for (int k = 0; k < DP_NARMS; ++k) {
-        for (int i = 0; i < n_[k]; ++i) {
-            const double q = x_(oq_[k] + i);
-            const double qe = res > 0.0 ? std::round(q / res) * res : q;
-            m.q[k][i] = qe;
-            if (p_.velocity_from_encoder)
-                m.qd[k][i] = have_prev_enc_ ? (qe - q_enc_prev_[k][i]) / last_dt_ : 0.0;
-            else
-                m.qd[k][i] = x_(ov_[k] + i);
-            q_enc_prev_[k][i] = qe;
-        }
+        enc_.read(k, n_[k], x_.data() + oq_[k], x_.data() + ov_[k], p_.encoder_counts_per_rev,
+                  p_.velocity_from_encoder != 0, last_dt_, m);
         for (int r = 0; r < 6; ++r)   // the wrench the end-effector exerts on the box is -lambda
             m.wrench[k][r] = -last_.lambda(6 * k + r) + (r < 3 ? p_.noise_force : p_.noise_moment) * rng_.normal();
     }
-    have_prev_enc_ = true;
+    enc_.next_reading();
     m.f_contact = last_.f_contact + p_.noise_contact * rng_.normal();
 }
 

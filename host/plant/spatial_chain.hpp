@@ -69,8 +69,7 @@ private:
     uint64_t steps_ = 0;
     VecX x_, x0_;
     double tau_[DP_NARMS][DP_MAX_DOF] = {};
-    double q_enc_prev_[DP_NARMS][DP_MAX_DOF] = {};
-    bool have_prev_enc_ = false;
+    Encoders enc_;
     SpatialEval last_;
     Rng rng_;
 };
