@@ -162,8 +162,7 @@ def compare(s: sp.DualSetup, n_states: int = 50, seed: int = 0, with_contact: bo
         pin.framesForwardKinematics(model, data, qpin)
         for k in range(2):
             oMf = data.oMi[tips[k]] * flange[k]
-            f_loc = cds[k].contact_force if hasattr(cds[k], "contact_force") else None
-            lam_loc = np.asarray(data.lambda_c[6 * k:6 * k + 6]) if f_loc is None else f_loc.vector
+            lam_loc = cds[k].contact_force.vector   # the contact wrench, LOCAL (pin 4.1, host/requirements.txt)
             ours = np.concatenate([oMf.rotation @ lam_loc[:3], oMf.rotation @ lam_loc[3:]])
             err_lam = max(err_lam, float(np.max(np.abs(ours - lam[6 * k:6 * k + 6]))))
     return {"states": n_states, "states_in_contact": contacts, "pinocchio_max_abs_error_qdd": err_qdd,
