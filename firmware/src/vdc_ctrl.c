@@ -26,6 +26,9 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     vdc_ifc_reset(&c->ifc);
     vdc_outer_reset(&c->outer_p, &c->outer);
     vdc_kf_reset(&c->kf);
+#if VDC_LAW_FILTERS
+    c->qd_f_ok = 0u;
+#endif
     c->t = VDC_R(0.0);
     c->t_us = 0u;
     c->t_sec = 0u;
@@ -333,6 +336,11 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
     if (p->inner.m != m || p->ifc.m != m || p->kf.n_ch != (uint8_t)(2u * m + 1u)) {
         return VDC_ERR_DIM;
     }
+#if !VDC_LAW_FILTERS
+    if (p->qd_tau > VDC_R(0.0)) {
+        return VDC_ERR_PRESET; /* the planar preset has no low-pass on the law's velocities */
+    }
+#endif
     st = vdc_inner_init(&p->inner, &c->inner);
     if (st != VDC_OK) {
         return st;
@@ -700,11 +708,11 @@ static void stage_kinematics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vd
     for (k = 0; k < VDC_NARMS; ++k) {
 #if VDC_SPATIAL
         if (c->kin_planar[k] == 0u) {
-            vdc_kin_step(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
+            vdc_kin_step(&p->arm[k], m->q[k], c->w.qd[k], &c->kin[k]);
             continue;
         }
 #endif
-        vdc_kin_step_planar(&p->arm[k], m->q[k], m->qd[k], &c->kin[k]);
+        vdc_kin_step_planar(&p->arm[k], m->q[k], c->w.qd[k], &c->kin[k]);
     }
 }
 
@@ -878,7 +886,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         xr_dot[j] = xr_d + lam * xe;
         if (!(c->kin_planar[k] != 0u && r == 5)) { /* a planar arm's theta_z row of Jdot is zero */
             for (i = 0; i < (int)a->n_dof; ++i) {
-                jdqd += ks->Jdot[r][i] * m->qd[k][i];
+                jdqd += ks->Jdot[r][i] * w->qd[k][i];
             }
         }
         xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
@@ -895,7 +903,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         }
         for (i = 0; i < (int)a->n_dof; ++i) {
             z1[i] = a->posture_gain * (a->q_posture[i] - m->q[k][i]);
-            z2[i] = -a->posture_gain * m->qd[k][i];
+            z2[i] = -a->posture_gain * w->qd[k][i];
         }
         for (j = 0; j < mm; ++j) {
             const vdc_real *Jr = ks->J[rows[j]];
@@ -925,14 +933,14 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
 /* 6. and 8. for an arm on the planar path (vdc_kin_is_planar): stage_reference with the task rows x, y, theta_z
  *    written out. The same expressions in the same order (the same bits), but for the products by the zeros of a
  *    planar arm's R_e (its entries 2 and 5) in the orientation error and the theta_z row of Jdot (zero) */
-static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
+static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int k)
 {
     vdc_work_t *w = &c->w;
     const vdc_setpoint_t *sp = w->sp;
     const vdc_arm_params_t *a = &p->arm[k];
     const vdc_kin_state_t *ks = &c->kin[k];
     const vdc_real *e = c->inner.e[k], *ed = c->inner.e_dot[k], *edd = c->inner.e_ddot[k];
-    const vdc_real *qd = m->qd[k], *lam = p->lambda;
+    const vdc_real *qd = w->qd[k], *lam = p->lambda;
     const int n = VDC_N_DOF(a->n_dof);
     vdc_real rw_[3], wxr[3], Red_[9];
     const vdc_real *rw = rw_, *Red = Red_;
@@ -987,7 +995,7 @@ static vdc_status_t stage_reference_planar(const vdc_ctrl_params_t *p, vdc_ctrl_
 }
 
 /* 9. arm k: the VDC link dynamics (lines 1-14) and the joint dynamics (20)-(22) */
-static void stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, int k)
+static void stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, int k)
 {
     vdc_work_t *w = &c->w;
     const int mm = VDC_N_TASK(p->arm[0].m);
@@ -1006,9 +1014,9 @@ static void stage_dynamics(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     }
     /* the blocks' step checks are made: their states are this controller's, initialised by vdc_ctrl_init, and
      * dt lies in (0, dt_max] */
-    vdc_link_update(&c->link_p[k], &p->arm[k], &c->kin[k], m->qd[k], w->qd_r[k], w->qdd_r[k], ftip, w->dt,
+    vdc_link_update(&c->link_p[k], &p->arm[k], &c->kin[k], w->qd[k], w->qd_r[k], w->qdd_r[k], ftip, w->dt,
                     &c->link[k], w->tl[k]);
-    vdc_joint_update(&c->joint_p[k], &c->joint[k], m->qd[k], w->qd_r[k], w->qdd_r[k], w->dt, w->tj[k]);
+    vdc_joint_update(&c->joint_p[k], &c->joint[k], w->qd[k], w->qd_r[k], w->qdd_r[k], w->dt, w->tj[k]);
     if ((c->link[k].clamped | c->joint[k].clamped) != 0u) {
         w->flags |= VDC_FLAG_THETA_CLAMP;
     }
@@ -1194,6 +1202,30 @@ static void stage_diag(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_diag
 
 /* ------------------------------------------------------------ the cycle */
 
+/* 1b. the law's joint velocities (w->qd): the measured ones, or (qd_tau > 0) qd_f, low-passed by backward Euler with
+ *     time constant qd_tau from the first accepted cycle's (ours, docs/spatial.md). The checks before and the
+ *     monitor after see the measured ones */
+static void stage_qd_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m)
+{
+    c->w.qd = m->qd;
+#if VDC_LAW_FILTERS
+    if (p->qd_tau > VDC_R(0.0)) {
+        const vdc_real a = c->w.dt / (p->qd_tau + c->w.dt); /* [-], in (0, 1): dt > 0 (stage_checks) */
+        int k;
+        int i;
+        for (k = 0; k < VDC_NARMS; ++k) {
+            for (i = 0; i < VDC_N_DOF(p->arm[k].n_dof); ++i) {
+                c->qd_f[k][i] = (c->qd_f_ok != 0u) ? (c->qd_f[k][i] + (a * (m->qd[k][i] - c->qd_f[k][i]))) : m->qd[k][i];
+            }
+        }
+        c->qd_f_ok = 1u;
+        c->w.qd = (const vdc_real(*)[VDC_MAX_DOF])c->qd_f;
+    }
+#else
+    (void)p;
+#endif
+}
+
 vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_meas_t *m, const vdc_setpoint_t *sp_in,
                            vdc_real dt, vdc_output_t *out, vdc_diag_t *diag)
 {
@@ -1223,6 +1255,7 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
         return fail(p, c, dt, out, diag, st, c->w.bad);
     }
     VDC_PROF(VDC_PROF_CHECK);
+    stage_qd_filter(p, c, m);
     stage_kinematics(p, c, m);
     VDC_PROF(VDC_PROF_KIN);
     stage_filter(p, c);
@@ -1239,13 +1272,13 @@ vdc_status_t vdc_ctrl_step(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_
     VDC_PROF(VDC_PROF_INNER);
     for (k = 0; k < VDC_NARMS && st == VDC_OK; ++k) {
 #if VDC_SPATIAL
-        st = (c->kin_planar[k] != 0u) ? stage_reference_planar(p, c, m, k) : stage_reference(p, c, m, k);
+        st = (c->kin_planar[k] != 0u) ? stage_reference_planar(p, c, k) : stage_reference(p, c, m, k);
 #else
-        st = stage_reference_planar(p, c, m, k); /* the preset's arms are planar (vdc_ctrl_init) */
+        st = stage_reference_planar(p, c, k); /* the preset's arms are planar (vdc_ctrl_init) */
 #endif
         VDC_PROF(k == 0 ? VDC_PROF_REF_A : VDC_PROF_REF_B);
         if (st == VDC_OK) {
-            stage_dynamics(p, c, m, k);
+            stage_dynamics(p, c, k);
         }
         VDC_PROF(k == 0 ? VDC_PROF_VDC_A : VDC_PROF_VDC_B);
     }

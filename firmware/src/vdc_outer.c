@@ -43,6 +43,11 @@ vdc_status_t vdc_outer_init(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     if (st != VDC_OK) {
         return st;
     }
+#if !VDC_LAW_FILTERS
+    if (p->d_tau > VDC_R(0.0)) {
+        return VDC_ERR_PRESET; /* the planar preset has no low-pass on d(t) */
+    }
+#endif
     vdc_outer_reset(p, s);
     s->initialised = 1u;
     return VDC_OK;
@@ -91,10 +96,19 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     } else {
         s->psi = VDC_R(0.0);
     }
-    if (p->dyn_damping != 0u && free_motion == 0u) { /* (32); in free motion (release on) d = 1, so e follows psi back quickly */
-        s->d = p->d0 - (p->d0 - VDC_R(1.0)) * vdc_exp(-p->beta * vdc_fabs(F - s->F_prev));
-    } else {
-        s->d = VDC_R(1.0);
+    {
+        vdc_real d = VDC_R(1.0); /* in free motion (release on) d = 1, so e follows psi back quickly */
+        if (p->dyn_damping != 0u && free_motion == 0u) {
+            d = p->d0 - (p->d0 - VDC_R(1.0)) * vdc_exp(-p->beta * vdc_fabs(F - s->F_prev)); /* (32) */
+        }
+#if VDC_LAW_FILTERS
+        if (p->d_tau > VDC_R(0.0)) {
+            /* ours (docs/spatial.md): (32) of a noisy force's sample difference jumps between 1 and d0 from one
+             * cycle to the next; the low-pass (backward Euler, time constant d_tau) keeps D_o from chattering */
+            d = s->d + ((dt / (p->d_tau + dt)) * (d - s->d));
+        }
+#endif
+        s->d = d;
     }
     s->D = VDC_R(2.0) * s->d * vdc_sqrt(p->K * p->H); /* (33) */
     edd = (F - F_d - s->D * s->e_dot - p->K * (s->e + s->psi)) / p->H; /* (30) */

@@ -160,6 +160,7 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->outer.psi_max = VDC_R(0.1);
     p->outer.release_rate = VDC_R(5.0);   /* [1/s] ours: psi relaxes in free motion (tau = 0.2 s) */
     p->outer.free_threshold = VDC_R(1.0); /* [N] */
+    p->outer.d_tau = VDC_R(0.0);          /* (32) as the paper: no low-pass on d(t) */
     p->outer.adapt_psi = 1u;
     p->outer.dyn_damping = 1u;
     p->kf.n_ch = 7u;
@@ -186,6 +187,7 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->contact_threshold = VDC_R(1.0);
     p->safe_ramp_rate = VDC_R(200.0);
     p->dt_max = VDC_R(0.01);
+    p->qd_tau = VDC_R(0.0); /* the paper's law takes the measured velocities as they are */
     /* (77): (0.5, 1) -> (0, 1.1) -> (1, 1.1) -> (0.5, 1), T = 2, 6, 2 s */
     p->traj.n_wp = 4u;
     p->traj.t0 = VDC_R(0.0);

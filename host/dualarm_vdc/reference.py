@@ -61,8 +61,9 @@ class Outer:
     """(30)-(33) with the (31) update from the previous sample."""
 
     def __init__(self, H, K, alpha, beta, d0, adapt_psi=True, dyn_damping=True, e_max=np.inf, psi_max=np.inf,
-                 release_rate=0.0, free_threshold=0.0):
+                 release_rate=0.0, free_threshold=0.0, d_tau=0.0):
         self.H, self.K, self.alpha, self.beta, self.d0 = H, K, alpha, beta, d0
+        self.d_tau = d_tau
         self.release_rate, self.free_threshold = release_rate, free_threshold
         self.adapt_psi, self.dyn_damping = adapt_psi, dyn_damping
         self.e_max, self.psi_max = e_max, psi_max
@@ -81,7 +82,9 @@ class Outer:
             self.psi = float(np.clip(self.psi * max(0.0, 1.0 - self.release_rate * dt), -self.psi_max, self.psi_max))
         else:
             self.psi = float(np.clip(self.psi + self.alpha * (Fdp - Fp) / self.K, -self.psi_max, self.psi_max))
-        self.d = self.d0 - (self.d0 - 1.0) * np.exp(-self.beta * abs(F - Fp)) if self.dyn_damping and not free else 1.0
+        d = self.d0 - (self.d0 - 1.0) * np.exp(-self.beta * abs(F - Fp)) if self.dyn_damping and not free else 1.0
+        # ours: a first-order low-pass on d(t) (backward Euler, time constant d_tau; 0 = none, the paper)
+        self.d = self.d + dt / (self.d_tau + dt) * (d - self.d) if self.d_tau > 0 else d
         D = 2.0 * self.d * np.sqrt(self.K * self.H)
         self.edd = (F - Fd - D * self.ed - self.K * (self.e + self.psi)) / self.H
         self.ed += dt * self.edd

@@ -258,6 +258,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     p.algorithm = algorithm
     p.reference_source = 1  # VDC_REF_INTERNAL
     p.tip_wrench_ff = int(c["tip_wrench_ff"])
+    p.qd_tau = c["qd_tau"]
     a, b = arms(sc)
     _, _, r, Rg = grasp(sc)
     for k, arm in enumerate((a, b)):
@@ -315,12 +316,16 @@ def write_gains(vdc, p, c: dict, dt: float, m: int) -> None:
     vdc.arr(getattr(p, "lambda"))[:] = c["Lambda"]   # `lambda` is a Python keyword
     p.inner.m = p.ifc.m = m
     for f, key in ((p.inner.H, "H_d"), (p.inner.D, "D_d"), (p.inner.K, "K_d"), (p.ifc.Kp, "K_Ip"), (p.ifc.Ki, "K_Ii")):
-        vdc.arr(f)[:] = c[key]
+        g = vdc.arr(f, (2, vdc.TASK_MAX))
+        g[:] = c[key]
+        if m == 6 and key + "_rot" in c:   # the moment rows' own value (the spatial scenario's [controller])
+            g[:, 3:6] = c[key + "_rot"]
     o = p.outer
     o.H, o.K, o.alpha, o.beta, o.d0 = c["H_o"], c["K_o"], c["alpha"], c["beta"], c["d0"]
     o.dt_nominal = dt
     o.env_stiffness_max = c["env_stiffness_max"]
     o.release_rate, o.free_threshold = c["psi_release_rate"], c["free_threshold"]
+    o.d_tau = c["d_tau"]
 
 
 def write_safety(vdc, p, sf: dict, sn: dict, obj_mass: float) -> None:

@@ -108,6 +108,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
     p.algorithm = algorithm
     p.reference_source = 1
     p.tip_wrench_ff = 0
+    p.qd_tau = c["qd_tau"]
     g = sc["plant"]["gravity"]
     for k, arm in enumerate((s.arm_a, s.arm_b)):
         n = arm.n
@@ -287,6 +288,10 @@ def metrics_of(rec: dict, s: sp.DualSetup, dt: float) -> dict:
     mi = M._mask(t, *M.INTERNAL)
     out["internal_moment_max_error_Nm"] = float(np.abs(fi[:, :, 3:] - rec["f_int_d"][:, :, 3:])[mi].max()) \
         if mi.any() else None
+    # the RMS over every row of both arms after the first second (docs/spatial.md reports them beside the maxima)
+    ei = (fi - rec["f_int_d"])[mi]
+    out["internal_force_rms_error_N"] = float(np.sqrt(np.mean(ei[:, :, :3] ** 2))) if mi.any() else None
+    out["internal_moment_rms_error_Nm"] = float(np.sqrt(np.mean(ei[:, :, 3:] ** 2))) if mi.any() else None
     if "f_int_est" in rec and mi.any():
         # the controller's own filtered estimate (what the planar scenario's internal_force_max_error_N is of):
         # for comparison only; the verdicts above are of the truth

@@ -174,3 +174,42 @@ def test_init_rejects_bad_configuration(vd):
     q, qd, W = at_rest(vd)
     tau, st, _, _ = c.step(q, qd, W, 0.0)
     assert st == vd.lib.VDC_ERR_NOT_INITIALISED and np.all(tau == 0.0)
+
+
+def test_velocity_low_pass_is_the_law_on_filtered_velocities(vd):
+    """qd_tau > 0 (ours, docs/spatial.md): the law runs on joint velocities low-passed by backward Euler,
+    y += dt / (qd_tau + dt) (qd - y), from the first cycle's reading. Checked against the same controller
+    without the filter fed velocities filtered here in numpy: every torque of 10 s equal to 1e-9 N m (the
+    same operations in double). The checks see the raw velocities: a raw one out of range is refused
+    although its filtered value would not be. A negative qd_tau is refused by init, named."""
+    tau_f = 0.005
+    q, qd, W, fc = synthetic_inputs(vd, 4)
+    qd = qd + np.random.default_rng(9).normal(scale=6e-3, size=qd.shape)   # an encoder's difference noise
+
+    def with_filter(v, p):
+        p.qd_tau = tau_f
+
+    ca, cb = Ctrl(vd, modify=with_filter), Ctrl(vd)
+    assert ca.init_status == 0 and cb.init_status == 0
+    a = 1e-3 / (tau_f + 1e-3)
+    y = qd[0].copy()
+    worst = 0.0
+    for k in range(N):
+        if k > 0:
+            y = y + a * (qd[k] - y)
+        ta, sa, _, _ = ca.step(q[k], qd[k], W[k], fc[k])
+        tb, sb, _, _ = cb.step(q[k], y, W[k], fc[k])
+        assert sa == 0 and sb == 0
+        worst = max(worst, np.abs(ta - tb).max())
+    assert worst <= 1e-9
+    bad = qd[N - 1].copy()
+    bad[0, 0] = 50.0                                  # beyond qd_max: the raw reading is checked
+    _, st, _, idx = ca.step(q[N - 1], bad, W[N - 1], fc[N - 1])
+    assert st == vd.lib.VDC_ERR_INPUT_RANGE
+
+    def negative(v, p):
+        p.qd_tau = -1e-3
+
+    c = Ctrl(vd, modify=negative)
+    assert c.init_status == vd.lib.VDC_ERR_GAIN_NEGATIVE
+    assert vd.ffi.string(c.c.param_error).decode() == "qd_tau"

@@ -17,8 +17,8 @@ PAPER_KEYS = ("contact_force_rmse_N", "contact_force_ripple_N", "contact_force_s
               "internal_force_rms_error_contact_N", "object_position_rmse_m_free", "object_y_deviation_contact_m",
               "max_abs_joint_torque_Nm", "controller_cycle_ns_median", "constraint_violation_max_m",
               "controller_faults", "cycles")
-SPATIAL_KEYS = ("internal_moment_max_error_Nm", "object_orientation_rmse_deg_free", "max_joint_limit_fraction",
-                "robustness")
+SPATIAL_KEYS = ("internal_moment_max_error_Nm", "internal_force_rms_error_N", "internal_moment_rms_error_Nm",
+                "object_orientation_rmse_deg_free", "max_joint_limit_fraction", "robustness")
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +62,8 @@ def test_algorithm_1_meets_the_goals_of_issue_14_that_it_meets(doc):
 def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
     # the table's stiffness x0.5 and x2.5 and its height +-1 cm, unknown to the controller: on every plateau
     # the force's level (its mean over the plateau's last 0.5 s) within 0.5 N of the demand. (By the mean
-    # absolute error, which counts the ringing too, the first plateau of the soft table and of the low one
-    # are at 0.75 and 0.61 N, the rest within 0.5 N: docs/spatial.md)
+    # absolute error, which counts the ringing too, the soft table's first plateau is at 0.64 N, the rest
+    # within 0.5 N: docs/spatial.md)
     worst_abs = 0.0
     for r in doc["algorithm_1"]["robustness"]:
         assert r["controller_faults"] == 0, r["variant"]
@@ -71,16 +71,21 @@ def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
         for p in r["contact_force_plateaus"]:
             assert abs(p["mean_error_N"]) <= 0.5, (r["variant"], p)
             worst_abs = max(worst_abs, p["mean_abs_error_N"])
-    assert worst_abs <= 1.0
+    assert worst_abs <= 0.8
 
 
 def test_the_internal_wrench_stays_near_its_demand(doc):
     # issue 14's goals are 0.5 N and 0.05 N m (after the first second, at every cycle, from the truth):
-    # NOT met (1.7 N and 0.59 N m measured, docs/spatial.md). These bounds guard what is reached.
+    # NOT met (0.70 N and 0.46 N m measured; 0.73-0.83 N and 0.43-0.57 N m with seeds 2 and 3: docs/spatial.md).
+    # These bounds guard what is reached: the largest errors with some 40 % of margin, the RMS (0.13 N, 0.028 N m)
+    # with 50 %. The scenario before the low-passes and the PI's gains of its own (1.69 N and 0.59 N m; RMS 0.31 N
+    # and 0.054 N m) fails them
     d = doc["algorithm_1"]
-    assert d["internal_force_max_error_N"] <= 2.5
-    assert d["internal_moment_max_error_Nm"] <= 1.0
-    assert d["internal_force_rms_error_contact_N"] <= 0.6
+    assert d["internal_force_max_error_N"] <= 1.0
+    assert d["internal_moment_max_error_Nm"] <= 0.65
+    assert d["internal_force_rms_error_N"] <= 0.2
+    assert d["internal_moment_rms_error_Nm"] <= 0.042
+    assert d["internal_force_rms_error_contact_N"] <= 0.2
 
 
 def test_the_papers_findings_hold_in_3d(doc):

@@ -105,6 +105,37 @@ def test_outer_step_response_matches_numpy(variant, adapt_psi, dyn_damping, requ
 
 
 @pytest.mark.parametrize("variant", ["d", "f"])
+def test_outer_damping_low_pass(variant, request):
+    """Ours (docs/spatial.md): with d_tau > 0, d(t) of (32) is low-passed. Against the reference step for step;
+    on a noisy force (the contact sensor's 0.5 N) the raw d jumps across most of [1, d0] from one cycle to the
+    next, the low-passed one moves by a fraction dt / (d_tau + dt) of that at most."""
+    vdc = request.getfixturevalue("vd" if variant == "d" else "vf")
+    p, s, st, _ = make_outer(vdc)
+    p.d_tau = 0.03
+    assert vdc.lib.vdc_outer_init(p, s, vdc.ffi.NULL) == 0
+    r = ref.Outer(3.0, 300.0, 0.01, 20.0, 10.0, True, True, 0.1, 0.1, d_tau=0.03)
+    raw = ref.Outer(3.0, 300.0, 0.01, 20.0, 10.0, True, True, 0.1, 0.1)
+    rng = np.random.default_rng(5)
+    d, d_raw = [], []
+    for k in range(2000):
+        Fd = 10.0 if k >= 200 else 0.0
+        F = (8.0 if k >= 300 else 0.0) + 0.5 * rng.normal()
+        assert vdc.lib.vdc_outer_step(p, s, F, Fd, DT) == 0
+        r.step(F, Fd, DT)
+        raw.step(F, Fd, DT)
+        assert abs(s.d - r.d) <= (1e-9 if variant == "d" else 1e-4)
+        assert abs(s.e - r.e) <= (1e-9 if variant == "d" else 2e-4) * max(1e-3, abs(r.e)) + (0 if variant == "d" else 1e-7)
+        d.append(float(s.d))
+        d_raw.append(raw.d)
+    jump, jump_raw = np.abs(np.diff(d)).max(), np.abs(np.diff(d_raw)).max()
+    assert jump_raw > 5.0                                  # the paper's d(t) on this force: from ~1 to ~d0 in a cycle
+    assert jump <= DT / (0.03 + DT) * 9.0 + 1e-6           # at most a fraction of (d0 - 1) per cycle
+    # out of range: refused by init, named
+    p.d_tau = -0.01
+    assert vdc.lib.vdc_outer_init(p, s, vdc.ffi.NULL) == vdc.lib.VDC_ERR_GAIN_NEGATIVE
+
+
+@pytest.mark.parametrize("variant", ["d", "f"])
 def test_outer_release_in_free_motion(variant, request):
     """Our release of psi (docs/conventions.md): after a contact stage, with no
     force wanted and none sensed, psi and e decay to zero (tau = 0.2 s); while

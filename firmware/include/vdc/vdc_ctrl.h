@@ -189,6 +189,9 @@ typedef struct {
     vdc_real contact_threshold;                  /**< in-contact flag threshold [N] */
     vdc_real safe_ramp_rate;                     /**< torque ramp-down in the safe state [N m/s], > 0 */
     vdc_real dt_max;                             /**< largest accepted dt [s], > 0 */
+    vdc_real qd_tau;                             /**< time constant of a first-order low-pass on the joint velocities the
+                                                      law uses (the checks and the monitor see them raw) [s], in [0, 1];
+                                                      0 = the paper: none */
     /* internal reference (VDC_REF_INTERNAL) */
     vdc_cycloid_params_t traj;                   /**< object centre trajectory, Eq. (77) */
     vdc_schedule_params_t f_env_schedule;        /**< Eq. (76) */
@@ -227,6 +230,7 @@ typedef struct {
     int32_t bad;                                 /**< the bad_index of a failed check */
     uint32_t flags;                              /**< VDC_FLAG_* of this cycle */
     uint32_t joints_ok;                          /**< 1 if every joint is within the monitor's q and qd limits */
+    const vdc_real (*qd)[VDC_MAX_DOF];           /**< the law's joint velocities: the measured ones or qd_f (qd_tau) */
 } vdc_work_t;
 
 /**
@@ -301,6 +305,10 @@ typedef struct {
     vdc_real ref_rw[VDC_NARMS][3];               /**< internal reference: ref_R grasp_r[k], constant (set at init) [m] */
     vdc_real ref_Red[VDC_NARMS][9];              /**< internal reference: ref_R grasp_R[k], the end-effector's desired orientation */
     vdc_meas_limits_t lim;                       /**< the input and joint limits as bit patterns (init) */
+#if VDC_LAW_FILTERS
+    vdc_real qd_f[VDC_NARMS][VDC_MAX_DOF];       /**< qd_tau > 0: the low-passed joint velocities [rad/s] */
+    uint8_t qd_f_ok;                             /**< qd_f holds a previous cycle's filter output */
+#endif
     vdc_work_t w;                                /**< the cycle's intermediates */
 } vdc_ctrl_t;
 

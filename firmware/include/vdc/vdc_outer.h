@@ -39,6 +39,7 @@ typedef struct {
     vdc_real psi_max;           /**< clamp of |psi| [m], > 0 */
     vdc_real release_rate;      /**< in free motion psi relaxes to 0 at this rate and d = 1 [1/s], >= 0 (0 = the paper: never) */
     vdc_real free_threshold;    /**< free motion: F_d <= 0 and F < free_threshold [N], >= 0 */
+    vdc_real d_tau;             /**< time constant of a first-order low-pass on d(t) (32) [s], in [0, 10]; 0 = the paper: none */
     uint8_t adapt_psi;          /**< 0: psi = 0 (algorithm 3) */
     uint8_t dyn_damping;        /**< 0: d = 1 (algorithm 2) */
 } vdc_outer_params_t;
