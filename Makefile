@@ -34,9 +34,11 @@ lcm-types: $(LCM_OUT)/.stamp
 # The CAN codec: cantools generates C (single-precision scaling, as on the
 # target) from the DBC into build/can; nothing is committed.
 DBC := firmware/can/dualarm_vdc.dbc
-$(BUILD)/can/.stamp: $(DBC) | deps
+DBC_FD := firmware/can/dualarm_vdc_fd.dbc
+$(BUILD)/can/.stamp: $(DBC) $(DBC_FD) | deps
 	@rm -rf $(BUILD)/can && mkdir -p $(BUILD)/can
 	@.venv/bin/python -m cantools generate_c_source --use-float $(DBC) -o $(BUILD)/can >/dev/null
+	@.venv/bin/python -m cantools generate_c_source --use-float $(DBC_FD) -o $(BUILD)/can >/dev/null
 	@touch $@
 
 can-codec: $(BUILD)/can/.stamp $(BUILD)/can/dbc_rx_ids.h

@@ -70,8 +70,8 @@ set(POSIX_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/platform/posix)
 set(CAN_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/can CACHE PATH "cantools output (make can-codec)")
 find_package(Threads REQUIRED)
 add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_posix.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
-               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_crc.c ${POSIX_DIR}/persist_file.c ${CAN_GEN_DIR}/dualarm_vdc.c
-               ${LCM_GEN_C})
+               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_crc.c ${POSIX_DIR}/persist_file.c
+               ${CAN_GEN_DIR}/dualarm_vdc.c ${CAN_GEN_DIR}/dualarm_vdc_fd.c ${LCM_GEN_C})
 target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c ${CAN_GEN_DIR})
 target_include_directories(vdc_ctrl_app SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 find_library(LCM_LIB lcm PATHS ${LCM_LIB_DIR} NO_DEFAULT_PATH REQUIRED)
@@ -103,6 +103,13 @@ target_include_directories(test_can_rx PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
 target_link_libraries(test_can_rx PRIVATE vdc_f cmocka)
 target_compile_options(test_can_rx PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_can_rx COMMAND test_can_rx)
+# cmocka: the same for the CAN FD frames (issue 14)
+add_executable(test_can_fd ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_can_fd.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_crc.c
+               ${CAN_GEN_DIR}/dualarm_vdc_fd.c)
+target_include_directories(test_can_fd PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
+target_link_libraries(test_can_fd PRIVATE vdc_f cmocka)
+target_compile_options(test_can_fd PRIVATE -Wall -Wextra -Werror)
+add_test(NAME test_can_fd COMMAND test_can_fd)
 
 # issue #11: the A/B state store under SIGKILL (tests/python/test_persist.py): a writer that stores
 # slot after slot in slow pieces, and a loader that checks what survives

@@ -27,6 +27,12 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
 step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
 step run-dual-panda "$S/dual_panda/metrics.json" make run ARGS="--scenario host/scenarios/dual_panda.toml \
     --set run.duration=1.0 --set run.algorithms=[1] --no-robustness --out $S/dual_panda --progress never"
+step spatial-hil "$S/spatial_hil/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_hil \
+    --cycles 300 --out $S/spatial_hil
+step spatial-can "$S/spatial_can/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_can \
+    --cycles 300 --out $S/spatial_can
+step spatial-can-process "$S/spatial_can_process/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_can \
+    --process --cycles 300 --fault corrupt@100 --out $S/spatial_can_process
 step hil-lcm runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --no-figures"
 step hil-can runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --no-figures"
 step hil-lcm-persist runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 1500 --ctrl-persist $S/state.bin --fault restart@1200:100 --no-figures"

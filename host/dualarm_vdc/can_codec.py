@@ -161,6 +161,50 @@ def as_seen_fd(codec: FdCodec, frames) -> dict:
     return m
 
 
+def as_seen_fd_float(codec: FdCodec, frames) -> dict:
+    """What the controller *process* decodes from the FD state frames: the raw values scaled in single
+    precision, as the C code cantools generates with --use-float does ((float)raw * scale_f; can_fd.c), the SNA
+    value as NaN. as_seen_fd scales in double, which can differ from it in the last bit of a float."""
+    m = {"q": np.zeros((2, 7)), "qd": np.zeros((2, 7)), "wrench": np.zeros((2, 6)), "f_contact": 0.0}
+    for fid, data in frames:
+        msg = codec.db.get_message_by_frame_id(fid)
+        if len(data) != msg.length or crc8(fid, data) != data[-1]:
+            raise ValueError(f"frame {fid:#x} does not decode")
+        raw = msg.decode(bytes(data), decode_choices=False, scaling=False)
+        v = {}
+        for s in msg.signals:
+            if s.is_signed and s.name not in ("Status", "BadIndex") and raw[s.name] == -(1 << (s.length - 1)):
+                v[s.name] = float("nan")
+            else:
+                v[s.name] = float(np.float32(raw[s.name]) * np.float32(s.scale))
+        b = 0 if fid < BASE[1] else 1
+        m["q"][b] = [v[f"Q{j + 1}"] for j in range(7)]
+        m["qd"][b] = [v[f"Qd{j + 1}"] for j in range(7)]
+        m["wrench"][b] = [v[n] for n in WRENCH_FD]
+        if b == 0:
+            m["f_contact"] = v["ContactForce"]
+    return m
+
+
+def command_raw_float(tau) -> np.ndarray:
+    """The torques' raw values as the controller process encodes them (can_fd.c: NaN as 0, saturated inside
+    +-327.67 N m, rounded to nearest in single precision, then the generated encoder's (int16_t)(v / 0.01f))."""
+    t = np.asarray(tau, dtype=np.float32).copy()
+    t[np.isnan(t)] = 0.0
+    hi, lo = np.float32(327.67), np.float32(-327.675)
+    bad = (t > hi) | (t <= lo)
+    t[bad] = np.where(t[bad] > 0, hi, -hi)
+    half = np.where(t >= 0, np.float32(0.5), np.float32(-0.5)).astype(np.float32) * np.float32(0.01)
+    r = (t + half.astype(np.float32)).astype(np.float32) / np.float32(0.01)
+    return np.trunc(r.astype(np.float32)).astype(np.int64)
+
+
+def command_as_applied_fd(tau) -> np.ndarray:
+    """The torques the plant applies after the controller process's CMD_FD frames: its raw values times the
+    DBC's 0.01 N m, as the plant's decoder (cantools, double) reads them."""
+    return command_raw_float(tau).astype(float) * 0.01
+
+
 def command_frames_fd(codec: FdCodec, k: int, tau, mode: int = 0) -> list[tuple[int, bytes]]:
     out = []
     for b in range(2):

@@ -4,12 +4,18 @@ library, through cffi) on the other, in lockstep. Every frame goes into a Vector
 writer, FD records). The torques the plant applies at every cycle are compared with the in-process run's
 through the same codec (spatial_run.run with the codec as its transport), which must be the same bits.
 
-Where the link allows it: python-can's virtual bus carries FD frames, so this run uses it. The link to the
-controller *process* of the classic runs (slcan over a pseudo-terminal, host/hil, the firmware's posix
-transport) and the STM32F405's bxCAN carry classic frames only; an FD controller needs an FDCAN peripheral
-(docs/spatial.md).
+Two links:
+- in-process (the default): python-can's virtual bus carries the FD frames between the plant and the float
+  library called through cffi;
+- `--process`: the controller process (build/host/vdc_ctrl_app --transport canfd, the firmware's posix
+  platform layer, can_fd.c) plays the CAN FD adapter on a pseudo-terminal and speaks slcan's FD lines ('b':
+  FD with bit-rate switch), and the plant attaches with python-can's slcan interface (1 / 5 Mbit/s). The
+  reference is then the in-process run through the process's own single-precision decoding and encoding
+  (can_codec.as_seen_fd_float, command_as_applied_fd).
+The STM32F405's bxCAN carries classic frames only; an FD target needs an FDCAN peripheral (docs/spatial.md).
 
     python -m dualarm_vdc.spatial_can --cycles 2000 --out runs/dual_panda_canfd
+    python -m dualarm_vdc.spatial_can --process --cycles 2000 --out runs/dual_panda_canfd_process
 """
 from __future__ import annotations
 
@@ -92,14 +98,168 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
     return res
 
 
+FD_FAULTS = ("lose", "corrupt", "stale", "duplicate")
+
+
+def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: float = 10.0, resend_s: float = 0.02,
+                        faults: dict | None = None) -> dict:
+    """The closed loop with the controller process over slcan's CAN FD lines on a pseudo-terminal, in lockstep:
+    each cycle the plant sends STATE_FD_A and STATE_FD_B and waits for that cycle's CMD_FD_A and CMD_FD_B
+    (their alive counter); STATUS_FD frames are read and counted. Without both commands after resend_s the plant
+    sends the cycle's frames again. Every frame goes into a Vector ASC log.
+
+    faults {cycle: kind} damage the cycle's first sending (FD_FAULTS): "lose" STATE_FD_B is not sent, "corrupt"
+    one bit of STATE_FD_A is flipped (its CRC fails), "stale" STATE_FD_A of the cycle before is sent instead
+    (another alive counter), "duplicate" STATE_FD_A goes twice. The controller must reject what is broken and
+    count it, the resent frames complete the cycle, and the torques stay those of the run without faults."""
+    faults = dict(faults or {})
+    bad = [k for k in faults.values() if k not in FD_FAULTS]
+    if bad:
+        raise ValueError(f"unknown CAN FD fault {bad[0]!r} (one of {', '.join(FD_FAULTS)})")
+    import os
+    import signal
+    import subprocess
+    import can
+    from .hil_setup import write_params
+    from .lib import build_dir
+    out.mkdir(parents=True, exist_ok=True)
+    codec = C.FdCodec()
+    s = sr.setup(sc)
+    vdc = load_vdc("f")
+    alg = sc["run"]["algorithms"][0]
+    cp = sr.ctrl_params(vdc, sc, alg, s)
+    params = out / "ctrl_params.bin"
+    write_params(params, vdc, cp)
+    dt = sc["run"]["dt"]
+    plant = sp.SpatialPlant(sr.plant_params(sc, s))
+    link_dir = out / "link"
+    link_dir.mkdir(exist_ok=True)
+    cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "canfd", "--can-link",
+           str(link_dir), "--timeout-ms", "1000", "--timeout-stop", "hold", "--dt", str(dt)]
+    ctrl_log = open(out / "controller.log", "w")
+    ctrl = subprocess.Popen(cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
+    t_end = time.perf_counter() + 5.0
+    while not (link_dir / "can0").exists():
+        if ctrl.poll() is not None or time.perf_counter() > t_end:
+            ctrl_log.close()
+            raise RuntimeError(f"the controller process did not open its CAN FD link: {(out / 'controller.log').read_text()}")
+        time.sleep(0.01)
+    bus = can.Bus(interface="slcan", channel=str(link_dir / "can0"), sleep_after_open=0.0)
+    bus.set_bitrate(C.FD_BITRATES[0], C.FD_BITRATES[1])   # "S8", "Y5": the link's nominal and data bit rates
+    asc = can.Logger(str(out / "can_fd.asc"))
+    applied = np.zeros((cycles, 2, 7))
+    status_frames = frames = resends = 0
+    injected = {kind: 0 for kind in FD_FAULTS}
+    prev = None
+    t0 = time.perf_counter()
+
+    def send(fid, data):
+        nonlocal frames
+        msg = can.Message(arbitration_id=fid, data=data, is_fd=True, bitrate_switch=True, is_extended_id=False,
+                          timestamp=time.time())
+        bus.send(msg)
+        asc(msg)
+        frames += 1
+
+    try:
+        for k in range(cycles):
+            sf = C.state_frames_fd(codec, k, plant.measure())
+            first = list(sf)
+            kind = faults.get(k)
+            if kind == "lose":
+                first = first[:1]
+            elif kind == "corrupt":
+                d = bytearray(first[0][1])
+                d[10] ^= 0x04
+                first[0] = (first[0][0], bytes(d))
+            elif kind == "stale" and prev is not None:
+                first[0] = prev[0]
+            elif kind == "duplicate":
+                first = [first[0]] + first
+            if kind is not None:
+                injected[kind] += 1
+            for fid, data in first:
+                send(fid, data)
+            prev = sf
+            got, deadline, t_resend = {}, time.perf_counter() + give_up_s, time.perf_counter() + resend_s
+            while len(got) < 2:
+                m = bus.recv(timeout=0.002)
+                if m is None:
+                    if time.perf_counter() > deadline or ctrl.poll() is not None:
+                        raise RuntimeError(f"cycle {k}: no command from the controller process")
+                    if time.perf_counter() > t_resend:
+                        for fid, data in sf:
+                            send(fid, data)
+                        resends += 1
+                        t_resend = time.perf_counter() + resend_s
+                    continue
+                m.timestamp = time.time()
+                asc(m)
+                frames += 1
+                fid, data = m.arbitration_id, bytes(m.data)
+                if fid == C.ID_STATUS_FD:
+                    status_frames += 1
+                    continue
+                v, ok = codec.decode(fid, data)
+                if not ok:
+                    raise RuntimeError(f"cycle {k}: a broken command frame {fid:#x}")
+                if v["Alive"] == (k & 0xF):
+                    got[fid] = data
+            applied[k] = C.command_as_seen_fd(codec, list(got.items()))
+            plant.step(applied[k], dt)
+    finally:
+        asc.stop()
+        bus.shutdown()
+        ctrl.send_signal(signal.SIGTERM)
+        try:
+            ctrl.wait(5.0)
+        except subprocess.TimeoutExpired:
+            ctrl.kill()
+        ctrl_log.close()
+    wall = time.perf_counter() - t0
+    ref = sr.run(sc, alg, cycles=cycles, variant="f",
+                 meas_filter=lambda k, m: C.as_seen_fd_float(codec, C.state_frames_fd(codec, k, m)),
+                 tau_filter=lambda k, tau: C.command_as_applied_fd(tau))
+    same = np.all(applied == ref["tau_applied"], axis=(1, 2))
+    log = (out / "controller.log").read_text()
+    import re
+    counts = re.search(r"accepted (\d+) states, rejected (\d+) \(decode (\d+), dof (\d+), stale (\d+), frame (\d+)\)", log)
+    res = {"cycles": cycles, "algorithm": alg, "transport": "CAN FD frames with bit-rate switching as slcan lines on a "
+           "pseudo-terminal to the controller process (vdc_ctrl_app --transport canfd; firmware/can/dualarm_vdc_fd.dbc)",
+           "frames": frames, "status_frames": status_frames, "resends": resends, "faults_injected": injected,
+           "controller_counts": None if counts is None else dict(zip(
+               ("accepted", "rejected", "rejected_decode", "rejected_dof", "rejected_stale", "rejected_frame"),
+               map(int, counts.groups()))),
+           "bit_identical_cycles_vs_in_process": int(same.sum()),
+           "first_differing_cycle": None if same.all() else int(np.argmin(same)),
+           "controller_faults": int(np.sum(ref["status"] != 0)), "controller_log": log.strip().splitlines()[-1:],
+           "bus_load_worst_case": C.fd_bus_load(C.FD_CYCLE), "wall_time_s": round(wall, 2)}
+    (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
+    return res
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", default=str(sr.DUAL_PANDA))
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--cycles", type=int, default=2000)
-    ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda_canfd"))
+    ap.add_argument("--out", default=None, help="default runs/dual_panda_canfd (with --process: ..._process)")
+    ap.add_argument("--process", action="store_true",
+                    help="the controller process (vdc_ctrl_app --transport canfd) over slcan FD lines on a pseudo-terminal")
+    ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE",
+                    help=f"with --process: damage that cycle's first sending; KIND one of {', '.join(FD_FAULTS)}")
     args = ap.parse_args(argv)
-    res = lockstep_fd(sr.load(args.scenario, args.sets), pathlib.Path(args.out), args.cycles)
+    faults = {}
+    for spec in args.fault:
+        kind, _, cyc = spec.partition("@")
+        if kind not in FD_FAULTS or not cyc.isdigit():
+            ap.error(f"--fault {spec!r}: KIND@CYCLE with KIND one of {', '.join(FD_FAULTS)}")
+        faults[int(cyc)] = kind
+    if faults and not args.process:
+        ap.error("--fault needs --process")
+    out = pathlib.Path(args.out or ROOT / "runs" / ("dual_panda_canfd_process" if args.process else "dual_panda_canfd"))
+    sc = sr.load(args.scenario, args.sets)
+    res = lockstep_fd_process(sc, out, args.cycles, faults=faults) if args.process else lockstep_fd(sc, out, args.cycles)
     print(json.dumps(res, indent=2))
     return 0 if res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == 0 else 1
 

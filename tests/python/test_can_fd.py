@@ -82,3 +82,42 @@ def test_the_closed_loop_over_the_fd_bus_is_the_in_process_run_through_the_codec
     import can
     n = sum(1 for msg in can.ASCReader(str(tmp_path / "can_fd.asc")) if msg.is_fd)
     assert n == 4 * 2500
+
+
+def test_the_closed_loop_over_can_fd_to_the_controller_process_is_bit_identical(tmp_path):
+    """The controller process (vdc_ctrl_app --transport canfd) plays the FD adapter on a pseudo-terminal and
+    python-can's slcan interface speaks FD lines to it: 2,500 cycles (free motion, then the contact at 2 s),
+    every applied torque equal to the in-process run's through the process's single-precision codec."""
+    from dualarm_vdc import spatial_can
+    assert spatial_can.main(["--process", "--cycles", "2500", "--out", str(tmp_path)]) == 0
+    r = json.loads((tmp_path / "transport.json").read_text())
+    assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["controller_faults"] == 0
+    assert r["resends"] == 0 and r["controller_counts"]["accepted"] == 2500
+    assert r["controller_counts"]["rejected"] == 0
+    assert r["status_frames"] == 250                            # every 10th cycle, none for a fault
+    import can
+    seen = [msg for msg in can.ASCReader(str(tmp_path / "can_fd.asc"))]
+    assert all(msg.is_fd and msg.bitrate_switch for msg in seen)
+    assert sum(1 for msg in seen if len(msg.data) == 64) == 2 * 2500
+    assert sum(1 for msg in seen if len(msg.data) == 16) == 2 * 2500
+
+
+def test_can_fd_faults_are_rejected_counted_and_recovered(tmp_path):
+    """A state frame lost, one with a flipped bit (CRC), a stale one (the cycle before's) and a duplicate: the
+    controller process rejects the broken ones and counts them (a lost frame's resent partner is a second copy
+    in the incomplete set: counted too; a stale frame is the copy of a set already answered: ignored), the plant
+    sends the cycle again where no answer came, and every torque stays the run's without faults."""
+    from dualarm_vdc import spatial_can
+    faults = ["lose@100", "corrupt@200", "stale@300", "duplicate@400", "corrupt@450"]
+    argv = ["--process", "--cycles", "500", "--out", str(tmp_path)]
+    for f in faults:
+        argv += ["--fault", f]
+    assert spatial_can.main(argv) == 0
+    r = json.loads((tmp_path / "transport.json").read_text())
+    assert r["bit_identical_cycles_vs_in_process"] == 500
+    assert r["faults_injected"] == {"lose": 1, "corrupt": 2, "stale": 1, "duplicate": 1}
+    assert r["resends"] == 4                                     # all but the duplicate wait for a resend
+    c = r["controller_counts"]
+    assert c["accepted"] == 500 and c["rejected_frame"] == 4     # 2 CRC, the duplicate, the lost frame's partner
+    with pytest.raises(SystemExit):
+        spatial_can.main(["--process", "--fault", "melt@3"])

@@ -10,7 +10,8 @@ typedef struct {
     const char *lcm_url_out; /**< commands, DIAG and LINK go out here (NULL: lcm_url) */
     const char *lcm_rx;      /**< "liblcm" (NULL) or "direct": how the states are received */
     const char *prefix;
-    const char *can_dir;     /**< directory for the CAN pseudo-terminal links (can0, can1) */
+    const char *can_dir;     /**< directory for the CAN pseudo-terminal links (can0, can1; CAN FD: can0) */
+    int can_fd;              /**< 1: one CAN FD bus with the frames of dualarm_vdc_fd.dbc (--transport canfd) */
     const char *diag_log;    /**< CAN: append DIAG and LINK to this LCM log file (NULL: none); a restarted process adds to it */
     int timeout_ms;
     int expect_spin_us;      /**< LCM direct: spin this long either side of the next state's expected arrival (0: never) */

@@ -34,14 +34,19 @@ const uint8_t *can_crc8_table(void)
     return CRC8_TABLE;
 }
 
-uint8_t can_crc8(uint32_t id, const uint8_t d[8])
+uint8_t can_crc8_len(uint32_t id, const uint8_t *d, int len)
 {
     uint8_t crc = 0xFFu;
     int i;
     crc = CRC8_TABLE[crc ^ (uint8_t)(id & 0xFFu)];
     crc = CRC8_TABLE[crc ^ (uint8_t)((id >> 8) & 0xFFu)];
-    for (i = 0; i < 7; ++i) {
+    for (i = 0; i < len - 1; ++i) {
         crc = CRC8_TABLE[crc ^ d[i]];
     }
     return (uint8_t)(crc ^ 0xFFu);
+}
+
+uint8_t can_crc8(uint32_t id, const uint8_t d[8])
+{
+    return can_crc8_len(id, d, 8);
 }

@@ -10,6 +10,8 @@
 #include <stdint.h>
 
 uint8_t can_crc8(uint32_t id, const uint8_t d[8]);
+/** The same over the identifier and the first len - 1 bytes of a frame of len bytes (a CAN FD frame's CRC in its last byte). */
+uint8_t can_crc8_len(uint32_t id, const uint8_t *d, int len);
 /** The byte table can_crc8 uses (for its test). */
 const uint8_t *can_crc8_table(void);
 #endif

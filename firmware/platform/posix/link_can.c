@@ -16,6 +16,11 @@
  * cycle and whenever the status is not 0. A frame with a bad CRC, or of
  * another cycle while a set is incomplete, is rejected (rx_bad_frame) and
  * the incomplete set is dropped.
+ *
+ * --transport canfd (issue 14): one CAN FD bus (DIR/can0) with the frames of
+ * firmware/can/dualarm_vdc_fd.dbc (can_fd.h): STATE_FD_A and STATE_FD_B a
+ * cycle, 7 joints and the 6-D wrench of an arm each, answered by CMD_FD_A,
+ * CMD_FD_B and STATUS_FD; slcan's FD lines ('b', 'd') carry them.
  */
 #define _GNU_SOURCE /* cfmakeraw, ppoll */
 #include <errno.h>
@@ -32,13 +37,14 @@
 
 #include "app_link.h"
 #include "app_msgs.h"
+#include "can_fd.h"
 #include "can_rx.h"
 
 #define NBUS 2
 
 typedef struct {
     int fd;
-    char line[128];
+    char line[160]; /* an FD line of 64 bytes is 133 characters */
     int len;
     int open; /* the host sent "O" */
 } slcan_t;
@@ -46,7 +52,10 @@ typedef struct {
 typedef struct {
     app_t *a;
     slcan_t bus[NBUS];
+    int nbus;        /* 2 classic buses, or 1 FD bus */
+    int can_fd;
     can_rx_t rx;
+    can_fd_rx_t rx_fd;
     lcm_eventlog_t *diag_log;
     char ch_diag[64], ch_link[64];
     int64_t last_valid_us;
@@ -150,17 +159,30 @@ static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
 {
     uint32_t id[3];
     int bus[3], i;
-    uint8_t d[3][8];
-    const int n = can_tx_command(c, id, bus, d);
-    for (i = 0; i < n; ++i) {
-        slcan_send(&x->bus[bus[i]], id[i], d[i]);
+    if (x->can_fd) {
+        static uint8_t fd[3][CAN_FD_MAX_LEN];
+        int len[3];
+        char buf[160];
+        const int n = can_fd_tx_command(c, id, len, fd);
+        for (i = 0; i < n; ++i) {
+            const int m = slcan_format_fd_frame(buf, id[i], fd[i], len[i]);
+            if (m > 0) slcan_write(&x->bus[0], buf, (size_t)m);
+        }
+    } else {
+        uint8_t d[3][8];
+        const int n = can_tx_command(c, id, bus, d);
+        for (i = 0; i < n; ++i) {
+            slcan_send(&x->bus[bus[i]], id[i], d[i]);
+        }
     }
 }
 
 static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t *d, int dlc)
 {
     app_state_t s;
-    if (!can_rx_frame(&x->rx, &x->a->link, b, id, d, dlc, &s)) return;
+    const int done = x->can_fd ? can_fd_rx_frame(&x->rx_fd, &x->a->link, id, d, dlc, &s)
+                               : can_rx_frame(&x->rx, &x->a->link, b, id, d, dlc, &s);
+    if (!done) return;
     s.utime = s.cycle * x->a->dt_us;
     app_offer(x->a, &s); /* the newest complete set of this wake-up runs in run_pending */
 }
@@ -195,9 +217,10 @@ static void pump(can_ctx_t *x, int b)
             const char ch = buf[i];
             if (ch == '\r') {
                 uint32_t id = 0;
-                uint8_t d[8];
+                uint8_t d[CAN_FD_MAX_LEN];
                 int dlc = 0;
-                const int r = slcan_parse_line(s->line, s->len, &id, &dlc, d);
+                const int r = x->can_fd ? slcan_parse_fd_line(s->line, s->len, &id, &dlc, d)
+                                        : slcan_parse_line(s->line, s->len, &id, &dlc, d);
                 if (r == 0 && s->len > 0) {
                     if (s->line[0] == 'O') s->open = 1;
                     if (s->line[0] == 'C') s->open = 0;
@@ -232,11 +255,11 @@ static int expect_spin(can_ctx_t *x, struct pollfd *p, int spin_us)
         struct timespec ts;
         ts.tv_sec = (time_t)((t_spin - now) / 1000000000);
         ts.tv_nsec = (long)((t_spin - now) % 1000000000);
-        if (ppoll(p, NBUS, &ts, NULL) > 0) return 1;
+        if (ppoll(p, (nfds_t)x->nbus, &ts, NULL) > 0) return 1;
     }
     while (mono_ns() < t_spin + 2 * spin) {
         struct timespec zero = {0, 0};
-        if (ppoll(p, NBUS, &zero, NULL) > 0) return 1;
+        if (ppoll(p, (nfds_t)x->nbus, &zero, NULL) > 0) return 1;
     }
     return 0;
 }
@@ -253,8 +276,11 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
     }
     memset(&x, 0, sizeof x);
     x.a = a;
+    x.can_fd = o->can_fd;
+    x.nbus = o->can_fd ? 1 : NBUS;
     can_rx_reset(&x.rx);
-    for (b = 0; b < NBUS; ++b) {
+    can_fd_rx_reset(&x.rx_fd);
+    for (b = 0; b < x.nbus; ++b) {
         snprintf(path, sizeof path, "%s/can%d", o->can_dir, b);
         if (slcan_open(&x.bus[b], path) != 0) return 1;
     }
@@ -271,13 +297,13 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
     while (!*stop) {
         struct pollfd p[NBUS];
         int64_t now;
-        for (b = 0; b < NBUS; ++b) {
+        for (b = 0; b < x.nbus; ++b) {
             p[b].fd = x.bus[b].fd;
             p[b].events = POLLIN;
             p[b].revents = 0;
         }
-        if (!expect_spin(&x, p, o->expect_spin_us) && poll(p, NBUS, o->timeout_ms) < 0 && errno != EINTR) break;
-        for (b = 0; b < NBUS; ++b) {
+        if (!expect_spin(&x, p, o->expect_spin_us) && poll(p, (nfds_t)x.nbus, o->timeout_ms) < 0 && errno != EINTR) break;
+        for (b = 0; b < x.nbus; ++b) {
             if (p[b].revents & POLLIN) pump(&x, b);
         }
         run_pending(&x);
@@ -291,7 +317,7 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         }
         if (o->idle_exit_s > 0.0 && (double)(now - x.last_valid_us) * 1e-6 > o->idle_exit_s) break;
     }
-    for (b = 0; b < NBUS; ++b) {
+    for (b = 0; b < x.nbus; ++b) {
         snprintf(path, sizeof path, "%s/can%d", o->can_dir, b);
         unlink(path);
         close(x.bus[b].fd);

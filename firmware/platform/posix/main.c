@@ -1,7 +1,7 @@
 /**
  * vdc_ctrl_app: the controller as its own process (host-in-the-loop).
  *
- *   vdc_ctrl_app --params FILE [--transport lcm|can] [--dt 0.001] [--timeout-ms 100]
+ *   vdc_ctrl_app --params FILE [--transport lcm|can|canfd] [--dt 0.001] [--timeout-ms 100]
  *                [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix DUALARM_]
  *                [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]
  *                [--rt-priority P] [--cpu N] [--expect-spin-us US]
@@ -40,7 +40,7 @@ static void on_signal(int s)
 
 static void usage(void)
 {
-    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can] [--dt S] [--timeout-ms MS] [--timeout-stop hold|ramp|zero] [--persist FILE]\n"
+    fprintf(stderr, "usage: vdc_ctrl_app --params FILE [--transport lcm|can|canfd] [--dt S] [--timeout-ms MS] [--timeout-stop hold|ramp|zero] [--persist FILE]\n"
                     "                    [--lcm-url URL] [--lcm-url-out URL] [--lcm-rx liblcm|direct] [--prefix P] [--can-link DIR] [--diag-log FILE] [--idle-exit-s S]\n"
                     "                    [--rt-priority P] [--cpu N] [--expect-spin-us US]\n");
 }
@@ -148,10 +148,11 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
     if (strcmp(transport, "lcm") == 0) {
         rc = link_lcm_run(&app, &o, &g_stop);
-    } else if (strcmp(transport, "can") == 0) {
+    } else if (strcmp(transport, "can") == 0 || strcmp(transport, "canfd") == 0) {
+        o.can_fd = strcmp(transport, "canfd") == 0;
         rc = link_can_run(&app, &o, &g_stop);
     } else {
-        fprintf(stderr, "vdc_ctrl_app: unknown transport %s (lcm or can)\n", transport);
+        fprintf(stderr, "vdc_ctrl_app: unknown transport %s (lcm, can or canfd)\n", transport);
         return 2;
     }
     fprintf(stderr, "vdc_ctrl_app: stopped; accepted %lld states, rejected %lld (decode %lld, dof %lld, stale %lld, frame %lld), "

@@ -1,0 +1,261 @@
+#include "can_fd.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "can_crc.h"
+#include "dualarm_vdc_fd.h"
+
+#if VDC_MAX_DOF < CAN_FD_JOINTS
+#error "the CAN FD frames carry 7 joints per arm: build with a preset of 7 (the default)"
+#endif
+
+#define ID_STATE_A 0x140u
+#define ID_STATE_B 0x240u
+#define ID_CMD_A 0x150u
+#define ID_CMD_B 0x250u
+#define ID_STATUS 0x1F0u
+
+static const int DLC_LEN[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64};
+
+int can_fd_dlc_len(int code)
+{
+    return (code >= 0 && code < 16) ? DLC_LEN[code] : -1;
+}
+
+int can_fd_len_dlc(int len)
+{
+    int c;
+    for (c = 0; c < 16; ++c) {
+        if (DLC_LEN[c] == len) return c;
+    }
+    return -1;
+}
+
+/* the alive counter: bits 496-499 of a state frame (byte 62, low nibble) */
+static int alive_of(const uint8_t *d) { return d[62] & 0xF; }
+/* SNA (the most negative raw value of a signed physical signal) -> NaN */
+static float sna16(int16_t raw, float value) { return raw == INT16_MIN ? NAN : value; }
+static float sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; }
+/* round to nearest before the generated encoders, which truncate */
+static float rnd(float v, float scale) { return v + (v >= 0.0f ? 0.5f : -0.5f) * scale; }
+
+void can_fd_rx_reset(can_fd_rx_t *r)
+{
+    memset(r, 0, sizeof(*r));
+}
+
+static int arm_of(uint32_t id)
+{
+    return id == ID_STATE_A ? 0 : (id == ID_STATE_B ? 1 : -1);
+}
+
+static void drop(can_fd_rx_t *r, app_link_t *link)
+{
+    link->rx_bad_frame++;
+    r->have = 0u;
+}
+
+int can_fd_rx_repeat(const can_fd_rx_t *r, uint32_t id, const uint8_t *d, int len)
+{
+    const int b = arm_of(id);
+    int alive;
+    if (b < 0 || len != 64) return 0;
+    alive = alive_of(d);
+    if (r->done != 0u && alive == r->done_alive) return 1;
+    return (r->have & (1u << b)) != 0u && alive == r->alive;
+}
+
+/* arm b's 64-byte state frame (STATE_FD_A and STATE_FD_B share the layout) into the set */
+static void unpack_state(can_fd_rx_t *r, int b, const uint8_t *d)
+{
+    struct dualarm_vdc_fd_state_fd_a_t m;
+    dualarm_vdc_fd_state_fd_a_unpack(&m, d, 64);
+    r->q[b][0] = sna17(m.q1, dualarm_vdc_fd_state_fd_a_q1_decode(m.q1));
+    r->q[b][1] = sna17(m.q2, dualarm_vdc_fd_state_fd_a_q2_decode(m.q2));
+    r->q[b][2] = sna17(m.q3, dualarm_vdc_fd_state_fd_a_q3_decode(m.q3));
+    r->q[b][3] = sna17(m.q4, dualarm_vdc_fd_state_fd_a_q4_decode(m.q4));
+    r->q[b][4] = sna17(m.q5, dualarm_vdc_fd_state_fd_a_q5_decode(m.q5));
+    r->q[b][5] = sna17(m.q6, dualarm_vdc_fd_state_fd_a_q6_decode(m.q6));
+    r->q[b][6] = sna17(m.q7, dualarm_vdc_fd_state_fd_a_q7_decode(m.q7));
+    r->qd[b][0] = sna17(m.qd1, dualarm_vdc_fd_state_fd_a_qd1_decode(m.qd1));
+    r->qd[b][1] = sna17(m.qd2, dualarm_vdc_fd_state_fd_a_qd2_decode(m.qd2));
+    r->qd[b][2] = sna17(m.qd3, dualarm_vdc_fd_state_fd_a_qd3_decode(m.qd3));
+    r->qd[b][3] = sna17(m.qd4, dualarm_vdc_fd_state_fd_a_qd4_decode(m.qd4));
+    r->qd[b][4] = sna17(m.qd5, dualarm_vdc_fd_state_fd_a_qd5_decode(m.qd5));
+    r->qd[b][5] = sna17(m.qd6, dualarm_vdc_fd_state_fd_a_qd6_decode(m.qd6));
+    r->qd[b][6] = sna17(m.qd7, dualarm_vdc_fd_state_fd_a_qd7_decode(m.qd7));
+    r->w[b][0] = sna16(m.fx, dualarm_vdc_fd_state_fd_a_fx_decode(m.fx));
+    r->w[b][1] = sna16(m.fy, dualarm_vdc_fd_state_fd_a_fy_decode(m.fy));
+    r->w[b][2] = sna16(m.fz, dualarm_vdc_fd_state_fd_a_fz_decode(m.fz));
+    r->w[b][3] = sna16(m.mx, dualarm_vdc_fd_state_fd_a_mx_decode(m.mx));
+    r->w[b][4] = sna16(m.my, dualarm_vdc_fd_state_fd_a_my_decode(m.my));
+    r->w[b][5] = sna16(m.mz, dualarm_vdc_fd_state_fd_a_mz_decode(m.mz));
+    r->cycle[b] = m.cycle;
+    if (b == 0) {
+        r->contact = sna16(m.contact_force, dualarm_vdc_fd_state_fd_a_contact_force_decode(m.contact_force));
+    }
+}
+
+int can_fd_rx_frame(can_fd_rx_t *r, app_link_t *link, uint32_t id, const uint8_t *d, int len, app_state_t *st)
+{
+    const int b = arm_of(id);
+    int k, j;
+    if (b < 0) return 0; /* not for the controller */
+    if (len != 64 || can_crc8_len(id, d, 64) != d[63]) {
+        drop(r, link);
+        return 0;
+    }
+    if (r->have != 0u && (alive_of(d) != r->alive || (r->have & (1u << b)) != 0u)) {
+        if (r->done != 0u && r->alive == r->done_alive) {
+            r->have = 0u; /* a resent copy of the set completed last (already answered): not a fault */
+        } else {
+            drop(r, link); /* a frame of another cycle, or a second copy: the incomplete set goes, this one starts anew */
+        }
+    }
+    r->alive = alive_of(d);
+    unpack_state(r, b, d);
+    r->have |= 1u << b;
+    if (r->have != 0x3u) return 0;
+    if (r->cycle[0] != r->cycle[1]) {
+        /* the same alive counter, but the two frames name different cycles: the set is broken, this frame
+         * starts the next one */
+        drop(r, link);
+        r->have = 1u << b;
+        return 0;
+    }
+    memset(st, 0, sizeof(*st));
+    st->cycle = (int64_t)r->cycle[0];
+    st->n_dof = CAN_FD_JOINTS;
+    for (k = 0; k < 2; ++k) {
+        for (j = 0; j < CAN_FD_JOINTS; ++j) {
+            st->m.q[k][j] = (vdc_real)r->q[k][j];
+            st->m.qd[k][j] = (vdc_real)r->qd[k][j];
+        }
+        for (j = 0; j < 6; ++j) {
+            st->m.wrench[k][j] = (vdc_real)r->w[k][j];
+        }
+    }
+    st->m.f_contact = (vdc_real)r->contact;
+    r->done = 1u;
+    r->done_alive = r->alive;
+    r->have = 0u;
+    return 1;
+}
+
+static int mode_of(int32_t status)
+{
+    if (status == 0) return 0;
+    if (status == APP_ERR_TIMEOUT) return 1;
+    if (status == (int32_t)VDC_ERR_INPUT_NONFINITE || status == (int32_t)VDC_ERR_INPUT_RANGE) return 2;
+    return 3;
+}
+
+/* a torque onto the DBC's 0.01 N m grid: NaN as 0, saturated inside +-327.67 (never onto the SNA value) */
+static int16_t tau_raw(vdc_real tau)
+{
+    float t = (float)tau;
+    if (t != t) {
+        t = 0.0f;
+    } else if (!dualarm_vdc_fd_cmd_fd_a_tau1_is_in_phys_range(t) || t <= -327.675f) {
+        t = t > 0.0f ? 327.67f : -327.67f;
+    }
+    return dualarm_vdc_fd_cmd_fd_a_tau1_encode(rnd(t, 0.01f));
+}
+
+int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t data[3][CAN_FD_MAX_LEN])
+{
+    int b, n = 0;
+    const int alive = (int)(c->cycle & 0xF);
+    for (b = 0; b < 2; ++b) {
+        struct dualarm_vdc_fd_cmd_fd_a_t m; /* CMD_FD_A and CMD_FD_B share the layout */
+        int16_t raw[CAN_FD_JOINTS];
+        int j;
+        for (j = 0; j < CAN_FD_JOINTS; ++j) {
+            raw[j] = tau_raw(c->tau[b][j]);
+        }
+        id[n] = b == 0 ? ID_CMD_A : ID_CMD_B;
+        len[n] = 16;
+        m.tau1 = raw[0];
+        m.tau2 = raw[1];
+        m.tau3 = raw[2];
+        m.tau4 = raw[3];
+        m.tau5 = raw[4];
+        m.tau6 = raw[5];
+        m.tau7 = raw[6];
+        m.mode = (uint8_t)mode_of(c->status);
+        m.alive = (uint8_t)alive;
+        m.crc = 0;
+        memset(data[n], 0, CAN_FD_MAX_LEN);
+        dualarm_vdc_fd_cmd_fd_a_pack(data[n], &m, 16);
+        data[n][15] = can_crc8_len(id[n], data[n], 16);
+        ++n;
+    }
+    if (c->status != 0 || (c->cycle % 10) == 0) {
+        struct dualarm_vdc_fd_status_fd_t m;
+        id[n] = ID_STATUS;
+        len[n] = 8;
+        m.cycle = (uint16_t)(c->cycle & 0xFFFF);
+        m.status = (int8_t)(c->status < -128 ? -128 : (c->status > 127 ? 127 : c->status));
+        m.flags = (uint16_t)(c->flags & 0xFFFF);
+        m.bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
+        m.alive = (uint8_t)alive;
+        m.crc = 0;
+        memset(data[n], 0, CAN_FD_MAX_LEN);
+        dualarm_vdc_fd_status_fd_pack(data[n], &m, 8);
+        data[n][7] = can_crc8_len(id[n], data[n], 8);
+        ++n;
+    }
+    return n;
+}
+
+int slcan_format_fd_frame(char *buf, uint32_t id, const uint8_t *d, int len)
+{
+    static const char hex[] = "0123456789ABCDEF";
+    const int code = can_fd_len_dlc(len);
+    int i, n = 0;
+    if (code < 0) return -1;
+    buf[n++] = 'b';
+    buf[n++] = hex[(id >> 8) & 0xFu];
+    buf[n++] = hex[(id >> 4) & 0xFu];
+    buf[n++] = hex[id & 0xFu];
+    buf[n++] = hex[code];
+    for (i = 0; i < len; ++i) {
+        buf[n++] = hex[d[i] >> 4];
+        buf[n++] = hex[d[i] & 0xFu];
+    }
+    buf[n++] = '\r';
+    return n;
+}
+
+static int hexval(char c)
+{
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    return -1;
+}
+
+int slcan_parse_fd_line(const char *l, int n, uint32_t *id, int *len, uint8_t d[CAN_FD_MAX_LEN])
+{
+    int i, code;
+    if (n <= 0) return 0;
+    if (l[0] != 't' && l[0] != 'd' && l[0] != 'b') return 0; /* a command (S8, Y5, O, C, V, ...) */
+    if (n < 5) return -1;
+    *id = 0;
+    for (i = 1; i <= 3; ++i) {
+        const int v = hexval(l[i]);
+        if (v < 0) return -1;
+        *id = (*id << 4) | (uint32_t)v;
+    }
+    code = hexval(l[4]);
+    *len = (l[0] == 't') ? (code <= 8 ? code : -1) : can_fd_dlc_len(code);
+    if (code < 0 || *len < 0 || n != 5 + 2 * *len) return -1;
+    memset(d, 0, CAN_FD_MAX_LEN);
+    for (i = 0; i < *len; ++i) {
+        const int hi = hexval(l[5 + 2 * i]), lo = hexval(l[6 + 2 * i]);
+        if (hi < 0 || lo < 0) return -1;
+        d[i] = (uint8_t)(hi * 16 + lo);
+    }
+    return 1;
+}
