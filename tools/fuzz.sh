@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}; shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(fuzz_lcm_state fuzz_can_frames fuzz_params fuzz_ctrl_step)
+[ ${#targets[@]} -eq 0 ] && targets=(fuzz_lcm_state fuzz_can_frames fuzz_can_fd_frames fuzz_params fuzz_ctrl_step)
 out=build/fuzz
 mkdir -p "$out"
 CC=${CLANG:-clang}
@@ -14,8 +14,8 @@ POSIX=firmware/platform/posix
 LCM_INC=$(.venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include')")
 FLAGS=(-g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
        -Ifirmware/include -I$POSIX -Ibuild/lcm/c -Ibuild/can -I"$LCM_INC" -Itests/fuzz)
-LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_posix.c $POSIX/app_msgs.c $POSIX/params_file.c $POSIX/can_rx.c $POSIX/can_crc.c
-     build/can/dualarm_vdc.c build/lcm/c/*.c)
+LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_posix.c $POSIX/app_msgs.c $POSIX/params_file.c $POSIX/can_rx.c $POSIX/can_fd.c $POSIX/can_crc.c
+     build/can/dualarm_vdc.c build/can/dualarm_vdc_fd.c build/lcm/c/*.c)
 echo "{" > "$out/report.json.tmp"
 first=1
 for t in "${targets[@]}"; do
