@@ -28,7 +28,7 @@ step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run
 step run-dual-panda "$S/dual_panda/metrics.json" make run ARGS="--scenario host/scenarios/dual_panda.toml \
     --set run.duration=1.0 --set run.algorithms=[1] --no-robustness --out $S/dual_panda --progress never"
 step spatial-hil "$S/spatial_hil/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_hil \
-    --cycles 300 --out $S/spatial_hil
+    --cycles 300 --fault nan@100 --fault lose@150 --out $S/spatial_hil
 step spatial-can "$S/spatial_can/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_can \
     --cycles 300 --out $S/spatial_can
 step spatial-can-process "$S/spatial_can_process/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_can \

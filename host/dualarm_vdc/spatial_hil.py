@@ -29,8 +29,21 @@ from .lib import load as load_vdc
 from .pyhost import LcmLink, LogWriter, Messages
 
 
+LCM_FAULTS = ("lose", "duplicate", "garbage", "stale", "nan")
+
+
 def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_", resend_ms: float = 20.0,
-             give_up_s: float = 10.0) -> dict:
+             give_up_s: float = 10.0, faults: dict | None = None) -> dict:
+    """faults {cycle: kind} (LCM_FAULTS) act on the cycle's first sending: "lose" the STATE is not sent (the
+    resend after resend_ms carries it), "duplicate" it goes twice, "garbage" 64 random bytes go on the STATE
+    channel first (a message that does not decode), "stale" the cycle before's STATE goes first (answered
+    again, not run), "nan" arm a's wrist force Fx is NaN (the controller refuses the input and answers with its
+    safe output; the in-process reference gets the same NaN). The controller counts each in its LINK status,
+    and every torque must stay the in-process run's."""
+    faults = dict(faults or {})
+    bad = [k for k in faults.values() if k not in LCM_FAULTS]
+    if bad:
+        raise ValueError(f"unknown LCM fault {bad[0]!r} (one of {', '.join(LCM_FAULTS)})")
     out.mkdir(parents=True, exist_ok=True)
     s = sr.setup(sc)
     vdc = load_vdc("f")
@@ -54,14 +67,39 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
     taus = np.zeros((cycles, 2, 7), np.float32)
     status = np.zeros(cycles, np.int32)
     resends = 0
+    injected = {kind: 0 for kind in LCM_FAULTS}
+    rng = np.random.default_rng(7)
+    prev_state = None
+
+    def nan_input(k, m):
+        if faults.get(k) == "nan":
+            m = dict(m, wrench=np.array(m["wrench"], float))
+            m["wrench"][0, 0] = np.nan
+        return m
+
     t0 = time.perf_counter()
     try:
         for k in range(cycles):
             utime = int(round(k * dt * 1e6))
-            m, g = plant.measure(), plant.truth()
+            m, g = nan_input(k, plant.measure()), plant.truth()
             state = msgs.state(k, utime, m)
-            tx.publish(prefix + "STATE", state)
-            log.write(prefix + "STATE", state)
+            kind = faults.get(k)
+            if kind is not None:
+                injected[kind] += 1
+            if kind == "garbage":
+                junk = rng.integers(0, 256, 64, dtype=np.uint8).tobytes()
+                tx.publish(prefix + "STATE", junk)
+                log.write(prefix + "STATE", junk)
+            elif kind == "stale" and prev_state is not None:
+                tx.publish(prefix + "STATE", prev_state)
+                log.write(prefix + "STATE", prev_state)
+            if kind != "lose":
+                tx.publish(prefix + "STATE", state)
+                log.write(prefix + "STATE", state)
+            if kind == "duplicate":
+                tx.publish(prefix + "STATE", state)
+                log.write(prefix + "STATE", state)
+            prev_state = state
             t_sent = t_last = time.perf_counter()
             while k not in link.commands:
                 link.poll(resend_ms * 1e-3)   # returns after one message (DIAG, LINK or COMMAND) or the timeout
@@ -78,10 +116,16 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
                     resends += 1
                     t_last = now
             tau, st, _, _ = link.commands.pop(k)
+            for old in [c for c in link.commands if c < k]:   # a stale state's second answer
+                link.commands.pop(old)
             taus[k] = np.asarray(tau, np.float32).reshape(2, 7)
             status[k] = st
             log.write(prefix + "TRUTH", msgs.truth(k, utime, g, taus[k].astype(float)))
             plant.step(taus[k].astype(float), dt)
+        # the LINK status of the last cycle (the controller sends one after every DIAG)
+        t_end = time.perf_counter() + 1.0
+        while (link.link_status is None or link.link_status.cycle < cycles - 1) and time.perf_counter() < t_end:
+            link.poll(0.05)
     finally:
         ctrl.terminate()
         try:
@@ -91,7 +135,7 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
         ctrl_log.close()
         log.close()
     wall = time.perf_counter() - t0
-    ref = sr.run(sc, alg, cycles=cycles, variant="f")
+    ref = sr.run(sc, alg, cycles=cycles, variant="f", meas_filter=nan_input)
     ref_tau = ref["tau"].astype(np.float32)
     same = np.all(taus.view(np.uint32) == ref_tau.view(np.uint32), axis=(1, 2))
     res = {"cycles": cycles, "algorithm": alg, "transport": "lcm (udpm, loopback in a private network namespace)",
@@ -99,6 +143,11 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
            "first_differing_cycle": int(np.argmin(same)) if not same.all() else None,
            "max_abs_tau_difference_Nm": float(np.max(np.abs(taus.astype(float) - ref_tau.astype(float)))),
            "controller_faults": int(np.count_nonzero(status)), "state_resends": resends,
+           "faults_injected": injected,
+           "controller_status_cycles": {str(k): int(status[k]) for k in np.flatnonzero(status)[:20]},
+           "link_status": None if link.link_status is None else {
+               f: int(getattr(link.link_status, f)) for f in ("rx_ok", "rx_bad_decode", "rx_bad_dof", "rx_stale",
+                                                              "ctrl_faults", "timeouts", "restarts", "rx_superseded")},
            "log_events": log.events, "wall_time_s": round(wall, 2)}
     (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
@@ -111,7 +160,15 @@ def main(argv=None) -> int:
     ap.add_argument("--cycles", type=int, default=2000)
     ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda_hil"))
     ap.add_argument("--no-netns", action="store_true", help="already in a namespace with multicast on loopback")
+    ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE",
+                    help=f"damage that cycle's first sending; KIND one of {', '.join(LCM_FAULTS)}")
     args = ap.parse_args(argv)
+    faults = {}
+    for spec in args.fault:
+        kind, _, cyc = spec.partition("@")
+        if kind not in LCM_FAULTS or not cyc.isdigit():
+            ap.error(f"--fault {spec!r}: KIND@CYCLE with KIND one of {', '.join(LCM_FAULTS)}")
+        faults[int(cyc)] = kind
     if not args.no_netns and not in_netns():
         host = str(ROOT / "host")   # the re-run finds this package whatever the caller's sys.path was
         env = dict(os.environ, **{NETNS_ENV: "1"},
@@ -119,9 +176,11 @@ def main(argv=None) -> int:
         argv2 = [sys.executable, "-m", "dualarm_vdc.spatial_hil"] + (argv if argv is not None else sys.argv[1:])
         return subprocess.run(netns_argv(argv2), env=env).returncode
     sc = sr.load(args.scenario, args.sets)
-    res = lockstep(sc, pathlib.Path(args.out), args.cycles)
+    res = lockstep(sc, pathlib.Path(args.out), args.cycles, faults=faults)
     print(json.dumps(res, indent=2))
-    ok = res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == 0
+    # a "nan" fault's cycle is refused by the controller on purpose: its safe output is part of the comparison
+    expected = sum(1 for kind in faults.values() if kind == "nan")
+    ok = res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == expected
     return 0 if ok else 1
 
 

@@ -147,3 +147,24 @@ def test_the_lcm_lockstep_run_is_the_in_process_run_bit_for_bit(tmp_path):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
     assert counts["DUALARM_COMMAND"] == 2500 and counts["DUALARM_TRUTH"] == 2500
     assert counts["DUALARM_STATE"] == 2500 + r["state_resends"]
+
+
+def test_lcm_faults_are_counted_and_the_torques_stay_the_in_process_runs(tmp_path):
+    # a lost state, a duplicate, a message that does not decode, a stale state (the cycle before's) and a NaN
+    # wrist force over LCM to the controller process: each counted in its LINK status, the lost state resent,
+    # the NaN refused (VDC_ERR_INPUT_NONFINITE) with the safe output, which the in-process reference, given the
+    # same NaN, puts out too: every torque of the 400 cycles the same bits
+    from dualarm_vdc import spatial_hil
+    argv = ["--cycles", "400", "--out", str(tmp_path)]
+    for f in ("lose@50", "duplicate@100", "garbage@150", "stale@200", "nan@250"):
+        argv += ["--fault", f]
+    assert spatial_hil.main(argv) == 0
+    r = json.loads((tmp_path / "transport.json").read_text())
+    assert r["bit_identical_cycles_vs_in_process"] == 400
+    assert r["controller_status_cycles"] == {"250": -20}
+    assert r["state_resends"] >= 1
+    ls = r["link_status"]
+    assert ls["rx_ok"] == 400 and ls["rx_bad_decode"] == 1 and ls["rx_stale"] == 2 and ls["ctrl_faults"] == 1
+    assert ls["timeouts"] == 0
+    with pytest.raises(SystemExit):
+        spatial_hil.main(["--fault", "melt@3"])
