@@ -111,7 +111,7 @@ typedef enum {
     DP_ERR_NOT_PLANAR = -4,           /**< an arm's joint axes are not all along world z */
     DP_ERR_GRASP = -5,                /**< q0 does not satisfy the grasp of arm b (given arm a's) */
     DP_ERR_ENV = -6,                  /**< bad environment (normal not unit, negative stiffness...) */
-    DP_ERR_INTEGRATOR = -7,           /**< substeps < 1 or baumgarte_omega < 0 */
+    DP_ERR_INTEGRATOR = -7,           /**< substeps outside [1, 1000] or baumgarte_omega < 0 */
     DP_ERR_NONFINITE = -8,            /**< a parameter or a torque is NaN/Inf */
     DP_ERR_DT = -9,                   /**< dt not in (0, 1] s */
     DP_ERR_SINGULAR = -10,            /**< the constraint system could not be solved */

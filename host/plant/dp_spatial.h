@@ -53,7 +53,7 @@ typedef struct {
     uint64_t seed;
     double encoder_counts_per_rev;    /**< 0 = no quantisation */
     int32_t velocity_from_encoder;
-    int32_t substeps;                 /**< RK4 steps per control period, >= 1 */
+    int32_t substeps;                 /**< RK4 steps per control period, in [1, 1000] */
     double baumgarte_omega;           /**< [1/s] */
     double grasp_tol;                 /**< largest grasp error of q0 accepted [m, rad] (0: 1e-6) */
 } dp_spatial_params_t;

@@ -132,6 +132,7 @@ def test_wrist_readings_are_the_constraint_wrenches_and_balance_the_box(setup):
     ("env_normal", (0.0, 0.0, -2.0), "DP_ERR_ENV"),
     ("obj_mass", -1.0, "DP_ERR_MASS"),
     ("substeps", 0, "DP_ERR_INTEGRATOR"),
+    ("substeps", 1001, "DP_ERR_INTEGRATOR"),     # as the planar plant: a run of minutes per second is a mistake
     ("noise_force", -0.1, "DP_ERR_NOISE"),
     ("fric_eps", math.nan, "DP_ERR_NONFINITE"),
 ])
