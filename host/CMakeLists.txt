@@ -104,8 +104,8 @@ target_link_libraries(test_can_rx PRIVATE vdc_f cmocka)
 target_compile_options(test_can_rx PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_can_rx COMMAND test_can_rx)
 # cmocka: the same for the CAN FD frames (issue 14)
-add_executable(test_can_fd ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_can_fd.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_crc.c
-               ${CAN_GEN_DIR}/dualarm_vdc_fd.c)
+add_executable(test_can_fd ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_can_fd.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_rx.c
+               ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c ${CAN_GEN_DIR}/dualarm_vdc_fd.c)
 target_include_directories(test_can_fd PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
 target_link_libraries(test_can_fd PRIVATE vdc_f cmocka)
 target_compile_options(test_can_fd PRIVATE -Wall -Wextra -Werror)

@@ -145,13 +145,11 @@ def state_frames_fd(codec: FdCodec, k: int, m: dict) -> list[tuple[int, bytes]]:
     return out
 
 
-def as_seen_fd(codec: FdCodec, frames) -> dict:
-    """What the controller decodes from the FD state frames."""
+def _fd_state(frames, values_of) -> dict:
+    """The measurement dict from the FD state frames, each frame's signal values by values_of(fid, data)."""
     m = {"q": np.zeros((2, 7)), "qd": np.zeros((2, 7)), "wrench": np.zeros((2, 6)), "f_contact": 0.0}
     for fid, data in frames:
-        v, ok = codec.decode(fid, data)
-        if not ok:
-            raise ValueError(f"frame {fid:#x} does not decode")
+        v = values_of(fid, data)
         b = 0 if fid < BASE[1] else 1
         m["q"][b] = [v[f"Q{j + 1}"] for j in range(7)]
         m["qd"][b] = [v[f"Qd{j + 1}"] for j in range(7)]
@@ -159,31 +157,31 @@ def as_seen_fd(codec: FdCodec, frames) -> dict:
         if b == 0:
             m["f_contact"] = v["ContactForce"]
     return m
+
+
+def as_seen_fd(codec: FdCodec, frames) -> dict:
+    """What the controller decodes from the FD state frames."""
+    def values(fid, data):
+        v, ok = codec.decode(fid, data)
+        if not ok:
+            raise ValueError(f"frame {fid:#x} does not decode")
+        return v
+    return _fd_state(frames, values)
 
 
 def as_seen_fd_float(codec: FdCodec, frames) -> dict:
     """What the controller *process* decodes from the FD state frames: the raw values scaled in single
     precision, as the C code cantools generates with --use-float does ((float)raw * scale_f; can_fd.c), the SNA
     value as NaN. as_seen_fd scales in double, which can differ from it in the last bit of a float."""
-    m = {"q": np.zeros((2, 7)), "qd": np.zeros((2, 7)), "wrench": np.zeros((2, 6)), "f_contact": 0.0}
-    for fid, data in frames:
+    def values(fid, data):
         msg = codec.db.get_message_by_frame_id(fid)
         if len(data) != msg.length or crc8(fid, data) != data[-1]:
             raise ValueError(f"frame {fid:#x} does not decode")
         raw = msg.decode(bytes(data), decode_choices=False, scaling=False)
-        v = {}
-        for s in msg.signals:
-            if s.is_signed and s.name not in ("Status", "BadIndex") and raw[s.name] == -(1 << (s.length - 1)):
-                v[s.name] = float("nan")
-            else:
-                v[s.name] = float(np.float32(raw[s.name]) * np.float32(s.scale))
-        b = 0 if fid < BASE[1] else 1
-        m["q"][b] = [v[f"Q{j + 1}"] for j in range(7)]
-        m["qd"][b] = [v[f"Qd{j + 1}"] for j in range(7)]
-        m["wrench"][b] = [v[n] for n in WRENCH_FD]
-        if b == 0:
-            m["f_contact"] = v["ContactForce"]
-    return m
+        return {s.name: float("nan") if s.is_signed and s.name not in ("Status", "BadIndex")
+                and raw[s.name] == -(1 << (s.length - 1)) else float(np.float32(raw[s.name]) * np.float32(s.scale))
+                for s in msg.signals}
+    return _fd_state(frames, values)
 
 
 def command_raw_float(tau) -> np.ndarray:

@@ -29,6 +29,20 @@ def write_params(path: pathlib.Path, vdc, cp) -> None:
     path.write_bytes(_header(b"VDCP", payload, np.dtype(vdc.dtype).itemsize) + payload)
 
 
+def stop_process(proc, timeout_s: float = 5.0) -> None:
+    """SIGTERM to the controller process (it prints its counts and exits), SIGKILL if it has not within
+    timeout_s."""
+    import signal
+    import subprocess
+    if proc is None:
+        return
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
 def write_plant_params(path: pathlib.Path, pl, pp) -> None:
     """The plant's parameter file for dp_hil: the same header ("DPPP") + dp_plant_params_t."""
     payload = bytes(pl.ffi.buffer(pp))

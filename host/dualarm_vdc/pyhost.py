@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -28,7 +27,7 @@ import numpy as np
 
 from . import logs
 from .can_codec import BASE, BITS_NOMINAL, BITS_WORST, ID_CMD, ID_STATUS, Codec, as_seen, state_frames
-from .hil_setup import RunSetup, in_netns
+from .hil_setup import RunSetup, in_netns, stop_process
 from .lib import build_dir
 from .plant import Plant
 
@@ -271,11 +270,7 @@ def run_lcm(args, sc) -> int:
         while time.perf_counter() < t_end:
             link.poll(0.02)
     finally:
-        ctrl.send_signal(signal.SIGTERM)
-        try:
-            ctrl.wait(5)
-        except subprocess.TimeoutExpired:
-            ctrl.kill()
+        stop_process(ctrl)
         ctrl_log.close()
         log.close()
     if args.progress:
@@ -494,12 +489,7 @@ def run_can(args, sc) -> int:
         wall = time.perf_counter() - t0
     finally:
         link.close()
-        if ctrl is not None:
-            ctrl.send_signal(signal.SIGTERM)
-            try:
-                ctrl.wait(5)
-            except subprocess.TimeoutExpired:
-                ctrl.kill()
+        stop_process(ctrl)
         ctrl_log.close()
         log.close()
     if args.progress:

@@ -34,6 +34,15 @@ from .lib import ROOT
 from .lib import load as load_vdc
 
 
+def _send_fd(bus, asc, fid: int, data: bytes) -> None:
+    """One FD frame with bit-rate switching onto the bus and into the ASC log."""
+    import can
+    msg = can.Message(arbitration_id=fid, data=data, is_fd=True, bitrate_switch=True, is_extended_id=False,
+                      timestamp=time.time())
+    bus.send(msg)
+    asc(msg)
+
+
 def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualarm_fd") -> dict:
     import can
     out.mkdir(parents=True, exist_ok=True)
@@ -53,10 +62,7 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
 
     def send(bus, fid, data):
         nonlocal frames
-        msg = can.Message(arbitration_id=fid, data=data, is_fd=True, bitrate_switch=True, is_extended_id=False,
-                          timestamp=time.time())
-        bus.send(msg)
-        asc(msg)
+        _send_fd(bus, asc, fid, data)
         frames += 1
 
     def recv(bus, want: int):
@@ -116,22 +122,13 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
     bad = [k for k in faults.values() if k not in FD_FAULTS]
     if bad:
         raise ValueError(f"unknown CAN FD fault {bad[0]!r} (one of {', '.join(FD_FAULTS)})")
-    import os
-    import signal
     import subprocess
     import can
-    from .hil_setup import write_params
+    from .hil_setup import stop_process
     from .lib import build_dir
-    out.mkdir(parents=True, exist_ok=True)
+    from .spatial_hil import process_setup
     codec = C.FdCodec()
-    s = sr.setup(sc)
-    vdc = load_vdc("f")
-    alg = sc["run"]["algorithms"][0]
-    cp = sr.ctrl_params(vdc, sc, alg, s)
-    params = out / "ctrl_params.bin"
-    write_params(params, vdc, cp)
-    dt = sc["run"]["dt"]
-    plant = sp.SpatialPlant(sr.plant_params(sc, s))
+    _, alg, _, params, dt, plant = process_setup(sc, out)
     link_dir = out / "link"
     link_dir.mkdir(exist_ok=True)
     cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "canfd", "--can-link",
@@ -155,10 +152,7 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
 
     def send(fid, data):
         nonlocal frames
-        msg = can.Message(arbitration_id=fid, data=data, is_fd=True, bitrate_switch=True, is_extended_id=False,
-                          timestamp=time.time())
-        bus.send(msg)
-        asc(msg)
+        _send_fd(bus, asc, fid, data)
         frames += 1
 
     try:
@@ -210,11 +204,7 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
     finally:
         asc.stop()
         bus.shutdown()
-        ctrl.send_signal(signal.SIGTERM)
-        try:
-            ctrl.wait(5.0)
-        except subprocess.TimeoutExpired:
-            ctrl.kill()
+        stop_process(ctrl)
         ctrl_log.close()
     wall = time.perf_counter() - t0
     ref = sr.run(sc, alg, cycles=cycles, variant="f",
@@ -249,12 +239,8 @@ def main(argv=None) -> int:
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE",
                     help=f"with --process: damage that cycle's first sending; KIND one of {', '.join(FD_FAULTS)}")
     args = ap.parse_args(argv)
-    faults = {}
-    for spec in args.fault:
-        kind, _, cyc = spec.partition("@")
-        if kind not in FD_FAULTS or not cyc.isdigit():
-            ap.error(f"--fault {spec!r}: KIND@CYCLE with KIND one of {', '.join(FD_FAULTS)}")
-        faults[int(cyc)] = kind
+    from .spatial_hil import parse_faults
+    faults = parse_faults(ap, args.fault, FD_FAULTS)
     if faults and not args.process:
         ap.error("--fault needs --process")
     out = pathlib.Path(args.out or ROOT / "runs" / ("dual_panda_canfd_process" if args.process else "dual_panda_canfd"))

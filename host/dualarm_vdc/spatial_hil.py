@@ -23,13 +23,37 @@ import numpy as np
 
 from . import spatial_plant as sp
 from . import spatial_run as sr
-from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, in_netns, netns_argv, write_params
+from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, in_netns, netns_argv, stop_process, write_params
 from .lib import ROOT, build_dir
 from .lib import load as load_vdc
 from .pyhost import LcmLink, LogWriter, Messages
 
 
 LCM_FAULTS = ("lose", "duplicate", "garbage", "stale", "nan")
+
+
+def process_setup(sc: dict, out: pathlib.Path):
+    """What a run against the controller process starts from: (vdc, algorithm, its parameters, the parameter
+    file written for the process, dt, the spatial plant)."""
+    out.mkdir(parents=True, exist_ok=True)
+    s = sr.setup(sc)
+    vdc = load_vdc("f")
+    alg = sc["run"]["algorithms"][0]
+    cp = sr.ctrl_params(vdc, sc, alg, s)
+    params = out / "ctrl_params.bin"
+    write_params(params, vdc, cp)
+    return vdc, alg, cp, params, sc["run"]["dt"], sp.SpatialPlant(sr.plant_params(sc, s))
+
+
+def parse_faults(ap, specs, kinds) -> dict:
+    """--fault KIND@CYCLE options as {cycle: kind}; a bad one is the parser's error."""
+    faults = {}
+    for spec in specs:
+        kind, _, cyc = spec.partition("@")
+        if kind not in kinds or not cyc.isdigit():
+            ap.error(f"--fault {spec!r}: KIND@CYCLE with KIND one of {', '.join(kinds)}")
+        faults[int(cyc)] = kind
+    return faults
 
 
 def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_", resend_ms: float = 20.0,
@@ -44,15 +68,7 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
     bad = [k for k in faults.values() if k not in LCM_FAULTS]
     if bad:
         raise ValueError(f"unknown LCM fault {bad[0]!r} (one of {', '.join(LCM_FAULTS)})")
-    out.mkdir(parents=True, exist_ok=True)
-    s = sr.setup(sc)
-    vdc = load_vdc("f")
-    alg = sc["run"]["algorithms"][0]
-    cp = sr.ctrl_params(vdc, sc, alg, s)
-    params = out / "ctrl_params.bin"
-    write_params(params, vdc, cp)
-    dt = sc["run"]["dt"]
-    plant = sp.SpatialPlant(sr.plant_params(sc, s))
+    vdc, alg, cp, params, dt, plant = process_setup(sc, out)
     log = LogWriter(out / f"algorithm_{alg}.lcmlog")
     msgs = Messages(vdc, cp, 7)
     link = LcmLink(LCM_URL_IN, prefix, log)
@@ -127,11 +143,7 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
         while (link.link_status is None or link.link_status.cycle < cycles - 1) and time.perf_counter() < t_end:
             link.poll(0.05)
     finally:
-        ctrl.terminate()
-        try:
-            ctrl.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            ctrl.kill()
+        stop_process(ctrl)
         ctrl_log.close()
         log.close()
     wall = time.perf_counter() - t0
@@ -163,12 +175,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE",
                     help=f"damage that cycle's first sending; KIND one of {', '.join(LCM_FAULTS)}")
     args = ap.parse_args(argv)
-    faults = {}
-    for spec in args.fault:
-        kind, _, cyc = spec.partition("@")
-        if kind not in LCM_FAULTS or not cyc.isdigit():
-            ap.error(f"--fault {spec!r}: KIND@CYCLE with KIND one of {', '.join(LCM_FAULTS)}")
-        faults[int(cyc)] = kind
+    faults = parse_faults(ap, args.fault, LCM_FAULTS)
     if not args.no_netns and not in_netns():
         host = str(ROOT / "host")   # the re-run finds this package whatever the caller's sys.path was
         env = dict(os.environ, **{NETNS_ENV: "1"},

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "can_crc.h"
+#include "can_rx.h"
 #include "dualarm_vdc_fd.h"
 
 #if VDC_MAX_DOF < CAN_FD_JOINTS
@@ -34,12 +35,6 @@ int can_fd_len_dlc(int len)
 
 /* the alive counter: bits 496-499 of a state frame (byte 62, low nibble) */
 static int alive_of(const uint8_t *d) { return d[62] & 0xF; }
-/* SNA (the most negative raw value of a signed physical signal) -> NaN */
-static float sna16(int16_t raw, float value) { return raw == INT16_MIN ? NAN : value; }
-static float sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; }
-/* round to nearest before the generated encoders, which truncate */
-static float rnd(float v, float scale) { return v + (v >= 0.0f ? 0.5f : -0.5f) * scale; }
-
 void can_fd_rx_reset(can_fd_rx_t *r)
 {
     memset(r, 0, sizeof(*r));
@@ -71,29 +66,29 @@ static void unpack_state(can_fd_rx_t *r, int b, const uint8_t *d)
 {
     struct dualarm_vdc_fd_state_fd_a_t m;
     dualarm_vdc_fd_state_fd_a_unpack(&m, d, 64);
-    r->q[b][0] = sna17(m.q1, dualarm_vdc_fd_state_fd_a_q1_decode(m.q1));
-    r->q[b][1] = sna17(m.q2, dualarm_vdc_fd_state_fd_a_q2_decode(m.q2));
-    r->q[b][2] = sna17(m.q3, dualarm_vdc_fd_state_fd_a_q3_decode(m.q3));
-    r->q[b][3] = sna17(m.q4, dualarm_vdc_fd_state_fd_a_q4_decode(m.q4));
-    r->q[b][4] = sna17(m.q5, dualarm_vdc_fd_state_fd_a_q5_decode(m.q5));
-    r->q[b][5] = sna17(m.q6, dualarm_vdc_fd_state_fd_a_q6_decode(m.q6));
-    r->q[b][6] = sna17(m.q7, dualarm_vdc_fd_state_fd_a_q7_decode(m.q7));
-    r->qd[b][0] = sna17(m.qd1, dualarm_vdc_fd_state_fd_a_qd1_decode(m.qd1));
-    r->qd[b][1] = sna17(m.qd2, dualarm_vdc_fd_state_fd_a_qd2_decode(m.qd2));
-    r->qd[b][2] = sna17(m.qd3, dualarm_vdc_fd_state_fd_a_qd3_decode(m.qd3));
-    r->qd[b][3] = sna17(m.qd4, dualarm_vdc_fd_state_fd_a_qd4_decode(m.qd4));
-    r->qd[b][4] = sna17(m.qd5, dualarm_vdc_fd_state_fd_a_qd5_decode(m.qd5));
-    r->qd[b][5] = sna17(m.qd6, dualarm_vdc_fd_state_fd_a_qd6_decode(m.qd6));
-    r->qd[b][6] = sna17(m.qd7, dualarm_vdc_fd_state_fd_a_qd7_decode(m.qd7));
-    r->w[b][0] = sna16(m.fx, dualarm_vdc_fd_state_fd_a_fx_decode(m.fx));
-    r->w[b][1] = sna16(m.fy, dualarm_vdc_fd_state_fd_a_fy_decode(m.fy));
-    r->w[b][2] = sna16(m.fz, dualarm_vdc_fd_state_fd_a_fz_decode(m.fz));
-    r->w[b][3] = sna16(m.mx, dualarm_vdc_fd_state_fd_a_mx_decode(m.mx));
-    r->w[b][4] = sna16(m.my, dualarm_vdc_fd_state_fd_a_my_decode(m.my));
-    r->w[b][5] = sna16(m.mz, dualarm_vdc_fd_state_fd_a_mz_decode(m.mz));
+    r->q[b][0] = can_sna17(m.q1, dualarm_vdc_fd_state_fd_a_q1_decode(m.q1));
+    r->q[b][1] = can_sna17(m.q2, dualarm_vdc_fd_state_fd_a_q2_decode(m.q2));
+    r->q[b][2] = can_sna17(m.q3, dualarm_vdc_fd_state_fd_a_q3_decode(m.q3));
+    r->q[b][3] = can_sna17(m.q4, dualarm_vdc_fd_state_fd_a_q4_decode(m.q4));
+    r->q[b][4] = can_sna17(m.q5, dualarm_vdc_fd_state_fd_a_q5_decode(m.q5));
+    r->q[b][5] = can_sna17(m.q6, dualarm_vdc_fd_state_fd_a_q6_decode(m.q6));
+    r->q[b][6] = can_sna17(m.q7, dualarm_vdc_fd_state_fd_a_q7_decode(m.q7));
+    r->qd[b][0] = can_sna17(m.qd1, dualarm_vdc_fd_state_fd_a_qd1_decode(m.qd1));
+    r->qd[b][1] = can_sna17(m.qd2, dualarm_vdc_fd_state_fd_a_qd2_decode(m.qd2));
+    r->qd[b][2] = can_sna17(m.qd3, dualarm_vdc_fd_state_fd_a_qd3_decode(m.qd3));
+    r->qd[b][3] = can_sna17(m.qd4, dualarm_vdc_fd_state_fd_a_qd4_decode(m.qd4));
+    r->qd[b][4] = can_sna17(m.qd5, dualarm_vdc_fd_state_fd_a_qd5_decode(m.qd5));
+    r->qd[b][5] = can_sna17(m.qd6, dualarm_vdc_fd_state_fd_a_qd6_decode(m.qd6));
+    r->qd[b][6] = can_sna17(m.qd7, dualarm_vdc_fd_state_fd_a_qd7_decode(m.qd7));
+    r->w[b][0] = can_sna16(m.fx, dualarm_vdc_fd_state_fd_a_fx_decode(m.fx));
+    r->w[b][1] = can_sna16(m.fy, dualarm_vdc_fd_state_fd_a_fy_decode(m.fy));
+    r->w[b][2] = can_sna16(m.fz, dualarm_vdc_fd_state_fd_a_fz_decode(m.fz));
+    r->w[b][3] = can_sna16(m.mx, dualarm_vdc_fd_state_fd_a_mx_decode(m.mx));
+    r->w[b][4] = can_sna16(m.my, dualarm_vdc_fd_state_fd_a_my_decode(m.my));
+    r->w[b][5] = can_sna16(m.mz, dualarm_vdc_fd_state_fd_a_mz_decode(m.mz));
     r->cycle[b] = m.cycle;
     if (b == 0) {
-        r->contact = sna16(m.contact_force, dualarm_vdc_fd_state_fd_a_contact_force_decode(m.contact_force));
+        r->contact = can_sna16(m.contact_force, dualarm_vdc_fd_state_fd_a_contact_force_decode(m.contact_force));
     }
 }
 
@@ -143,14 +138,6 @@ int can_fd_rx_frame(can_fd_rx_t *r, app_link_t *link, uint32_t id, const uint8_t
     return 1;
 }
 
-static int mode_of(int32_t status)
-{
-    if (status == 0) return 0;
-    if (status == APP_ERR_TIMEOUT) return 1;
-    if (status == (int32_t)VDC_ERR_INPUT_NONFINITE || status == (int32_t)VDC_ERR_INPUT_RANGE) return 2;
-    return 3;
-}
-
 /* a torque onto the DBC's 0.01 N m grid: NaN as 0, saturated inside +-327.67 (never onto the SNA value) */
 static int16_t tau_raw(vdc_real tau)
 {
@@ -160,7 +147,7 @@ static int16_t tau_raw(vdc_real tau)
     } else if (!dualarm_vdc_fd_cmd_fd_a_tau1_is_in_phys_range(t) || t <= -327.675f) {
         t = t > 0.0f ? 327.67f : -327.67f;
     }
-    return dualarm_vdc_fd_cmd_fd_a_tau1_encode(rnd(t, 0.01f));
+    return dualarm_vdc_fd_cmd_fd_a_tau1_encode(can_round(t, 0.01f));
 }
 
 int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t data[3][CAN_FD_MAX_LEN])
@@ -183,7 +170,7 @@ int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t da
         m.tau5 = raw[4];
         m.tau6 = raw[5];
         m.tau7 = raw[6];
-        m.mode = (uint8_t)mode_of(c->status);
+        m.mode = (uint8_t)can_cmd_mode(c->status);
         m.alive = (uint8_t)alive;
         m.crc = 0;
         memset(data[n], 0, CAN_FD_MAX_LEN);
@@ -195,10 +182,7 @@ int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t da
         struct dualarm_vdc_fd_status_fd_t m;
         id[n] = ID_STATUS;
         len[n] = 8;
-        m.cycle = (uint16_t)(c->cycle & 0xFFFF);
-        m.status = (int8_t)(c->status < -128 ? -128 : (c->status > 127 ? 127 : c->status));
-        m.flags = (uint16_t)(c->flags & 0xFFFF);
-        m.bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
+        can_status_fields(c, &m.cycle, &m.status, &m.flags, &m.bad_index);
         m.alive = (uint8_t)alive;
         m.crc = 0;
         memset(data[n], 0, CAN_FD_MAX_LEN);
@@ -228,14 +212,6 @@ int slcan_format_fd_frame(char *buf, uint32_t id, const uint8_t *d, int len)
     return n;
 }
 
-static int hexval(char c)
-{
-    if (c >= '0' && c <= '9') return c - '0';
-    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-    return -1;
-}
-
 int slcan_parse_fd_line(const char *l, int n, uint32_t *id, int *len, uint8_t d[CAN_FD_MAX_LEN])
 {
     int i, code;
@@ -244,16 +220,16 @@ int slcan_parse_fd_line(const char *l, int n, uint32_t *id, int *len, uint8_t d[
     if (n < 5) return -1;
     *id = 0;
     for (i = 1; i <= 3; ++i) {
-        const int v = hexval(l[i]);
+        const int v = slcan_hexval(l[i]);
         if (v < 0) return -1;
         *id = (*id << 4) | (uint32_t)v;
     }
-    code = hexval(l[4]);
+    code = slcan_hexval(l[4]);
     *len = (l[0] == 't') ? (code <= 8 ? code : -1) : can_fd_dlc_len(code);
     if (code < 0 || *len < 0 || n != 5 + 2 * *len) return -1;
     memset(d, 0, CAN_FD_MAX_LEN);
     for (i = 0; i < *len; ++i) {
-        const int hi = hexval(l[5 + 2 * i]), lo = hexval(l[6 + 2 * i]);
+        const int hi = slcan_hexval(l[5 + 2 * i]), lo = slcan_hexval(l[6 + 2 * i]);
         if (hi < 0 || lo < 0) return -1;
         d[i] = (uint8_t)(hi * 16 + lo);
     }

@@ -8,10 +8,10 @@
 
 static int alive_of(const uint8_t d[8]) { return (d[6] >> 4) & 0xF; }
 /* SNA (the most negative raw value of a signed physical signal) -> NaN */
-static float sna16(int16_t raw, float value) { return raw == INT16_MIN ? NAN : value; }
-static float sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; }
+float can_sna16(int16_t raw, float value) { return raw == INT16_MIN ? NAN : value; }
+float can_sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; }
 /* round to nearest before the generated encoders, which truncate */
-static float rnd(float v, float scale) { return v + (v >= 0.0f ? 0.5f : -0.5f) * scale; }
+float can_round(float v, float scale) { return v + (v >= 0.0f ? 0.5f : -0.5f) * scale; }
 
 void can_rx_reset(can_rx_t *r)
 {
@@ -65,25 +65,25 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         struct dualarm_vdc_sync_a_t m;
         dualarm_vdc_sync_a_unpack(&m, d, 8); /* SYNC_A and SYNC_B share the layout */
         s->cycle = m.cycle;
-        s->contact = sna16(m.contact_force, dualarm_vdc_sync_a_contact_force_decode(m.contact_force));
+        s->contact = can_sna16(m.contact_force, dualarm_vdc_sync_a_contact_force_decode(m.contact_force));
     } else if (slot == 1) {
         struct dualarm_vdc_jq_a_t m;
         dualarm_vdc_jq_a_unpack(&m, d, 8);
-        s->q[0] = sna17(m.q1, dualarm_vdc_jq_a_q1_decode(m.q1));
-        s->q[1] = sna17(m.q2, dualarm_vdc_jq_a_q2_decode(m.q2));
-        s->q[2] = sna17(m.q3, dualarm_vdc_jq_a_q3_decode(m.q3));
+        s->q[0] = can_sna17(m.q1, dualarm_vdc_jq_a_q1_decode(m.q1));
+        s->q[1] = can_sna17(m.q2, dualarm_vdc_jq_a_q2_decode(m.q2));
+        s->q[2] = can_sna17(m.q3, dualarm_vdc_jq_a_q3_decode(m.q3));
     } else if (slot == 2) {
         struct dualarm_vdc_jqd_a_t m;
         dualarm_vdc_jqd_a_unpack(&m, d, 8);
-        s->qd[0] = sna17(m.qd1, dualarm_vdc_jqd_a_qd1_decode(m.qd1));
-        s->qd[1] = sna17(m.qd2, dualarm_vdc_jqd_a_qd2_decode(m.qd2));
-        s->qd[2] = sna17(m.qd3, dualarm_vdc_jqd_a_qd3_decode(m.qd3));
+        s->qd[0] = can_sna17(m.qd1, dualarm_vdc_jqd_a_qd1_decode(m.qd1));
+        s->qd[1] = can_sna17(m.qd2, dualarm_vdc_jqd_a_qd2_decode(m.qd2));
+        s->qd[2] = can_sna17(m.qd3, dualarm_vdc_jqd_a_qd3_decode(m.qd3));
     } else {
         struct dualarm_vdc_wrist_a_t m;
         dualarm_vdc_wrist_a_unpack(&m, d, 8);
-        s->w[0] = sna16(m.fx, dualarm_vdc_wrist_a_fx_decode(m.fx));
-        s->w[1] = sna16(m.fy, dualarm_vdc_wrist_a_fy_decode(m.fy));
-        s->w[2] = sna16(m.mz, dualarm_vdc_wrist_a_mz_decode(m.mz));
+        s->w[0] = can_sna16(m.fx, dualarm_vdc_wrist_a_fx_decode(m.fx));
+        s->w[1] = can_sna16(m.fy, dualarm_vdc_wrist_a_fy_decode(m.fy));
+        s->w[2] = can_sna16(m.mz, dualarm_vdc_wrist_a_mz_decode(m.mz));
     }
     s->have |= 1u << slot;
     if (r->set[0].have != 0xFu || r->set[1].have != 0xFu) return 0;
@@ -114,12 +114,20 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
     return 1;
 }
 
-static int mode_of(int32_t status)
+int can_cmd_mode(int32_t status)
 {
     if (status == 0) return 0;
     if (status == APP_ERR_TIMEOUT) return 1;
     if (status == (int32_t)VDC_ERR_INPUT_NONFINITE || status == (int32_t)VDC_ERR_INPUT_RANGE) return 2;
     return 3;
+}
+
+void can_status_fields(const app_cmd_t *c, uint16_t *cycle, int8_t *status, uint16_t *flags, int16_t *bad_index)
+{
+    *cycle = (uint16_t)(c->cycle & 0xFFFF);
+    *status = (int8_t)(c->status < -128 ? -128 : (c->status > 127 ? 127 : c->status));
+    *flags = (uint16_t)(c->flags & 0xFFFF);
+    *bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
 }
 
 int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[3][8])
@@ -140,10 +148,10 @@ int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[
                 t[j] = t[j] > 0.0f ? 327.67f : -327.67f; /* saturate, never onto the SNA value */
             }
         }
-        m.tau1 = dualarm_vdc_cmd_a_tau1_encode(rnd(t[0], 0.01f));
-        m.tau2 = dualarm_vdc_cmd_a_tau2_encode(rnd(t[1], 0.01f));
-        m.tau3 = dualarm_vdc_cmd_a_tau3_encode(rnd(t[2], 0.01f));
-        m.mode = (uint8_t)mode_of(c->status);
+        m.tau1 = dualarm_vdc_cmd_a_tau1_encode(can_round(t[0], 0.01f));
+        m.tau2 = dualarm_vdc_cmd_a_tau2_encode(can_round(t[1], 0.01f));
+        m.tau3 = dualarm_vdc_cmd_a_tau3_encode(can_round(t[2], 0.01f));
+        m.mode = (uint8_t)can_cmd_mode(c->status);
         m.alive = (uint8_t)alive;
         m.crc = 0;
         dualarm_vdc_cmd_a_pack(data[n], &m, 8);
@@ -154,10 +162,7 @@ int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[
         struct dualarm_vdc_status_a_t m;
         id[n] = 0x1F0u;
         bus[n] = 0;
-        m.cycle = (uint16_t)(c->cycle & 0xFFFF);
-        m.status = (int8_t)(c->status < -128 ? -128 : (c->status > 127 ? 127 : c->status));
-        m.flags = (uint16_t)(c->flags & 0xFFFF);
-        m.bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
+        can_status_fields(c, &m.cycle, &m.status, &m.flags, &m.bad_index);
         m.alive = (uint8_t)alive;
         m.crc = 0;
         dualarm_vdc_status_a_pack(data[n], &m, 8);
@@ -184,7 +189,7 @@ int slcan_format_frame(char buf[32], uint32_t id, const uint8_t d[8])
     return n;
 }
 
-static int hexval(char c)
+int slcan_hexval(char c)
 {
     if (c >= '0' && c <= '9') return c - '0';
     if (c >= 'A' && c <= 'F') return c - 'A' + 10;
@@ -200,15 +205,15 @@ int slcan_parse_line(const char *l, int n, uint32_t *id, int *dlc, uint8_t d[8])
     if (n < 5) return -1;
     *id = 0;
     for (i = 1; i <= 3; ++i) {
-        const int v = hexval(l[i]);
+        const int v = slcan_hexval(l[i]);
         if (v < 0) return -1;
         *id = (*id << 4) | (uint32_t)v;
     }
-    *dlc = hexval(l[4]);
+    *dlc = slcan_hexval(l[4]);
     if (*dlc < 0 || *dlc > 8 || n != 5 + 2 * *dlc) return -1;
     memset(d, 0, 8);
     for (i = 0; i < *dlc; ++i) {
-        const int hi = hexval(l[5 + 2 * i]), lo = hexval(l[6 + 2 * i]);
+        const int hi = slcan_hexval(l[5 + 2 * i]), lo = slcan_hexval(l[6 + 2 * i]);
         if (hi < 0 || lo < 0) return -1;
         d[i] = (uint8_t)(hi * 16 + lo);
     }

@@ -45,4 +45,17 @@ int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[
 int slcan_format_frame(char buf[32], uint32_t id, const uint8_t d[8]);
 /** One slcan line without its CR: 1 a standard frame (id, dlc, data filled), 0 a command, -1 malformed. */
 int slcan_parse_line(const char *l, int n, uint32_t *id, int *dlc, uint8_t d[8]);
+
+/* shared with can_fd.c (the CAN FD frames keep the classic frames' conventions) */
+/** SNA (the most negative raw value of a signed 16- or 17-bit physical signal) as NaN, else value. */
+float can_sna16(int16_t raw, float value);
+float can_sna17(int32_t raw, float value);
+/** v moved half a quantum away from zero: the generated encoders truncate, so this rounds to nearest. */
+float can_round(float v, float scale);
+/** The command frames' mode: 0 ok, 1 timeout (safe state), 2 input refused, 3 another fault. */
+int can_cmd_mode(int32_t status);
+/** STATUS frame fields from a command: cycle and flags truncated to 16 bits, status and bad_index saturated. */
+void can_status_fields(const app_cmd_t *c, uint16_t *cycle, int8_t *status, uint16_t *flags, int16_t *bad_index);
+/** A hex digit's value, -1 if c is none. */
+int slcan_hexval(char c);
 #endif
