@@ -110,7 +110,8 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
         # two runs in one log (the wire's cycle counter started over): no scenario metrics
         (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")
         return
-    m = metrics.compute(L, sc["run"]["dt"], fill)
+    from . import scenario as S
+    m = metrics.compute(L, sc["run"]["dt"], fill, grasp_r=S.grasp(sc)[2])
     (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
     if not args.no_figures:
         figures.paper_figures(out, {alg: metrics.series(L, fill)})

@@ -46,9 +46,33 @@ def _align(ch: dict, cycles: np.ndarray, name: str, fill: bool = False) -> np.nd
     return idx[np.minimum(pos, len(uniq) - 1)]
 
 
-def series(L: dict, fill: bool = False) -> dict:
+def internal_part(F: np.ndarray, R: np.ndarray, grasp_r, rows=(0, 1, 2, 3, 4, 5)) -> np.ndarray:
+    """(n, 2, len(rows)): the internal part of the wrenches F (n, 2, 6; each end-effector's on the object, world
+    axes, at its grasp point) by the grasp matrix of the object orientations R (n, 3, 3) and the grasp points
+    grasp_r (2, 3, object frame), on the task rows `rows` (0-2 force, 3-5 moment; the planar arms' are 0, 1, 5):
+    W = [G_a^T, G_b^T] (the wrenches at the object's centre), F_E = W^+ W F, F_I = F - F_E (the force separation
+    (16)-(19), computed here from the ground truth, independently of the firmware's)."""
+    n, rows = len(F), list(rows)
+    W = np.zeros((n, 6, 12))
+    for k in range(2):
+        r = np.einsum("nij,j->ni", R, np.asarray(grasp_r[k], float))
+        S = np.zeros((n, 3, 3))
+        S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+        S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
+        W[:, :3, 6 * k:6 * k + 3] = np.eye(3)
+        W[:, 3:, 6 * k:6 * k + 3] = S
+        W[:, 3:, 6 * k + 3:6 * k + 6] = np.eye(3)
+    cols = [6 * k + j for k in range(2) for j in rows]
+    Wr = W[:, rows][:, :, cols]
+    Fr = np.asarray(F, float)[:, :, rows].reshape(n, 2 * len(rows))
+    FE = np.einsum("nij,nj->ni", np.linalg.pinv(Wr), np.einsum("nij,nj->ni", Wr, Fr))
+    return (Fr - FE).reshape(n, 2, len(rows))
+
+
+def series(L: dict, fill: bool = False, grasp_r=None) -> dict:
     """The time series the metrics and figures use, aligned on the cycle counter
-    of the ground truth (first message of each cycle on every other channel)."""
+    of the ground truth (first message of each cycle on every other channel). With the grasp points
+    (scenario.grasp's r), also the internal force of the true wrist wrenches (f_int_truth)."""
     g = L["TRUTH"]
     tk = _align(g, np.unique(g["cycle"]), "TRUTH")
     cycles = g["cycle"][tk]
@@ -56,7 +80,10 @@ def series(L: dict, fill: bool = False) -> dict:
                 for name in ("SETPOINT", "DIAG", "COMMAND"))
     g = {k: v[tk] for k, v in g.items()}
     nd = 3
-    return {
+    extra = {}
+    if grasp_r is not None:
+        extra["f_int_truth"] = internal_part(g["wrench"], g["obj_R"].reshape(-1, 3, 3), grasp_r, rows=(0, 1, 5))
+    return {**extra,
         "t": g["t"],
         "f": g["f_contact"],
         "f_d": sp["f_env_d"].astype(float),
@@ -90,8 +117,8 @@ def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
     return out
 
 
-def compute(L: dict, dt: float = 1e-3, fill: bool = False) -> dict:
-    return compute_series(series(L, fill), dt)
+def compute(L: dict, dt: float = 1e-3, fill: bool = False, grasp_r=None) -> dict:
+    return compute_series(series(L, fill, grasp_r), dt)
 
 
 def compute_series(s: dict, dt: float = 1e-3, force_rows: int = 2, normal_axis: int = 1) -> dict:
@@ -109,6 +136,12 @@ def compute_series(s: dict, dt: float = 1e-3, force_rows: int = 2, normal_axis: 
                        "mean_error_N": float(np.mean(err[m])), "std_N": float(np.std(f[m]))})
     mi = _mask(t, *INTERNAL)
     fi_err = np.abs(s["f_int"][:, :, :force_rows] - s["f_int_d"][:, :, :force_rows])   # force rows of both arms [N]
+    truth = {}
+    if "f_int_truth" in s:
+        # the planar run's f_int is the controller's filtered estimate (DIAG); this is the true wrist wrenches'
+        ft = np.abs(s["f_int_truth"][:, :, :force_rows] - s["f_int_d"][:, :, :force_rows])
+        truth = {"internal_force_max_error_truth_N": float(ft[mi].max()) if ft[mi].size else None,
+                 "internal_force_rms_error_truth_N": float(np.sqrt(np.mean(ft[mi] ** 2))) if ft[mi].size else None}
     mf = np.zeros_like(t, dtype=bool)
     for a, b in FREE:
         mf |= _mask(t, a, b)
@@ -143,6 +176,7 @@ def compute_series(s: dict, dt: float = 1e-3, force_rows: int = 2, normal_axis: 
         "contact_losses": int(np.count_nonzero(lost)),
         "internal_force_max_error_N": float(fi_err[mi].max()) if fi_err[mi].size else None,
         "internal_force_rms_error_contact_N": rms(fi_err[mc]),
+        **truth,
         "object_position_rmse_m_free": rms(pe[mf]),
         "object_y_deviation_contact_m": mean(ye[mc]),
         "max_abs_joint_torque_Nm": float(np.abs(s["tau"]).max()),

@@ -139,7 +139,7 @@ def main(argv=None) -> int:
     for name, a, _ in jobs:
         L = logs.read(out / f"{name}.lcmlog")
         series[name] = metrics.series(L)
-        results[name] = metrics.compute(L, sc["run"]["dt"])
+        results[name] = metrics.compute(L, sc["run"]["dt"], grasp_r=S.grasp(sc)[2])
     doc = {k: v for k, v in results.items() if not k.startswith("algorithm_3_K_o")}
     doc["algorithm_3_by_K_o"] = {k.rsplit("_", 1)[1]: v for k, v in results.items() if k.startswith("algorithm_3_K_o")}
     doc["_about"] = {

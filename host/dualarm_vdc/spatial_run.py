@@ -252,21 +252,8 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
 # ------------------------------------------------------------------ metrics
 def internal_wrench(rec: dict, s: sp.DualSetup) -> np.ndarray:
     """(n, 2, 6): the internal part of the true wrist wrenches at every cycle, by the grasp matrix of the
-    true box pose: W = [G_a^T, G_b^T] (the wrenches at the box's centre), F_E = W^+ W F, F_I = F - F_E
-    (the force separation (16)-(19) in 6-D, computed here independently of the firmware's)."""
-    n = len(rec["t"])
-    W = np.zeros((n, 6, 12))
-    for k in range(2):
-        r = np.einsum("nij,j->ni", rec["box_R"], s.grasp_p[k])
-        S = np.zeros((n, 3, 3))
-        S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
-        S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
-        W[:, :3, 6 * k:6 * k + 3] = np.eye(3)
-        W[:, 3:, 6 * k:6 * k + 3] = S
-        W[:, 3:, 6 * k + 3:6 * k + 6] = np.eye(3)
-    F = rec["wrench"].reshape(n, 12)
-    FE = np.einsum("nij,nj->ni", np.linalg.pinv(W), np.einsum("nij,nj->ni", W, F))
-    return (F - FE).reshape(n, 2, 6)
+    true box pose (metrics.internal_part, independently of the firmware's separation)."""
+    return M.internal_part(rec["wrench"], rec["box_R"], s.grasp_p)
 
 
 def orientation_error_deg(rec: dict) -> np.ndarray:

@@ -110,6 +110,26 @@ def test_internal_force_error_within_half_a_newton_after_the_first_second(paper)
     assert m["algorithm_1"]["internal_force_max_error_N"] <= 0.5
 
 
+def test_the_true_internal_force_is_the_encoders_and_a_velocity_low_pass_takes_most_of_it(paper, tmp_path):
+    """Beyond the paper (docs/findings.md): the internal force of the *true* wrist wrenches (metrics.internal_part
+    of the TRUTH channel) is far from the filtered estimate the paper's claim is about: 12.3 N at most after the
+    first second, RMS 1.66 N. It comes from the encoders' backward-difference velocities (6e-3 rad/s a count)
+    through K_D and the rigid grasps: with the law's velocities low-passed (qd_tau = 5.3 ms, off in the paper's
+    scenario) the RMS falls to 0.24 N."""
+    _, m = paper
+    a1 = m["algorithm_1"]
+    assert a1["internal_force_max_error_truth_N"] > 10 * a1["internal_force_max_error_N"]
+    assert a1["internal_force_rms_error_truth_N"] > 1.0
+    sc = S.load()
+    S.apply_set(sc, "controller.qd_tau=0.0053")
+    sim = Sim(sc, 1, tmp_path / "qd_tau.lcmlog")
+    sim.run(int(round(sc["run"]["duration"] / sc["run"]["dt"])))
+    sim.close()
+    f = metrics.compute(logs.read(tmp_path / "qd_tau.lcmlog"), sc["run"]["dt"], grasp_r=S.grasp(sc)[2])
+    assert f["internal_force_rms_error_truth_N"] < 0.25 * a1["internal_force_rms_error_truth_N"]
+    assert f["internal_force_max_error_N"] <= 0.5 and f["controller_faults"] == 0
+
+
 def test_tracking_precise_in_free_motion_and_deviating_in_contact(paper):
     """Paper: a visible Y deviation in contact, precise tracking outside it.
     Free = no contact force (ground truth), from 0.5 s on and from 0.3 s after
