@@ -1210,7 +1210,7 @@ static void stage_qd_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc
     c->w.qd = m->qd;
 #if VDC_LAW_FILTERS
     if (p->qd_tau > VDC_R(0.0)) {
-        const vdc_real a = c->w.dt / (p->qd_tau + c->w.dt); /* [-], in (0, 1): dt > 0 (stage_checks) */
+        const vdc_real a = vdc_lowpass_gain(p->qd_tau, c->w.dt); /* dt > 0 (stage_checks) */
         int k;
         int i;
         for (k = 0; k < VDC_NARMS; ++k) {

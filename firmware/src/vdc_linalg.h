@@ -127,6 +127,13 @@ static inline void vdc_m3_mul_nt_rotz(const vdc_real A[9], const vdc_real B[9], 
     }
 }
 
+/** The gain of a first-order low-pass, backward Euler with time constant tau [s] over a step dt [s]: the filter is
+ *  y += vdc_lowpass_gain(tau, dt) (x - y). In (0, 1] for tau >= 0 and dt > 0 (qd_tau, outer.d_tau). */
+static inline vdc_real vdc_lowpass_gain(vdc_real tau, vdc_real dt)
+{
+    return dt / (tau + dt);
+}
+
 static inline vdc_real vdc_clamp(vdc_real x, vdc_real lo, vdc_real hi)
 {
     if (x < lo) {

@@ -105,7 +105,7 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
         if (p->d_tau > VDC_R(0.0)) {
             /* ours (docs/spatial.md): (32) of a noisy force's sample difference jumps between 1 and d0 from one
              * cycle to the next; the low-pass (backward Euler, time constant d_tau) keeps D_o from chattering */
-            d = s->d + ((dt / (p->d_tau + dt)) * (d - s->d));
+            d = s->d + (vdc_lowpass_gain(p->d_tau, dt) * (d - s->d));
         }
 #endif
         s->d = d;

@@ -26,6 +26,11 @@ inline bool sensor_params_ok(double noise_force, double noise_moment, double noi
            std::isfinite(counts_per_rev);
 }
 
+// the integrator's parameters of both plants: 1 to 1000 RK4 sub-steps a period, a Baumgarte rate finite and >= 0
+inline bool integrator_params_ok(int32_t substeps, double baumgarte_omega) {
+    return substeps >= 1 && substeps <= 1000 && baumgarte_omega >= 0.0 && std::isfinite(baumgarte_omega);
+}
+
 // The joint encoders of both plants: positions quantised to 2 pi / counts_per_rev (0: not quantised);
 // velocities the backward difference of the quantised positions over the last period (0 at the first
 // reading after a reset), or the true rates.

@@ -131,8 +131,7 @@ int32_t SpatialChain::validate() const {
     }
     if (!(p.fric_eps > 0.0) || !std::isfinite(p.fric_eps)) return DP_ERR_NONFINITE;
     if (!sensor_params_ok(p.noise_force, p.noise_moment, p.noise_contact, p.encoder_counts_per_rev)) return DP_ERR_NOISE;
-    if (p.substeps < 1 || p.substeps > 1000 || !(p.baumgarte_omega >= 0.0) || !std::isfinite(p.baumgarte_omega))
-        return DP_ERR_INTEGRATOR;
+    if (!integrator_params_ok(p.substeps, p.baumgarte_omega)) return DP_ERR_INTEGRATOR;
     return DP_OK;
 }
 

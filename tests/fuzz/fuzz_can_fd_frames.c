@@ -13,13 +13,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_app_init();
     while (i < size) {
         char line[160];
-        int n = 0, len = 0;
+        int len = 0;
         uint32_t id = 0;
         uint8_t d[CAN_FD_MAX_LEN];
-        while (i < size && data[i] != '\r' && n < (int)sizeof line) {
-            line[n++] = (char)data[i++];
-        }
-        ++i;
+        const int n = fuzz_next_line(data, size, &i, line, (int)sizeof line);
         if (slcan_parse_fd_line(line, n, &id, &len, d) == 1) {
             app_state_t s;
             app_cmd_t c;

@@ -12,13 +12,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_app_init();
     while (i < size) {
         char line[64];
-        int n = 0, bus = data[i++] & 1, dlc = 0;
+        const int bus = data[i++] & 1;
+        int dlc = 0;
         uint32_t id = 0;
         uint8_t d[8];
-        while (i < size && data[i] != '\r' && n < (int)sizeof line) {
-            line[n++] = (char)data[i++];
-        }
-        ++i;
+        const int n = fuzz_next_line(data, size, &i, line, (int)sizeof line);
         if (slcan_parse_line(line, n, &id, &dlc, d) == 1) {
             app_state_t s;
             app_cmd_t c;

@@ -21,6 +21,17 @@ static void fuzz_app_init(void)
     g_ready = 1;
 }
 
+/* the next line of data from *i up to its CR (at most cap characters kept; the CR is skipped): its length */
+static int fuzz_next_line(const uint8_t *data, size_t size, size_t *i, char *line, int cap)
+{
+    int n = 0;
+    while (*i < size && data[*i] != '\r' && n < cap) {
+        line[n++] = (char)data[(*i)++];
+    }
+    ++*i;
+    return n;
+}
+
 /* outputs finite, inside the torque limits; the status a known code */
 static void check_cmd(const app_cmd_t *c)
 {

@@ -138,18 +138,6 @@ int can_fd_rx_frame(can_fd_rx_t *r, app_link_t *link, uint32_t id, const uint8_t
     return 1;
 }
 
-/* a torque onto the DBC's 0.01 N m grid: NaN as 0, saturated inside +-327.67 (never onto the SNA value) */
-static int16_t tau_raw(vdc_real tau)
-{
-    float t = (float)tau;
-    if (t != t) {
-        t = 0.0f;
-    } else if (!dualarm_vdc_fd_cmd_fd_a_tau1_is_in_phys_range(t) || t <= -327.675f) {
-        t = t > 0.0f ? 327.67f : -327.67f;
-    }
-    return dualarm_vdc_fd_cmd_fd_a_tau1_encode(can_round(t, 0.01f));
-}
-
 int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t data[3][CAN_FD_MAX_LEN])
 {
     int b, n = 0;
@@ -159,7 +147,7 @@ int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t da
         int16_t raw[CAN_FD_JOINTS];
         int j;
         for (j = 0; j < CAN_FD_JOINTS; ++j) {
-            raw[j] = tau_raw(c->tau[b][j]);
+            raw[j] = dualarm_vdc_fd_cmd_fd_a_tau1_encode(can_tau_ready(c->tau[b][j]));
         }
         id[n] = b == 0 ? ID_CMD_A : ID_CMD_B;
         len[n] = 16;

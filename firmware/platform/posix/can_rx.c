@@ -130,27 +130,30 @@ void can_status_fields(const app_cmd_t *c, uint16_t *cycle, int8_t *status, uint
     *bad_index = (int16_t)(c->bad_index > 2047 ? 2047 : (c->bad_index < -2048 ? -2048 : c->bad_index));
 }
 
+float can_tau_ready(vdc_real tau)
+{
+    /* range check before encoding: the torque limit (300 N m) lies inside the DBC's +-327 N m (the classic and the
+     * FD commands' torque signals share the range and the 0.01 N m quantum) */
+    float t = (float)tau;
+    if (t != t) {
+        t = 0.0f;
+    } else if (!dualarm_vdc_cmd_a_tau1_is_in_phys_range(t) || t <= -327.675f) {
+        t = t > 0.0f ? 327.67f : -327.67f; /* saturate, never onto the SNA value */
+    }
+    return can_round(t, 0.01f);
+}
+
 int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[3][8])
 {
-    int b, j, n = 0;
+    int b, n = 0;
     const int alive = (int)(c->cycle & 0xF);
     for (b = 0; b < 2; ++b) {
         struct dualarm_vdc_cmd_a_t m;
-        float t[3];
         id[n] = b == 0 ? 0x110u : 0x210u;
         bus[n] = b;
-        for (j = 0; j < 3; ++j) {
-            /* range check before encoding: the torque limit (300 N m) lies inside the DBC's +-327 N m */
-            t[j] = (float)c->tau[b][j];
-            if (t[j] != t[j]) {
-                t[j] = 0.0f;
-            } else if (!dualarm_vdc_cmd_a_tau1_is_in_phys_range(t[j]) || t[j] <= -327.675f) {
-                t[j] = t[j] > 0.0f ? 327.67f : -327.67f; /* saturate, never onto the SNA value */
-            }
-        }
-        m.tau1 = dualarm_vdc_cmd_a_tau1_encode(can_round(t[0], 0.01f));
-        m.tau2 = dualarm_vdc_cmd_a_tau2_encode(can_round(t[1], 0.01f));
-        m.tau3 = dualarm_vdc_cmd_a_tau3_encode(can_round(t[2], 0.01f));
+        m.tau1 = dualarm_vdc_cmd_a_tau1_encode(can_tau_ready(c->tau[b][0]));
+        m.tau2 = dualarm_vdc_cmd_a_tau2_encode(can_tau_ready(c->tau[b][1]));
+        m.tau3 = dualarm_vdc_cmd_a_tau3_encode(can_tau_ready(c->tau[b][2]));
         m.mode = (uint8_t)can_cmd_mode(c->status);
         m.alive = (uint8_t)alive;
         m.crc = 0;

@@ -52,6 +52,9 @@ float can_sna16(int16_t raw, float value);
 float can_sna17(int32_t raw, float value);
 /** v moved half a quantum away from zero: the generated encoders truncate, so this rounds to nearest. */
 float can_round(float v, float scale);
+/** A torque ready for the generated encoders (which truncate): NaN as 0, saturated inside +-327.67 N m (never onto
+ *  the SNA value), moved half a quantum away from zero (rounding to the nearest 0.01 N m). */
+float can_tau_ready(vdc_real tau);
 /** The command frames' mode: 0 ok, 1 timeout (safe state), 2 input refused, 3 another fault. */
 int can_cmd_mode(int32_t status);
 /** STATUS frame fields from a command: cycle and flags truncated to 16 bits, status and bad_index saturated. */
