@@ -118,15 +118,12 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
     one bit of STATE_FD_A is flipped (its CRC fails), "stale" STATE_FD_A of the cycle before is sent instead
     (another alive counter), "duplicate" STATE_FD_A goes twice. The controller must reject what is broken and
     count it, the resent frames complete the cycle, and the torques stay those of the run without faults."""
-    faults = dict(faults or {})
-    bad = [k for k in faults.values() if k not in FD_FAULTS]
-    if bad:
-        raise ValueError(f"unknown CAN FD fault {bad[0]!r} (one of {', '.join(FD_FAULTS)})")
+    from .spatial_hil import check_faults, process_setup
+    faults = check_faults(faults, FD_FAULTS, "CAN FD")
     import subprocess
     import can
     from .hil_setup import stop_process
     from .lib import build_dir
-    from .spatial_hil import process_setup
     codec = C.FdCodec()
     _, alg, _, params, dt, plant = process_setup(sc, out)
     link_dir = out / "link"
@@ -145,6 +142,7 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
     bus.set_bitrate(C.FD_BITRATES[0], C.FD_BITRATES[1])   # "S8", "Y5": the link's nominal and data bit rates
     asc = can.Logger(str(out / "can_fd.asc"))
     applied = np.zeros((cycles, 2, 7))
+    modes = np.zeros(cycles, np.int32)     # the process's own verdict of each cycle: its command frames' Mode
     status_frames = frames = resends = 0
     injected = {kind: 0 for kind in FD_FAULTS}
     prev = None
@@ -160,13 +158,15 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
             sf = C.state_frames_fd(codec, k, plant.measure())
             first = list(sf)
             kind = faults.get(k)
+            if kind == "stale" and prev is None:
+                kind = None                      # cycle 0 has no cycle before: nothing to inject
             if kind == "lose":
                 first = first[:1]
             elif kind == "corrupt":
                 d = bytearray(first[0][1])
                 d[10] ^= 0x04
                 first[0] = (first[0][0], bytes(d))
-            elif kind == "stale" and prev is not None:
+            elif kind == "stale":
                 first[0] = prev[0]
             elif kind == "duplicate":
                 first = [first[0]] + first
@@ -199,6 +199,7 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
                     raise RuntimeError(f"cycle {k}: a broken command frame {fid:#x}")
                 if v["Alive"] == (k & 0xF):
                     got[fid] = data
+                    modes[k] = max(modes[k], int(v["Mode"]))
             applied[k] = C.command_as_seen_fd(codec, list(got.items()))
             plant.step(applied[k], dt)
     finally:
@@ -222,7 +223,11 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
                map(int, counts.groups()))),
            "bit_identical_cycles_vs_in_process": int(same.sum()),
            "first_differing_cycle": None if same.all() else int(np.argmin(same)),
-           "controller_faults": int(np.sum(ref["status"] != 0)), "controller_log": log.strip().splitlines()[-1:],
+           # the faults the process reported in its command frames, cycle by cycle, and whether they are the
+           # in-process run's
+           "controller_faults": int(np.count_nonzero(modes)),
+           "fault_cycles_match_in_process": bool(np.array_equal(modes != 0, ref["status"] != 0)),
+           "controller_log": log.strip().splitlines()[-1:],
            "bus_load_worst_case": C.fd_bus_load(C.FD_CYCLE), "wall_time_s": round(wall, 2)}
     (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
@@ -247,7 +252,8 @@ def main(argv=None) -> int:
     sc = sr.load(args.scenario, args.sets)
     res = lockstep_fd_process(sc, out, args.cycles, faults=faults) if args.process else lockstep_fd(sc, out, args.cycles)
     print(json.dumps(res, indent=2))
-    return 0 if res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == 0 else 1
+    ok = res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == 0
+    return 0 if ok and res.get("fault_cycles_match_in_process", True) else 1
 
 
 if __name__ == "__main__":

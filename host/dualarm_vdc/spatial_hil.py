@@ -45,6 +45,15 @@ def process_setup(sc: dict, out: pathlib.Path):
     return vdc, alg, cp, params, sc["run"]["dt"], sp.SpatialPlant(sr.plant_params(sc, s))
 
 
+def check_faults(faults: dict | None, kinds, what: str) -> dict:
+    """{cycle: kind} as given (None: none), each kind one of kinds, or a ValueError naming the first other."""
+    faults = dict(faults or {})
+    bad = [k for k in faults.values() if k not in kinds]
+    if bad:
+        raise ValueError(f"unknown {what} fault {bad[0]!r} (one of {', '.join(kinds)})")
+    return faults
+
+
 def parse_faults(ap, specs, kinds) -> dict:
     """--fault KIND@CYCLE options as {cycle: kind}; a bad one is the parser's error."""
     faults = {}
@@ -64,10 +73,7 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
     again, not run), "nan" arm a's wrist force Fx is NaN (the controller refuses the input and answers with its
     safe output; the in-process reference gets the same NaN). The controller counts each in its LINK status,
     and every torque must stay the in-process run's."""
-    faults = dict(faults or {})
-    bad = [k for k in faults.values() if k not in LCM_FAULTS]
-    if bad:
-        raise ValueError(f"unknown LCM fault {bad[0]!r} (one of {', '.join(LCM_FAULTS)})")
+    faults = check_faults(faults, LCM_FAULTS, "LCM")
     vdc, alg, cp, params, dt, plant = process_setup(sc, out)
     log = LogWriter(out / f"algorithm_{alg}.lcmlog")
     msgs = Messages(vdc, cp, 7)
@@ -100,13 +106,15 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
             m, g = nan_input(k, plant.measure()), plant.truth()
             state = msgs.state(k, utime, m)
             kind = faults.get(k)
+            if kind == "stale" and prev_state is None:
+                kind = None                      # cycle 0 has no cycle before: nothing to inject
             if kind is not None:
                 injected[kind] += 1
             if kind == "garbage":
                 junk = rng.integers(0, 256, 64, dtype=np.uint8).tobytes()
                 tx.publish(prefix + "STATE", junk)
                 log.write(prefix + "STATE", junk)
-            elif kind == "stale" and prev_state is not None:
+            elif kind == "stale":
                 tx.publish(prefix + "STATE", prev_state)
                 log.write(prefix + "STATE", prev_state)
             if kind != "lose":
@@ -185,9 +193,11 @@ def main(argv=None) -> int:
     sc = sr.load(args.scenario, args.sets)
     res = lockstep(sc, pathlib.Path(args.out), args.cycles, faults=faults)
     print(json.dumps(res, indent=2))
-    # a "nan" fault's cycle is refused by the controller on purpose: its safe output is part of the comparison
-    expected = sum(1 for kind in faults.values() if kind == "nan")
-    ok = res["bit_identical_cycles_vs_in_process"] == res["cycles"] and res["controller_faults"] == expected
+    # a "nan" fault's cycle is refused by the controller on purpose: its safe output is part of the comparison.
+    # The cycles with a fault status must be exactly those (every cycle's status, not a count)
+    expected = sorted(str(k) for k, kind in faults.items() if kind == "nan" and k < args.cycles)
+    ok = (res["bit_identical_cycles_vs_in_process"] == res["cycles"]
+          and sorted(res["controller_status_cycles"]) == expected and res["controller_faults"] == len(expected))
     return 0 if ok else 1
 
 
