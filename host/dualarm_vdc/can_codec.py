@@ -193,8 +193,8 @@ def command_raw_float(tau) -> np.ndarray:
     bad = (t > hi) | (t <= lo)
     t[bad] = np.where(t[bad] > 0, hi, -hi)
     half = np.where(t >= 0, np.float32(0.5), np.float32(-0.5)).astype(np.float32) * np.float32(0.01)
-    r = (t + half.astype(np.float32)).astype(np.float32) / np.float32(0.01)
-    return np.trunc(r.astype(np.float32)).astype(np.int64)
+    r = (t + half) / np.float32(0.01)          # float32 throughout, as can_round and the generated encoder
+    return np.trunc(r).astype(np.int64)
 
 
 def command_as_applied_fd(tau) -> np.ndarray:

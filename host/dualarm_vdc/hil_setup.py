@@ -111,7 +111,8 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
         (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")
         return
     from . import scenario as S
-    m = metrics.compute(L, sc["run"]["dt"], fill, grasp_r=S.grasp(sc)[2])
+    s = metrics.series(L, fill, grasp_r=S.grasp(sc)[2])
+    m = metrics.compute_series(s, sc["run"]["dt"])
     (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
     if not args.no_figures:
-        figures.paper_figures(out, {alg: metrics.series(L, fill)})
+        figures.paper_figures(out, {alg: s})

@@ -138,8 +138,8 @@ def main(argv=None) -> int:
     series, results = {}, {}
     for name, a, _ in jobs:
         L = logs.read(out / f"{name}.lcmlog")
-        series[name] = metrics.series(L)
-        results[name] = metrics.compute(L, sc["run"]["dt"], grasp_r=S.grasp(sc)[2])
+        series[name] = metrics.series(L, grasp_r=S.grasp(sc)[2])
+        results[name] = metrics.compute_series(series[name], sc["run"]["dt"])
     doc = {k: v for k, v in results.items() if not k.startswith("algorithm_3_K_o")}
     doc["algorithm_3_by_K_o"] = {k.rsplit("_", 1)[1]: v for k, v in results.items() if k.startswith("algorithm_3_K_o")}
     doc["_about"] = {

@@ -273,10 +273,9 @@ def metrics_of(rec: dict, s: sp.DualSetup, dt: float) -> dict:
     out = M.compute_series(ser, dt, force_rows=3, normal_axis=2)
     t = rec["t"]
     mi = M._mask(t, *M.INTERNAL)
-    out["internal_moment_max_error_Nm"] = float(np.abs(fi[:, :, 3:] - rec["f_int_d"][:, :, 3:])[mi].max()) \
-        if mi.any() else None
-    # the RMS over every row of both arms after the first second (docs/spatial.md reports them beside the maxima)
-    ei = (fi - rec["f_int_d"])[mi]
+    ei = (fi - rec["f_int_d"])[mi]     # every row of both arms after the first second
+    out["internal_moment_max_error_Nm"] = float(np.abs(ei[:, :, 3:]).max()) if mi.any() else None
+    # the RMS beside the maxima (docs/spatial.md)
     out["internal_force_rms_error_N"] = float(np.sqrt(np.mean(ei[:, :, :3] ** 2))) if mi.any() else None
     out["internal_moment_rms_error_Nm"] = float(np.sqrt(np.mean(ei[:, :, 3:] ** 2))) if mi.any() else None
     if "f_int_est" in rec and mi.any():
