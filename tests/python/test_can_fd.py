@@ -92,6 +92,7 @@ def test_the_closed_loop_over_can_fd_to_the_controller_process_is_bit_identical(
     assert spatial_can.main(["--process", "--cycles", "2500", "--out", str(tmp_path)]) == 0
     r = json.loads((tmp_path / "transport.json").read_text())
     assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["controller_faults"] == 0
+    assert r["fault_cycles_match_in_process"]                   # the process's Mode of every cycle is the reference's
     assert r["resends"] == 0 and r["controller_counts"]["accepted"] == 2500
     assert r["controller_counts"]["rejected"] == 0
     assert r["status_frames"] == 250                            # every 10th cycle, none for a fault
@@ -115,6 +116,7 @@ def test_can_fd_faults_are_rejected_counted_and_recovered(tmp_path):
     assert spatial_can.main(argv) == 0
     r = json.loads((tmp_path / "transport.json").read_text())
     assert r["bit_identical_cycles_vs_in_process"] == 500
+    assert r["controller_faults"] == 0 and r["fault_cycles_match_in_process"]
     assert r["faults_injected"] == {"lose": 1, "corrupt": 2, "stale": 1, "duplicate": 1}
     assert r["resends"] == 4                                     # all but the duplicate wait for a resend
     c = r["controller_counts"]
