@@ -192,6 +192,42 @@ class Controller:
                                [self.meas.f_contact]])
 
 
+class PassiveJump:
+    """The internal wrench that the object disturbance (81) carries by itself at a state of the closed chain:
+    the true wrist wrenches' internal part (metrics.internal_part) with (81)'s force on the box minus without
+    it, at the same state, torques and time. The chain is rigid, so the force's share of the constraint
+    forces appears at once, at its onset and (with the opposite sign) at its end: a controller that does not
+    know (81) can react only from the next sample on. The constraint forces are affine in the box's
+    force with a coefficient of the configuration alone, so the jump does not depend on the torques (nor on
+    the controller that led to the state). Two plants of the scenario's own: (81) always on, never on."""
+
+    def __init__(self, sc: dict, s: sp.DualSetup):
+        self.s = s
+        self.plants = []
+        for on in (True, False):
+            v = json.loads(json.dumps(sc))
+            d = v["disturbance"]
+            if not on:
+                d["object_force"] = [0.0, 0.0, 0.0]
+            d["object_force_t"] = [-1e9, 1e9]
+            self.plants.append(sp.SpatialPlant(plant_params(v, s)))
+
+    def __call__(self, x, tau, t: float, R) -> np.ndarray:
+        """(2, 6): the jump at state x (SpatialPlant.state) under the torques tau (2, 7) at time t, the box's
+        orientation R (3, 3) (the grasp matrix of metrics.internal_part)."""
+        F = [-self.plants[j].evaluate(x, tau, t)[2].reshape(1, 2, 6) for j in (0, 1)]
+        Rb = np.asarray(R, float).reshape(1, 3, 3)
+        return (M.internal_part(F[0], Rb, self.s.grasp_p) - M.internal_part(F[1], Rb, self.s.grasp_p))[0]
+
+
+def disturbance_edges(sc: dict, duration: float) -> list:
+    """The times (81)'s force starts and ends within the run (none when it is zero)."""
+    d = sc["disturbance"]
+    if not np.any(np.asarray(d["object_force"], float)):
+        return []
+    return [float(t) for t in d["object_force_t"] if 0.0 < float(t) < duration]
+
+
 def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | None = None,
         meas_filter=None, tau_filter=None) -> dict:
     """The closed loop for `cycles` periods (default the scenario's duration): per-cycle arrays of the
@@ -218,8 +254,17 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
            "inputs": np.zeros((n, 41), vdc.dtype), "tau_applied": np.zeros((n, 2, 7)),
            "f_int_est": np.zeros((n, 2, 6))}   # the controller's filtered internal wrench (diagnostics)
     x_d = vdc.arr(diag.x_obj_d)
+    # (81)'s passive jump at the first cycle at or after each of its edges, at that cycle's state and the torques
+    # held over the step into it (PassiveJump): rec["disturbance_jump_t"] (k,), rec["disturbance_jump"] (k, 2, 6)
+    edges = disturbance_edges(sc, n * dt)
+    jump = PassiveJump(sc, s) if edges else None
+    jt, jw = [], []
+    applied = np.zeros((2, 7))
     for i in range(n):
         gt = pl.truth()
+        if len(jt) < len(edges) and gt["t"] >= edges[len(jt)] - 1e-9:
+            jt.append(gt["t"])
+            jw.append(jump(pl.state(), applied, gt["t"], gt["obj_R"]))
         mm = pl.measure()
         if meas_filter is not None:
             mm = meas_filter(i, mm)
@@ -246,6 +291,8 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         applied = ctl.tau.astype(float) if tau_filter is None else tau_filter(i, ctl.tau.copy())
         rec["tau_applied"][i] = applied
         pl.step(applied, dt)
+    rec["disturbance_jump_t"] = np.asarray(jt, float)
+    rec["disturbance_jump"] = np.asarray(jw, float).reshape(len(jw), 2, 6)
     return rec
 
 
@@ -293,6 +340,11 @@ def metrics_of(rec: dict, s: sp.DualSetup, dt: float) -> dict:
     lo, hi = panda.model().lowerPositionLimit, panda.model().upperPositionLimit
     frac = np.abs(rec["q"] - 0.5 * (lo + hi)) / (0.5 * (hi - lo))
     out["max_joint_limit_fraction"] = float(frac.max())
+    # the internal wrench that (81) carries by itself at its edges (PassiveJump): the least error at that cycle
+    # of any controller that does not know (81) (docs/spatial.md)
+    jw = rec.get("disturbance_jump", np.zeros((0, 2, 6)))
+    out["internal_force_passive_jump_N"] = float(np.abs(jw[:, :, :3]).max()) if len(jw) else None
+    out["internal_moment_passive_jump_Nm"] = float(np.abs(jw[:, :, 3:]).max()) if len(jw) else None
     return out
 
 

@@ -7,7 +7,6 @@ import json
 import numpy as np
 import pytest
 
-from dualarm_vdc import metrics as M
 from dualarm_vdc import spatial_run as sr
 from dualarm_vdc import spatial_plant as sp
 
@@ -86,6 +85,42 @@ def test_the_internal_wrench_stays_near_its_demand(doc):
     assert d["internal_force_rms_error_N"] <= 0.2
     assert d["internal_moment_rms_error_Nm"] <= 0.042
     assert d["internal_force_rms_error_contact_N"] <= 0.2
+
+
+def test_the_object_disturbance_alone_moves_the_internal_wrench_beyond_the_goals(doc):
+    # (81)'s 8 N on the box shares itself among the rigid grasps at once: at its onset (6 s) and end (7 s) the
+    # true internal wrench jumps by spatial_run.PassiveJump before any controller that does not know (81) can
+    # react. The jump depends on the configuration alone: the four algorithms (four controllers, four
+    # different states at 6 s; algorithm 2's box bounces) give 0.52-0.65 N and 0.125-0.131 N m. It exceeds
+    # the moment goal (0.05 N m) by more than 2x and the force goal (0.5 N) too: no causal controller meets
+    # either at every cycle (docs/spatial.md)
+    jf = [doc[f"algorithm_{a}"]["internal_force_passive_jump_N"] for a in (1, 2, 3, 4)]
+    jm = [doc[f"algorithm_{a}"]["internal_moment_passive_jump_Nm"] for a in (1, 2, 3, 4)]
+    assert max(jf) - min(jf) <= 0.25 * max(jf) and max(jm) - min(jm) <= 0.1 * max(jm), (jf, jm)
+    assert min(jm) > 2 * 0.05 and min(jf) > 0.5
+    for a in (1, 2, 3, 4):   # and the run's own truth does not beat it
+        d = doc[f"algorithm_{a}"]
+        assert d["internal_force_max_error_N"] >= d["internal_force_passive_jump_N"] - 0.2
+        assert d["internal_moment_max_error_Nm"] >= d["internal_moment_passive_jump_Nm"]
+
+
+def test_the_passive_jump_is_the_disturbances_own_share_whatever_the_torques():
+    sc = sr.load()
+    s = sr.setup(sc)
+    pj = sr.PassiveJump(sc, s)
+    x = pj.plants[0].state()
+    rng = np.random.default_rng(3)
+    j0 = pj(x, np.zeros((2, 7)), 6.0, s.box_R)
+    assert np.abs(j0).max() > 0.05
+    for _ in range(3):   # any torques: the constraint forces are affine in the box's force
+        j = pj(x, rng.uniform(-30.0, 30.0, (2, 7)), 6.0, s.box_R)
+        assert np.abs(j - j0).max() <= 1e-9 * max(1.0, np.abs(j0).max())
+    sc2 = sr.load(sets=["disturbance.object_force=[0.0,0.0,16.0]"])   # twice the force: twice the jump
+    j2 = sr.PassiveJump(sc2, s)(x, np.zeros((2, 7)), 6.0, s.box_R)
+    assert np.abs(j2 - 2 * j0).max() <= 1e-9
+    # the edges: (81)'s start and end within the run, none without a force
+    none = sr.load(sets=["disturbance.object_force=[0.0,0.0,0.0]"])
+    assert sr.disturbance_edges(none, 10.0) == [] and sr.disturbance_edges(sc, 10.0) == [6.0, 7.0]
 
 
 def test_the_papers_findings_hold_in_3d(doc):
