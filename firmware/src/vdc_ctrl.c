@@ -25,7 +25,7 @@ void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     vdc_inner_reset(&c->inner);
     vdc_ifc_reset(&c->ifc);
     vdc_outer_reset(&c->outer_p, &c->outer);
-    vdc_kf_reset(&c->kf);
+    vdc_kf_reset(&p->kf, &c->kf);
 #if VDC_LAW_FILTERS
     c->qd_f_ok = 0u;
 #endif

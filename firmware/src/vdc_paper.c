@@ -173,6 +173,7 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->kf.q[2] = VDC_R(10.0);       /* same bandwidth for the moment channels */
     p->kf.q[5] = VDC_R(10.0);
     p->kf.p0_rate = VDC_R(100.0);
+    p->kf.dt_steady = VDC_R(0.0); /* section 5's start: P = diag(r, p0_rate) */
     p->contact_n[0] = VDC_R(0.0);
     p->contact_n[1] = VDC_R(1.0);      /* the object pushes up (+y) into the surface */
     p->contact_n[2] = VDC_R(0.0);
@@ -212,6 +213,7 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
             p->f_env_schedule.t[i] = t[i];
             p->f_env_schedule.value[i] = f[i];
         }
+        p->f_env_schedule.ramp = VDC_R(0.0); /* (76)'s steps */
     }
     vdc_m3_identity(p->ref_R);
     /* the safety monitor (ours, docs/safety.md) */

@@ -98,18 +98,48 @@ vdc_status_t vdc_schedule_init(const vdc_schedule_params_t *p)
             return VDC_ERR_SCHEDULE;
         }
     }
+#if VDC_SHAPING
+    if (!vdc_isfinite(p->ramp)) {
+        return VDC_ERR_PARAM_NONFINITE;
+    }
+    if (p->ramp < VDC_R(0.0)) {
+        return VDC_ERR_SCHEDULE;
+    }
+    for (k = 1; k < (int)p->n; ++k) { /* a blend ends before the next step */
+        if (p->ramp > p->t[k] - p->t[k - 1]) {
+            return VDC_ERR_SCHEDULE;
+        }
+    }
+#else
+    if (p->ramp != VDC_R(0.0)) {
+        return VDC_ERR_PRESET; /* the blend is compiled out of this preset (vdc_config.h) */
+    }
+#endif
     return VDC_OK;
 }
 
 vdc_real vdc_schedule_eval(const vdc_schedule_params_t *p, vdc_real t)
 {
     vdc_real v = p->value[0];
-    int k;
+    int k, last = 0;
     for (k = 1; k < (int)p->n; ++k) { /* the times increase (vdc_schedule_init): the first later one ends it */
         if (!(t >= p->t[k])) {
             break;
         }
         v = p->value[k];
+        last = k;
     }
+#if VDC_SHAPING
+    if (last > 0 && p->ramp > VDC_R(0.0)) {
+        const vdc_real u = (t - p->t[last]) / p->ramp;
+        if (u < VDC_R(1.0)) {
+            const vdc_real two_pi = VDC_R(2.0) * VDC_PI;
+            const vdc_real prev = p->value[last - 1];
+            v = prev + (v - prev) * (u - vdc_sin(two_pi * u) / two_pi);
+        }
+    }
+#else
+    (void)last;
+#endif
     return v;
 }

@@ -101,8 +101,9 @@ def series(L: dict, fill: bool = False, grasp_r=None) -> dict:
     }
 
 
-def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
-    """(start, end, value) of each constant stretch of F_d > 0 inside [lo, hi]."""
+def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1], min_len=0.1):
+    """(start, end, value) of each constant stretch of F_d > 0 inside [lo, hi] that lasts at least min_len
+    [s] (shorter ones are the blends of a ramped schedule's steps, not plateaus)."""
     out = []
     m = _mask(t, lo, hi)
     idx = np.nonzero(m)[0]
@@ -112,7 +113,7 @@ def plateaus(t, f_d, lo=CONTACT[0], hi=CONTACT[1]):
     brk = np.nonzero((f_d[idx[1:]] != f_d[idx[:-1]]) | (idx[1:] != idx[:-1] + 1))[0] + 1
     for a, b in zip(np.r_[0, brk], np.r_[brk - 1, len(idx) - 1]):
         start, end = idx[a], idx[b]
-        if f_d[start] > 0:
+        if f_d[start] > 0 and t[end] - t[start] >= min_len:
             out.append((float(t[start]), float(t[end]), float(f_d[start])))
     return out
 

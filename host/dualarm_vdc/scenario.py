@@ -366,3 +366,4 @@ def write_reference(vdc, p, ref: dict) -> None:
     vdc.arr(p.f_env_schedule.value)[:] = 0.0
     vdc.arr(p.f_env_schedule.t)[: len(ref["f_env"])] = ref["f_env_t"]
     vdc.arr(p.f_env_schedule.value)[: len(ref["f_env"])] = ref["f_env"]
+    p.f_env_schedule.ramp = ref.get("f_env_ramp", 0.0)   # the spatial scenario's blend of (76)'s steps

@@ -28,7 +28,6 @@ import time
 import numpy as np
 
 from . import can_codec as C
-from . import spatial_plant as sp
 from . import spatial_run as sr
 from .lib import ROOT
 from .lib import load as load_vdc
@@ -51,7 +50,7 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
     vdc = load_vdc("f")
     alg = sc["run"]["algorithms"][0]
     ctl = sr.Controller(vdc, sr.ctrl_params(vdc, sc, alg, s))
-    plant = sp.SpatialPlant(sr.plant_params(sc, s))
+    plant = sr.make_plant(sc, s)
     dt = sc["run"]["dt"]
     bus_p = can.Bus(interface="virtual", channel=channel, fd=True)
     bus_c = can.Bus(interface="virtual", channel=channel, fd=True)

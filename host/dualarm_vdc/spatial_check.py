@@ -224,6 +224,13 @@ class MjSpatial:
         self.f_dis, self.f_dis_t = np.asarray(d["object_force"], float), d["object_force_t"]
         self.t = 0.0
 
+    def hold(self, tau) -> None:
+        """The torques tau (2, 7) on the joints before the first step (spatial_run.make_plant's "holding" start):
+        measure() then sees the welds under them."""
+        self.data.qfrc_applied[:] = 0.0
+        self.data.qfrc_applied[:self.n] = np.asarray(tau[0][:self.n])
+        self.data.qfrc_applied[self.n:2 * self.n] = np.asarray(tau[1][:self.n])
+
     def box_pose(self):
         return self.data.xpos[self.box].copy(), self.data.xmat[self.box].reshape(3, 3).copy()
 
@@ -287,7 +294,9 @@ def compare_mujoco(sc: dict, cycles: int | None = None, algorithm: int = 1) -> d
     from . import spatial_run as sr
     s = sr.setup(sc)
     vdc = vdclib.load("d")
-    P, Mj = sp.SpatialPlant(sr.plant_params(sc, s)), MjSpatial(sc, s, sc["run"]["dt"])
+    P, Mj = sr.make_plant(sc, s), MjSpatial(sc, s, sc["run"]["dt"])
+    if sc["plant"]["start"] == "holding":
+        Mj.hold(sr.holding_torques(P, s, sc))
     ctrls = [sr.Controller(vdc, sr.ctrl_params(vdc, sc, algorithm, s)) for _ in range(2)]
     dt = sc["run"]["dt"]
     n = cycles if cycles is not None else int(round(sc["run"]["duration"] / dt))

@@ -21,7 +21,6 @@ import time
 
 import numpy as np
 
-from . import spatial_plant as sp
 from . import spatial_run as sr
 from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, in_netns, netns_argv, stop_process, write_params
 from .lib import ROOT, build_dir
@@ -42,7 +41,7 @@ def process_setup(sc: dict, out: pathlib.Path):
     cp = sr.ctrl_params(vdc, sc, alg, s)
     params = out / "ctrl_params.bin"
     write_params(params, vdc, cp)
-    return vdc, alg, cp, params, sc["run"]["dt"], sp.SpatialPlant(sr.plant_params(sc, s))
+    return vdc, alg, cp, params, sc["run"]["dt"], sr.make_plant(sc, s)
 
 
 def check_faults(faults: dict | None, kinds, what: str) -> dict:

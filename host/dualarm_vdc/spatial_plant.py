@@ -152,6 +152,12 @@ class SpatialPlant:
         if st != 0:
             raise RuntimeError(f"dp_spatial_step: {self.L.status_str(st)}")
 
+    def hold(self, tau) -> None:
+        """Hold the torques tau (2, 7) at the current state and time, without a step (dp_spatial_hold)."""
+        st = self.L.lib.dp_spatial_hold(self.h, self._tau_c(tau))
+        if st != 0:
+            raise ValueError(f"dp_spatial_hold: {self.L.status_str(st)}")
+
     def evaluate(self, x, tau, t: float = 0.0):
         """(qdd (n_a + n_b,), acc_o [a_o; wd_o] world (6,), lambda (12,)) at state x."""
         x = np.ascontiguousarray(x, dtype=float)

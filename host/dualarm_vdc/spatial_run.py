@@ -59,6 +59,8 @@ def check(sc: dict) -> None:
         raise ScenarioError("safety.limit_fraction must lie in (0.5, 1]")
     if sc["run"]["controller_scalar"] not in ("float", "double"):
         raise ScenarioError('run.controller_scalar must be "float" or "double"')
+    if sc["plant"]["start"] not in ("zero", "holding"):
+        raise ScenarioError('plant.start must be "zero" or "holding"')
 
 
 @functools.lru_cache(maxsize=8)
@@ -146,11 +148,10 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
         kr[6 * k:6 * k + 3] = max(sn["force_noise"], 0.05) ** 2
         kr[6 * k + 3:6 * k + 6] = max(sn["moment_noise"], 0.005) ** 2
     kq[12], kr[12] = c["kf_q_contact"], max(sn["contact_noise"], 0.05) ** 2
+    p.kf.dt_steady = c["kf_dt_steady"]
     vdc.arr(p.contact_n)[:] = sc["environment"]["normal"]
     S.write_safety(vdc, p, sf, sn, sc["object"]["mass"])
-    fid = vdc.arr(p.ref_f_int_d, (2, T))
-    fid[:] = 0.0
-    fid[0, 0], fid[1, 0] = ref["squeeze"], -ref["squeeze"]   # along the grasp axis (world x); moments 0
+    vdc.arr(p.ref_f_int_d, (2, T))[:, :6] = internal_demand(sc)
     vdc.arr(p.ref_R)[:] = s.box_R.ravel()
     S.write_reference(vdc, p, ref)
     return p
@@ -190,6 +191,47 @@ class Controller:
         """The last cycle's inputs as the controller received them (vdc_real): a target replay record's 41 numbers."""
         return np.concatenate([self.q[:, :7].ravel(), self.qd[:, :7].ravel(), self.wrench.ravel(),
                                [self.meas.f_contact]])
+
+
+def internal_demand(sc: dict) -> np.ndarray:
+    """(2, 6): the internal wrench demanded of each arm (ctrl_params' ref_f_int_d): the squeeze along the grasp
+    axis (world x), arm a pushing +x, moments 0."""
+    fid = np.zeros((2, 6))
+    fid[0, 0], fid[1, 0] = sc["reference"]["squeeze"], -sc["reference"]["squeeze"]
+    return fid
+
+
+def holding_torques(pl: sp.SpatialPlant, s: sp.DualSetup, sc: dict) -> np.ndarray:
+    """(2, 7): the torques that hold the chain still at its present state with the demanded internal wrench:
+    the joints' accelerations 0 (the box's with them) and the internal part of the wrist wrenches
+    (metrics.internal_part) equal to internal_demand. All of it is affine in the torques, so the least-squares
+    solution comes from 15 evaluations of the plant (exact for the 8 motions and 6 internal directions the
+    14 torques span; ValueError if the residual is not at rounding level)."""
+    x, t, R = pl.state(), pl.truth()["t"], pl.truth()["obj_R"].reshape(1, 3, 3)
+    fid = internal_demand(sc)
+
+    def residual(tau):
+        qdd, acc, lam = pl.evaluate(x, tau.reshape(2, 7), t)
+        fi = M.internal_part(-lam.reshape(1, 2, 6), R, s.grasp_p)[0]
+        return np.concatenate([qdd, acc, (fi - fid).ravel()])
+
+    r0 = residual(np.zeros(14))
+    A = np.stack([residual(np.eye(14)[j]) - r0 for j in range(14)], axis=1)
+    tau = np.linalg.lstsq(A, -r0, rcond=None)[0]
+    res = np.abs(residual(tau)).max()
+    if not res <= 1e-6 * max(1.0, np.abs(r0).max()):
+        raise ValueError(f"no torques hold the chain still at this state (residual {res:.3g})")
+    return tau.reshape(2, 7)
+
+
+def make_plant(sc: dict, s: sp.DualSetup) -> sp.SpatialPlant:
+    """The scenario's plant at its start: `plant.start` "zero" (no torque before the controller's first, the
+    paper's start) or "holding" (the robot holds the box still with the demanded squeeze before the
+    controller takes over: holding_torques, SpatialPlant.hold), so that the first measurement is of that."""
+    pl = sp.SpatialPlant(plant_params(sc, s))
+    if sc["plant"]["start"] == "holding":
+        pl.hold(holding_torques(pl, s, sc))
+    return pl
 
 
 class PassiveJump:
@@ -238,7 +280,7 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
     variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
     vdc = vdclib.load(variant)
     s = setup(sc)
-    pl = sp.SpatialPlant(plant_params(sc, s))
+    pl = make_plant(sc, s)
     p = ctrl_params(vdc, sc, algorithm, s)
     ctl = Controller(vdc, p)
     out, diag, spt = ctl.out, ctl.diag, vdc.new("vdc_setpoint_t")

@@ -74,6 +74,10 @@ void dp_spatial_truth(const dp_spatial_t *pl, dp_truth_t *gt);
 int32_t dp_spatial_state(const dp_spatial_t *pl, double *x);
 /** Replace the state (the quaternion is normalised); DP_ERR_NONFINITE if x is not finite. */
 int32_t dp_spatial_set_state(dp_spatial_t *pl, const double *x);
+/** Hold the torques tau at the current state and time, without a step (the next dp_spatial_step replaces
+ *  them): the measurement and the truth are then of the chain under them. For a start in which the robot
+ *  already holds the box (spatial_run.holding_torques); DP_ERR_NONFINITE if tau is not finite. */
+int32_t dp_spatial_hold(dp_spatial_t *pl, const double tau[DP_NARMS][DP_MAX_DOF]);
 
 /**
  * The dynamics at any state, for tests: the joints' accelerations qdd (n_a then n_b), the box's

@@ -175,6 +175,15 @@ int32_t SpatialChain::set_state(const double *x) {
     return evaluate(t_, x_, tau_, last_) ? DP_OK : DP_ERR_SINGULAR;
 }
 
+int32_t SpatialChain::hold(const double tau[DP_NARMS][DP_MAX_DOF]) {
+    if (status_ != DP_OK) return status_;
+    for (int k = 0; k < DP_NARMS; ++k)
+        if (!finite_all(tau[k], n_[k])) return DP_ERR_NONFINITE;
+    for (int k = 0; k < DP_NARMS; ++k)
+        for (int i = 0; i < DP_MAX_DOF; ++i) tau_[k][i] = i < n_[k] ? tau[k][i] : 0.0;
+    return evaluate(t_, x_, tau_, last_) ? DP_OK : DP_ERR_SINGULAR;
+}
+
 double SpatialChain::disturbance(double t) const {
     return p_.dis_amp[0] * std::sin(p_.dis_omega[0] * t) + p_.dis_amp[1] * std::sin(p_.dis_omega[1] * t);
 }
@@ -462,6 +471,10 @@ int32_t dp_spatial_state(const dp_spatial_t *pl, double *x) {
 int32_t dp_spatial_set_state(dp_spatial_t *pl, const double *x) {
     if (!pl || !x) return DP_ERR_NULL;
     return pl->chain.set_state(x);
+}
+int32_t dp_spatial_hold(dp_spatial_t *pl, const double tau[DP_NARMS][DP_MAX_DOF]) {
+    if (!pl || !tau) return DP_ERR_NULL;
+    return pl->chain.hold(tau);
 }
 int32_t dp_spatial_evaluate(const dp_spatial_t *pl, double t, const double *x,
                             const double tau[DP_NARMS][DP_MAX_DOF], double *qdd, double acc_o[6],

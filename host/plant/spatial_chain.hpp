@@ -37,6 +37,9 @@ public:
     int n(int k) const { return n_[k]; }
     const VecX &state() const { return x_; }
     int32_t set_state(const double *x);
+    /** The torques held at the current state and time (the next step replaces them): the constraint forces,
+     *  the wrist wrenches and the accelerations under them, without a step. */
+    int32_t hold(const double tau[DP_NARMS][DP_MAX_DOF]);
     // x: the state layout of dp_spatial.h
     bool evaluate(double t, const VecX &x, const double tau[DP_NARMS][DP_MAX_DOF], SpatialEval &e) const;
     void normalise_quaternion(VecX &x) const;

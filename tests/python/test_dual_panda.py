@@ -9,6 +9,8 @@ import pytest
 
 from dualarm_vdc import spatial_run as sr
 from dualarm_vdc import spatial_plant as sp
+from dualarm_vdc import metrics as M
+from dualarm_vdc.scenario import ScenarioError
 
 PAPER_KEYS = ("contact_force_rmse_N", "contact_force_ripple_N", "contact_force_steady_error_N",
               "contact_force_plateaus", "contact_force_steady_bias_N", "contact_force_plateau_std_N",
@@ -61,8 +63,8 @@ def test_algorithm_1_meets_the_goals_of_issue_14_that_it_meets(doc):
 def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
     # the table's stiffness x0.5 and x2.5 and its height +-1 cm, unknown to the controller: on every plateau
     # the force's level (its mean over the plateau's last 0.5 s) within 0.5 N of the demand. (By the mean
-    # absolute error, which counts the ringing too, the soft table's first plateau is at 0.64 N, the rest
-    # within 0.5 N: docs/spatial.md)
+    # absolute error, which counts the ringing too, the first plateau is at 0.78 N on the table 1 cm low and
+    # 0.76 N on the soft one, the rest within 0.5 N: docs/spatial.md)
     worst_abs = 0.0
     for r in doc["algorithm_1"]["robustness"]:
         assert r["controller_faults"] == 0, r["variant"]
@@ -70,15 +72,16 @@ def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
         for p in r["contact_force_plateaus"]:
             assert abs(p["mean_error_N"]) <= 0.5, (r["variant"], p)
             worst_abs = max(worst_abs, p["mean_abs_error_N"])
-    assert worst_abs <= 0.8
+    assert worst_abs <= 0.9
 
 
 def test_the_internal_wrench_stays_near_its_demand(doc):
     # issue 14's goals are 0.5 N and 0.05 N m (after the first second, at every cycle, from the truth):
-    # NOT met (0.70 N and 0.46 N m measured; 0.73-0.83 N and 0.43-0.57 N m with seeds 2 and 3: docs/spatial.md).
-    # These bounds guard what is reached: the largest errors with some 40 % of margin, the RMS (0.13 N, 0.028 N m)
-    # with 50 %. The scenario before the low-passes and the PI's gains of its own (1.69 N and 0.59 N m; RMS 0.31 N
-    # and 0.054 N m) fails them
+    # NOT met, and out of reach of any causal controller here (the passive jump, the test above): 0.68 N and
+    # 0.46 N m measured; 0.71-0.79 N and 0.43-0.44 N m with seeds 2 and 3 (docs/spatial.md). These bounds guard
+    # what is reached: the largest errors with some 40 % of margin, the RMS (0.13 N, 0.025 N m) with 50 %. The
+    # scenario before the low-passes and the PI's gains of its own (1.60 N and 0.46 N m; RMS 0.31 N and
+    # 0.055 N m) fails them
     d = doc["algorithm_1"]
     assert d["internal_force_max_error_N"] <= 1.0
     assert d["internal_moment_max_error_Nm"] <= 0.65
@@ -121,6 +124,43 @@ def test_the_passive_jump_is_the_disturbances_own_share_whatever_the_torques():
     # the edges: (81)'s start and end within the run, none without a force
     none = sr.load(sets=["disturbance.object_force=[0.0,0.0,0.0]"])
     assert sr.disturbance_edges(none, 10.0) == [] and sr.disturbance_edges(sc, 10.0) == [6.0, 7.0]
+
+
+def _start(*sets, cycles=300):
+    sc = sr.load(sets=list(sets))
+    s = sr.setup(sc)
+    rec = sr.run(sc, 1, cycles=cycles)
+    e = sr.internal_wrench(rec, s) - rec["f_int_d"]
+    return sc, s, rec, float(np.abs(e[:, :, :3]).max()), float(np.abs(np.diff(rec["tau"], axis=0)).max())
+
+
+def test_a_holding_start_holds_the_box_still_with_the_squeeze():
+    sc = sr.load(sets=['plant.start="holding"', "sensors.force_noise=0.0", "sensors.moment_noise=0.0"])
+    s = sr.setup(sc)
+    pl = sr.make_plant(sc, s)
+    gt = pl.truth()
+    assert np.abs(pl.evaluate(pl.state(), sr.holding_torques(pl, s, sc), gt["t"])[0]).max() <= 1e-9
+    fi = M.internal_part(gt["wrench"].reshape(1, 2, 6), gt["obj_R"].reshape(1, 3, 3), s.grasp_p)[0]
+    assert np.abs(fi - sr.internal_demand(sc)).max() <= 1e-6
+    assert np.abs(pl.measure()["wrench"] - gt["wrench"]).max() <= 1e-12   # the first measurement is of it
+    zero = sr.make_plant(sr.load(sets=['plant.start="zero"']), s).truth()["wrench"]   # the paper's: no torque
+    assert np.abs(zero - gt["wrench"]).max() > 5.0
+    with pytest.raises(ScenarioError, match="plant.start"):
+        sr.load(sets=['plant.start="brakes"'])
+
+
+def test_the_filters_first_gain_through_the_rigid_grasps_shakes_the_start():
+    # the first 0.3 s of algorithm 1, the largest true internal-force error and torque step: from no torque the
+    # start jolts the box (321 N); holding it, the filter's first gain of about 0.5 (P from diag(r, p0_rate))
+    # still makes the internal-force loops grow for some cycles (82 N); its steady-state start (kf.dt_steady)
+    # keeps the loops as they are later, and the start stays within a few newtons (the scenario's start,
+    # docs/spatial.md)
+    *_, f_zero, dt_zero = _start('plant.start="zero"', "controller.kf_dt_steady=0.0")
+    *_, f_hold, _ = _start('plant.start="holding"', "controller.kf_dt_steady=0.0")
+    *_, f_calm, dt_calm = _start()
+    assert f_zero > 100.0 and dt_zero > 20.0
+    assert f_hold > 30.0
+    assert f_calm < 10.0 and dt_calm < 2.0
 
 
 def test_the_papers_findings_hold_in_3d(doc):

@@ -31,10 +31,12 @@ def test_planar3_refuses_what_it_left_out():
     R[1] = [1, 0, 0, 0, 0, -1, 0, 1, 0]                  # joint 2 about x: not a planar arm
     assert v.lib.vdc_ctrl_init(p, c, v.ffi.NULL) == v.lib.VDC_ERR_PRESET
     # the low-passes of the law's velocities and of d(t) (VDC_LAW_FILTERS, docs/spatial.md)
-    for field in ("qd_tau", "outer.d_tau"):
+    # and the filter's steady start and the blended force schedule (VDC_SHAPING)
+    fields = {"qd_tau": lambda p: p, "outer.d_tau": lambda p: p.outer, "kf.dt_steady": lambda p: p.kf,
+              "f_env_schedule.ramp": lambda p: p.f_env_schedule}
+    for field, part in fields.items():
         p = S.ctrl_params(v, sc, 1)
-        obj, name = (p.outer, "d_tau") if field == "outer.d_tau" else (p, field)
-        setattr(obj, name, 0.01)
+        setattr(part(p), field.split(".")[-1], 0.01)
         assert v.lib.vdc_ctrl_init(p, c, v.ffi.NULL) == v.lib.VDC_ERR_PRESET, field
     # the default build takes them all
     d = load("f")
@@ -42,7 +44,8 @@ def test_planar3_refuses_what_it_left_out():
     q.link[1].form = 1
     assert d.lib.vdc_ctrl_init(q, d.new("vdc_ctrl_t"), d.ffi.NULL) != d.lib.VDC_ERR_PRESET
     q = S.ctrl_params(d, sc, 1)
-    q.qd_tau, q.outer.d_tau = 0.01, 0.01
+    for field, part in fields.items():
+        setattr(part(q), field.split(".")[-1], 0.01)
     assert d.lib.vdc_ctrl_init(q, d.new("vdc_ctrl_t"), d.ffi.NULL) == 0
 
 

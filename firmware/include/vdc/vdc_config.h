@@ -47,6 +47,7 @@ typedef float vdc_real;
 #define VDC_KF_MAX_CH 7      /**< 2 arms x 3 wrench rows + contact force */
 #define VDC_SPATIAL 0        /**< no spatial path: planar arms only, the planar VDC form */
 #define VDC_LAW_FILTERS 0    /**< no low-pass on the law's velocities (qd_tau) or on d(t) (outer.d_tau): the paper's law */
+#define VDC_SHAPING 0        /**< no steady-state start of the filter (kf.dt_steady) and no blend of the force schedule's steps (f_env_schedule.ramp): the paper's */
 #else
 #define VDC_PRESET_NAME "spatial7"
 #define VDC_MAX_DOF 7        /**< joints per arm */
@@ -55,6 +56,7 @@ typedef float vdc_real;
 #define VDC_KF_MAX_CH 13     /**< 2 arms x 6 wrench rows + contact force */
 #define VDC_SPATIAL 1        /**< the generic 3-D kinematics, force separation and spatial VDC form */
 #define VDC_LAW_FILTERS 1    /**< the low-passes of qd_tau and outer.d_tau (ours, docs/spatial.md) */
+#define VDC_SHAPING 1        /**< the filter's steady-state start (kf.dt_steady) and the blended force schedule (f_env_schedule.ramp) (ours, docs/spatial.md) */
 #endif
 /* The cycle's loop bounds. The planar3 preset fixes them at build time: its arms have 3 joints and 3 task
  * rows, which every block's init requires (VDC_ERR_PRESET otherwise), so a loop over them has a constant trip

@@ -9,7 +9,10 @@
  *   xdd = (w_{j+1} - w_j) / T_j (2 pi / T_j) sin(2 pi tau / T_j)
  * (the paper prints sin(2 pi / T_1); we read sin(2 pi t / T_1), see the notes).
  * Before t0 the first waypoint is held, after the last segment the last one.
- * Force schedule: F(t) = value_k for t_k <= t < t_{k+1}; value_0 before t_0.
+ * Force schedule: F(t) = value_k for t_k <= t < t_{k+1}; value_0 before t_0. With ramp > 0 each step
+ * blends from value_{k-1} to value_k over [t_k, t_k + ramp) along the cycloid's profile,
+ *   F = value_{k-1} + (value_k - value_{k-1}) (u - sin(2 pi u) / (2 pi)),  u = (t - t_k) / ramp,
+ * so that F and its rate are continuous (0 = the steps of (76)); ramp is at most the shortest interval.
  * Units: t [s], w [m], F [N].
  */
 #ifndef VDC_REF_H
@@ -29,6 +32,7 @@ typedef struct {
     uint8_t n;                                /**< 1..VDC_REF_MAX_STEPS */
     vdc_real t[VDC_REF_MAX_STEPS];            /**< strictly increasing [s] */
     vdc_real value[VDC_REF_MAX_STEPS];        /**< [N] */
+    vdc_real ramp;                            /**< [s] >= 0: each step's blend (0 = steps) */
 } vdc_schedule_params_t;
 
 vdc_status_t vdc_cycloid_init(const vdc_cycloid_params_t *p);
