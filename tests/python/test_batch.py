@@ -100,18 +100,19 @@ def test_overshoot_and_contact_losses_are_counted_from_every_cycle():
 
 def test_plateaus_match_a_sample_by_sample_scan():
     """metrics.plateaus (vectorised) against the plain scan it replaced: a stretch ends where F_d
-    changes or the samples inside [lo, hi] stop being consecutive; random piecewise-constant demands
-    with zeros and NaN, regular and irregular times."""
+    changes or the samples inside [lo, hi] stop being consecutive, and a stretch shorter than min_len (a
+    ramped schedule's blend) is not a plateau; random piecewise-constant demands with zeros and NaN,
+    regular and irregular times."""
     from dualarm_vdc import metrics
 
-    def scan(t, f_d, lo, hi):
+    def scan(t, f_d, lo, hi, min_len):
         out, idx = [], np.nonzero(metrics._mask(t, lo, hi))[0]
         if len(idx) == 0:
             return out
         start = 0
         for j in range(1, len(idx) + 1):
             if j == len(idx) or not (f_d[idx[j]] == f_d[idx[start]]) or idx[j] != idx[j - 1] + 1:
-                if f_d[idx[start]] > 0:
+                if f_d[idx[start]] > 0 and t[idx[j - 1]] - t[idx[start]] >= min_len:
                     out.append((float(t[idx[start]]), float(t[idx[j - 1]]), float(f_d[idx[start]])))
                 start = j
         return out
@@ -122,4 +123,6 @@ def test_plateaus_match_a_sample_by_sample_scan():
         t = np.sort(rng.uniform(0, 10, n)) if trial % 3 else np.arange(n) * 0.05
         f = np.repeat(rng.choice([0.0, 10.0, 20.0, np.nan], (n + 4) // 5), 5)[:n]
         lo, hi = rng.uniform(0, 5), rng.uniform(5, 11)
-        assert metrics.plateaus(t, f, lo, hi) == scan(t, f, lo, hi), trial
+        for min_len in (0.0, 0.1, 0.5):
+            assert metrics.plateaus(t, f, lo, hi, min_len) == scan(t, f, lo, hi, min_len), (trial, min_len)
+        assert metrics.plateaus(t, f, lo, hi) == scan(t, f, lo, hi, 0.1), trial
