@@ -12,7 +12,7 @@ import pytest
 
 from dualarm_vdc import logs
 from dualarm_vdc import scenario as S
-from dualarm_vdc.can_codec import BASE, Codec, crc8, database
+from dualarm_vdc.can_codec import Codec, crc8, database
 from dualarm_vdc.lib import ROOT, build_dir
 from dualarm_vdc.metrics import _align
 from dualarm_vdc.sim import Sim

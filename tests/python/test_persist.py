@@ -6,7 +6,6 @@ import json
 import pathlib
 import subprocess
 
-import numpy as np
 import pytest
 
 from dualarm_vdc import logs, persist_kill, truth
