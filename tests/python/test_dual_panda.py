@@ -107,6 +107,19 @@ def test_the_object_disturbance_alone_moves_the_internal_wrench_beyond_the_goals
         assert d["internal_moment_max_error_Nm"] >= d["internal_moment_passive_jump_Nm"]
 
 
+def test_the_force_demand_blends_76s_steps(run_dir):
+    # the controller's own demand (its internal setpoint, every cycle of the record): (76)'s levels, each step
+    # blended over reference.f_env_ramp = 0.1 s along the cycloid's profile, so no cycle's change exceeds
+    # twice the mean rate of the largest step (10 N in 0.1 s); with the paper's steps it jumps by 10 N
+    r = np.load(run_dir / "algorithm_1.npz")
+    fd, t = r["f_contact_d"], r["t"]
+    assert np.abs(np.diff(fd)).max() <= 2 * 10.0 / 100 + 1e-4
+    for t0, level in ((1.9, 0.0), (2.5, 10.0), (3.5, 15.0), (4.5, 5.0), (7.0, 10.0), (9.0, 0.0)):
+        assert abs(fd[np.searchsorted(t, t0)] - level) <= 1e-5, t0
+    sc = sr.load(sets=["reference.f_env_ramp=0.0"])
+    assert np.abs(np.diff(sr.run(sc, 1, cycles=2100)["f_contact_d"])).max() == pytest.approx(10.0)
+
+
 def test_the_passive_jump_is_the_disturbances_own_share_whatever_the_torques():
     sc = sr.load()
     s = sr.setup(sc)
