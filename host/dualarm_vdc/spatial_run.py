@@ -230,7 +230,10 @@ def make_plant(sc: dict, s: sp.DualSetup) -> sp.SpatialPlant:
     controller takes over: holding_torques, SpatialPlant.hold), so that the first measurement is of that."""
     pl = sp.SpatialPlant(plant_params(sc, s))
     if sc["plant"]["start"] == "holding":
-        pl.hold(holding_torques(pl, s, sc))
+        try:
+            pl.hold(holding_torques(pl, s, sc))
+        except ValueError as e:
+            raise ScenarioError(f'plant.start = "holding": {e}') from e
     return pl
 
 
