@@ -295,8 +295,8 @@ def compare_mujoco(sc: dict, cycles: int | None = None, algorithm: int = 1) -> d
     s = sr.setup(sc)
     vdc = vdclib.load("d")
     P, Mj = sr.make_plant(sc, s), MjSpatial(sc, s, sc["run"]["dt"])
-    if sc["plant"]["start"] == "holding":
-        Mj.hold(sr.holding_torques(P, s, sc))
+    if P.held is not None:             # the holding start: the twin starts under the same torques
+        Mj.hold(P.held)
     ctrls = [sr.Controller(vdc, sr.ctrl_params(vdc, sc, algorithm, s)) for _ in range(2)]
     dt = sc["run"]["dt"]
     n = cycles if cycles is not None else int(round(sc["run"]["duration"] / dt))

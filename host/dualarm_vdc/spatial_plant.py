@@ -128,6 +128,7 @@ class SpatialPlant:
         self.h = self.L.ffi.gc(out[0], self.L.lib.dp_spatial_destroy)
         self.n = (p.arm[0].n_dof, p.arm[1].n_dof)
         self.nx = self.L.lib.dp_spatial_state(self.h, self.L.ffi.NULL)
+        self.held = None   # the torques hold() set before the first step, if any
 
     def state(self) -> np.ndarray:
         x = np.zeros(self.nx)
@@ -157,6 +158,7 @@ class SpatialPlant:
         st = self.L.lib.dp_spatial_hold(self.h, self._tau_c(tau))
         if st != 0:
             raise ValueError(f"dp_spatial_hold: {self.L.status_str(st)}")
+        self.held = np.array(tau, float)
 
     def evaluate(self, x, tau, t: float = 0.0):
         """(qdd (n_a + n_b,), acc_o [a_o; wd_o] world (6,), lambda (12,)) at state x."""

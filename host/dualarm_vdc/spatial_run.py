@@ -207,7 +207,8 @@ def holding_torques(pl: sp.SpatialPlant, s: sp.DualSetup, sc: dict) -> np.ndarra
     (metrics.internal_part) equal to internal_demand. All of it is affine in the torques, so the least-squares
     solution comes from 15 evaluations of the plant (exact for the 8 motions and 6 internal directions the
     14 torques span; ValueError if the residual is not at rounding level)."""
-    x, t, R = pl.state(), pl.truth()["t"], pl.truth()["obj_R"].reshape(1, 3, 3)
+    gt = pl.truth()
+    x, t, R = pl.state(), gt["t"], gt["obj_R"].reshape(1, 3, 3)
     fid = internal_demand(sc)
 
     def residual(tau):

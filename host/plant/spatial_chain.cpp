@@ -175,12 +175,17 @@ int32_t SpatialChain::set_state(const double *x) {
     return evaluate(t_, x_, tau_, last_) ? DP_OK : DP_ERR_SINGULAR;
 }
 
-int32_t SpatialChain::hold(const double tau[DP_NARMS][DP_MAX_DOF]) {
-    if (status_ != DP_OK) return status_;
+bool SpatialChain::set_tau(const double tau[DP_NARMS][DP_MAX_DOF]) {
     for (int k = 0; k < DP_NARMS; ++k)
-        if (!finite_all(tau[k], n_[k])) return DP_ERR_NONFINITE;
+        if (!finite_all(tau[k], n_[k])) return false;
     for (int k = 0; k < DP_NARMS; ++k)
         for (int i = 0; i < DP_MAX_DOF; ++i) tau_[k][i] = i < n_[k] ? tau[k][i] : 0.0;
+    return true;
+}
+
+int32_t SpatialChain::hold(const double tau[DP_NARMS][DP_MAX_DOF]) {
+    if (status_ != DP_OK) return status_;
+    if (!set_tau(tau)) return DP_ERR_NONFINITE;
     return evaluate(t_, x_, tau_, last_) ? DP_OK : DP_ERR_SINGULAR;
 }
 
@@ -328,10 +333,7 @@ bool SpatialChain::derivative(double t, const VecX &x, const double tau[DP_NARMS
 int32_t SpatialChain::step(const double tau[DP_NARMS][DP_MAX_DOF], double dt) {
     if (status_ != DP_OK) return status_;
     if (!(dt > 0.0 && dt <= 1.0)) return DP_ERR_DT;
-    for (int k = 0; k < DP_NARMS; ++k)
-        if (!finite_all(tau[k], n_[k])) return DP_ERR_NONFINITE;
-    for (int k = 0; k < DP_NARMS; ++k)
-        for (int i = 0; i < DP_MAX_DOF; ++i) tau_[k][i] = i < n_[k] ? tau[k][i] : 0.0;
+    if (!set_tau(tau)) return DP_ERR_NONFINITE;
     const int ns = p_.substeps;
     const double h = dt / ns, t_start = t_;
     SpatialEval e;

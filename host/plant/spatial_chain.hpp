@@ -48,6 +48,8 @@ private:
     int32_t validate() const;
     int32_t initial_state();
     double disturbance(double t) const;
+    // the torques of step and hold into tau_ (0 beyond each arm's joints); false if one is not finite
+    bool set_tau(const double tau[DP_NARMS][DP_MAX_DOF]);
     // dx/dt at (t, x) with torques tau; false if the constraint system is singular
     bool derivative(double t, const VecX &x, const double tau[DP_NARMS][DP_MAX_DOF], VecX &dx,
                     SpatialEval &e) const;
