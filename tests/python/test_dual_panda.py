@@ -77,10 +77,10 @@ def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
 
 def test_the_internal_wrench_stays_near_its_demand(doc):
     # issue 14's goals are 0.5 N and 0.05 N m (after the first second, at every cycle, from the truth):
-    # NOT met, and out of reach of any causal controller here (the passive jump, the test above): 0.68 N and
-    # 0.46 N m measured; 0.71-0.79 N and 0.43-0.44 N m with seeds 2 and 3 (docs/spatial.md). These bounds guard
+    # NOT met, and out of reach of any causal controller here (the passive jump, the test above): 0.71 N and
+    # 0.46 N m measured; 0.75-0.79 N and 0.43-0.44 N m with seeds 2 and 3 (docs/spatial.md). These bounds guard
     # what is reached: the largest errors with some 40 % of margin, the RMS (0.13 N, 0.025 N m) with 50 %. The
-    # scenario before the low-passes and the PI's gains of its own (1.60 N and 0.46 N m; RMS 0.31 N and
+    # scenario before the low-passes and the PI's gains of its own (1.67 N and 0.46 N m; RMS 0.31 N and
     # 0.055 N m) fails them
     d = doc["algorithm_1"]
     assert d["internal_force_max_error_N"] <= 1.0
@@ -94,7 +94,7 @@ def test_the_object_disturbance_alone_moves_the_internal_wrench_beyond_the_goals
     # (81)'s 8 N on the box shares itself among the rigid grasps at once: at its onset (6 s) and end (7 s) the
     # true internal wrench jumps by spatial_run.PassiveJump before any controller that does not know (81) can
     # react. The jump depends on the configuration alone: the four algorithms (four controllers, four
-    # different states at 6 s; algorithm 2's box bounces) give 0.52-0.65 N and 0.125-0.131 N m. It exceeds
+    # different states at 6 s; algorithm 2's box bounces) give 0.52-0.62 N and 0.125-0.131 N m. It exceeds
     # the moment goal (0.05 N m) by more than 2x and the force goal (0.5 N) too: no causal controller meets
     # either at every cycle (docs/spatial.md)
     jf = [doc[f"algorithm_{a}"]["internal_force_passive_jump_N"] for a in (1, 2, 3, 4)]
