@@ -32,7 +32,7 @@ from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, RunSetup, finish, in_netn
 from .lib import ROOT, build_dir
 
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst", "drift")
+          "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst", "drift", "sigstop")
 # what the Python comparison host implements (it is kept for `make hil-bench` only)
 PY_HOST_FAULTS = {"lcm": set(FAULTS[:14]), "can": {"drop", "duplicate", "stale", "truncate", "corrupt", "nan"}}
 
@@ -201,7 +201,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
                     help="inject a fault: " + ", ".join(FAULTS) +
                          "; pause:MS, delay:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS, drift:NEWTONS_PER_S, stall:CYCLES, "
-                         "stall_burst:CYCLES")
+                         "stall_burst:CYCLES, sigstop:MS (the controller process itself stopped)")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(ROOT / "runs" / f"hil-{args.transport}")

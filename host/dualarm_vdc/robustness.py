@@ -391,12 +391,18 @@ def stall_cases() -> dict:
     return SC.stall_cases()
 
 
+def real_stall_cases() -> dict:
+    """The controller process stopped with SIGSTOP for 5 ... 500 ms in real time, over LCM and CAN."""
+    from . import safety_cases as SC
+    return SC.real_stall_cases()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fuzz-seconds", type=int, default=60)
     ap.add_argument("--soak-seconds", type=int, default=600, help="0: summarise an existing soak run")
     ap.add_argument("--skip", default="", help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
-                         "safety_cases,stall_cases,persistence,soak")
+                         "safety_cases,stall_cases,real_stall_cases,persistence,soak")
     a = ap.parse_args(argv)
     skip = set(filter(None, a.skip.split(",")))
     OUT.mkdir(parents=True, exist_ok=True)
@@ -405,7 +411,8 @@ def main(argv=None) -> int:
                                     "processes": plant_restart()}),
              ("random_faults", random_faults), ("sigkill", sigkill_host), ("scenario_fuzz", scenario_fuzz),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
-             ("safety_cases", safety_cases), ("stall_cases", stall_cases), ("persistence", persistence),
+             ("safety_cases", safety_cases), ("stall_cases", stall_cases),
+             ("real_stall_cases", real_stall_cases), ("persistence", persistence),
              ("soak", lambda: soak(a.soak_seconds))]
     for name, fn in steps:
         if name in skip:
@@ -415,7 +422,7 @@ def main(argv=None) -> int:
         report[name] = fn()
         report[name + "_seconds"] = round(time.time() - t0, 1)
     ok = True
-    for name in ("safety_cases", "stall_cases"):
+    for name in ("safety_cases", "stall_cases", "real_stall_cases"):
         if name in report:
             for case, v in report[name].items():
                 if isinstance(v, dict):

@@ -224,19 +224,92 @@ def stall_cases(out_root: pathlib.Path = OUT, ns=(5, 10, 20, 50, 200)) -> dict:
     return res
 
 
+REAL_STALL_MS = (5, 20, 50, 100, 200, 500)
+REAL_STALL_ERROR_N = 5.0     # [N] the true internal-force error (20 ms average) once the controller is back
+REAL_STALL_CYCLE = 3000      # the same cycle as the injected stall cases, so that the two compare
+
+
+def real_stall_case(ms: int, transport: str, out_root: pathlib.Path = OUT, k: int = REAL_STALL_CYCLE) -> dict:
+    """The controller process itself stopped with SIGSTOP for `ms` ms of wall time at cycle k of a real-time
+    run (dp_hil's sigstop fault: the host sends SIGSTOP, and SIGCONT once the time is up, while the plant
+    runs on the held command), over LCM or CAN. Judged from the ground truth of every cycle:
+      - no replay: the law answered no state that queued while it was stopped (cycles between k and the
+        SIGCONT), the first law answer after it is for a state sent after the SIGCONT;
+      - the true internal-force error (20 ms average, every window wholly after the SIGCONT) within
+        REAL_STALL_ERROR_N to the end; the object held from k to the end (truth.held);
+      - ms >= 100 (more lost periods than safety.gap_stop_cycles): a controlled stop; shorter: no stop, no trip.
+    While the process is stopped no controller acts at all; the error the plant's open-loop hold builds up
+    meanwhile is reported (open_loop_error_peak_N), it is the drive's, not the law's."""
+    from . import scenario as S
+    name = f"sigstop{ms}ms-{transport}"
+    out = out_root / f"real-stall-{name}"
+    cycles = k + ms + 1500
+    rc, _, err = hil(out, cycles, [f"sigstop@{k}:{ms}"], [], extra=["--realtime"], transport=transport)
+    if rc != 0:
+        return {"name": name, "pass": False, "reported": err[-500:]}
+    L = logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND", "HIL"])
+    s = truth.series(L)
+    if not np.array_equal(s["cycle"], np.arange(cycles)):
+        return {"name": name, "pass": False, "reported": "ground truth not contiguous"}
+    ev = L["HIL"]
+    back = [int(c) for c, kd in zip(ev["cycle"], ev["kind"]) if kd == 6]
+    if not back:
+        return {"name": name, "pass": False, "reported": "the host never continued the controller"}
+    k_back = back[0]
+    stopped_ms = float([v for v, kd in zip(ev["value_ns"], ev["kind"]) if kd == 6][0]) * 1e-6
+    cmd_cycle, cmd_status = np.asarray(L["COMMAND"]["cycle"]), np.asarray(L["COMMAND"]["status"])
+    law = cmd_status != -100                     # the watchdog's safe commands are not the law's answers
+    replayed = np.unique(cmd_cycle[law & (cmd_cycle > k) & (cmd_cycle < k_back)])
+    after = cmd_cycle[law & (cmd_cycle >= k_back)]
+    first_after = int(after.min()) if after.size else None
+    e = truth.internal_error(s)
+    c = s["cycle"]
+    judged = c >= k_back + truth.WINDOW
+    during = (c >= k) & (c < k_back)
+    qd_lim = float(S.load()["safety"]["qd_limit"])
+    stop = truth.stop_taken(s, k)
+    h = truth.held(s, k * 1e-3)
+    expect_stop = "controlled" if ms >= 100 else "none"
+    r = {"name": name, "stopped_ms": ms, "stopped_ms_measured": round(stopped_ms, 2), "transport": transport,
+         "realtime": True, "stopped_at_cycle": k, "continued_at_cycle": k_back,
+         "first_law_answer_after": first_after, "replayed_states": int(replayed.size),
+         "open_loop_error_peak_N": float(e[during].max()) if during.any() else 0.0,
+         "internal_force_error_peak_N": float(e[judged].max()),
+         "internal_force_error_peak_cycle": int(c[judged][np.argmax(e[judged])]),
+         "qd_max_rad_s": float(s["qd_max"][c >= k].max()), "qd_limit_rad_s": qd_lim,
+         "stop": stop, "expected_stop": expect_stop,
+         "detected": stop != "none", "detection_cycles": truth.detection(s, k, [lib().VDC_ERR_SAFETY_GAP])[1],
+         "object_held": h["object_held"], "held": h}
+    r["pass"] = bool(replayed.size == 0 and first_after is not None and r["internal_force_error_peak_N"] <= REAL_STALL_ERROR_N
+                     and r["qd_max_rad_s"] < qd_lim and stop == expect_stop and h["object_held"])
+    return r
+
+
+def real_stall_cases(out_root: pathlib.Path = OUT, ms=REAL_STALL_MS, transports=("lcm", "can")) -> dict:
+    res = {}
+    for tr in transports:
+        for n in ms:
+            r = real_stall_case(n, tr, out_root)
+            res[r["name"]] = r
+    return res
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", default="", help="comma-separated case names")
     ap.add_argument("--stall", action="store_true", help="also the stall cases")
+    ap.add_argument("--real-stall", action="store_true", help="also the real stalls (SIGSTOP of the controller process)")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = [n for n in a.only.split(",") if n] or [*cases(), "restart_persisted"]
+    names = [n for n in a.only.split(",") if n] or ([] if a.real_stall and not a.stall else [*cases(), "restart_persisted"])
     res = {"safety_cases": {n: (restart_persisted(out) if n == "restart_persisted" else run_case(n, out))
                             for n in names}}
     if a.stall:
         res["stall_cases"] = stall_cases(out)
+    if a.real_stall:
+        res["real_stall_cases"] = real_stall_cases(out)
     ok = True
     for group in res.values():
         for n, r in group.items():

@@ -25,6 +25,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <memory>
@@ -250,8 +251,26 @@ struct Controller {
         }
         return true;
     }
+    // the sigstop fault: the process itself stopped, continued when the wall clock reaches cont_at_ns
+    bool stopped = false;
+    int64_t stopped_at_ns = 0, cont_at_ns = 0;
+    bool suspend(double ms) {
+        if (pid <= 0 || kill(pid, SIGSTOP) != 0) return false;
+        stopped = true;
+        stopped_at_ns = dp::mono_ns();
+        cont_at_ns = stopped_at_ns + int64_t(ms * 1e6);
+        return true;
+    }
+    // SIGCONT once the stop is due to end (or at once with force); the time it was stopped [ns], or -1
+    int64_t resume_if_due(bool force = false) {
+        if (!stopped || (!force && dp::mono_ns() < cont_at_ns)) return -1;
+        kill(pid, SIGCONT);
+        stopped = false;
+        return dp::mono_ns() - stopped_at_ns;
+    }
     void stop(int sig, double wait_s) {
         if (pid <= 0) return;
+        resume_if_due(true);
         kill(pid, sig);
         const int64_t t_end = dp::mono_ns() + int64_t(wait_s * 1e9);
         while (waitpid(pid, &status, WNOHANG) != pid) {
@@ -413,6 +432,7 @@ int main(int argc, char **argv) {
             wake_us.push_back(double(dp::mono_ns() - T) * 1e-3);
         }
         link->set_cycle(k);
+        if (const int64_t stopped_ns = ctrl.resume_if_due(); stopped_ns >= 0) event(6, fault_index(dp::Fault::Sigstop), stopped_ns, held_cycle);
         dp::FaultAt f = plan.at(k);
         if (f.kind != dp::Fault::None) event(3, fault_index(f.kind), 0, -1);
         dp_meas_t m;
@@ -468,6 +488,11 @@ int main(int argc, char **argv) {
             const double ms = f.has_arg ? f.arg : (f.kind == dp::Fault::Pause ? 300.0 : 20.0);
             link->pump(dp::mono_ns() + int64_t(ms * 1e6));
         }
+        if (f.kind == dp::Fault::Sigstop && !ctrl.suspend(f.has_arg ? f.arg : 200.0)) {
+            ok = false;
+            error = std::string("sigstop: cannot stop the controller process: ") + std::strerror(errno);
+            break;
+        }
         if (f.kind == dp::Fault::Restart) {   // the controller dies and comes back
             ctrl.stop(SIGKILL, 1.0);
             if (a.transport == "can") link->close();   // its links went with it (LCM's bus stays)
@@ -509,9 +534,16 @@ int main(int argc, char **argv) {
         const bool lockstep = !a.realtime || k == 0;
         if (lockstep) {
             int64_t waited = 0;
-            for (int64_t deadline = t_sent + resend_ns; !link->wait(s.w, deadline, true);
-                 deadline = dp::mono_ns() + resend_ns) {
+            auto next_deadline = [&](int64_t from) {   // a stopped controller is continued on time meanwhile
+                return ctrl.stopped ? std::min(from + resend_ns, std::max(from, ctrl.cont_at_ns)) : from + resend_ns;
+            };
+            for (int64_t deadline = next_deadline(t_sent); !link->wait(s.w, deadline, true);
+                 deadline = next_deadline(dp::mono_ns())) {
                 if (g_stop) break;
+                if (const int64_t stopped_ns = ctrl.resume_if_due(); stopped_ns >= 0) {
+                    event(6, fault_index(dp::Fault::Sigstop), stopped_ns, held_cycle);
+                    continue;
+                }
                 if (!ctrl.running() && !a.keep_waiting) {
                     error = "the controller process exited (" + std::to_string(ctrl.exit_code()) + ") at cycle " +
                             std::to_string(k);

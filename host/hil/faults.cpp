@@ -15,7 +15,7 @@ const Name kNames[] = {
     {Fault::Nan, "nan"},           {Fault::Pause, "pause"},         {Fault::Restart, "restart"},
     {Fault::Spike, "spike"},       {Fault::Freeze, "freeze"},       {Fault::Bias, "bias"},
     {Fault::Delay, "delay"},       {Fault::PlantRestart, "plant_restart"}, {Fault::Stall, "stall"},
-    {Fault::StallBurst, "stall_burst"}, {Fault::Drift, "drift"},
+    {Fault::StallBurst, "stall_burst"}, {Fault::Drift, "drift"},  {Fault::Sigstop, "sigstop"},
 };
 }  // namespace
 
@@ -57,6 +57,9 @@ std::string kind_refused(Fault f, const std::string &transport, bool owns_contro
     if (f == Fault::Restart && !owns_controller)
         return "restart kills and starts the controller process, and this host did not start it "
                "(no --controller ... given: the controller runs elsewhere, e.g. on its board)";
+    if (f == Fault::Sigstop && !owns_controller)
+        return "sigstop stops the controller process with SIGSTOP, and this host did not start it "
+               "(no --controller ... given: stop the process where it runs, e.g. kill -STOP on its machine)";
     return "";
 }
 

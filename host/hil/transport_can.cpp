@@ -17,6 +17,8 @@
 #include <fcntl.h>
 #include <net/if.h>
 #include <poll.h>
+
+#include <deque>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <termios.h>
@@ -63,6 +65,8 @@ public:
     virtual bool send(uint32_t id, const uint8_t *d, int dlc) = 0;
     // Read what is there; complete frames go to out. Returns lines that did not parse.
     virtual int read(std::vector<Frame> &out, int bus) = 0;
+    // Frames that never went out because the peer did not take them (its queue full).
+    virtual int64_t tx_dropped() const { return 0; }
 };
 
 int hexval(char c) {
@@ -117,6 +121,7 @@ public:
         char buf[1024];
         int bad = 0;
         ssize_t n;
+        (void)flush();
         while ((n = ::read(fd_, buf, sizeof buf)) > 0) {
             for (ssize_t i = 0; i < n; ++i) {
                 const char c = buf[i];
@@ -156,26 +161,48 @@ private:
         out.push_back(f);
         return true;
     }
+    // The adapter's transmit queue. A write never blocks the cycle thread: what the pseudo-terminal does
+    // not take now waits here, line by line, and goes out at the next send or read. When the peer stops
+    // reading (a stopped controller, a board that is away) and the queue is full, its oldest whole lines
+    // give way (counted in tx_dropped()), as frames a bus delivers to a receiver whose FIFO is full are
+    // lost; so the queue holds the newest frames, and the stream stays whole lines.
+    static constexpr size_t kTxQueueBytes = 2048;   // about 9 cycles of one bus's frames
     bool put(const char *s, size_t n) {
-        size_t off = 0;
-        while (off < n) {
-            const ssize_t w = ::write(fd_, s + off, n - off);
-            if (w > 0) {
-                off += size_t(w);
-            } else if (w < 0 && errno != EAGAIN && errno != EINTR) {
-                return false;
-            } else {
-                pollfd p{fd_, POLLOUT, 0};
-                (void)poll(&p, 1, 10);
-            }
+        if (!flush()) return false;
+        txq_.emplace_back(s, n);
+        txq_bytes_ += n;
+        while (txq_bytes_ > kTxQueueBytes && txq_.size() > 1 + (tx_front_off_ > 0 ? 1 : 0)) {
+            auto victim = txq_.begin() + (tx_front_off_ > 0 ? 1 : 0);   // never a line half written
+            txq_bytes_ -= victim->size();
+            txq_.erase(victim);
+            ++tx_dropped_;
+        }
+        return flush();
+    }
+    bool flush() {
+        while (!txq_.empty()) {
+            const std::string &l = txq_.front();
+            const ssize_t w = ::write(fd_, l.data() + tx_front_off_, l.size() - tx_front_off_);
+            if (w < 0) return errno == EAGAIN || errno == EINTR;
+            tx_front_off_ += size_t(w);
+            if (tx_front_off_ < l.size()) return true;   // the rest when there is room
+            txq_bytes_ -= l.size();
+            txq_.pop_front();
+            tx_front_off_ = 0;
         }
         return true;
     }
+    int64_t tx_dropped() const override { return tx_dropped_; }
     int fd_ = -1;
     std::string line_;
+    std::deque<std::string> txq_;
+    size_t txq_bytes_ = 0, tx_front_off_ = 0;
+    int64_t tx_dropped_ = 0;
 };
 
 class SocketCanPort final : public Port {
+    int64_t tx_dropped_ = 0;
+
 public:
     ~SocketCanPort() override {
         if (fd_ >= 0) ::close(fd_);
@@ -208,14 +235,13 @@ public:
         f.can_id = id & CAN_SFF_MASK;
         f.can_dlc = uint8_t(dlc);
         std::memcpy(f.data, d, size_t(dlc));
-        for (int tries = 0; tries < 100; ++tries) {
-            if (::write(fd_, &f, sizeof f) == ssize_t(sizeof f)) return true;
-            if (errno != ENOBUFS && errno != EAGAIN) return false;
-            pollfd p{fd_, POLLOUT, 0};
-            (void)poll(&p, 1, 1);
-        }
-        return false;
+        // never block the cycle thread: a frame the interface's queue cannot take now is lost and counted
+        if (::write(fd_, &f, sizeof f) == ssize_t(sizeof f)) return true;
+        if (errno != ENOBUFS && errno != EAGAIN) return false;
+        ++tx_dropped_;
+        return true;
     }
+    int64_t tx_dropped() const override { return tx_dropped_; }
     int read(std::vector<Frame> &out, int bus) override {
         can_frame f;
         while (::read(fd_, &f, sizeof f) == ssize_t(sizeof f)) {
@@ -479,6 +505,9 @@ public:
         j.s("interface", o_.can_interface).s("channels", o_.can_channels);
         j.i("rejected_by_host", rejected_host_).i("frames_unparsed", unparsed_).i("late_command_frames", late_frames_);
         j.i("frames_bus_a", count_[0]).i("frames_bus_b", count_[1]);
+        int64_t dropped = 0;
+        for (const auto &pt : port_) dropped += pt ? pt->tx_dropped() : 0;
+        j.i("frames_lost_peer_not_reading", dropped);
     }
     int64_t count_[2] = {0, 0};
 

@@ -124,12 +124,27 @@ void app_offer(app_t *a, const app_state_t *s)
     a->has_pending = 1;
 }
 
+void app_arrived(app_t *a)
+{
+    if (a->arrivals < INT32_MAX) {
+        a->arrivals++;
+    }
+}
+
 int app_run_pending(app_t *a, app_cmd_t *out)
 {
+    const int32_t arrived = a->arrivals;
+    a->arrivals = 0;
     if (!a->has_pending) {
         return 0;
     }
     a->has_pending = 0;
+    if (arrived > APP_BURST_MAX) {
+        /* a queue, not a live link: the newest of it may be old too; wait for a state that comes alone */
+        a->link.bursts++;
+        a->link.rx_superseded++;
+        return 0;
+    }
     return app_on_state(a, &a->pending, out);
 }
 

@@ -22,6 +22,11 @@
 #include "vdc/vdc.h"
 
 #define APP_ERR_TIMEOUT (-100)     /**< status of the commands sent in the safe state */
+/** The most cycles one wake-up of a live link brings (a state, and up to three more after a late wake-up).
+ *  More is a queue that built up while the controller or the link was away (a stopped process, a full
+ *  buffer): its newest state need not be the plant's present one (a full buffer keeps the oldest), so
+ *  none of it runs; the next state that comes alone does, through the law's gap handling. */
+#define APP_BURST_MAX 4
 
 typedef enum { APP_RUNNING = 0, APP_SAFE = 1, APP_WAITING = 2 } app_mode_t;
 
@@ -50,6 +55,7 @@ typedef struct {
 typedef struct {
     int64_t rx_ok, rx_bad_decode, rx_bad_dof, rx_stale, rx_bad_frame, ctrl_faults, timeouts, restarts;
     int64_t rx_superseded;    /**< valid states not run because a newer one came in the same wake-up */
+    int64_t bursts;           /**< wake-ups with more than APP_BURST_MAX cycles: passed over whole (app_run_pending) */
     int64_t last_cycle;
     int32_t mode, last_status;
     int64_t cycle_ns, cycle_ns_max;
@@ -75,6 +81,7 @@ typedef struct {
     uint32_t persist_seq;     /**< the last sequence number stored */
     int64_t persist_offered;
     int has_pending;
+    int32_t arrivals;         /**< cycles that arrived in this wake-up (app_arrived), reset by app_run_pending */
 } app_t;
 
 /** Read a parameter file written by the host (header + vdc_ctrl_params_t), init the controller. 0 or -1 (message on stderr). */
@@ -97,7 +104,10 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out);
  * passed over are counted in rx_superseded.
  */
 void app_offer(app_t *a, const app_state_t *s);
-/** Run the pending state, if any: app_on_state's return, 0 if none was pending. */
+/** A transport saw one cycle arrive in this wake-up (LCM: a state message; CAN: the SYNC frame of bus a). */
+void app_arrived(app_t *a);
+/** Run the pending state, if any: app_on_state's return, 0 if none was pending. A wake-up that brought
+ *  more than APP_BURST_MAX cycles runs nothing (counted in bursts, its states in rx_superseded). */
 int app_run_pending(app_t *a, app_cmd_t *out);
 /** No valid state for the timeout: advance the safe ramp by elapsed_s, produce the safe command. */
 void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out);

@@ -99,6 +99,7 @@ void app_link_to_msg(const app_t *a, dualarm_link_status_t *msg)
     msg->timeouts = l->timeouts;
     msg->restarts = l->restarts;
     msg->rx_superseded = l->rx_superseded;
+    msg->bursts = l->bursts;
     msg->gaps = (int64_t)a->c.gaps;
     msg->gap_lost_max = (int64_t)a->c.gap_lost_max;
     msg->last_status = l->last_status;

@@ -58,7 +58,15 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         return 0;
     }
     if (s->have != 0u && alive_of(d) != s->alive) {
-        drop(r, link, b); /* a frame of another cycle: the incomplete set goes, this frame starts a new one */
+        /* a frame of another cycle: this bus's set goes, and this frame starts a new one. A set that was
+         * complete (waiting for its partner on the other bus) gave way to a newer cycle: superseded, as a
+         * state the link passed over; an incomplete one lost a frame on the bus. */
+        if (s->have == 0xFu) {
+            link->rx_superseded++;
+            memset(s, 0, sizeof(*s));
+        } else {
+            drop(r, link, b);
+        }
     }
     s->alive = alive_of(d);
     if (slot == 0) {
@@ -92,7 +100,8 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
          * goes and the newer one waits for its partner. Dropping both would keep them out of step for
          * good: the bus read first would always complete a cycle ahead of the other. */
         const int older = (int32_t)(r->set[0].cycle - r->set[1].cycle) < 0 ? 0 : 1;
-        drop(r, link, older);
+        link->rx_superseded++; /* a complete set whose partner was passed over on the other bus */
+        memset(&r->set[older], 0, sizeof r->set[older]);
         return 0;
     }
     memset(st, 0, sizeof(*st));

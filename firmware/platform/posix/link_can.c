@@ -180,7 +180,11 @@ static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
 static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t *d, int dlc)
 {
     app_state_t s;
-    const int done = x->can_fd ? can_fd_rx_frame(&x->rx_fd, &x->a->link, id, d, dlc, &s)
+    int done;
+    if (b == 0 && id == (x->can_fd ? 0x140u : 0x100u)) {
+        app_arrived(x->a); /* one cycle's first frame on bus a (FD: STATE_A, classic: SYNC_A) */
+    }
+    done = x->can_fd ? can_fd_rx_frame(&x->rx_fd, &x->a->link, id, d, dlc, &s)
                                : can_rx_frame(&x->rx, &x->a->link, b, id, d, dlc, &s);
     if (!done) return;
     s.utime = s.cycle * x->a->dt_us;

@@ -69,6 +69,7 @@ static void on_state_bytes(lcm_ctx_t *x, const void *data, int size)
         return;
     }
     app_state_from_msg(&msg, &s);
+    app_arrived(x->a);
     app_offer(x->a, &s);
 }
 

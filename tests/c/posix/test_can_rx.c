@@ -90,7 +90,29 @@ static void test_buses_out_of_step_recover(void **st)
         assert_int_equal(feed(&r, &l, 0, k, &done) + feed(&r, &l, 1, k, &done), 1);
         assert_int_equal(done, (int64_t)k);
     }
-    assert_true(l.rx_bad_frame >= 2 && l.rx_bad_frame <= 3);
+    /* no frame was lost: the two complete sets that gave way (a's 186, then b's 186) were passed over */
+    assert_int_equal(l.rx_bad_frame, 0);
+    assert_int_equal(l.rx_superseded, 2);
+}
+
+static void test_a_lost_frame_is_a_bad_frame(void **st)
+{
+    /* bus a's set of cycle 50 loses its WRIST frame: when 51 begins, the incomplete set goes as a bad frame */
+    can_rx_t r;
+    app_link_t l;
+    app_state_t s;
+    int64_t done = -1;
+    fr_t f[4];
+    int i;
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    bus_frames(0, 50, f);
+    for (i = 0; i < 3; ++i) assert_int_equal(can_rx_frame(&r, &l, 0, f[i].id, f[i].d, 8, &s), 0);
+    assert_int_equal(feed(&r, &l, 0, 51, &done) + feed(&r, &l, 1, 51, &done), 1);
+    assert_int_equal(done, 51);
+    assert_int_equal(l.rx_bad_frame, 1);
+    assert_int_equal(l.rx_superseded, 0);
 }
 
 /* count the frames of bus b's set of cycle k that can_rx_repeat calls repeats, feeding each after asking */
@@ -186,6 +208,7 @@ int main(void)
         cmocka_unit_test(test_crc_table_is_the_bitwise_crc),
         cmocka_unit_test(test_a_set_completes),
         cmocka_unit_test(test_buses_out_of_step_recover),
+        cmocka_unit_test(test_a_lost_frame_is_a_bad_frame),
         cmocka_unit_test(test_a_retrying_hosts_copies_are_told_apart),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
