@@ -723,7 +723,15 @@ static void stage_filter(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     const int mm = VDC_N_TASK(p->arm[0].m);
     /* F: the filtered wrist rows, then the contact force. vdc_kf_step's checks are made: the z are measurements
      * check_meas found finite, dt_kf lies in (0, dt_max], the filter was initialised by vdc_ctrl_init */
+#if VDC_SHAPING
+    const uint32_t gated = c->kf.gated;
+#endif
     vdc_kf_update(&p->kf, &c->kf, w->z, w->dt_kf, w->F);
+#if VDC_SHAPING
+    if (c->kf.gated != gated) {
+        w->flags |= VDC_FLAG_GATED; /* a spike on a force channel, not taken */
+    }
+#endif
     w->f_env = w->F[2 * mm];
 }
 

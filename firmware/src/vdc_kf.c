@@ -71,7 +71,9 @@ void vdc_kf_reset(const vdc_kf_params_t *p, vdc_kf_state_t *s)
         s->P[c][0] = VDC_R(0.0);
         s->P[c][1] = VDC_R(0.0);
         s->P[c][2] = VDC_R(0.0);
+        s->rejected[c] = 0u;
     }
+    s->gated = 0u;
 #if VDC_SHAPING
     if (p->dt_steady > VDC_R(0.0)) {
         for (c = 0; c < VDC_N_CH(p->n_ch); ++c) {
@@ -100,8 +102,8 @@ vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s)
     if (VDC_FIXED_DIMS && ((int)p->n_ch != VDC_KF_MAX_CH)) {
         return VDC_ERR_PRESET; /* the preset's loops run over its fixed dimensions (vdc_config.h) */
     }
-    if (!VDC_SHAPING && p->dt_steady != VDC_R(0.0)) {
-        return VDC_ERR_PRESET; /* the steady start is compiled out of this preset (vdc_config.h) */
+    if (!VDC_SHAPING && (p->dt_steady != VDC_R(0.0) || p->gate != VDC_R(0.0))) {
+        return VDC_ERR_PRESET; /* the steady start and the gate are compiled out of this preset (vdc_config.h) */
     }
     vdc_kf_reset(p, s);
     s->initialised = 1u;
@@ -158,9 +160,30 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
         P11 = P11 + q * dt;
         /* update */
         S = P00 + p->r[c];
+        y = z[c] - x0;
+#if VDC_SHAPING
+        /* the innovation gate: a sample beyond gate standard deviations of y is not taken; the channel keeps its
+         * prediction and its predicted covariance. The gate then stays open: the samples after it are taken
+         * until one lies within the gate again, so a spike costs one sample and a lasting change is followed */
+        if (p->gate > VDC_R(0.0) && s->started > VDC_KF_GATE_WARMUP) {
+            const int beyond = y * y > (p->gate * p->gate) * S;
+            if (beyond && s->rejected[c] == 0u) {
+                s->rejected[c] = 1u;
+                s->gated++;
+                s->x[c][0] = x0;
+                s->P[c][0] = P00;
+                s->P[c][1] = P01;
+                s->P[c][2] = P11;
+                out[c] = x0;
+                continue;
+            }
+            if (!beyond) {
+                s->rejected[c] = 0u;
+            }
+        }
+#endif
         K0 = P00 / S;
         K1 = P01 / S;
-        y = z[c] - x0;
         x0 += K0 * y;
         x1 += K1 * y;
         P11 = P11 - K1 * P01;
@@ -172,5 +195,8 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
         s->P[c][1] = P01;
         s->P[c][2] = P11;
         out[c] = x0;
+    }
+    if (s->started < UINT32_MAX) {
+        s->started++;
     }
 }

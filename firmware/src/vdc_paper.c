@@ -174,6 +174,7 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->kf.q[5] = VDC_R(10.0);
     p->kf.p0_rate = VDC_R(100.0);
     p->kf.dt_steady = VDC_R(0.0); /* section 5's start: P = diag(r, p0_rate) */
+    p->kf.gate = VDC_R(0.0);      /* section 5's filter takes every sample */
     p->contact_n[0] = VDC_R(0.0);
     p->contact_n[1] = VDC_R(1.0);      /* the object pushes up (+y) into the surface */
     p->contact_n[2] = VDC_R(0.0);

@@ -20,6 +20,7 @@ from .lib import ROOT, load
 
 OUT = ROOT / "runs" / "robustness"
 CONTACT_TOL_N = 1.0          # issue #11: degraded mode keeps the contact force within 1 N of the schedule
+SPIKE_ERROR_N = 1.0          # [N] a gated spike: the true internal-force error (20 ms average) after it stays under this
 STALL_RECOVERY_N = 1.0       # [N] the 20 ms average internal-force error back under this ... (truth.py: a fault-free run peaks at 0.72 N)
 STALL_RECOVERY_S = 0.5       # ... within this time after the gap
 STALL_SETTLED_CYCLES = 100   # ... and stays there this long (settled)
@@ -44,7 +45,8 @@ def cases() -> dict:
         "drift": ("drift@3000:10", 8000, [], dict(flag=truth.FLAG_DEGRADED, stop="none", contact=True)),
         "freeze": ("freeze@2500:200", 5000, [], dict(statuses=[v.VDC_ERR_SENSOR_STUCK, v.VDC_ERR_SENSOR_ENCODER],
                                                      within=20, stop="controlled")),
-        "spike": ("spike@1500:400", 3000, [], dict(stop="none")),
+        "spike": ("spike@1500:400", 3000, ["controller.kf_gate=100.0"],
+                  dict(flag=truth.FLAG_GATED, within=0, stop="none", internal_error_max=SPIKE_ERROR_N)),
         "limit_q": (None, 6000, hold + ["safety.q_limit=2.55"], dict(statuses=[v.VDC_ERR_SAFETY_Q], stop="controlled")),
         "limit_qd": (None, 6000, hold + ["safety.qd_limit=0.4"], dict(statuses=[v.VDC_ERR_SAFETY_QD], stop="controlled")),
         "limit_f_int": (None, 6000, hold + ["safety.f_int_max=26.0"],
@@ -89,6 +91,10 @@ def judge(name: str, s: dict, k_fault: int, exp: dict) -> dict:
         ct = contact_tracking(s, float(s["t"][np.searchsorted(s["cycle"], det_cycle)]))
         r["contact_tracking"] = ct
         ok &= ct["max_mean_abs_error_N"] is not None and ct["max_mean_abs_error_N"] <= CONTACT_TOL_N
+    if "internal_error_max" in exp:
+        e = truth.internal_error(s)[s["cycle"] >= k_fault]
+        r["internal_force_error_peak_N"] = float(e.max())
+        ok &= r["internal_force_error_peak_N"] <= exp["internal_error_max"]
     r["pass"] = bool(ok)
     return r
 

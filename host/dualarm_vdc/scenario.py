@@ -281,6 +281,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     kq[:] = c["kf_q_force"]
     kq[[2, 5]] = c["kf_q_moment"]
     kq[6] = c["kf_q_contact"]
+    p.kf.gate = c["kf_gate"]
     vdc.arr(p.contact_n)[:] = [*sc["environment"]["normal"], 0.0]
     sf = sc["safety"]
     vdc.arr(p.safety.q_min, (2, N))[:] = -sf["q_limit"]

@@ -149,6 +149,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
         kr[6 * k + 3:6 * k + 6] = max(sn["moment_noise"], 0.005) ** 2
     kq[12], kr[12] = c["kf_q_contact"], max(sn["contact_noise"], 0.05) ** 2
     p.kf.dt_steady = c["kf_dt_steady"]
+    p.kf.gate = c["kf_gate"]
     vdc.arr(p.contact_n)[:] = sc["environment"]["normal"]
     S.write_safety(vdc, p, sf, sn, sc["object"]["mass"])
     vdc.arr(p.ref_f_int_d, (2, T))[:, :6] = internal_demand(sc)

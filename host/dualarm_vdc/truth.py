@@ -36,6 +36,7 @@ WINDOW = 20                     # [cycles] the moving average of the true intern
 FLAG_CONTROLLED_STOP = 0x0800   # vdc_status.h
 FLAG_SAFE_STATE = 0x0080
 FLAG_DEGRADED = 0x1000
+FLAG_GATED = 0x4000             # the force filter's innovation gate did not take a sample
 
 
 def _jo(R, r):

@@ -53,6 +53,53 @@ static void test_kf_reduces_noise_within_half_newton(void **st)
     assert_true(sqrt(sq / 4499.0) < 0.15);
 }
 
+#if VDC_SHAPING
+/* one channel at 25 N with 0.5 N of noise for n samples; spike_at gets +400 N once, step_at on +100 N for good */
+static int kf_gate_run(vdc_real gate, int n, int spike_at, int step_at, double *out_spike, double *out_end, uint32_t *gated)
+{
+    vdc_kf_params_t p;
+    vdc_kf_state_t s;
+    unsigned seed = 11u;
+    int k;
+    kf_params(&p);
+    p.n_ch = 1;
+    p.gate = gate;
+    if (vdc_kf_init(&p, &s) != VDC_OK) return -1;
+    for (k = 0; k < n; ++k) {
+        vdc_real z[1], out[1];
+        z[0] = (vdc_real)(25.0 + 0.5 * gauss(&seed) + (k == spike_at ? 400.0 : 0.0) + (k >= step_at ? 100.0 : 0.0));
+        if (vdc_kf_step(&p, &s, z, VDC_R(0.001), out) != VDC_OK) return -1;
+        if (k == spike_at) *out_spike = (double)out[0];
+        *out_end = (double)out[0];
+    }
+    *gated = s.gated;
+    return 0;
+}
+
+static void test_kf_gate_rejects_a_spike_and_takes_a_step(void **st)
+{
+    double at_spike = 0.0, end = 0.0;
+    uint32_t gated = 0u;
+    (void)st;
+    /* without the gate the 400 N sample moves the estimate by tens of newtons */
+    assert_int_equal(kf_gate_run(VDC_R(0.0), 1100, 1000, 1 << 30, &at_spike, &end, &gated), 0);
+    assert_true(at_spike - 25.0 > 10.0);
+    assert_int_equal(gated, 0u);
+    /* with it the sample is not taken: the estimate stays the prediction */
+    assert_int_equal(kf_gate_run(VDC_R(100.0), 1100, 1000, 1 << 30, &at_spike, &end, &gated), 0);
+    assert_true(fabs(at_spike - 25.0) < 0.5);
+    assert_true(fabs(end - 25.0) < 0.5);
+    assert_int_equal(gated, 1u);
+    /* a lasting step of 100 N: its first sample is not taken, the second is, and the estimate follows */
+    assert_int_equal(kf_gate_run(VDC_R(100.0), 1400, 1 << 30, 1000, &at_spike, &end, &gated), 0);
+    assert_int_equal(gated, 1u);
+    assert_true(fabs(end - 125.0) < 1.0);
+    /* within the first VDC_KF_GATE_WARMUP samples the gate does not apply */
+    assert_int_equal(kf_gate_run(VDC_R(100.0), 60, 50, 1 << 30, &at_spike, &end, &gated), 0);
+    assert_int_equal(gated, 0u);
+}
+#endif
+
 static void test_kf_bad_input(void **st)
 {
     vdc_kf_params_t p;
@@ -235,6 +282,9 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_kf_reduces_noise_within_half_newton),
         cmocka_unit_test(test_kf_bad_input),
+#if VDC_SHAPING
+        cmocka_unit_test(test_kf_gate_rejects_a_spike_and_takes_a_step),
+#endif
         cmocka_unit_test(test_kf_steady_start),
         cmocka_unit_test(test_cycloid_of_eq77),
         cmocka_unit_test(test_schedule_of_eq76),

@@ -31,9 +31,9 @@ def test_planar3_refuses_what_it_left_out():
     R[1] = [1, 0, 0, 0, 0, -1, 0, 1, 0]                  # joint 2 about x: not a planar arm
     assert v.lib.vdc_ctrl_init(p, c, v.ffi.NULL) == v.lib.VDC_ERR_PRESET
     # the low-passes of the law's velocities and of d(t) (VDC_LAW_FILTERS, docs/spatial.md)
-    # and the filter's steady start and the blended force schedule (VDC_SHAPING)
+    # and the filter's steady start, its innovation gate and the blended force schedule (VDC_SHAPING)
     fields = {"qd_tau": lambda p: p, "outer.d_tau": lambda p: p.outer, "kf.dt_steady": lambda p: p.kf,
-              "f_env_schedule.ramp": lambda p: p.f_env_schedule}
+              "kf.gate": lambda p: p.kf, "f_env_schedule.ramp": lambda p: p.f_env_schedule}
     for field, part in fields.items():
         p = S.ctrl_params(v, sc, 1)
         setattr(part(p), field.split(".")[-1], 0.01)

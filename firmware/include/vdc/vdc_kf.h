@@ -30,13 +30,23 @@ typedef struct {
     vdc_real r[VDC_KF_MAX_CH];    /**< > 0 */
     vdc_real p0_rate;             /**< initial variance of f_dot, > 0 */
     vdc_real dt_steady;           /**< [s] in [0, 1]: 0 = P starts at diag(r, p0_rate); > 0: at the steady state of this period */
+    vdc_real gate;                /**< innovation gate [standard deviations of the innovation]: 0 = off (the paper); > 0: after
+                                       VDC_KF_GATE_WARMUP samples, a sample with y^2 > gate^2 S is not taken (the channel only
+                                       predicts); the gate then stays open until a sample lies within it again: one sample
+                                       beyond the gate is a spike, more in a row are a change of the force, followed */
 } vdc_kf_params_t;
+
+/** The samples after the first before the gate applies: the start's own transient is no spike. */
+#define VDC_KF_GATE_WARMUP 100u
 
 typedef struct {
     vdc_real x[VDC_KF_MAX_CH][2];
     vdc_real P[VDC_KF_MAX_CH][3]; /**< P00, P01, P11 */
-    uint32_t started;
+    uint32_t started;             /**< samples taken since the reset (saturating) */
     uint32_t initialised;
+    uint32_t gated;               /**< samples the gate did not take since the reset */
+    uint8_t rejected[VDC_KF_MAX_CH]; /**< 1: the gate is open (a sample beyond it was not taken; the next ones are
+                                          taken until one lies within it) */
 } vdc_kf_state_t;
 
 vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s);

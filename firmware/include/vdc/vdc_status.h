@@ -65,6 +65,7 @@ typedef enum {
     VDC_FLAG_CONTROLLED_STOP = 0x0800, /**< a controlled stop: the law holds the object lifted off the surface (or returns from there) */
     VDC_FLAG_DEGRADED = 0x1000,   /**< degraded mode: the contact sensor was found implausible; the outer loop runs on the wrists' estimate */
     VDC_FLAG_RESYNC = 0x2000,     /**< after a gap or a stop: the output blends from the held torque to the law's */
+    VDC_FLAG_GATED = 0x4000,      /**< the force filter's innovation gate did not take a sample this cycle (kf.gate: a spike) */
 } vdc_flag_t;
 
 /** A short constant English description of a status code. */
