@@ -131,6 +131,33 @@ static inline void set_time_us(vdc_ctrl_t *c, uint64_t t_us)
     c->t = (vdc_real)c->t_sec + (vdc_real)c->t_frac_us * VDC_R(1.0e-6);
 }
 
+/* the resync blend over len cycles (capped at resync_cycles), unless a longer one runs */
+static void begin_resync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint32_t len)
+{
+    if (len > p->safety.resync_cycles) {
+        len = p->safety.resync_cycles;
+    }
+    if (p->safety.enabled != 0u && len > c->resync_left) {
+        c->resync_len = len;
+        c->resync_left = len;
+    }
+}
+
+void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real tau[VDC_NARMS][VDC_MAX_DOF],
+                      uint32_t held)
+{
+    int k, i;
+    if (p == NULL || c == NULL || tau == NULL) {
+        return;
+    }
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            c->tau_prev[k][i] = tau[k][i];
+        }
+    }
+    begin_resync(p, c, (held < 0xFFFFFFF0u) ? held + 1u : 0xFFFFFFF0u);
+}
+
 void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt)
 {
     const uint64_t dt_us = (uint64_t)(dt * VDC_R(1.0e6) + VDC_R(0.5));
@@ -141,19 +168,12 @@ void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc
         /* the coming cycle is later than the one expected (c->t_us): periods were lost */
         const uint64_t lost = (t_us - c->t_us + dt_us / 2u) / dt_us;
         const uint32_t l = (lost > 0xFFFFFFF0u) ? 0xFFFFFFF0u : (uint32_t)lost;
-        uint32_t len = l + 1u;
         c->gap_lost = l;
         c->gaps++;
         if (l > c->gap_lost_max) {
             c->gap_lost_max = l;
         }
-        if (len > p->safety.resync_cycles) {
-            len = p->safety.resync_cycles;
-        }
-        if (p->safety.enabled != 0u && len > c->resync_left) {
-            c->resync_len = len;
-            c->resync_left = len;
-        }
+        begin_resync(p, c, l + 1u);
     }
     set_time_us(c, t_us);
 }

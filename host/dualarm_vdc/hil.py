@@ -32,7 +32,7 @@ from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, RunSetup, finish, in_netn
 from .lib import ROOT, build_dir
 
 FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst", "drift", "sigstop")
+          "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst", "drift", "sigstop", "hold")
 # what the Python comparison host implements (it is kept for `make hil-bench` only)
 PY_HOST_FAULTS = {"lcm": set(FAULTS[:14]), "can": {"drop", "duplicate", "stale", "truncate", "corrupt", "nan"}}
 
@@ -74,6 +74,8 @@ def run_cpp(args, sc) -> int:
         cmd += ["--realtime", "--rt-priority", str(args.rt_priority), "--cpu", str(args.cpu)]
     if args.keep_waiting:
         cmd.append("--keep-waiting")
+    if args.no_applied_cycle:
+        cmd.append("--no-applied-cycle")
     if args.transport == "lcm":
         cmd += ["--lcm-rx", args.lcm_rx]
     if args.spin_us is not None:
@@ -182,6 +184,9 @@ def main(argv=None) -> int:
     ap.add_argument("--resend-ms", type=float, default=20.0, help="lockstep: re-send a state after this wait")
     ap.add_argument("--give-up-s", type=float, default=10.0)
     ap.add_argument("--keep-waiting", action="store_true", help="keep waiting if the controller exits")
+    ap.add_argument("--no-applied-cycle", action="store_true",
+                    help="the plant does not say whose command it applied (a drive without that field): the controller "
+                         "cannot see a command it held")
     ap.add_argument("--external-controller", action="store_true",
                     help="do not start vdc_ctrl_app: the controller runs elsewhere (another terminal, a board)")
     ap.add_argument("--no-netns", action="store_true", help="use the host network as it is")
@@ -201,7 +206,7 @@ def main(argv=None) -> int:
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
                     help="inject a fault: " + ", ".join(FAULTS) +
                          "; pause:MS, delay:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS, drift:NEWTONS_PER_S, stall:CYCLES, "
-                         "stall_burst:CYCLES, sigstop:MS (the controller process itself stopped)")
+                         "stall_burst:CYCLES, sigstop:MS (the controller process itself stopped), hold:CYCLES (the drive holds its command)")
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = str(ROOT / "runs" / f"hil-{args.transport}")

@@ -52,6 +52,7 @@ class Messages:
         msg.q, msg.qd = q.tolist(), qd.tolist()
         msg.wrench = m["wrench"].tolist()
         msg.f_contact = float(m["f_contact"])
+        msg.applied_cycle = k - 1          # lockstep: the plant applied the answer to the cycle before
         return msg.encode()
 
     def truth(self, k, utime, g, tau) -> bytes:

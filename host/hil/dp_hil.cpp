@@ -73,6 +73,7 @@ struct Args {
     double wake_early_us = 0;              // real time: sleep to this long before a deadline, then spin
     double start_wait_s = 0.2;             // LCM: time for a started controller to subscribe
     bool progress = false;
+    bool applied_cycle = true;             // each state says whose command the plant applied (--no-applied-cycle: not)
 };
 
 void usage() {
@@ -82,7 +83,7 @@ void usage() {
                  "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US] [--wake-early-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
                  "              [--lcm-url URL] [--lcm-url-in URL] [--lcm-rx direct|liblcm] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
-                 "              [--controller-log FILE] [--progress] [-- CONTROLLER ARGV...]\n");
+                 "              [--controller-log FILE] [--progress] [--no-applied-cycle] [-- CONTROLLER ARGV...]\n");
 }
 
 bool parse(int argc, char **argv, Args &a, std::string &err) {
@@ -102,6 +103,10 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         }
         if (k == "--progress") {
             a.progress = true;
+            continue;
+        }
+        if (k == "--no-applied-cycle") {   // a drive that does not say which command it applied
+            a.applied_cycle = false;
             continue;
         }
         if (i + 1 >= argc) {
@@ -406,6 +411,7 @@ int main(int argc, char **argv) {
     int64_t frozen_until = -1;
     double bias = 0.0, drift = 0.0;   // [N], [N per cycle]
     int64_t stall_until = -1;          // stall: no state leaves before this cycle
+    int64_t hold_until = -1;           // hold: the answers before this cycle are not applied
     bool stall_burst = false;
     std::vector<dp::WireState> held_back;   // stall_burst: the states held back, sent at once afterwards
     bool ok = true;
@@ -462,6 +468,9 @@ int main(int argc, char **argv) {
             stall_burst = f.kind == dp::Fault::StallBurst;
             held_back.clear();
             break;
+        case dp::Fault::Hold:           // the answers of ARG cycles come too late for the drive
+            hold_until = k + int64_t(f.has_arg ? f.arg : 20.0);
+            break;
         case dp::Fault::PlantRestart:   // the plant starts over: initial state, cycle counter 0
             dp_plant_reset(plant);
             dp_plant_measure(plant, &m);
@@ -484,6 +493,7 @@ int main(int argc, char **argv) {
         s.utime = std::llround(double(s.w) * a.dt * 1e6);
         s.n_dof = n;
         s.m = m;
+        s.applied = a.applied_cycle ? held_cycle : -1;   // the command tau held over the last period
         if (f.kind == dp::Fault::Pause || f.kind == dp::Fault::Delay) {   // the plant stops / the state leaves late
             const double ms = f.has_arg ? f.arg : (f.kind == dp::Fault::Pause ? 300.0 : 20.0);
             link->pump(dp::mono_ns() + int64_t(ms * 1e6));
@@ -563,16 +573,24 @@ int main(int argc, char **argv) {
                 break;
             }
             latency_us.push_back(double(link->answer.rx_ns - t_sent) * 1e-3);
-            copy_n(&tau[0][0], &link->answer.tau[0][0], DP_NARMS * DP_MAX_DOF);
-            held_cycle = link->answer.cycle;
+            if (k < hold_until) {   // too late for the drive: it holds what it has
+                event(1, fault_index(dp::Fault::Hold), 0, held_cycle);
+            } else {
+                copy_n(&tau[0][0], &link->answer.tau[0][0], DP_NARMS * DP_MAX_DOF);
+                held_cycle = link->answer.cycle;
+            }
             t_answer = dp::mono_ns();
             if (k == 0) t0 = dp::mono_ns() + dt_ns;
         } else {
             const int64_t T_next = t0 + k * dt_ns;
-            if (link->wait(s.w, T_next, false)) {
+            if (link->wait(s.w, T_next, false) && k >= hold_until) {
                 latency_us.push_back(double(link->answer.rx_ns - t_sent) * 1e-3);
                 copy_n(&tau[0][0], &link->answer.tau[0][0], DP_NARMS * DP_MAX_DOF);
                 held_cycle = link->answer.cycle;
+            } else if (k < hold_until) {   // too late for the drive: it holds what it has
+                ++misses;
+                if (miss_cycles.size() < 1000) miss_cycles.push_back(k);
+                event(1, fault_index(dp::Fault::Hold), 0, held_cycle);
             } else {
                 // a deadline miss: hold the newest command there is, as a drive would
                 ++misses;

@@ -15,7 +15,7 @@ const Name kNames[] = {
     {Fault::Nan, "nan"},           {Fault::Pause, "pause"},         {Fault::Restart, "restart"},
     {Fault::Spike, "spike"},       {Fault::Freeze, "freeze"},       {Fault::Bias, "bias"},
     {Fault::Delay, "delay"},       {Fault::PlantRestart, "plant_restart"}, {Fault::Stall, "stall"},
-    {Fault::StallBurst, "stall_burst"}, {Fault::Drift, "drift"},  {Fault::Sigstop, "sigstop"},
+    {Fault::StallBurst, "stall_burst"}, {Fault::Drift, "drift"},  {Fault::Sigstop, "sigstop"}, {Fault::Hold, "hold"},
 };
 }  // namespace
 

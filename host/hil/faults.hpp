@@ -29,6 +29,8 @@ enum class Fault {
     Stall,         // ARG cycles (default 20) go by on the held command with no state sent; then the next state
     StallBurst,    // the same, then the held-back states arrive all at once before the next one
     Drift,         // the contact-force sensor's bias grows by ARG N/s from now on (default 10)
+    Hold,          // the drive holds the command it has for ARG cycles (default 20): every state goes out and is
+                   // answered, but the answers come too late to be applied (late commands, no state lost)
     Sigstop,       // the controller process itself is stopped (SIGSTOP) for ARG ms of wall time (default 200),
                    // then continued (SIGCONT); the plant's clock runs on: a real stall, not a model of one
 };

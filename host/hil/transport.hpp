@@ -24,6 +24,7 @@ struct WireState {
     int64_t w = 0;                   // the cycle counter on the wire (k, or k - offset after a plant restart)
     int64_t utime = 0;               // w dt [us]
     int32_t n_dof = 3;
+    int64_t applied = -1;            // the wire cycle of the command applied over the last period (-1: none, not known)
     dp_meas_t m{};
 };
 

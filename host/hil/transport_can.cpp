@@ -18,6 +18,7 @@
 #include <net/if.h>
 #include <poll.h>
 
+#include <algorithm>
 #include <deque>
 #include <sys/ioctl.h>
 #include <sys/socket.h>
@@ -288,8 +289,10 @@ int alive_of(const uint8_t *d) { return (d[6] >> 4) & 0xF; }
 void seal(Frame &f) { f.d[7] = can_crc8(f.id, f.d); }
 
 // The 8 frames of wire cycle w: SYNC, JQ, JQD, WRIST on bus a, then on bus b.
-void state_frames(Encoder &e, int64_t w, const dp_meas_t &m, Frame out[8]) {
+void state_frames(Encoder &e, int64_t w, const dp_meas_t &m, int64_t applied, Frame out[8]) {
     const uint8_t alive = uint8_t(w & 0xF);
+    // AppliedAge: 0 when the command of w - 1 was applied, n when the plant held that of w - 1 - n; 15: older or none
+    const int64_t age = (applied < 0 || applied >= w) ? 15 : std::min<int64_t>(w - 1 - applied, 15);
     for (int b = 0; b < 2; ++b) {
         Frame *f = out + 4 * b;
         for (int i = 0; i < 4; ++i) f[i] = Frame{}, f[i].bus = b;
@@ -297,6 +300,7 @@ void state_frames(Encoder &e, int64_t w, const dp_meas_t &m, Frame out[8]) {
         dualarm_vdc_sync_a_t s{};
         s.cycle = uint32_t(w & 0xFFFFFFFFLL);
         s.contact_force = int16_t(e.raw(b == 0 ? m.f_contact : 0.0, kF, 16));
+        s.applied_age = uint8_t(age);
         s.alive = alive;
         dualarm_vdc_sync_a_pack(f[0].d, &s, 8);
         f[1].id = kBase[b] + kJq;
@@ -416,7 +420,7 @@ public:
 
     void send_state(const WireState &s, Fault f, bool lost) override {
         Frame fr[8];
-        state_frames(enc_, s.w, s.m, fr);
+        state_frames(enc_, s.w, s.m, s.applied, fr);
         std::memcpy(last_, fr, sizeof fr);
         std::memcpy(hist_[size_t(s.k % kHist)], fr, sizeof fr);
         hist_k_[size_t(s.k % kHist)] = s.k;

@@ -99,6 +99,7 @@ public:
             for (int i = 0; i < 6; ++i) ps.wrench[a][i] = static_cast<float>(s.m.wrench[a][i]);
         }
         ps.f_contact = static_cast<float>(s.m.f_contact);
+        ps.applied_cycle = s.applied;
         const int n = ps.getEncodedSize();
         std::vector<uint8_t> &cur = hist_[size_t(s.k % kHist)];
         cur.resize(size_t(n));

@@ -159,6 +159,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
                 copy_n(ps.wrench[a], pm.wrench[a], 6);
             }
             ps.f_contact = static_cast<float>(pm.f_contact);
+            ps.applied_cycle = k - 1;   // in process: every command is applied in its own period
             dualarm::command_t cm{};
             cm.utime = utime;
             cm.cycle = k;

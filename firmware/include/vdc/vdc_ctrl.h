@@ -332,6 +332,15 @@ void vdc_ctrl_safety_reset(vdc_ctrl_t *c);
  * A t_us not after the last cycle (a new run) only sets the clock.
  */
 void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt);
+/**
+ * The plant says it applied tau over the last `held` + 1 periods, not the last output: a command
+ * came late and the drive held an older one (the state's applied cycle). The next vdc_ctrl_step
+ * takes tau as the torque it starts from: the output blends from it to the law's over
+ * min(held + 1, safety.resync_cycles) cycles and the rate limit counts from it, as after a gap,
+ * so the plant sees no step the controller did not see. [N m]
+ */
+void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real tau[VDC_NARMS][VDC_MAX_DOF],
+                      uint32_t held);
 /** Reset all states (time, estimates, integrators) to their initial values. */
 void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c);
 /**

@@ -18,6 +18,7 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
 {
     vdc_real bound = 0;
     vdc_status_t st;
+    int k;
     memset(a, 0, sizeof(*a));
     a->p = *p;
     st = vdc_ctrl_init(&a->p, &a->c, &bound);
@@ -34,6 +35,10 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
     a->dt_us = (int64_t)(dt * 1e6 + 0.5);
     a->link.mode = APP_WAITING;
     a->link.last_cycle = -1;
+    for (k = 0; k < APP_HIST; ++k) {
+        a->hist[k].cycle = -1;
+    }
+    a->held.cycle = -1;
     return 0;
 }
 
@@ -71,6 +76,22 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
     /* the controller's clock follows the plant's cycle counter: t_k = k dt, as in the in-process
      * loop, and right again after a gap or a restart; a jump tells the law that periods were lost */
     vdc_ctrl_sync(&a->p, &a->c, (uint64_t)(s->cycle * a->dt_us), a->dt);
+    /* the plant applied an older command than our last one (that one came late): the law starts from what was
+     * applied, through the same blend as after a gap (vdc_ctrl_applied) */
+    {
+        /* a plant that can say only "16 or more cycles old" (CAN) still holds the one it held before */
+        const int64_t ap = (s->applied_cycle == APP_APPLIED_OLDER && a->held.cycle >= 0 && a->held.cycle <= s->cycle - 16)
+                               ? a->held.cycle : s->applied_cycle;
+        if (ap >= 0 && ap < s->cycle && a->link.last_cycle >= 0 && ap < a->link.last_cycle) {
+            if (a->held.cycle != ap && a->hist[ap % APP_HIST].cycle == ap) {
+                a->held = a->hist[ap % APP_HIST];
+            }
+            if (a->held.cycle == ap) {
+                vdc_ctrl_applied(&a->p, &a->c, (const vdc_real(*)[VDC_MAX_DOF])a->held.tau, (uint32_t)(s->cycle - 1 - ap));
+                a->link.held_commands++;
+            }
+        }
+    }
     t0 = now_ns();
     st = vdc_ctrl_step(&a->p, &a->c, &s->m, NULL, a->dt, &o, &a->diag);
     a->link.cycle_ns = now_ns() - t0;
@@ -103,6 +124,8 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
     out->flags = (int32_t)o.flags;
     out->bad_index = o.bad_index;
     a->last_cmd = *out;
+    a->hist[s->cycle % APP_HIST].cycle = s->cycle;
+    memcpy(a->hist[s->cycle % APP_HIST].tau, o.tau, sizeof o.tau);
     return 1;
 }
 

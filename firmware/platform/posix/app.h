@@ -41,9 +41,16 @@ typedef enum {
 typedef struct {
     int64_t utime;
     int64_t cycle;
+    int64_t applied_cycle;    /**< whose command the plant applied over the last period (-1: not known;
+                                   APP_APPLIED_OLDER: one of cycle - 16 or older, CAN's AppliedAge at its top) */
     int32_t n_dof;
     vdc_meas_t m;
 } app_state_t;
+
+#define APP_APPLIED_OLDER (-2)
+
+/** The law's last outputs, by cycle: what a plant that held a late command applied (app_on_state). */
+#define APP_HIST 16
 
 typedef struct {
     int64_t utime;
@@ -56,6 +63,7 @@ typedef struct {
     int64_t rx_ok, rx_bad_decode, rx_bad_dof, rx_stale, rx_bad_frame, ctrl_faults, timeouts, restarts;
     int64_t rx_superseded;    /**< valid states not run because a newer one came in the same wake-up */
     int64_t bursts;           /**< wake-ups with more than APP_BURST_MAX cycles: passed over whole (app_run_pending) */
+    int64_t held_commands;    /**< states saying the plant applied an older command than the last one sent (it came late) */
     int64_t last_cycle;
     int32_t mode, last_status;
     int64_t cycle_ns, cycle_ns_max;
@@ -73,6 +81,11 @@ typedef struct {
     int64_t dt_us;
     vdc_real tau_last[VDC_NARMS][VDC_MAX_DOF];
     app_cmd_t last_cmd;       /**< the answer to last_cycle, sent again if that state repeats */
+    struct {
+        int64_t cycle;        /**< -1: empty */
+        vdc_real tau[VDC_NARMS][VDC_MAX_DOF];
+    } hist[APP_HIST],         /**< the law's outputs of the last APP_HIST cycles, at cycle % APP_HIST */
+      held;                   /**< the command the plant said it holds (found in hist), for as long as it holds it */
     app_state_t pending;      /**< the newest state of this wake-up (app_offer), not yet run */
     /* persistent state (--persist): at a safe point, at most every persist_period_us, the slot is handed to the store */
     void (*persist_hook)(void *ctx, const vdc_persist_slot_t *s);

@@ -19,6 +19,7 @@ void app_state_from_msg(const dualarm_plant_state_t *msg, app_state_t *s)
         }
     }
     s->m.f_contact = (vdc_real)msg->f_contact;
+    s->applied_cycle = msg->applied_cycle;
 }
 
 void app_cmd_to_msg(const app_cmd_t *c, dualarm_command_t *msg)
@@ -100,6 +101,7 @@ void app_link_to_msg(const app_t *a, dualarm_link_status_t *msg)
     msg->restarts = l->restarts;
     msg->rx_superseded = l->rx_superseded;
     msg->bursts = l->bursts;
+    msg->held_commands = l->held_commands;
     msg->gaps = (int64_t)a->c.gaps;
     msg->gap_lost_max = (int64_t)a->c.gap_lost_max;
     msg->last_status = l->last_status;

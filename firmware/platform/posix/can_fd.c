@@ -121,6 +121,7 @@ int can_fd_rx_frame(can_fd_rx_t *r, app_link_t *link, uint32_t id, const uint8_t
     }
     memset(st, 0, sizeof(*st));
     st->cycle = (int64_t)r->cycle[0];
+    st->applied_cycle = -1; /* the FD frame set does not carry it */
     st->n_dof = CAN_FD_JOINTS;
     for (k = 0; k < 2; ++k) {
         for (j = 0; j < CAN_FD_JOINTS; ++j) {

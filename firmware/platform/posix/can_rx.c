@@ -74,6 +74,7 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         dualarm_vdc_sync_a_unpack(&m, d, 8); /* SYNC_A and SYNC_B share the layout */
         s->cycle = m.cycle;
         s->contact = can_sna16(m.contact_force, dualarm_vdc_sync_a_contact_force_decode(m.contact_force));
+        s->applied_age = (int)m.applied_age;
     } else if (slot == 1) {
         struct dualarm_vdc_jq_a_t m;
         dualarm_vdc_jq_a_unpack(&m, d, 8);
@@ -117,6 +118,14 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         st->m.wrench[b][5] = (vdc_real)r->set[b].w[2];
     }
     st->m.f_contact = (vdc_real)r->set[0].contact;
+    /* AppliedAge: the command of cycle - 1 - age was applied; 15: one of cycle - 16 or older (APP_APPLIED_OLDER), or none */
+    if ((int64_t)r->set[0].cycle < 1 + r->set[0].applied_age) {
+        st->applied_cycle = -1;
+    } else if (r->set[0].applied_age >= 15) {
+        st->applied_cycle = APP_APPLIED_OLDER;
+    } else {
+        st->applied_cycle = (int64_t)r->set[0].cycle - 1 - r->set[0].applied_age;
+    }
     r->done = 1u;
     r->done_alive = r->set[0].alive;
     memset(r->set, 0, sizeof r->set);

@@ -15,6 +15,7 @@ typedef struct {
     uint32_t have;          /* bit 0 SYNC, 1 JQ, 2 JQD, 3 WRIST */
     int alive;
     uint32_t cycle;
+    int applied_age;        /* SYNC's AppliedAge (0..15) */
     float contact;
     float q[3], qd[3], w[3];
 } can_bus_set_t;

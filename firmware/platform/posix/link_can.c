@@ -60,6 +60,7 @@ typedef struct {
     char ch_diag[64], ch_link[64];
     int64_t last_valid_us;
     int64_t last_set_ns; /* when the last complete frame set came in (CLOCK_MONOTONIC) */
+    int64_t diag_writes, diag_write_ns_max, diag_writes_over_1ms; /* the cycle thread's time in write_diag */
 } can_ctx_t;
 
 static int64_t mono_ns(void)
@@ -117,12 +118,25 @@ static void slcan_send(slcan_t *s, uint32_t id, const uint8_t d[8])
     slcan_write(s, buf, (size_t)n);
 }
 
+static void write_diag_now(can_ctx_t *x, int64_t cycle, int with_diag);
+
 static void write_diag(can_ctx_t *x, int64_t cycle, int with_diag)
+{
+    int64_t t0, dt;
+    if (x->diag_log == NULL) return;
+    t0 = mono_ns();
+    write_diag_now(x, cycle, with_diag);
+    dt = mono_ns() - t0;
+    x->diag_writes++;
+    if (dt > x->diag_write_ns_max) x->diag_write_ns_max = dt;
+    if (dt > 1000000) x->diag_writes_over_1ms++;
+}
+
+static void write_diag_now(can_ctx_t *x, int64_t cycle, int with_diag)
 {
     static uint8_t buf[8192];
     lcm_eventlog_event_t ev;
     int n;
-    if (x->diag_log == NULL) return;
     memset(&ev, 0, sizeof ev);
     ev.timestamp = app_now_us();
     if (with_diag) {
@@ -326,6 +340,10 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         unlink(path);
         close(x.bus[b].fd);
     }
-    if (x.diag_log != NULL) lcm_eventlog_destroy(x.diag_log);
+    if (x.diag_log != NULL) {
+        lcm_eventlog_destroy(x.diag_log);
+        fprintf(stderr, "vdc_ctrl_app: diag log: %lld writes, longest %lld us, %lld over 1 ms\n", (long long)x.diag_writes,
+                (long long)(x.diag_write_ns_max / 1000), (long long)x.diag_writes_over_1ms);
+    }
     return 0;
 }
