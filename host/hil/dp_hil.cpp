@@ -18,6 +18,7 @@
 #include <sched.h>
 #include <sys/prctl.h>
 #include <sys/stat.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -428,7 +429,8 @@ int main(int argc, char **argv) {
         log.write_msg(e.utime, ch_ev, e);
     };
 
-    // DP_HIL_TRACE=FILE: one line per cycle (k, wake lateness, send, latency [us], misses so far), for diagnosis
+    // DP_HIL_TRACE=FILE: one line per cycle (k, wake lateness, send, latency [us], misses so far, the cycle's work [us],
+    // voluntary and involuntary context switches so far), for diagnosis
     std::FILE *trace = std::getenv("DP_HIL_TRACE") ? std::fopen(std::getenv("DP_HIL_TRACE"), "w") : nullptr;
     for (k = 0; k < a.cycles && !g_stop; ++k) {
         // the clock: cycle 0 is a handshake (lockstep), the real-time clock starts when its answer is in
@@ -437,6 +439,7 @@ int main(int argc, char **argv) {
             dp::wait_until_ns(T, int64_t(a.wake_early_us * 1e3));
             wake_us.push_back(double(dp::mono_ns() - T) * 1e-3);
         }
+        const int64_t t_cycle = trace ? dp::mono_ns() : 0;
         link->set_cycle(k);
         if (const int64_t stopped_ns = ctrl.resume_if_due(); stopped_ns >= 0) event(6, fault_index(dp::Fault::Sigstop), stopped_ns, held_cycle);
         dp::FaultAt f = plan.at(k);
@@ -627,9 +630,14 @@ int main(int argc, char **argv) {
         }
         }
         if (trace) {
-            std::fprintf(trace, "%lld %.1f %.1f %.1f %d\n", static_cast<long long>(k),
+            // and the cycle's own work from its wake-up [us], the thread's context switches so far (voluntary,
+            // involuntary: another thread took the CPU)
+            rusage ru{};
+            getrusage(RUSAGE_THREAD, &ru);
+            std::fprintf(trace, "%lld %.1f %.1f %.1f %d %.1f %ld %ld\n", static_cast<long long>(k),
                          wake_us.empty() ? 0.0 : wake_us.back(), send_us.back(),
-                         latency_us.empty() ? 0.0 : latency_us.back(), int(misses));
+                         latency_us.empty() ? 0.0 : latency_us.back(), int(misses),
+                         double(dp::mono_ns() - t_cycle) * 1e-3, ru.ru_nvcsw, ru.ru_nivcsw);
         }
         if (a.progress && k % 500 == 0) {
             std::fprintf(stderr, "\r%s: cycle %lld/%lld", a.transport.c_str(), static_cast<long long>(k),

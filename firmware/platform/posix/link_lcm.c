@@ -25,6 +25,9 @@
 #include "app_msgs.h"
 #include "app_link.h"
 
+/* how long a wake-up that brought several states waits for the rest of a burst [us] */
+#define LCM_SETTLE_US 100
+
 typedef struct {
     app_t *a;
     lcm_t *lcm;
@@ -166,7 +169,13 @@ static int direct_handle(lcm_ctx_t *x, int timeout_ms, int expect_spin_us)
         const uint8_t *b = x->pkt;
         const char *nul;
         size_t off;
-        if (n < 0) break;
+        if (n < 0) {
+            /* more than one state in this wake-up: a burst may still be arriving (a sender that works through
+             * its queue); the wake-up lasts until the socket has been quiet for LCM_SETTLE_US */
+            struct timespec settle = {0, LCM_SETTLE_US * 1000L};
+            if (x->a->arrivals > 1 && ppoll(&p, 1, &settle, NULL) > 0) continue;
+            break;
+        }
         got = 1;
         x->pkt[n] = 0;
         nul = n > 8 ? memchr(b + 8, 0, (size_t)n - 8) : NULL;

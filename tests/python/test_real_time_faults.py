@@ -1,0 +1,100 @@
+"""The failures themselves, judged from the plant's ground truth: the controller process stopped with
+SIGSTOP in real time (dp_hil's sigstop fault), a burst of queued states, a drive that holds a command
+that came late (hold), and a single-sample spike on a wrist sensor against the force filter's
+innovation gate. Each check is paired with the case it must tell apart, so that it can fail."""
+import numpy as np
+import pytest
+
+from dualarm_vdc import logs, safety_cases as SC, truth
+from test_hil_host import hil, read, transport
+
+CONTROLLED = truth.FLAG_CONTROLLED_STOP
+
+
+@pytest.mark.parametrize("transport_", ["lcm", "can"])
+def test_a_stopped_controller_process_resumes_without_replay(tmp_path, transport_):
+    """SIGSTOP of the controller for 200 ms at cycle 1500 of a real-time run, then SIGCONT: the law never runs
+    on a state that queued while it was stopped; the first state after the SIGCONT takes it into a controlled
+    stop (more lost periods than gap_stop_cycles); the true internal force stays within 5 N once it is back,
+    and the object is held in every cycle."""
+    r = SC.real_stall_case(200, transport_, tmp_path, k=1500)
+    assert "reported" not in r, r.get("reported")
+    assert 200 <= r["stopped_ms_measured"] < 260
+    assert r["replayed_states"] == 0
+    assert r["first_law_answer_after"] is not None and r["first_law_answer_after"] >= r["continued_at_cycle"]
+    assert r["stop"] == "controlled"
+    assert r["internal_force_error_peak_N"] <= SC.REAL_STALL_ERROR_N
+    assert r["object_held"], r["held"]
+    assert r["pass"]
+
+
+def test_a_short_stop_blends_back_without_a_stop(tmp_path):
+    """20 ms stopped: fewer lost periods than gap_stop_cycles, so the law blends back and takes no stop."""
+    r = SC.real_stall_case(20, "lcm", tmp_path, k=1500)
+    assert r["replayed_states"] == 0 and r["stop"] == "none" and r["pass"], r
+
+
+@pytest.mark.parametrize("transport_", ["lcm", "can"])
+def test_a_burst_of_queued_states_is_passed_over_whole(tmp_path, transport_):
+    """stall_burst: 50 held-back states arrive at once, then the next one. None of the burst runs (the newest
+    of a queue need not be the plant's present state); the link counts the burst, the law runs again on a
+    state that came alone, and the object is held with the true internal force within 5 N."""
+    hil(tmp_path, transport_, "--cycles", "3300", "--fault", "stall_burst@3000:50")
+    L = read(tmp_path, "LINK")
+    cmd = np.asarray(L["COMMAND"]["cycle"])
+    # the burst's first state can come alone, before the rest is there to show it is a burst: it may run, no other
+    ran = sorted(set(cmd[(cmd >= 3000) & (cmd < 3050)].tolist()))
+    assert ran in ([], [3000]), ran
+    assert cmd[np.searchsorted(cmd, 3001)] >= 3050      # then the next answer is for a state after the burst
+    assert int(L["LINK"]["bursts"][-1]) >= 1
+    s = truth.series(read(tmp_path))
+    assert truth.held(s, 3.0)["object_held"]
+    assert float(truth.internal_error(s)[s["cycle"] >= 3050].max()) <= SC.REAL_STALL_ERROR_N
+
+
+def _release_step(out, k, n):
+    L = logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "LINK"])
+    c = np.asarray(L["TRUTH"]["cycle"])
+    tau = np.asarray(L["TRUTH"]["tau_applied"])
+    step = np.abs(np.diff(tau, axis=0)).max(axis=(1, 2))      # step[i]: from cycle c[i] to c[i + 1]
+    before = step[(c[1:] >= 1000) & (c[1:] < k)]
+    return float(step[np.flatnonzero(c[1:] == k + n)[0]]), float(np.percentile(before, 99)), L["LINK"]
+
+
+@pytest.mark.parametrize("transport_", ["lcm", "can"])
+def test_a_held_late_command_is_seen_by_the_law(tmp_path, transport_):
+    """hold@3000:50: the drive holds the command of cycle 2999 for 50 cycles while every state is answered.
+    The states say whose command was applied, so the law starts from it: when the drive takes commands again
+    the applied torque moves by less than the run's own 99th percentile of a cycle's step. A drive that does not
+    say so (--no-applied-cycle) gets a step far above it: the step the controller never saw."""
+    k, n = 3000, 50
+    seen, blind = tmp_path / "seen", tmp_path / "blind"
+    hil(seen, transport_, "--cycles", "3300", "--fault", f"hold@{k}:{n}")
+    hil(blind, transport_, "--cycles", "3300", "--fault", f"hold@{k}:{n}", "--no-applied-cycle")
+    s_seen, p99_seen, link_seen = _release_step(seen, k, n)
+    s_blind, p99_blind, link_blind = _release_step(blind, k, n)
+    assert int(link_seen["held_commands"][-1]) == n and int(link_blind["held_commands"][-1]) == 0
+    assert s_seen < p99_seen, (s_seen, p99_seen)
+    assert s_blind > 1.5 * p99_blind, (s_blind, p99_blind)
+    assert transport(seen)["faults_injected"] == {"hold": 1}
+
+
+def test_the_innovation_gate_rejects_a_spike_without_a_stop(tmp_path):
+    """One 400 N reading on arm a's wrist f_x: with the gate (kf.gate = 100 standard deviations) the filter does
+    not take it (VDC_FLAG_GATED in that very cycle, and no other), there is no stop, and the true internal force
+    stays within 1 N; without it the same spike moves the true internal force by more than that."""
+    err = {}
+    for gate in (0.0, 100.0):
+        out = tmp_path / f"gate{int(gate)}"
+        hil(out, "lcm", "--cycles", "2500", "--fault", "spike@1500:400", "--set", f"controller.kf_gate={gate}")
+        s = truth.series(read(out))
+        gated = s["cycle"][(s["flags"] & truth.FLAG_GATED) != 0]
+        assert gated.tolist() == ([1500] if gate else [])
+        assert truth.stop_taken(s, 1500) == "none" and truth.held(s, 1.5)["object_held"]
+        err[gate] = float(truth.internal_error(s)[s["cycle"] >= 1500].max())
+    assert err[100.0] <= SC.SPIKE_ERROR_N < err[0.0], err
+
+
+def test_sigstop_is_refused_when_the_host_does_not_own_the_controller(tmp_path):
+    r = hil(tmp_path, "lcm", "--cycles", "50", "--external-controller", "--fault", "sigstop@10:100", ok=False)
+    assert r.returncode == 2 and "did not start it" in r.stderr, r.stderr
