@@ -143,10 +143,12 @@ fuzz-smoke: build
 
 # Fault injection, SIGKILL of the host, fuzzing (FUZZ_SECONDS per target), sanitizers,
 # analysers and a real-time soak (SOAK_SECONDS, 1 % message loss) -> runs/robustness/report.json
-# (SOAK_SECONDS: 600 here, 60 for make hil-bench; ROBUSTNESS_SKIP: steps to leave out)
+# (SOAK_SECONDS: 600 here, 60 for make hil-bench; ROBUSTNESS_SKIP: steps to leave out; ROBUSTNESS_CELLS: the
+# safety matrix's cells, all by default)
 robustness: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.robustness --fuzz-seconds $(FUZZ_SECONDS) --soak-seconds $(or $(SOAK_SECONDS),600) \
-	  --skip "$(ROBUSTNESS_SKIP)"
+	  --skip "$(ROBUSTNESS_SKIP)" --matrix-cells "$(ROBUSTNESS_CELLS)" \
+	  --soak-repeats $(or $(SOAK_REPEATS),1)
 
 # The plant host measured (runs/hil-bench/bench.json): lockstep cycles/s over LCM and
 # CAN-slcan (C++ host, and the Python host for comparison), the LCM ping-pong floor, and

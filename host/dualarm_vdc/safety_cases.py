@@ -99,10 +99,11 @@ def judge(name: str, s: dict, k_fault: int, exp: dict) -> dict:
     return r
 
 
-def run_case(name: str, out_root: pathlib.Path = OUT) -> dict:
+def run_case(name: str, out_root: pathlib.Path = OUT, transport: str = "lcm", realtime: bool = False) -> dict:
     fault, cycles, sets, exp = cases()[name]
-    out = out_root / f"safety-{name}"
-    rc, _, err = hil(out, cycles, [fault] if fault else [], sets)
+    out = out_root / f"safety-{name}{cell_suffix(transport, realtime)}"
+    rc, _, err = hil(out, cycles, [fault] if fault else [], sets, extra=["--realtime"] if realtime else [],
+                     transport=transport)
     if rc != 0:
         return {"name": name, "pass": False, "detected": False, "detection_cycles": None, "stop": "none",
                 "object_held": False, "reported": err[-500:]}
@@ -139,32 +140,50 @@ def settling(cycles: np.ndarray, e: np.ndarray, k0: int, hold: int = STALL_SETTL
     return None
 
 
-def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5500, cycles: int = 6500) -> dict:
+def cell_suffix(transport: str, realtime: bool) -> str:
+    """The run directory's suffix of a cell of the matrix ("" for LCM in lockstep, the first column)."""
+    return "" if (transport, realtime) == ("lcm", False) else f"-{transport}-{'rt' if realtime else 'lockstep'}"
+
+
+def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5500, cycles: int = 6500, transport: str = "lcm",
+                      realtime: bool = False) -> dict:
     """The controller is killed at cycle k and started again after 300 ms, once with its A/B store
     (--ctrl-persist) and once cold. Pass: the restarted process restored the newest slot, and its first 100
     cycles have a smaller true internal-force error (20 ms average, mean) than the cold start's;
     the object held in both. The store is offered the state once per second (cycles 999, 1999, ...), so the
     kill comes 500 cycles after an offer: a kill at 5000 raced the writer, and on a loaded machine the
     restart restored the state of a second earlier, worse than a cold start (a CI run: 0.692 against 0.503
-    N, as test_persist.py once saw)."""
+    N, as test_persist.py once saw). In real time the plant runs on while the controller restarts, both
+    restarts return through the gap's controlled stop, and the verdict is the real stalls': the newest slot
+    restored, the object held, the true internal-force error within REAL_STALL_ERROR_N once it is back (the
+    comparison with the cold start is reported, persisted_better_than_cold)."""
     res = {"name": "restart_persisted", "stop": "none"}
     errs = {}
     for mode in ("persisted", "cold"):
-        out = out_root / f"safety-restart-{mode}"
-        store = out_root / "safety-restart-state.bin"
+        sfx = cell_suffix(transport, realtime)
+        out = out_root / f"safety-restart-{mode}{sfx}"
+        store = out_root / f"safety-restart-state{sfx}.bin"
         if mode == "persisted" and store.exists():
             store.unlink()
-        extra = ["--ctrl-persist", str(store)] if mode == "persisted" else []
-        rc, _, err = hil(out, cycles, [f"restart@{k}:300"], [], extra=extra)
+        extra = (["--ctrl-persist", str(store)] if mode == "persisted" else []) + (["--realtime"] if realtime else [])
+        rc, _, err = hil(out, cycles, [f"restart@{k}:300"], [], extra=extra, transport=transport)
         if rc != 0:
             return {**res, "pass": False, "detected": False, "detection_cycles": None, "object_held": False,
                     "reported": err[-500:]}
-        s = truth.series(logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"]))
-        m = (s["cycle"] >= k) & (s["cycle"] < k + 100)
+        L = logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"])
+        s = truth.series(L)
+        # the restarted controller's first 100 cycles: from its first answer after the kill (in lockstep the
+        # plant waits for it, so that is cycle k; in real time the plant ran on without it meanwhile)
+        cc, cs = np.asarray(L["COMMAND"]["cycle"]), np.asarray(L["COMMAND"]["status"])
+        back = cc[(cc >= k) & (cs != -100)]
+        k1 = int(back.min()) if back.size else k
+        m = (s["cycle"] >= k1) & (s["cycle"] < k1 + 100)
         e = truth.internal_error(s)
         fc = np.abs(s["f_contact"] - s["f_contact_d"])
         h = truth.held(s, k * 1e-3)
-        errs[mode] = {"internal_force_error_mean_N_first_100": float(e[m].mean()),
+        errs[mode] = {"first_answer_cycle": k1,
+                      "internal_force_error_max_N_after_return": float(e[s["cycle"] >= k1 + truth.WINDOW].max()),
+                      "internal_force_error_mean_N_first_100": float(e[m].mean()),
                       "internal_force_error_max_N_first_100": float(e[m].max()),
                       "contact_force_error_mean_N_first_100": float(fc[m].mean()), "object_held": h["object_held"]}
         if mode == "persisted":
@@ -177,9 +196,16 @@ def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5500, cycles: int =
     res["detected"] = bool(res.get("restored") and res.get("restored_newest"))  # the newest stored state restored
     res["detection_cycles"] = 0 if res["detected"] else None
     res["object_held"] = errs["persisted"]["object_held"] and errs["cold"]["object_held"]
-    res["pass"] = bool(res["detected"] and res["object_held"] and
-                       errs["persisted"]["internal_force_error_mean_N_first_100"] <
-                       errs["cold"]["internal_force_error_mean_N_first_100"])
+    better = errs["persisted"]["internal_force_error_mean_N_first_100"] < errs["cold"]["internal_force_error_mean_N_first_100"]
+    res["persisted_better_than_cold"] = bool(better)
+    if realtime:
+        # the plant ran on without a controller while it restarted, and both restarts come back through the gap's
+        # controlled stop: the first 100 cycles measure that stop more than the estimates, so the comparison is
+        # reported, and the verdict is the real stalls' (the error over 20 ms windows wholly after the return)
+        res["pass"] = bool(res["detected"] and res["object_held"] and max(
+            errs[m]["internal_force_error_max_N_after_return"] for m in errs) <= REAL_STALL_ERROR_N)
+    else:
+        res["pass"] = bool(res["detected"] and res["object_held"] and better)
     return res
 
 
@@ -227,6 +253,37 @@ def stall_cases(out_root: pathlib.Path = OUT, ns=(5, 10, 20, 50, 200)) -> dict:
             for n in ns:
                 r = stall_case(n, rt, tr, out_root)
                 res[r["name"]] = r
+    return res
+
+
+MATRIX_CELLS = (("lcm", False), ("lcm", True), ("can", False), ("can", True))
+
+
+def parse_cells(spec: str):
+    """"lcm-lockstep,can-rt" -> the matrix's cells; empty: all of them."""
+    names = {f"{tr}-{'rt' if rt else 'lockstep'}": (tr, rt) for tr, rt in MATRIX_CELLS}
+    out = [names[c] for c in filter(None, spec.split(","))] if spec else list(MATRIX_CELLS)
+    if ("lcm", False) not in out:
+        raise ValueError("the matrix always has its first column, lcm-lockstep")
+    return tuple(out)
+
+
+def safety_matrix(out_root: pathlib.Path = OUT, cells=MATRIX_CELLS) -> dict:
+    """Every safety case over LCM and CAN, in lockstep and in real time: {case: {cell: result}}, the cells
+    named lcm-lockstep, lcm-rt, can-lockstep, can-rt; with the cells counted that pass, keep the box and
+    detect the fault (a limit detects itself)."""
+    res = {}
+    for name in [*cases(), "restart_persisted"]:
+        row = {}
+        for tr, rt in cells:
+            r = restart_persisted(out_root, transport=tr, realtime=rt) if name == "restart_persisted" else \
+                run_case(name, out_root, transport=tr, realtime=rt)
+            row[f"{tr}-{'rt' if rt else 'lockstep'}"] = r
+        res[name] = row
+    cells = [r for row in res.values() for r in row.values()]
+    res["summary"] = {"cells": len(cells), "passed": sum(bool(r.get("pass")) for r in cells),
+                      "object_held": sum(bool(r.get("object_held")) for r in cells),
+                      "detected": sum(r.get("detection_cycles") is not None for r in cells)}
     return res
 
 
@@ -305,17 +362,23 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default="", help="comma-separated case names")
     ap.add_argument("--stall", action="store_true", help="also the stall cases")
     ap.add_argument("--real-stall", action="store_true", help="also the real stalls (SIGSTOP of the controller process)")
+    ap.add_argument("--matrix", action="store_true", help="also every case over LCM and CAN, lockstep and real time")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    names = [n for n in a.only.split(",") if n] or ([] if a.real_stall and not a.stall else [*cases(), "restart_persisted"])
+    names = [n for n in a.only.split(",") if n] or ([] if (a.real_stall or a.matrix) and not a.stall else [*cases(), "restart_persisted"])
     res = {"safety_cases": {n: (restart_persisted(out) if n == "restart_persisted" else run_case(n, out))
                             for n in names}}
     if a.stall:
         res["stall_cases"] = stall_cases(out)
     if a.real_stall:
         res["real_stall_cases"] = real_stall_cases(out)
+    if a.matrix:
+        m = safety_matrix(out)
+        summary = m.pop("summary")
+        res["safety_matrix"] = {f"{n}@{cell}": r for n, row in m.items() for cell, r in row.items()}
+        print(f"  safety matrix: {summary}")
     ok = True
     for group in res.values():
         for n, r in group.items():
