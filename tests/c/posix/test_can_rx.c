@@ -95,6 +95,42 @@ static void test_buses_out_of_step_recover(void **st)
     assert_int_equal(l.rx_superseded, 2);
 }
 
+/* bus a's and b's frames of cycle k with the SYNCs' AppliedAge = age; the state they complete */
+static int with_age(can_rx_t *r, app_link_t *l, uint32_t k, uint8_t age, app_state_t *out)
+{
+    int b, i, n = 0;
+    for (b = 0; b < 2; ++b) {
+        fr_t f[4];
+        struct dualarm_vdc_sync_a_t s;
+        bus_frames(b, k, f);
+        dualarm_vdc_sync_a_unpack(&s, f[0].d, 8);
+        s.applied_age = age;
+        dualarm_vdc_sync_a_pack(f[0].d, &s, 8);
+        f[0].d[7] = can_crc8(f[0].id, f[0].d);
+        for (i = 0; i < 4; ++i) n += can_rx_frame(r, l, b, f[i].id, f[i].d, 8, out);
+    }
+    return n;
+}
+
+static void test_the_applied_age_gives_the_applied_cycle(void **st)
+{
+    /* AppliedAge 0: the command of k - 1 was applied; n: that of k - 1 - n; 15: k - 16 or older (or none) */
+    can_rx_t r;
+    app_link_t l;
+    app_state_t s;
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    assert_int_equal(with_age(&r, &l, 100, 0, &s), 1);
+    assert_int_equal(s.applied_cycle, 99);
+    assert_int_equal(with_age(&r, &l, 101, 7, &s), 1);
+    assert_int_equal(s.applied_cycle, 93);
+    assert_int_equal(with_age(&r, &l, 102, 15, &s), 1);
+    assert_int_equal(s.applied_cycle, APP_APPLIED_OLDER);
+    assert_int_equal(with_age(&r, &l, 3, 5, &s), 1); /* older than the run: not known */
+    assert_int_equal(s.applied_cycle, -1);
+}
+
 static void test_a_lost_frame_is_a_bad_frame(void **st)
 {
     /* bus a's set of cycle 50 loses its WRIST frame: when 51 begins, the incomplete set goes as a bad frame */
@@ -209,6 +245,7 @@ int main(void)
         cmocka_unit_test(test_a_set_completes),
         cmocka_unit_test(test_buses_out_of_step_recover),
         cmocka_unit_test(test_a_lost_frame_is_a_bad_frame),
+        cmocka_unit_test(test_the_applied_age_gives_the_applied_cycle),
         cmocka_unit_test(test_a_retrying_hosts_copies_are_told_apart),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
