@@ -191,8 +191,11 @@ def test_stall_and_stall_burst(tmp_path, transport_):
         sent = np.count_nonzero((st >= 3000) & (st < 3050))
         if kind == "stall":
             assert sent == 0
-        else:   # all 50 sent in a burst, then 3050, the whole burst within a few milliseconds
+        else:   # all 50 sent in a burst, then 3050, the whole burst within a few milliseconds (the first send of
+            # each: the controller passes the burst over, 3050 with it when it came in the same wake-up, and the
+            # lockstep plant then sends 3050 again)
             assert sent == 50
-            stamps = L["STATE"]["_log_utime"][(st >= 3000) & (st <= 3050)]
+            cyc, first = np.unique(st, return_index=True)
+            stamps = L["STATE"]["_log_utime"][first[(cyc >= 3000) & (cyc <= 3050)]]
             assert stamps.max() - stamps.min() < 20000
         assert (out / "metrics.json").exists()
