@@ -14,11 +14,20 @@ int64_t app_now_us(void)
     return app_clock_ns() / 1000;
 }
 
+/* no output of the law is known to the plant (a new process, or a plant that started a new run) */
+static void forget_outputs(app_t *a)
+{
+    int k;
+    for (k = 0; k < APP_HIST; ++k) {
+        a->hist[k].cycle = -1;
+    }
+    a->held.cycle = -1;
+}
+
 int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
 {
     vdc_real bound = 0;
     vdc_status_t st;
-    int k;
     memset(a, 0, sizeof(*a));
     a->p = *p;
     st = vdc_ctrl_init(&a->p, &a->c, &bound);
@@ -35,10 +44,7 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
     a->dt_us = (int64_t)(dt * 1e6 + 0.5);
     a->link.mode = APP_WAITING;
     a->link.last_cycle = -1;
-    for (k = 0; k < APP_HIST; ++k) {
-        a->hist[k].cycle = -1;
-    }
-    a->held.cycle = -1;
+    forget_outputs(a);
     return 0;
 }
 
@@ -67,6 +73,7 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
         if (s->cycle == 0) {
             /* the plant started a new run: start over (estimates, integrators, clock) */
             vdc_ctrl_reset(&a->p, &a->c);
+            forget_outputs(a);
             a->link.restarts++;
         } else {
             a->link.rx_stale++; /* repeated or reordered */
