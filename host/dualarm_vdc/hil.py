@@ -76,6 +76,8 @@ def run_cpp(args, sc) -> int:
         cmd.append("--keep-waiting")
     if args.no_applied_cycle:
         cmd.append("--no-applied-cycle")
+    if args.floor_load:
+        cmd.append("--floor-load")
     if args.transport == "lcm":
         cmd += ["--lcm-rx", args.lcm_rx]
     if args.spin_us is not None:
@@ -161,6 +163,9 @@ def main(argv=None) -> int:
     ap.add_argument("--floor-cycles", type=int, default=0,
                     help="measure the machine's floor: an empty loop of this many cycles under the same scheduling, "
                          "half before the run and half after it")
+    ap.add_argument("--floor-load", action="store_true",
+                    help="also measure the floor with every other CPU kept busy (after the run): the load a run puts on "
+                         "the machine besides the plant host's cycle thread")
     ap.add_argument("--scenario", default=str(S.PAPER))
     ap.add_argument("--set", dest="sets", action="append", default=[])
     ap.add_argument("--out", default=None)

@@ -61,7 +61,7 @@ def lcm_floor(n: int) -> dict:
 def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
     cycles, floor_cycles = int(seconds * 1000), int(floor_seconds * 1000)
     t = hil(transport, OUT / f"{transport}-realtime", "--realtime", "--cycles", str(cycles),
-            "--floor-cycles", str(floor_cycles), "--set", f"run.duration={max(seconds, 10.0)}")
+            "--floor-cycles", str(floor_cycles), "--floor-load", "--set", f"run.duration={max(seconds, 10.0)}")
     fl = t.get("floor", {})
     r = {k: t[k] for k in ("cycles", "deadline_misses", "latency_us_p50", "latency_us_p99", "latency_us_p999",
                            "latency_us_max", "sched_fifo", "mlockall", "floor_deadline_misses", "floor_latency_us_p999")}
@@ -75,6 +75,10 @@ def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
     per100k = lambda m, c: round(m * 1e5 / max(1, c), 2)   # noqa: E731
     r["misses_per_100k"] = per100k(t["deadline_misses"], t["cycles"])
     r["floor_misses_per_100k"] = per100k(fl.get("misses", 0), fl.get("cycles", 1))
+    fb = t.get("floor_loaded", {})
+    r["floor_loaded"] = {"cycles": fb.get("cycles"), "misses": fb.get("misses"),
+                         "misses_per_100k": per100k(fb.get("misses", 0), fb.get("cycles", 1)),
+                         "lateness_us": fb.get("lateness_us"), "involuntary_switches": fb.get("involuntary_switches")}
     # the host's own share: what it adds above the machine's floor
     r["host_share"] = {
         "misses_per_100k_above_floor": round(r["misses_per_100k"] - r["floor_misses_per_100k"], 2),

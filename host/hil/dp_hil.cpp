@@ -64,6 +64,7 @@ struct Args {
     bool keep_waiting = false;
     int rt_priority = 80, cpu = -1;
     int64_t floor_cycles = 0;
+    bool floor_load = false;               // the floor also with every other CPU busy (--floor-load)
     std::vector<std::string> faults;
     double loss = 0.0, random_faults = 0.0;
     uint64_t seed = 7;
@@ -80,7 +81,7 @@ struct Args {
 void usage() {
     std::fprintf(stderr,
                  "usage: dp_hil --plant FILE --ctrl FILE --log FILE --report FILE [--transport lcm|can]\n"
-                 "              [--cycles N] [--dt S] [--realtime] [--rt-priority P] [--cpu N] [--floor-cycles N]\n"
+                 "              [--cycles N] [--dt S] [--realtime] [--rt-priority P] [--cpu N] [--floor-cycles N] [--floor-load]\n"
                  "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US] [--wake-early-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
                  "              [--lcm-url URL] [--lcm-url-in URL] [--lcm-rx direct|liblcm] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
@@ -104,6 +105,10 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         }
         if (k == "--progress") {
             a.progress = true;
+            continue;
+        }
+        if (k == "--floor-load") {
+            a.floor_load = true;
             continue;
         }
         if (k == "--no-applied-cycle") {   // a drive that does not say which command it applied
@@ -711,7 +716,15 @@ int main(int argc, char **argv) {
         fl.i("cycles", floor.cycles).i("misses", floor.misses).obj("lateness_us", dist_json(floor.lateness_us));
         fl.i("misses_before_run", floor_before.misses).i("misses_after_run", floor_after.misses);
         fl.fix("p999_us_before_run", floor_before.lateness_us.p999, 1).fix("p999_us_after_run", floor_after.lateness_us.p999, 1);
+        fl.i("involuntary_switches", floor_before.involuntary_switches + floor_after.involuntary_switches);
         j.obj("floor", fl);
+        if (a.floor_load) {   // the same loop with every other CPU kept busy, after the run
+            const dp::Floor fb = dp::measure_floor(a.floor_cycles, floor_ns, early_ns, true);
+            dp::Json lo;
+            lo.i("cycles", fb.cycles).i("misses", fb.misses).obj("lateness_us", dist_json(fb.lateness_us))
+                .i("involuntary_switches", fb.involuntary_switches);
+            j.obj("floor_loaded", lo);
+        }
         j.i("floor_deadline_misses", floor.misses).fix("floor_latency_us_p999", floor.lateness_us.p999, 1);
     }
     j.i("log_events", int64_t(log.events())).i("log_bytes", int64_t(log.bytes()))

@@ -8,6 +8,10 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
+
+#include <atomic>
+#include <thread>
 
 namespace dp {
 
@@ -86,10 +90,30 @@ Dist dist_of(std::vector<double> v) {
     return d;
 }
 
-Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns) {
+Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns, bool load_others) {
     Floor f;
     std::vector<double> late;
     late.reserve(size_t(cycles));
+    std::atomic<bool> busy{load_others};
+    std::vector<std::thread> load;
+    if (load_others) {
+        const int here = sched_getcpu(), n = int(std::thread::hardware_concurrency());
+        for (int c = 0; c < n && c < CPU_SETSIZE; ++c) {
+            if (c == here) continue;
+            load.emplace_back([&busy, c] {
+                cpu_set_t one;
+                CPU_ZERO(&one);
+                CPU_SET(c, &one);
+                pthread_setaffinity_np(pthread_self(), sizeof one, &one);
+                sched_param sp{};
+                pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+                volatile uint64_t x = 0;
+                while (busy.load(std::memory_order_relaxed)) x = x + 1;
+            });
+        }
+    }
+    rusage r0{}, r1{};
+    getrusage(RUSAGE_THREAD, &r0);
     int64_t t = mono_ns() + dt_ns;
     for (int64_t k = 0; k < cycles; ++k, t += dt_ns) {
         wait_until_ns(t, early_ns);
@@ -97,6 +121,10 @@ Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns) {
         late.push_back(double(l) * 1e-3);
         if (l > dt_ns) ++f.misses;
     }
+    getrusage(RUSAGE_THREAD, &r1);
+    busy = false;
+    for (auto &th : load) th.join();
+    f.involuntary_switches = r1.ru_nivcsw - r0.ru_nivcsw;
     f.cycles = cycles;
     f.lateness_us = dist_of(late);
     f.samples = std::move(late);

@@ -33,11 +33,14 @@ Dist dist_of(std::vector<double> v);
 // The machine's own floor: an empty loop at the period dt_ns with absolute
 // deadlines, under the scheduling the host got. Wake-up lateness [us] of each
 // cycle; a "miss" is a wake-up later than one period.
+// With load_others, a busy thread (normal scheduling) runs on every other CPU meanwhile: the load a
+// real-time run puts on the machine besides its cycle thread (the controller, the pseudo-terminals' work).
 struct Floor {
     int64_t cycles = 0, misses = 0;
+    int64_t involuntary_switches = 0;    // the loop's thread taken off its CPU by another thread
     Dist lateness_us;
     std::vector<double> samples;         // lateness of each cycle [us]
 };
-Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns);
+Floor measure_floor(int64_t cycles, int64_t dt_ns, int64_t early_ns, bool load_others = false);
 
 }  // namespace dp
