@@ -78,6 +78,8 @@ def run_cpp(args, sc) -> int:
         cmd.append("--no-applied-cycle")
     if args.floor_load:
         cmd.append("--floor-load")
+    if args.stop_pid:
+        cmd += ["--stop-pid", str(args.stop_pid)]
     if args.transport == "lcm":
         cmd += ["--lcm-rx", args.lcm_rx]
     if args.spin_us is not None:
@@ -194,6 +196,9 @@ def main(argv=None) -> int:
                          "cannot see a command it held")
     ap.add_argument("--external-controller", action="store_true",
                     help="do not start vdc_ctrl_app: the controller runs elsewhere (another terminal, a board)")
+    ap.add_argument("--stop-pid", type=int, default=None,
+                    help="the process of an external controller on this machine (QEMU running the image): the sigstop "
+                         "fault stops and continues it; it is never killed")
     ap.add_argument("--no-netns", action="store_true", help="use the host network as it is")
     ap.add_argument("--can-interface", default="slcan", choices=("slcan", "socketcan"),
                     help="slcan (the controller's pseudo-terminals, or an adapter's serial ports) or socketcan")

@@ -173,9 +173,9 @@ def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
         os.close(fdb)
 
 
-def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None, resend_ms: float = 20.0) -> None:
+def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None, resend_ms: float = 20.0, extra=()) -> None:
     cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", "can", "--cycles", str(cycles), "--out", str(out),
-           "--no-figures", "--quiet", "--resend-ms", f"{resend_ms:g}", *sum((["--set", s] for s in sets), [])]
+           "--no-figures", "--quiet", "--resend-ms", f"{resend_ms:g}", *sum((["--set", s] for s in sets), []), *extra]
     if channels:
         cmd.append("--no-metrics")    # the image's DIAG joins the log afterwards (diag_log); then the metrics
     if channels:
@@ -230,6 +230,36 @@ def diag_log(out: pathlib.Path, log: pathlib.Path, C: dict) -> dict:
     w.close()
     merge_logs(log, path)
     return {"diag": n["D"], "link": n["L"], "bad_records": n["bad"], "unstamped": n["unstamped"]}
+
+
+def stalled(target: str, cycles: int, out: pathlib.Path, k: int, ms: float, resend_ms: float = 20.0) -> dict:
+    """The image in QEMU, with QEMU's process itself stopped (SIGSTOP) for `ms` ms of wall time at cycle k
+    and then continued (dp_hil's sigstop fault on --stop-pid), in a lockstep run: the plant holds still while
+    it waits and re-sends the state of cycle k every resend_ms, so the image's UART has every copy queued when
+    it resumes. Returns what the judge needs: the run's log (the image's DIAG joined) and how often the law
+    ran on each cycle (the image's DIAG records: one per law run; an answer to a re-sent state has none)."""
+    out.mkdir(parents=True, exist_ok=True)
+    sc = S.load()
+    vdc = load("f")
+    alg = sc["run"]["algorithms"][0]
+    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
+    (out / "pil_diag.bin").unlink(missing_ok=True)
+    image = build(target)
+    q = Qemu(target, image, out)
+    try:
+        q.wait_for("PIL ready")
+        ack = send_params(q, (out / "ctrl_params.bin").read_bytes())
+        if ack["code"] != 0:
+            raise PilError(f"the image refused the parameters: {name_parameter(ack['message'])}")
+        hil_can(out, cycles, (), f"{q.ptys['a']},{q.ptys['b']}", resend_ms,
+                extra=["--fault", f"sigstop@{k}:{ms:g}", "--stop-pid", str(q.p.pid)])
+    finally:
+        q.stop()
+    log = out / f"algorithm_{alg}.lcmlog"
+    A = logs.read(log, channels=["COMMAND"])["COMMAND"]
+    counts = diag_log(out, log, A)
+    answers = [int(ln.split()[1]) for ln in q.lines if len(ln.split()) == 5 and ln.split()[0] == "T"]
+    return {"log": log, "diag": counts, "answers": answers}
 
 
 def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False, figures: bool = True,

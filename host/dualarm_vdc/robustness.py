@@ -402,7 +402,8 @@ def stall_cases() -> dict:
 
 
 def real_stall_cases() -> dict:
-    """The controller process stopped with SIGSTOP for 5 ... 500 ms in real time, over LCM and CAN."""
+    """The controller process stopped with SIGSTOP for 5 ... 500 ms in real time, over LCM and CAN; QEMU running
+    the PIL image stopped the same way, in lockstep."""
     from . import safety_cases as SC
     return SC.real_stall_cases()
 
@@ -425,6 +426,12 @@ def results_doc(r: dict, source: str) -> str:
         for n, c in rs.items():
             if "reported" in c:
                 out.append(f"| {n} | - | - | - | - | - | - | - | no: {c['reported'][:80]} |")
+                continue
+            if "law_runs_max_per_cycle" in c:     # the PIL image, lockstep: the plant held still while it waited
+                out.append(f"| {n} (lockstep; {c['answers_to_queued_copies_at_k']} queued copies answered without "
+                           f"the law) | {_f(c['stopped_ms_measured'], 1)} | {c['law_runs_max_per_cycle'] - 1} | - | "
+                           f"{c['stop']} | - | {_f(c['internal_force_error_peak_N'])} | "
+                           f"{'yes' if c['object_held'] else 'no'} | {'yes' if c['pass'] else 'no'} |")
                 continue
             lag = None if c["first_law_answer_after"] is None else c["first_law_answer_after"] - c["continued_at_cycle"]
             out.append(f"| {n} | {_f(c['stopped_ms_measured'], 1)} | {c['replayed_states']} | {_f(lag)} | {c['stop']} | "

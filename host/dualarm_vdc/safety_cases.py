@@ -348,11 +348,60 @@ def real_stall_case(ms: int, transport: str, out_root: pathlib.Path = OUT, k: in
     return r
 
 
-def real_stall_cases(out_root: pathlib.Path = OUT, ms=REAL_STALL_MS, transports=("lcm", "can")) -> dict:
+PIL_STALL_TARGET = "cortex-m4"
+
+
+def real_stall_case_pil(ms: int, out_root: pathlib.Path = OUT, k: int = REAL_STALL_CYCLE,
+                        target: str = PIL_STALL_TARGET, after: int = 1500) -> dict:
+    """The PIL image's process (QEMU) stopped with SIGSTOP for `ms` ms at cycle k (pil.stalled). QEMU's
+    pseudo-terminal link does not keep up with 1 kHz here (tens to a few hundred round trips a second), so the
+    PIL run is lockstep: the plant holds still and re-sends the state while the image is stopped, and the
+    image finds every copy queued when it resumes. Judged from the ground truth of every cycle:
+      - the law ran once per cycle (the image's DIAG records, one per law run), none twice: the queued copies
+        answered without the law, and every cycle answered;
+      - the true internal-force error (20 ms average) within REAL_STALL_ERROR_N from k to the end; the object
+        held; no stop and no trip (the plant did not move while it waited, so there is no gap to stop for:
+        QEMU's -icount clock stands still while the process is stopped)."""
+    from . import pil
+    name = f"sigstop{ms}ms-pil"
+    out = out_root / f"real-stall-{name}"
+    cycles = k + after
+    try:
+        res = pil.stalled(target, cycles, out, k, ms)
+    except pil.PilError as e:
+        return {"name": name, "pass": False, "reported": str(e)[-500:]}
+    L = logs.read(res["log"], channels=["TRUTH", "SETPOINT", "COMMAND", "HIL", "DIAG"])
+    s = truth.series(L)
+    if not np.array_equal(s["cycle"], np.arange(cycles)):
+        return {"name": name, "pass": False, "reported": "ground truth not contiguous"}
+    ev = L["HIL"]
+    back = [float(v) * 1e-6 for v, kd in zip(ev["value_ns"], ev["kind"]) if kd == 6]
+    law_runs = np.bincount(np.asarray(L["DIAG"]["cycle"], dtype=np.int64), minlength=cycles)
+    e = truth.internal_error(s)
+    c = s["cycle"]
+    judged = c >= k
+    stop = truth.stop_taken(s, k)
+    h = truth.held(s, k * 1e-3)
+    answers = np.asarray(res["answers"])
+    r = {"name": name, "stopped_ms": ms, "stopped_ms_measured": round(back[0], 2) if back else None,
+         "transport": f"pil-{target}", "realtime": False, "stopped_at_cycle": k,
+         "law_runs_max_per_cycle": int(law_runs.max()), "cycles_without_law_run": int(np.count_nonzero(law_runs == 0)),
+         "answers_to_queued_copies": int(answers.size - np.unique(answers).size),
+         "answers_to_queued_copies_at_k": int(np.count_nonzero(answers == k) - 1),
+         "internal_force_error_peak_N": float(e[judged].max()),
+         "internal_force_error_peak_cycle": int(c[judged][np.argmax(e[judged])]),
+         "stop": stop, "expected_stop": "none", "detected": stop != "none", "detection_cycles": None,
+         "object_held": h["object_held"], "held": h, "diag_records": res["diag"]}
+    r["pass"] = bool(back and r["law_runs_max_per_cycle"] == 1 and r["cycles_without_law_run"] == 0
+                     and r["internal_force_error_peak_N"] <= REAL_STALL_ERROR_N and stop == "none" and h["object_held"])
+    return r
+
+
+def real_stall_cases(out_root: pathlib.Path = OUT, ms=REAL_STALL_MS, transports=("lcm", "can", "pil")) -> dict:
     res = {}
     for tr in transports:
         for n in ms:
-            r = real_stall_case(n, tr, out_root)
+            r = real_stall_case_pil(n, out_root) if tr == "pil" else real_stall_case(n, tr, out_root)
             res[r["name"]] = r
     return res
 

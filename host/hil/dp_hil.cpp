@@ -71,6 +71,7 @@ struct Args {
     dp::LinkOpts link;
     std::string controller_log;
     std::vector<std::string> controller;   // argv of the controller process this host starts (may be empty)
+    long stop_pid = 0;                     // a controller process this host did not start, for sigstop only (QEMU's)
     double spin_us = -1;                   // wait for an answer spinning this long before sleeping (-1: 100)
     double wake_early_us = 0;              // real time: sleep to this long before a deadline, then spin
     double start_wait_s = 0.2;             // LCM: time for a started controller to subscribe
@@ -85,7 +86,7 @@ void usage() {
                  "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US] [--wake-early-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
                  "              [--lcm-url URL] [--lcm-url-in URL] [--lcm-rx direct|liblcm] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
-                 "              [--controller-log FILE] [--progress] [--no-applied-cycle] [-- CONTROLLER ARGV...]\n");
+                 "              [--controller-log FILE] [--progress] [--no-applied-cycle] [--stop-pid PID] [-- CONTROLLER ARGV...]\n");
 }
 
 bool parse(int argc, char **argv, Args &a, std::string &err) {
@@ -136,6 +137,10 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         else if (k == "--log") a.log = v;
         else if (k == "--report") a.report = v;
         else if (k == "--controller-log") a.controller_log = v;
+        else if (k == "--stop-pid") {
+            if (std::isnan(x = num(1, 4194304))) return false;
+            a.stop_pid = long(x);
+        }
         else if (k == "--lcm-url") a.link.lcm_url = v;
         else if (k == "--lcm-url-in") a.link.lcm_url_in = v;
         else if (k == "--lcm-rx") a.link.lcm_rx = v;
@@ -218,6 +223,7 @@ struct Controller {
     std::vector<std::string> argv;
     std::string log;
     pid_t pid = -1;
+    pid_t other = -1;   // a process this host did not start: only stopped and continued (sigstop), never killed
     int status = 0;
     bool start(std::string &err) {
         if (argv.empty()) return true;
@@ -265,8 +271,9 @@ struct Controller {
     // the sigstop fault: the process itself stopped, continued when the wall clock reaches cont_at_ns
     bool stopped = false;
     int64_t stopped_at_ns = 0, cont_at_ns = 0;
+    pid_t stoppable() const { return pid > 0 ? pid : other; }
     bool suspend(double ms) {
-        if (pid <= 0 || kill(pid, SIGSTOP) != 0) return false;
+        if (stoppable() <= 0 || kill(stoppable(), SIGSTOP) != 0) return false;
         stopped = true;
         stopped_at_ns = dp::mono_ns();
         cont_at_ns = stopped_at_ns + int64_t(ms * 1e6);
@@ -275,13 +282,13 @@ struct Controller {
     // SIGCONT once the stop is due to end (or at once with force); the time it was stopped [ns], or -1
     int64_t resume_if_due(bool force = false) {
         if (!stopped || (!force && dp::mono_ns() < cont_at_ns)) return -1;
-        kill(pid, SIGCONT);
+        kill(stoppable(), SIGCONT);
         stopped = false;
         return dp::mono_ns() - stopped_at_ns;
     }
     void stop(int sig, double wait_s) {
-        if (pid <= 0) return;
         resume_if_due(true);
+        if (pid <= 0) return;
         kill(pid, sig);
         const int64_t t_end = dp::mono_ns() + int64_t(wait_s * 1e9);
         while (waitpid(pid, &status, WNOHANG) != pid) {
@@ -331,7 +338,8 @@ int main(int argc, char **argv) {
         }
     }
     for (const auto &kv : plan.scheduled()) {
-        const std::string why = dp::kind_refused(kv.second.kind, a.transport, !a.controller.empty());
+        const std::string why = dp::kind_refused(kv.second.kind, a.transport, !a.controller.empty(),
+                                                 a.stop_pid > 0);
         if (!why.empty()) {
             std::fprintf(stderr, "dp_hil: --fault %s@%lld refused on %s: %s\n", dp::fault_name(kv.second.kind),
                          static_cast<long long>(kv.first), a.transport.c_str(), why.c_str());
@@ -373,6 +381,7 @@ int main(int argc, char **argv) {
                                                              : dp::make_can_transport(log, a.link, &saturated, &not_available));
     Controller ctrl;
     ctrl.argv = a.controller;
+    ctrl.other = pid_t(a.stop_pid > 0 ? a.stop_pid : -1);
     ctrl.log = a.controller_log;
     const bool slcan_links = a.transport == "can" && a.link.can_interface == "slcan" && !a.controller.empty();
     auto drop_links = [&] {   // a started controller makes its slcan links anew

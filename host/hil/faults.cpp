@@ -50,16 +50,16 @@ std::vector<Fault> random_kinds(const std::string &transport) {
     return v;
 }
 
-std::string kind_refused(Fault f, const std::string &transport, bool owns_controller) {
+std::string kind_refused(Fault f, const std::string &transport, bool owns_controller, bool knows_pid) {
     if (f == Fault::Overlong && transport == "can")
         return "a classic CAN frame carries at most 8 data bytes, so no over-long frame can be put on a bus "
                "(use truncate for a short frame, corrupt for a damaged one)";
     if (f == Fault::Restart && !owns_controller)
         return "restart kills and starts the controller process, and this host did not start it "
                "(no --controller ... given: the controller runs elsewhere, e.g. on its board)";
-    if (f == Fault::Sigstop && !owns_controller)
+    if (f == Fault::Sigstop && !owns_controller && !knows_pid)
         return "sigstop stops the controller process with SIGSTOP, and this host did not start it "
-               "(no --controller ... given: stop the process where it runs, e.g. kill -STOP on its machine)";
+               "(no --controller ... and no --stop-pid given: stop the process where it runs, e.g. kill -STOP on its machine)";
     return "";
 }
 

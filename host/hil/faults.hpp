@@ -48,7 +48,8 @@ const std::vector<Fault> &all_faults();
 // The kinds --random-faults draws from on a transport.
 std::vector<Fault> random_kinds(const std::string &transport);
 // Why a kind cannot run on this transport / set-up (empty: it can).
-std::string kind_refused(Fault f, const std::string &transport, bool owns_controller);
+// knows_pid: --stop-pid names a controller process that this host did not start (sigstop may stop it)
+std::string kind_refused(Fault f, const std::string &transport, bool owns_controller, bool knows_pid = false);
 
 class FaultPlan {
 public:

@@ -27,9 +27,10 @@ def check_run(doc, out, cycles):
     assert 0 < doc["instructions_per_cycle"]["mean"] <= doc["instructions_per_cycle"]["max"]
     assert 0 < doc["link_instructions_per_cycle"]["mean"] and doc["cycles_per_s_wall"] > 0
     assert doc["parameters"]["code"] == 0
-    # the image's own DIAG and LINK, every cycle the law ran (cycle 0 again for each re-sent first set)
+    # the image's own DIAG and LINK, one per law run: once per cycle (a re-sent set, cycle 0's too, is
+    # answered again without the law)
     d = doc["diag_records"]
-    assert d["diag"] >= cycles and d["link"] == d["diag"] and d["bad_records"] == 0 and d["unstamped"] == 0
+    assert d["diag"] == cycles and d["link"] == d["diag"] and d["bad_records"] == 0 and d["unstamped"] == 0
     mine = json.loads((out / "metrics.json").read_text())
     theirs = json.loads((out / "host" / "metrics.json").read_text())
     assert mine.keys() == theirs.keys() and mine["algorithm_1"].keys() == theirs["algorithm_1"].keys()

@@ -95,6 +95,18 @@ def test_the_innovation_gate_rejects_a_spike_without_a_stop(tmp_path):
     assert err[100.0] <= SC.SPIKE_ERROR_N < err[0.0], err
 
 
+def test_a_stopped_pil_image_answers_its_queued_copies_without_the_law(tmp_path):
+    """QEMU's process stopped for 100 ms at cycle 300 of a lockstep PIL run: the plant re-sends the state every
+    20 ms meanwhile, so the image finds about five copies queued. It answers them without running the law
+    again: one law run per cycle (its DIAG), every cycle answered, the object held, no stop."""
+    r = SC.real_stall_case_pil(100, tmp_path, k=300, after=400)
+    assert "reported" not in r, r.get("reported")
+    assert 100 <= r["stopped_ms_measured"] < 160
+    assert r["answers_to_queued_copies_at_k"] >= 3
+    assert r["law_runs_max_per_cycle"] == 1 and r["cycles_without_law_run"] == 0
+    assert r["stop"] == "none" and r["object_held"] and r["pass"], r
+
+
 def test_sigstop_is_refused_when_the_host_does_not_own_the_controller(tmp_path):
     r = hil(tmp_path, "lcm", "--cycles", "50", "--external-controller", "--fault", "sigstop@10:100", ok=False)
-    assert r.returncode == 2 and "did not start it" in r.stderr, r.stderr
+    assert r.returncode == 2 and "did not start it" in r.stderr and "--stop-pid" in r.stderr, r.stderr

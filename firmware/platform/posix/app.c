@@ -64,8 +64,10 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
         a->link.rx_bad_decode++;
         return 0;
     }
-    if (a->link.last_cycle >= 0 && s->cycle == a->link.last_cycle && a->link.mode == APP_RUNNING && s->cycle != 0) {
-        a->link.rx_stale++; /* a resend of the state we answered: answer again */
+    if (a->link.last_cycle >= 0 && s->cycle == a->link.last_cycle && a->link.mode == APP_RUNNING) {
+        /* a resend of the state we answered: answer again (cycle 0 too: a plant that starts over after its
+         * first cycle is where it was, so the law need not start over) */
+        a->link.rx_stale++;
         *out = a->last_cmd;
         return 2;
     }
