@@ -111,6 +111,17 @@ target_link_libraries(test_can_fd PRIVATE vdc_f cmocka)
 target_compile_options(test_can_fd PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_can_fd COMMAND test_can_fd)
 
+# cmocka: the board's parameter path (maintenance, staging, HMAC-SHA256 tag, version)
+add_executable(test_param_rx ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_param_rx.c ${POSIX_DIR}/param_rx.c ${POSIX_DIR}/sha256.c)
+target_include_directories(test_param_rx PRIVATE ${POSIX_DIR})
+target_link_libraries(test_param_rx PRIVATE cmocka)
+target_compile_options(test_param_rx PRIVATE -Wall -Wextra -Werror -Wconversion -Wno-sign-conversion)
+add_test(NAME test_param_rx COMMAND test_param_rx)
+# the MAC against Python's hashlib/hmac on random inputs (tests/python/test_param_path.py)
+add_executable(prx_tag ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/prx_tag.c ${POSIX_DIR}/param_rx.c ${POSIX_DIR}/sha256.c)
+target_include_directories(prx_tag PRIVATE ${POSIX_DIR})
+target_compile_options(prx_tag PRIVATE -Wall -Wextra -Werror)
+
 # issue #11: the A/B state store under SIGKILL (tests/python/test_persist.py): a writer that stores
 # slot after slot in slow pieces, and a loader that checks what survives
 add_executable(persist_stress ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/persist_stress.c ${POSIX_DIR}/persist_file.c)

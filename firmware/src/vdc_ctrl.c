@@ -134,12 +134,10 @@ static inline void set_time_us(vdc_ctrl_t *c, uint64_t t_us)
 /* the resync blend over len cycles (capped at resync_cycles), unless a longer one runs */
 static void begin_resync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint32_t len)
 {
-    if (len > p->safety.resync_cycles) {
-        len = p->safety.resync_cycles;
-    }
-    if (p->safety.enabled != 0u && len > c->resync_left) {
-        c->resync_len = len;
-        c->resync_left = len;
+    const uint32_t n = (len > p->safety.resync_cycles) ? p->safety.resync_cycles : len;
+    if (p->safety.enabled != 0u && n > c->resync_left) {
+        c->resync_len = n;
+        c->resync_left = n;
     }
 }
 

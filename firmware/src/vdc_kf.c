@@ -166,7 +166,7 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
          * prediction and its predicted covariance. The gate then stays open: the samples after it are taken
          * until one lies within the gate again, so a spike costs one sample and a lasting change is followed */
         if (p->gate > VDC_R(0.0) && s->started > VDC_KF_GATE_WARMUP) {
-            const int beyond = y * y > (p->gate * p->gate) * S;
+            const int beyond = (y * y > (p->gate * p->gate) * S) ? 1 : 0;
             if (beyond && s->rejected[c] == 0u) {
                 s->rejected[c] = 1u;
                 s->gated++;

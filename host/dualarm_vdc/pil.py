@@ -9,7 +9,9 @@ slcan text: the MPS2 boards' CMSDK UARTs, or the STM32F405's USART1/USART2.
 Steps: build the image; start QEMU (-icount shift=0: one instruction per ns of
 virtual time, so the image's counter counts instructions: SysTick on MPS2,
 40 a tick; TIM5 on the STM32F405, 1 a tick) with a pseudo-terminal per UART;
-send the controller's parameter file over bus a (PARAM_DATA / PARAM_END,
+write a new device key into a copy of the image (board.py); send the
+controller's parameter file over bus a as the board takes it (a maintenance
+request, then the set signed under that key in PARAM_DATA / PARAM_END,
 docs/targets.md) and read the image's answer (PARAM_ACK, and the reason as
 PARAM_MSG text when it refuses); run the CAN plant host in lockstep on the two
 pseudo-terminals; read the image's per-cycle instruction counts (control law,
@@ -37,7 +39,7 @@ import types
 
 import numpy as np
 
-from . import logs
+from . import board, logs
 from . import scenario as S
 from .hil_setup import finish, merge_logs, write_params
 from .lib import ROOT, load
@@ -49,9 +51,7 @@ PREFIX = "DUALARM_"
 # metrics that are the image's own by nature, not the law's: the POSIX controller's wall time per cycle
 # against the image's virtual nanoseconds (instructions); every other metric must be equal
 OWN_METRICS = {"controller_cycle_ns_median"}
-ID_PARAM_DATA, ID_PARAM_END, ID_PARAM_ACK, ID_PARAM_MSG = 0x7E0, 0x7E1, 0x7E2, 0x7E3
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "pil_budget.json"
-ACK_TEXT = {0: "accepted", 1: "chunks missing", 2: "parameter file refused", 3: "configuration refused"}
 
 
 class PilError(RuntimeError):
@@ -87,15 +87,20 @@ def build(target: str, tick: bool = False) -> pathlib.Path:
     return out / ("pil_tick.elf" if tick else "pil.elf")
 
 
-def param_lines(data: bytes) -> bytes:
-    """The parameter file as slcan lines on bus a: PARAM_DATA (chunk index u16 LE, 6 bytes), then PARAM_END
-    (length u32 LE)."""
-    out = []
-    for k in range(0, len(data), 6):
-        d = (k // 6).to_bytes(2, "little") + data[k:k + 6].ljust(6, b"\0")
-        out.append(f"t{ID_PARAM_DATA:03X}8{d.hex().upper()}\r")
-    out.append(f"t{ID_PARAM_END:03X}8{(len(data).to_bytes(4, 'little') + bytes(4)).hex().upper()}\r")
-    return "".join(out).encode()
+def provisioned(target: str, out: pathlib.Path, tick: bool = False, key: bytes | None = None) -> tuple[pathlib.Path, bytes]:
+    """The PIL image with a device key in its .device_key section (board.provision): a new random key for the
+    run unless one is given, kept in out/device.key (mode 0600). Returns the image and the key."""
+    image = build(target, tick)
+    out.mkdir(parents=True, exist_ok=True)
+    kf = out / "device.key"
+    kf.unlink(missing_ok=True)
+    if key is None:
+        key = board.new_key(kf)
+    else:
+        kf.write_bytes(key)
+    elf = out / f"{image.stem}_provisioned.elf"
+    board.provision(image, key, elf)
+    return elf, key
 
 
 class Qemu:
@@ -141,36 +146,49 @@ class Qemu:
         self.p.wait()
 
 
-def send_params(q: Qemu, data: bytes, timeout: float = 60.0) -> dict:
-    """The parameter file over bus a; returns the image's answer {code, detail, message}."""
+def exchange(q: Qemu, lines: str, timeout: float = 60.0) -> dict:
+    """slcan lines onto bus a; the image's answer to the last of them: {code, detail, message, ...} (the first
+    PARAM_ACK, with the PARAM_MSG text that follows it when it carries a reason), or code None when none came."""
     fd = os.open(q.ptys["a"], os.O_RDWR | os.O_NOCTTY)
     fdb = os.open(q.ptys["b"], os.O_RDWR | os.O_NOCTTY)
     try:
         tty.setraw(fd)
         tty.setraw(fdb)           # host ptys must be raw (issue #12's pitfalls)
         t0 = time.time()
-        lines = param_lines(data)
-        os.write(fd, lines)
+        data = lines.encode()
+        os.write(fd, data)
         acc = ""
-        ack = re.compile(rf"t{ID_PARAM_ACK:03X}8([0-9A-F]{{16}})\r")
-        msgs = re.compile(rf"t{ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r")
+        ack = re.compile(rf"t{board.ID_PARAM_ACK:03X}8([0-9A-F]{{16}})\r")
+        msgs = re.compile(rf"t{board.ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r")
         while True:
             m = ack.search(acc)
-            text = b"".join(bytes.fromhex(x) for x in msgs.findall(acc))
-            if m and (m.group(1)[:2] == "00" or b"\0" in text):
-                break               # accepted; or refused and the reason complete (up to its NUL)
+            if m and int(m.group(1)[:2], 16) in (0, 7, 10):
+                break               # accepted, granted, left: no reason follows
+            if m and b"\0" in b"".join(bytes.fromhex(x) for x in msgs.findall(acc[m.end():])):
+                break               # refused, and the reason complete (up to its NUL)
             r, _, _ = select.select([fd], [], [], max(0.0, timeout - (time.time() - t0)))
             if not r:
-                raise PilError(f"no answer to the parameter set within {timeout:g} s")
+                if m:
+                    break
+                return {"code": None, "message": f"no answer within {timeout:g} s", "seconds": round(time.time() - t0, 3)}
             acc += os.read(fd, 4096).decode(errors="replace")
         d = bytes.fromhex(m.group(1))
-        msg = b"".join(bytes.fromhex(x) for x in re.findall(rf"t{ID_PARAM_MSG:03X}8([0-9A-F]{{16}})\r", acc))
+        msg = b"".join(bytes.fromhex(x) for x in msgs.findall(acc[m.end():]))
         return {"code": d[0], "detail": int.from_bytes(d[1:3], "little", signed=True),
-                "message": msg.split(b"\0")[0].decode(errors="replace") or ACK_TEXT.get(d[0], "?"),
-                "seconds": round(time.time() - t0, 3), "bytes": len(lines)}
+                "message": msg.split(b"\0")[0].decode(errors="replace") or board.CODES.get(d[0], "?"),
+                "seconds": round(time.time() - t0, 3), "bytes": len(data)}
     finally:
         os.close(fd)
         os.close(fdb)
+
+
+def send_params(q: Qemu, data: bytes, key: bytes, version: int = 1, timeout: float = 60.0) -> dict:
+    """The parameter file over bus a as the board takes it: a maintenance request, then the file signed under
+    the device key with this version. Returns the image's answer to the set (or to the request, if refused)."""
+    m = exchange(q, board.maint_line(True), timeout)
+    if m["code"] != 7:
+        return m
+    return exchange(q, board.set_lines(board.sign(data, key, version)), timeout)
 
 
 def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None, resend_ms: float = 20.0, extra=()) -> None:
@@ -244,11 +262,11 @@ def stalled(target: str, cycles: int, out: pathlib.Path, k: int, ms: float, rese
     alg = sc["run"]["algorithms"][0]
     write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
     (out / "pil_diag.bin").unlink(missing_ok=True)
-    image = build(target)
+    image, key = provisioned(target, out)
     q = Qemu(target, image, out)
     try:
         q.wait_for("PIL ready")
-        ack = send_params(q, (out / "ctrl_params.bin").read_bytes())
+        ack = send_params(q, (out / "ctrl_params.bin").read_bytes(), key)
         if ack["code"] != 0:
             raise PilError(f"the image refused the parameters: {name_parameter(ack['message'])}")
         hil_can(out, cycles, (), f"{q.ptys['a']},{q.ptys['b']}", resend_ms,
@@ -270,11 +288,11 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
     alg = sc["run"]["algorithms"][0]
     write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
     (out / "pil_diag.bin").unlink(missing_ok=True)
-    image = build(target, tick)
+    image, key = provisioned(target, out, tick)
     q = Qemu(target, image, out)
     try:
         q.wait_for("PIL ready")
-        ack = send_params(q, (out / "ctrl_params.bin").read_bytes())
+        ack = send_params(q, (out / "ctrl_params.bin").read_bytes(), key)
         if ack["code"] != 0:
             raise PilError(f"the image refused the parameters: {name_parameter(ack['message'])}")
         t0 = time.time()

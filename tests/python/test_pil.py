@@ -82,7 +82,9 @@ def test_stm32f405_state_placement():
         sym = {ln.split()[2]: int(ln.split()[0], 16) for ln in nm.splitlines() if len(ln.split()) == 3}
         for name in ("APP", "RX", "PARAMS"):
             assert ccm <= sym[name] < ccm + 0x10000, (image, name, hex(sym[name]))
-        assert 0x20000000 <= sym["PBUF"] < 0x20020000
+        assert 0x20000000 <= sym["PRX"] < 0x20020000              # the staged parameter set
+        assert 0x20000000 <= sym["APP_CHECK"] < 0x20020000        # where a set is checked before it runs
+        assert sym["DEVICE_KEY"] == 0x080A0000                    # the key's own flash sector
         assert sym["_estack"] == ccm + 0x10000          # the stack at the top of CCM
 
 
@@ -105,10 +107,11 @@ def test_a_bad_parameter_set_is_refused_over_the_link(tmp_path, case):
     data = bytearray(f.read_bytes())
     if case == "crc":
         data[100] ^= 0x01
-    q = pil.Qemu("cortex-m4", pil.build("cortex-m4"), tmp_path)
+    image, key = pil.provisioned("cortex-m4", tmp_path)
+    q = pil.Qemu("cortex-m4", image, tmp_path)
     try:
         q.wait_for("PIL ready")
-        ack = pil.send_params(q, bytes(data))
+        ack = pil.send_params(q, bytes(data), key)
     finally:
         q.stop()
     assert ack["code"] == 2
@@ -127,10 +130,11 @@ def test_a_configuration_refused_by_the_image_is_named_by_the_host(tmp_path):
     cp.outer.H = 0.0
     f = tmp_path / "p.bin"
     write_params(f, v, cp)
-    q = pil.Qemu("cortex-m4", pil.build("cortex-m4"), tmp_path)
+    image, key = pil.provisioned("cortex-m4", tmp_path)
+    q = pil.Qemu("cortex-m4", image, tmp_path)
     try:
         q.wait_for("PIL ready")
-        ack = pil.send_params(q, f.read_bytes())
+        ack = pil.send_params(q, f.read_bytes(), key)
     finally:
         q.stop()
     k = [e["name"] for e in params.table()].index("outer.H")

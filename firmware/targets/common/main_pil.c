@@ -17,17 +17,22 @@
  * semihosting, outside the counted work: records of [kind 'D' or 'L', 0,
  * length u16 LE, the encoded message].
  *
- * The parameters come over the link at start-up (docs/targets.md): the
- * parameter file of `make hil-can` (magic, version, size, CRC) in PARAM_DATA
- * frames of 6 bytes, then PARAM_END with its length. The image answers
- * PARAM_ACK (0 accepted, 1 chunks missing, 2 file refused, 3 configuration
- * refused) and, when refused, the reason as text in PARAM_MSG frames.
+ * The parameters come over the link (docs/targets.md, param_rx.h): a
+ * maintenance request (PARAM_MAINT), granted only before any set runs or
+ * with the outputs in a stop and the arms at rest; then the signed set
+ * (header, the parameter file of `make hil-can`, HMAC-SHA256 tag under the
+ * device key of the .device_key section) in PARAM_DATA frames of 6 bytes,
+ * then PARAM_END with its length. The image answers PARAM_ACK (param_rx.h:
+ * prx_code_t) and, when refused, the reason as text in PARAM_MSG frames.
+ * Any PARAM_* frame outside maintenance is refused and counted; it never
+ * stops the law.
  */
 #include <stdint.h>
 #include <string.h>
 
 #include "app.h"
 #include "can_rx.h"
+#include "param_rx.h"
 #include "params_file.h"
 #include "pil_link.h"
 #include "platform.h"
@@ -35,18 +40,30 @@
 #include "app_msgs.h"
 #endif
 
-#define ID_PARAM_DATA 0x7E0u
-#define ID_PARAM_END 0x7E1u
-#define ID_PARAM_ACK 0x7E2u
-#define ID_PARAM_MSG 0x7E3u
-#define PARAM_MAX (24u + 16384u)
-#define CHUNK 6u
+/* the device key, provisioned at flash time into its own section (docs/targets.md: board.py provision):
+ * erased flash (all 0xFF) as built, which is no key (the image then takes no parameter set) */
+typedef struct {
+    uint32_t magic; /* DEVICE_KEY_MAGIC when provisioned */
+    uint32_t len;   /* bytes of key */
+    uint8_t key[PRX_KEY_MAX];
+} device_key_t;
+#define DEVICE_KEY_MAGIC 0x3159454Bu /* "KEY1" */
+#define FF8 0xFFu, 0xFFu, 0xFFu, 0xFFu, 0xFFu, 0xFFu, 0xFFu, 0xFFu
+__attribute__((section(".device_key"), used)) const volatile device_key_t DEVICE_KEY = {
+    0xFFFFFFFFu, 0xFFFFFFFFu, {FF8, FF8, FF8, FF8, FF8, FF8, FF8, FF8}};
+
+/* maintenance is granted with the law's outputs in a stop and the arms at rest: every joint velocity
+ * within QD_REST for the last REST_CYCLES states */
+#define STOP_FLAGS (VDC_FLAG_CONTROLLED_STOP | VDC_FLAG_SAFE_STATE | VDC_FLAG_SAFETY)
+#define QD_REST ((vdc_real)0.01) /* [rad/s] */
+#define REST_CYCLES 200u
 
 static app_t APP;
+static app_t APP_CHECK; /* a set is initialised here first, so that a refused one leaves the running set as it was */
 static can_rx_t RX;
 static vdc_ctrl_params_t PARAMS;
-static uint8_t PBUF[PARAM_MAX];
-static uint8_t PHAVE[(PARAM_MAX / CHUNK + 8u) / 8u];
+static param_rx_t PRX;
+static uint32_t rest_cycles;
 static int running;
 static uint32_t link_ticks;   /* this cycle's link work, since the last answer */
 /* The link's work on the copies a retrying host sends (the lockstep host re-sends a state while it waits:
@@ -85,14 +102,14 @@ static void param_reply(int code, int32_t detail, const char *msg)
     d[0] = (uint8_t)code;
     d[1] = (uint8_t)(detail & 0xFF);
     d[2] = (uint8_t)((detail >> 8) & 0xFF);
-    send_frame(0, ID_PARAM_ACK, d);
+    send_frame(0, PRX_ID_ACK, d);
     if (msg != NULL) {
         size_t n = strlen(msg), off;
         for (off = 0; off <= n; off += 8u) {
             uint8_t t[8] = {0};
             size_t k = n + 1u - off < 8u ? n + 1u - off : 8u;
             memcpy(t, msg + off, k);
-            send_frame(0, ID_PARAM_MSG, t);
+            send_frame(0, PRX_ID_MSG, t);
         }
         plat_puts("PARAMS refused: ");
         plat_puts(msg);
@@ -100,50 +117,63 @@ static void param_reply(int code, int32_t detail, const char *msg)
     }
 }
 
-static void param_end(uint32_t len)
+/* the arms at rest: every joint velocity of the state within QD_REST, counted over consecutive states */
+static void note_rest(const app_state_t *s)
 {
-    static char err[160];
-    uint32_t i, chunks = (len + CHUNK - 1u) / CHUNK;
-    if (len > PARAM_MAX || len < 24u) {
-        param_reply(2, 0, "the parameter set's length is outside what this image takes");
-        return;
-    }
-    for (i = 0; i < chunks; ++i) {
-        if ((PHAVE[i / 8u] & (1u << (i % 8u))) == 0u) {
-            param_reply(1, (int32_t)i, "chunks of the parameter set are missing");
-            return;
+    int k, i, still = 1;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < (int)APP.p.arm[k].n_dof; ++i) {
+            still &= (s->m.qd[k][i] <= QD_REST && s->m.qd[k][i] >= -QD_REST) ? 1 : 0;
         }
     }
-    if (params_parse(PBUF, len, &PARAMS, sizeof PARAMS, (uint32_t)sizeof(vdc_real), err, sizeof err) != 0) {
-        param_reply(2, 0, err);
-        memset(PHAVE, 0, sizeof PHAVE);
-        return;
+    rest_cycles = still ? (rest_cycles < REST_CYCLES ? rest_cycles + 1u : rest_cycles) : 0u;
+}
+
+/* prx_safe_fn: nothing runs yet, or the outputs in a stop with the arms at rest */
+static int safe_to_configure(void *ctx)
+{
+    (void)ctx;
+    if (!running) {
+        return 1;
     }
-    if (app_init_params(&APP, &PARAMS, 0.001) != 0) {
-        char *p = err;
+    return (APP.last_cmd.flags & (int32_t)STOP_FLAGS) != 0 && rest_cycles >= REST_CYCLES;
+}
+
+/* prx_apply_fn: a set whose tag and version were checked; checked again by initialising it apart, then run */
+static int apply_set(void *ctx, const uint8_t *file, uint32_t len, int32_t *detail, char *err, size_t err_len)
+{
+    static vdc_ctrl_params_t p;
+    (void)ctx;
+    if (params_parse(file, len, &p, sizeof p, (uint32_t)sizeof(vdc_real), err, err_len) != 0) {
+        return PRX_FILE_REFUSED;
+    }
+    if (app_init_params(&APP_CHECK, &p, 0.001) != 0) {
+        char *o = err;
         char idx[24] = "parameter #";
-        const char *what = APP.c.param_error != NULL ? APP.c.param_error : vdc_status_str((vdc_status_t)APP.init_status);
-        if (APP.c.param_error == NULL && APP.c.param_index >= 0) {
+        const char *what = APP_CHECK.c.param_error != NULL ? APP_CHECK.c.param_error
+                                                           : vdc_status_str((vdc_status_t)APP_CHECK.init_status);
+        if (APP_CHECK.c.param_error == NULL && APP_CHECK.c.param_index >= 0) {
             /* an image without the names (VDC_NO_PARAM_NAMES): the table's index, which the host names */
-            *plat_fmt_dec(&idx[11], (uint32_t)APP.c.param_index) = '\0';
+            *plat_fmt_dec(&idx[11], (uint32_t)APP_CHECK.c.param_index) = '\0';
             what = idx;
         }
-        memcpy(p, "the configuration is refused: ", 30);
-        p += 30;
-        while (*what != '\0' && p < err + sizeof err - 1) {
-            *p++ = *what++;
+        memcpy(o, "the configuration is refused: ", 30);
+        o += 30;
+        while (*what != '\0' && o < err + err_len - 1) {
+            *o++ = *what++;
         }
-        *p = '\0';
-        param_reply(3, APP.init_status, err);
-        memset(PHAVE, 0, sizeof PHAVE);
-        return;
+        *o = '\0';
+        *detail = APP_CHECK.init_status;
+        return PRX_CONFIG_REFUSED;
     }
+    PARAMS = p;
+    (void)app_init_params(&APP, &PARAMS, 0.001); /* as APP_CHECK: it succeeds */
     can_rx_reset(&RX);
     link_ticks = 0u; /* the parameter transfer is not a cycle's link cost */
     resent_ticks = 0u;
+    rest_cycles = 0u;
     running = 1;
-    param_reply(0, 0, NULL);
-    plat_puts("PARAMS accepted\n");
+    return 0;
 }
 
 #ifdef PIL_DIAG
@@ -250,25 +280,21 @@ static void run_pending(void)
 /* one CAN frame of bus b, from slcan text or from the bxCAN; t0: when its handling began */
 static void on_frame(int b, uint32_t id, const uint8_t d[8], int dlc, uint32_t t0)
 {
-    if (b == 0 && id == ID_PARAM_DATA && dlc == 8) {
-        const uint32_t k = (uint32_t)d[0] | ((uint32_t)d[1] << 8);
-        if ((k + 1u) * CHUNK <= PARAM_MAX) {
-            memcpy(PBUF + k * CHUNK, d + 2, CHUNK);
-            PHAVE[k / 8u] |= (uint8_t)(1u << (k % 8u));
+    if (b == 0 && param_rx_owns(id)) {
+        prx_reply_t r;
+        if (param_rx_frame(&PRX, id, d, dlc, &r)) {
+            param_reply(r.code, r.detail, r.msg);
+            plat_puts(r.code == PRX_ACCEPTED ? "PARAMS accepted\n" : (r.code == PRX_MAINT_GRANTED ? "MAINTENANCE\n" : ""));
         }
-        return;
+        return; /* the parameter path is no cycle's link cost */
     }
-    if (b == 0 && id == ID_PARAM_END && dlc == 8) {
-        running = 0;
-        param_end((uint32_t)d[0] | ((uint32_t)d[1] << 8) | ((uint32_t)d[2] << 16) | ((uint32_t)d[3] << 24));
-        return;
-    }
-    if (running) {
+    if (running && !PRX.maintenance) {
         app_state_t s;
         uint32_t *const acc = can_rx_repeat(&RX, b, id, d, dlc) ? &resent_ticks : &link_ticks;
         if (can_rx_frame(&RX, &APP.link, b, id, d, dlc, &s)) {
             s.utime = s.cycle * APP.dt_us;
             *acc += plat_ticks() - t0;
+            note_rest(&s); /* the board's supervision, a compare per joint: neither the link's work nor the law's */
             app_offer(&APP, &s);
 #ifndef PIL_TICK
             run_pending();
@@ -358,6 +384,17 @@ int main(void)
 #else
     plat_puts("MODE lockstep\n");
 #endif
+    {
+        uint8_t key[PRX_KEY_MAX];
+        uint32_t i, n = DEVICE_KEY.magic == DEVICE_KEY_MAGIC ? DEVICE_KEY.len : 0u;
+        for (i = 0; i < PRX_KEY_MAX; ++i) {
+            key[i] = DEVICE_KEY.key[i];
+        }
+        /* the newest accepted version: 0 until the flash store keeps it */
+        param_rx_init(&PRX, key, n <= PRX_KEY_MAX ? n : 0u, 0u, safe_to_configure, apply_set, NULL);
+        memset(key, 0, sizeof key);
+        plat_puts(PRX.key_len != 0u ? "KEY provisioned\n" : "KEY none: no parameter set will be taken\n");
+    }
     plat_puts("PIL ready\n");
     for (;;) {
         poll_links();

@@ -9,6 +9,10 @@ SECTIONS
   .ARM.exidx : { *(.ARM.exidx*) } > FLASH
   _sidata = LOADADDR(.data);
   .data : { _sdata = .; *(.data*) . = ALIGN(4); _edata = .; } > SRAM AT > FLASH
+  /* the device key in flash sector 9 (0x080A0000, 128 kB) of its own, so that no erase of the code or of the
+     store (sectors 10 and 11) touches it; written at provisioning (docs/targets.md) */
+  .device_key 0x080A0000 : { KEEP(*(.device_key)) } > FLASH
+  ASSERT(LOADADDR(.data) + SIZEOF(.data) <= ADDR(.device_key), "the code reaches the device key's sector")
   /* the controller's state, by symbol (-fdata-sections puts each in .bss.NAME) */
   .ccm_bss (NOLOAD) : { _sccm = .; *(.bss.APP) *(.bss.RX) *(.bss.PARAMS) . = ALIGN(4); _eccm = .; } > CCM
   .bss (NOLOAD) : { _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > SRAM
