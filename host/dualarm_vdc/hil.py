@@ -80,6 +80,8 @@ def run_cpp(args, sc) -> int:
         cmd.append("--floor-load")
     if args.stop_pid:
         cmd += ["--stop-pid", str(args.stop_pid)]
+    for x in args.inject:
+        cmd += ["--inject", x]
     if args.transport == "lcm":
         cmd += ["--lcm-rx", args.lcm_rx]
     if args.spin_us is not None:
@@ -196,6 +198,8 @@ def main(argv=None) -> int:
                          "cannot see a command it held")
     ap.add_argument("--external-controller", action="store_true",
                     help="do not start vdc_ctrl_app: the controller runs elsewhere (another terminal, a board)")
+    ap.add_argument("--inject", action="append", default=[], metavar="CYCLE:FILE",
+                    help="CAN: another node's frames (the file's slcan lines) onto bus a at that cycle")
     ap.add_argument("--stop-pid", type=int, default=None,
                     help="the process of an external controller on this machine (QEMU running the image): the sigstop "
                          "fault stops and continues it; it is never killed")

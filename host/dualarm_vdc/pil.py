@@ -250,34 +250,64 @@ def diag_log(out: pathlib.Path, log: pathlib.Path, C: dict) -> dict:
     return {"diag": n["D"], "link": n["L"], "bad_records": n["bad"], "unstamped": n["unstamped"]}
 
 
-def stalled(target: str, cycles: int, out: pathlib.Path, k: int, ms: float, resend_ms: float = 20.0) -> dict:
-    """The image in QEMU, with QEMU's process itself stopped (SIGSTOP) for `ms` ms of wall time at cycle k
-    and then continued (dp_hil's sigstop fault on --stop-pid), in a lockstep run: the plant holds still while
-    it waits and re-sends the state of cycle k every resend_ms, so the image's UART has every copy queued when
-    it resumes. Returns what the judge needs: the run's log (the image's DIAG joined) and how often the law
-    ran on each cycle (the image's DIAG records: one per law run; an answer to a re-sent state has none)."""
+INJECT_PER_CYCLE = 16
+
+
+def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(), injects=(), at_boot=None,
+                version: int = 1, resend_ms: float = 20.0, stop_pid: bool = False, key: bytes | None = None) -> dict:
+    """The image in QEMU closing the loop in lockstep with the CAN plant host, for the fault and parameter-path
+    cases: the scenario with `sets`, dp_hil faults (`faults`: KIND@CYCLE[:ARG]; with stop_pid the sigstop fault
+    stops QEMU's process), another node's frames on bus a (`injects`: (cycle, slcan text)). at_boot(q, key, data):
+    called once the image is up and before the run's own set (version `version`) goes in, for exchanges at boot.
+    Returns {log, diag, answers (the cycles of the image's T lines), boot (what at_boot returned), ack, key, data}."""
     out.mkdir(parents=True, exist_ok=True)
-    sc = S.load()
+    sc = S.load(sets=list(sets))
     vdc = load("f")
     alg = sc["run"]["algorithms"][0]
     write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
+    data = (out / "ctrl_params.bin").read_bytes()
     (out / "pil_diag.bin").unlink(missing_ok=True)
-    image, key = provisioned(target, out)
+    image, key = provisioned(target, out, key=key)
+    extra = [*sum((["--fault", f] for f in faults), [])]
+    n_file = 0
+    for k, text in injects:
+        # INJECT_PER_CYCLE lines a cycle from k on: what the pseudo-terminal takes between two states, so that
+        # the plant host's bounded transmit queue loses none of them
+        lines = [ln + "\r" for ln in text.split("\r") if ln]
+        for j in range(0, len(lines), INJECT_PER_CYCLE):
+            f = out / f"inject{n_file}.slcan"
+            f.write_text("".join(lines[j:j + INJECT_PER_CYCLE]))
+            extra += ["--inject", f"{k + j // INJECT_PER_CYCLE}:{f}"]
+            n_file += 1
     q = Qemu(target, image, out)
+    boot = None
     try:
         q.wait_for("PIL ready")
-        ack = send_params(q, (out / "ctrl_params.bin").read_bytes(), key)
+        if at_boot is not None:
+            boot = at_boot(q, key, data)
+        ack = send_params(q, data, key, version)
         if ack["code"] != 0:
             raise PilError(f"the image refused the parameters: {name_parameter(ack['message'])}")
-        hil_can(out, cycles, (), f"{q.ptys['a']},{q.ptys['b']}", resend_ms,
-                extra=["--fault", f"sigstop@{k}:{ms:g}", "--stop-pid", str(q.p.pid)])
+        if stop_pid:
+            extra += ["--stop-pid", str(q.p.pid)]
+        hil_can(out, cycles, sets, f"{q.ptys['a']},{q.ptys['b']}", resend_ms, extra=extra)
     finally:
         q.stop()
     log = out / f"algorithm_{alg}.lcmlog"
     A = logs.read(log, channels=["COMMAND"])["COMMAND"]
     counts = diag_log(out, log, A)
     answers = [int(ln.split()[1]) for ln in q.lines if len(ln.split()) == 5 and ln.split()[0] == "T"]
-    return {"log": log, "diag": counts, "answers": answers}
+    return {"log": log, "diag": counts, "answers": answers, "boot": boot, "ack": ack, "key": key, "data": data,
+            "console": list(q.lines)}
+
+
+def stalled(target: str, cycles: int, out: pathlib.Path, k: int, ms: float, resend_ms: float = 20.0) -> dict:
+    """The image in QEMU, with QEMU's process itself stopped (SIGSTOP) for `ms` ms of wall time at cycle k
+    and then continued (dp_hil's sigstop fault on --stop-pid), in a lockstep run: the plant holds still while
+    it waits and re-sends the state of cycle k every resend_ms, so the image's UART has every copy queued when
+    it resumes. The image's DIAG records say how often the law ran on each cycle (one per law run; an answer to
+    a re-sent state has none)."""
+    return closed_loop(target, cycles, out, faults=[f"sigstop@{k}:{ms:g}"], resend_ms=resend_ms, stop_pid=True)
 
 
 def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False, figures: bool = True,

@@ -408,6 +408,17 @@ def real_stall_cases() -> dict:
     return SC.real_stall_cases()
 
 
+def board(targets) -> dict:
+    """The board: the parameter path's cases and the safety cases on the PIL images (QEMU)."""
+    from . import board as B
+    from . import safety_cases as SC
+    pc = {}
+    for t in targets:
+        for n, r in B.param_cases(t, OUT / "board").items():
+            pc[f"{n}@{t}"] = r
+    return {"param_cases": pc, "pil_safety_cases": SC.pil_safety_cases(OUT / "board", tuple(targets))}
+
+
 def _f(v, nd=2):
     return "-" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
 
@@ -437,6 +448,19 @@ def results_doc(r: dict, source: str) -> str:
             out.append(f"| {n} | {_f(c['stopped_ms_measured'], 1)} | {c['replayed_states']} | {_f(lag)} | {c['stop']} | "
                        f"{_f(c['open_loop_error_peak_N'])} | {_f(c['internal_force_error_peak_N'])} | "
                        f"{'yes' if c['object_held'] else 'no'} | {'yes' if c['pass'] else 'no'} |")
+        out.append("")
+    b = r.get("board")
+    if b:
+        out += ["## The board (`board`): the parameter path and the safety cases on the PIL images", "",
+                "| case | target | when | answers (PARAM_ACK codes) | expected | commands differing | pass |",
+                "|" + " --- |" * 7]
+        for n, c in b.get("param_cases", {}).items():
+            out.append(f"| {n.split('@')[0]} | {c.get('target')} | {c.get('when', '-')} | {c.get('answers', c.get('reported'))} | "
+                       f"{c.get('expected', '-')} | {_f(c.get('commands_differing'))} | {'yes' if c['pass'] else 'no'} |")
+        out += ["", "| safety case | target | detected (cycles) | stop | box held | pass |", "|" + " --- |" * 6]
+        for n, c in b.get("pil_safety_cases", {}).items():
+            out.append(f"| {n.split('@')[0]} | {c.get('target')} | {_f(c.get('detection_cycles'))} | {c.get('stop')} | "
+                       f"{'yes' if c.get('object_held') else 'no'} | {'yes' if c['pass'] else 'no: ' + str(c.get('reported', ''))[:60]} |")
         out.append("")
     m = r.get("safety_matrix")
     if m:
@@ -481,7 +505,9 @@ def main(argv=None) -> int:
     ap.add_argument("--matrix-cells", default="", help="the safety matrix's cells (default all: lcm-lockstep,lcm-rt,"
                     "can-lockstep,can-rt); lcm-lockstep is always one")
     ap.add_argument("--skip", default="", help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
-                         "safety_matrix,stall_cases,real_stall_cases,persistence,soak")
+                         "safety_matrix,stall_cases,real_stall_cases,board,persistence,soak")
+    ap.add_argument("--board-targets", default="cortex-m4,stm32f405",
+                    help="the PIL images the board's cases run on (board: param_cases, pil_safety_cases)")
     a = ap.parse_args(argv)
     if a.doc_from:
         doc = ROOT / "docs" / "robustness-results.md"
@@ -496,7 +522,8 @@ def main(argv=None) -> int:
              ("random_faults", random_faults), ("sigkill", sigkill_host), ("scenario_fuzz", scenario_fuzz),
              ("fuzz", lambda: fuzz(a.fuzz_seconds)), ("sanitizers", sanitizers), ("analysers", analysers),
              ("safety_matrix", lambda: safety_matrix(a.matrix_cells)), ("stall_cases", stall_cases),
-             ("real_stall_cases", real_stall_cases), ("persistence", persistence),
+             ("real_stall_cases", real_stall_cases), ("board", lambda: board(a.board_targets.split(","))),
+             ("persistence", persistence),
              ("soak", lambda: soak(a.soak_seconds, a.soak_repeats))]
     for name, fn in steps:
         if name in skip:
@@ -523,6 +550,11 @@ def main(argv=None) -> int:
                     ok &= v["pass"]
                     print(f"  {name[:6]} {case:30s} {'pass' if v['pass'] else 'FAIL'}: detected {v.get('detected')} "
                           f"({v.get('detection_cycles')} cycles), stop {v.get('stop')}, held {v.get('object_held')}")
+    if "board" in report:
+        for group in ("param_cases", "pil_safety_cases"):
+            for case, v in report["board"][group].items():
+                ok &= v["pass"]
+                print(f"  board {group[:5]} {case:30s} {'pass' if v['pass'] else 'FAIL'} ({v.get('target')})")
     for name in ("faults",):
         if name in report:
             for tr, cases in report[name].items():

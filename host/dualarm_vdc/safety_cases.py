@@ -127,6 +127,41 @@ def run_case(name: str, out_root: pathlib.Path = OUT, transport: str = "lcm", re
     return r
 
 
+PIL_SAFETY_TARGETS = ("cortex-m4", "stm32f405")
+
+
+def run_case_pil(name: str, target: str, out_root: pathlib.Path = OUT) -> dict:
+    """A safety case on the PIL image (QEMU, lockstep over the slcan UARTs): the same fault, scenario and
+    judge as run_case, the controller being the image."""
+    from . import pil
+    fault, cycles, sets, exp = cases()[name]
+    out = out_root / f"pil-safety-{name}-{target}"
+    try:
+        r0 = pil.closed_loop(target, cycles, out, sets=sets, faults=[fault] if fault else [])
+    except pil.PilError as e:
+        return {"name": name, "target": target, "pass": False, "reported": str(e)[-500:]}
+    L = logs.read(r0["log"], channels=["TRUTH", "SETPOINT", "COMMAND"])
+    s = truth.series(L)
+    if not np.array_equal(s["cycle"], np.arange(cycles)):
+        return {"name": name, "target": target, "pass": False, "reported": "ground truth not contiguous"}
+    if fault:
+        k = int(fault.split("@")[1].split(":")[0])
+    else:
+        k = truth.detection(s, 0, exp["statuses"])[0]
+        if k is None:
+            return {"name": name, "target": target, "pass": False, "reported": "the limit never tripped"}
+    r = judge(name, s, k, exp)
+    r.update({"target": target, "fault": fault, "sets": sets})
+    if not fault:
+        r["tripped_at_cycle"] = k
+        r["detection_cycles"] = 0
+    return r
+
+
+def pil_safety_cases(out_root: pathlib.Path = OUT, targets=PIL_SAFETY_TARGETS, names=None) -> dict:
+    return {f"{n}@{t}": run_case_pil(n, t, out_root) for t in targets for n in (names or cases())}
+
+
 def settling(cycles: np.ndarray, e: np.ndarray, k0: int, hold: int = STALL_SETTLED_CYCLES):
     """Seconds from cycle k0 until the error is under STALL_RECOVERY_N for `hold` cycles in a row
     (None if it never is): a settling time, which later real-time misses of the run do not move."""

@@ -29,6 +29,7 @@
 #include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -66,6 +67,7 @@ struct Args {
     int64_t floor_cycles = 0;
     bool floor_load = false;               // the floor also with every other CPU busy (--floor-load)
     std::vector<std::string> faults;
+    std::vector<std::pair<int64_t, std::string>> injects;   // --inject K:FILE: another node's frames at cycle K
     double loss = 0.0, random_faults = 0.0;
     uint64_t seed = 7;
     dp::LinkOpts link;
@@ -86,7 +88,8 @@ void usage() {
                  "              [--resend-ms MS] [--give-up-s S] [--keep-waiting] [--spin-us US] [--wake-early-us US]\n"
                  "              [--fault KIND@CYCLE[:ARG]]... [--loss RATE] [--random-faults RATE] [--seed N]\n"
                  "              [--lcm-url URL] [--lcm-url-in URL] [--lcm-rx direct|liblcm] [--prefix P] [--can-interface slcan|socketcan] [--can-channels A,B]\n"
-                 "              [--controller-log FILE] [--progress] [--no-applied-cycle] [--stop-pid PID] [-- CONTROLLER ARGV...]\n");
+                 "              [--controller-log FILE] [--progress] [--no-applied-cycle] [--stop-pid PID] [--inject CYCLE:FILE]...\n"
+                 "              [-- CONTROLLER ARGV...]\n");
 }
 
 bool parse(int argc, char **argv, Args &a, std::string &err) {
@@ -148,6 +151,16 @@ bool parse(int argc, char **argv, Args &a, std::string &err) {
         else if (k == "--can-interface") a.link.can_interface = v;
         else if (k == "--can-channels") a.link.can_channels = v;
         else if (k == "--fault") a.faults.push_back(v);
+        else if (k == "--inject") {
+            const size_t c = v.find(':');
+            char *e = nullptr;
+            const long long kk = c == std::string::npos ? -1 : std::strtoll(v.substr(0, c).c_str(), &e, 10);
+            if (c == std::string::npos || kk < 0 || *e != '\0' || c + 1 >= v.size()) {
+                err = "--inject " + v + ": CYCLE:FILE (the file's slcan lines go onto bus a at that cycle)";
+                return false;
+            }
+            a.injects.emplace_back(int64_t(kk), v.substr(c + 1));
+        }
         else if (k == "--cycles") { if (std::isnan(x = num(1, 1e10))) return false; a.cycles = int64_t(x); }
         else if (k == "--dt") { if (std::isnan(x = num(1e-5, 0.01))) return false; a.dt = x; }
         else if (k == "--resend-ms") { if (std::isnan(x = num(0.1, 1e4))) return false; a.resend_ms = x; }
@@ -348,6 +361,52 @@ int main(int argc, char **argv) {
     }
     plan.set_random(a.random_faults, a.transport, a.seed + 1);
     plan.set_loss(a.loss, a.seed);
+    // ---- another node's frames (--inject): slcan 't' lines, onto bus a at their cycle
+    struct Injected {
+        int64_t k;
+        uint32_t id;
+        int dlc;
+        uint8_t d[8];
+    };
+    std::vector<Injected> injected;
+    for (const auto &kv : a.injects) {
+        if (a.transport != "can") {
+            std::fprintf(stderr, "dp_hil: --inject puts CAN frames on bus a: --transport can only\n");
+            return 2;
+        }
+        std::ifstream in(kv.second, std::ios::binary);
+        if (!in) {
+            std::fprintf(stderr, "dp_hil: --inject %s: cannot read it\n", kv.second.c_str());
+            return 2;
+        }
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()), line;
+        size_t n_lines = 0;
+        for (size_t i = 0; i <= text.size(); ++i) {
+            const char ch = i < text.size() ? text[i] : '\r';
+            if (ch != '\r' && ch != '\n') {
+                line.push_back(ch);
+                continue;
+            }
+            if (line.empty()) continue;
+            ++n_lines;
+            Injected f{kv.first, 0, 0, {}};
+            bool ok = line.size() >= 5 && line[0] == 't';
+            if (ok) {
+                f.id = uint32_t(std::strtoul(line.substr(1, 3).c_str(), nullptr, 16));
+                f.dlc = line[4] - '0';
+                ok = f.dlc >= 0 && f.dlc <= 8 && line.size() == size_t(5 + 2 * f.dlc);
+                for (int j = 0; ok && j < f.dlc; ++j)
+                    f.d[j] = uint8_t(std::strtoul(line.substr(size_t(5 + 2 * j), 2).c_str(), nullptr, 16));
+            }
+            if (!ok) {
+                std::fprintf(stderr, "dp_hil: --inject %s: line %zu is not an slcan frame (tIIILDD...): %s\n",
+                             kv.second.c_str(), n_lines, line.c_str());
+                return 2;
+            }
+            injected.push_back(f);
+            line.clear();
+        }
+    }
 
     // ---- plant and the controller's parameters (the setpoint channel recomputes its reference)
     dp_plant_params_t pp;
@@ -552,6 +611,8 @@ int main(int argc, char **argv) {
             for (const auto &h : held_back) link->send_state(h, dp::Fault::None, false);
             held_back.clear();
         }
+        for (const auto &x : injected)
+            if (x.k == k) link->send_raw(0, x.id, x.d, x.dlc);
         {
         const bool lost = plan.lost();
         const int64_t t_sent = dp::mono_ns();

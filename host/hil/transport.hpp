@@ -56,6 +56,10 @@ public:
     virtual bool wait(int64_t w, int64_t deadline_ns, bool need_status) = 0;
     // Receive and log whatever comes until t_ns.
     virtual void pump(int64_t t_ns) = 0;
+    // A frame of another node on the bus (CAN only: --inject), sent and logged as it is.
+    virtual void send_raw(int bus, uint32_t id, const uint8_t *d, int dlc) {
+        (void)bus, (void)id, (void)d, (void)dlc;
+    }
     // Transport-specific figures for transport.json.
     virtual void report(Json &j) const = 0;
     // The host cycle frames and messages are logged under (CAN).

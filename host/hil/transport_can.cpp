@@ -472,6 +472,14 @@ public:
     void resend() override {
         for (int i = 0; i < 8; ++i) tx(last_[i], true);   // the whole set again
     }
+    void send_raw(int bus, uint32_t id, const uint8_t *d, int dlc) override {
+        Frame f;
+        f.bus = bus;
+        f.id = id;
+        f.dlc = uint8_t(dlc);
+        std::memcpy(f.d, d, size_t(dlc));
+        tx(f, true);
+    }
 
     bool wait(int64_t w, int64_t deadline_ns, bool need_status) override {
         if (waiting_for_ != w) {
@@ -508,6 +516,7 @@ public:
     void report(Json &j) const override {
         j.s("interface", o_.can_interface).s("channels", o_.can_channels);
         j.i("rejected_by_host", rejected_host_).i("frames_unparsed", unparsed_).i("late_command_frames", late_frames_);
+        j.i("parameter_path_frames_received", param_frames_);
         j.i("frames_bus_a", count_[0]).i("frames_bus_b", count_[1]);
         int64_t dropped = 0;
         for (const auto &pt : port_) dropped += pt ? pt->tx_dropped() : 0;
@@ -566,6 +575,10 @@ private:
         log_frame(f, 1);
         ++count_[f.bus];
         ++rx_messages;
+        if (f.id >= kParamFirst && f.id <= kParamLast) {   // the parameter path's answers: logged, not the loop's
+            ++param_frames_;
+            return;
+        }
         if (f.dlc != 8 || can_crc8(f.id, f.d) != f.d[7]) {
             ++rejected_host_;
             return;
@@ -613,7 +626,8 @@ private:
     int64_t w_ = -1, utime_ = 0, rx_ns_ = 0;
     bool have_[2] = {false, false}, status_ok_ = false, mode_nonzero_ = false;
     Command cmd_;
-    int64_t rejected_host_ = 0, unparsed_ = 0, late_frames_ = 0;
+    int64_t rejected_host_ = 0, unparsed_ = 0, late_frames_ = 0, param_frames_ = 0;
+    static constexpr uint32_t kParamFirst = 0x7E0, kParamLast = 0x7E4;   // PARAM_DATA ... PARAM_MAINT (the DBC)
 };
 
 }  // namespace

@@ -37,12 +37,13 @@ def hil(out, *args):
 def test_dbc_is_readable_and_fits_classic_can():
     db = database()
     names = sorted(m.name for m in db.messages)
-    startup = ["PARAM_DATA", "PARAM_END", "PARAM_ACK", "PARAM_MSG"]   # issue #12: the parameters over the link
+    # the parameter path (maintenance, the signed set, the answers)
+    startup = ["PARAM_DATA", "PARAM_END", "PARAM_ACK", "PARAM_MSG", "PARAM_MAINT"]
     assert names == sorted([f"{n}_{a}" for n in ("SYNC", "CMD", "JQ", "JQD", "WRIST") for a in "AB"] + ["STATUS_A"]
                            + startup)
     for m in db.messages:
         assert m.length == 8 and not m.is_extended_frame and m.frame_id < 0x800
-        if m.name in startup:                        # the file carries its own CRC-32; no alive counter at start-up
+        if m.name in startup:                        # the set carries its own tag; no alive counter on this path
             assert sum(s.length for s in m.signals) <= 64
             continue
         sig = {s.name: s for s in m.signals}

@@ -129,11 +129,12 @@ static void note_rest(const app_state_t *s)
     rest_cycles = still ? (rest_cycles < REST_CYCLES ? rest_cycles + 1u : rest_cycles) : 0u;
 }
 
-/* prx_safe_fn: nothing runs yet, or the outputs in a stop with the arms at rest */
+/* prx_safe_fn: nothing runs yet (no set, or a set that has answered no state: no output sent), or the outputs
+ * in a stop with the arms at rest */
 static int safe_to_configure(void *ctx)
 {
     (void)ctx;
-    if (!running) {
+    if (!running || APP.link.mode == APP_WAITING) {
         return 1;
     }
     return (APP.last_cmd.flags & (int32_t)STOP_FLAGS) != 0 && rest_cycles >= REST_CYCLES;
