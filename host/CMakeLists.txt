@@ -140,6 +140,13 @@ target_compile_options(lcm_pingpong PRIVATE ${DP_WARN} -O2)
 # cmocka: the STM32F405 port's bxCAN driver against a register-level fake (QEMU models no bxCAN); the
 # register layout generated from the part's SVD (build/svd), the identifiers from the DBC (build/can)
 set(STM32_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/targets/stm32f405)
+# cmocka: the STM32F405's flash driver and A/B store against a register-level fake, with power cuts
+add_executable(test_flash_store ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/stm32/test_flash_store.c ${STM32_DIR}/flash_f4.c
+               ${STM32_DIR}/flash_store.c)
+target_include_directories(test_flash_store PRIVATE ${STM32_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../build/svd)
+target_link_libraries(test_flash_store PRIVATE vdc_f cmocka)
+target_compile_options(test_flash_store PRIVATE -Wall -Wextra -Werror)
+add_test(NAME test_flash_store COMMAND test_flash_store)
 add_executable(test_bxcan ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/stm32/test_bxcan.c ${STM32_DIR}/bxcan.c)
 target_include_directories(test_bxcan PRIVATE ${STM32_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../build/svd ${CAN_GEN_DIR})
 target_link_libraries(test_bxcan PRIVATE cmocka)
