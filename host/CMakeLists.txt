@@ -142,8 +142,8 @@ target_compile_options(lcm_pingpong PRIVATE ${DP_WARN} -O2)
 set(STM32_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/targets/stm32f405)
 # cmocka: the STM32F405's flash driver and A/B store against a register-level fake, with power cuts
 add_executable(test_flash_store ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/stm32/test_flash_store.c ${STM32_DIR}/flash_f4.c
-               ${STM32_DIR}/flash_store.c)
-target_include_directories(test_flash_store PRIVATE ${STM32_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/../build/svd)
+               ${STM32_DIR}/flash_store_f4.c ${STM32_DIR}/../common/flash_store.c)
+target_include_directories(test_flash_store PRIVATE ${STM32_DIR} ${STM32_DIR}/../common ${CMAKE_CURRENT_SOURCE_DIR}/../build/svd)
 target_link_libraries(test_flash_store PRIVATE vdc_f cmocka)
 target_compile_options(test_flash_store PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_flash_store COMMAND test_flash_store)

@@ -29,8 +29,10 @@ import os
 import pathlib
 import re
 import select
+import shutil
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import tty
@@ -106,10 +108,16 @@ def provisioned(target: str, out: pathlib.Path, tick: bool = False, key: bytes |
 class Qemu:
     """The image in QEMU with a pseudo-terminal per UART; its console lines collected."""
 
-    def __init__(self, target: str, image: pathlib.Path, cwd: pathlib.Path):
+    def __init__(self, target: str, image: pathlib.Path, cwd: pathlib.Path, qmp: pathlib.Path | None = None,
+                 preload=()):
+        """qmp: a QMP socket to stop QEMU and read its memory (power cuts); preload: (file, address) pairs
+        loaded into memory before the image runs (a board's flash as a power cut left it)."""
         t = TARGETS[target]
+        extra = ["-qmp", f"unix:{qmp},server=on,wait=off"] if qmp is not None else []
+        for f, addr in preload:
+            extra += ["-device", f"loader,file={f},addr={addr:#x},force-raw=on"]
         cmd = ["qemu-system-arm", "-M", t["board"], *(["-cpu", t["cpu"]] if t["cpu"] else []), "-nographic",
-               "-monitor", "none",
+               "-monitor", "none", *extra,
                "-chardev", "pty,id=a", "-serial", "chardev:a", "-chardev", "pty,id=b", "-serial", "chardev:b",
                "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off", "-kernel", str(image)]
         # cwd: where the image's semihosting file (pil_diag.bin) lands
@@ -144,6 +152,50 @@ class Qemu:
     def stop(self):
         self.p.kill()
         self.p.wait()
+
+
+class Qmp:
+    """QEMU's machine protocol on a unix socket: stop the machine, save its memory."""
+
+    def __init__(self, path: pathlib.Path, timeout: float = 10.0):
+        import json
+        import socket
+        self._json = json
+        t0 = time.time()
+        while True:
+            try:
+                self.s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+                self.s.connect(str(path))
+                break
+            except OSError:
+                self.s.close()
+                if time.time() - t0 > timeout:
+                    raise PilError(f"no QMP socket at {path} within {timeout:g} s")
+                time.sleep(0.02)
+        self.f = self.s.makefile("rw")
+        self.f.readline()           # the greeting
+        self.cmd("qmp_capabilities")
+
+    def cmd(self, name: str, **args):
+        self.f.write(self._json.dumps({"execute": name, **({"arguments": args} if args else {})}) + "\n")
+        self.f.flush()
+        while True:
+            line = self.f.readline()
+            if not line:
+                raise PilError(f"QMP closed during {name}")
+            m = self._json.loads(line)
+            if "return" in m:
+                return m["return"]
+            if "error" in m:
+                raise PilError(f"QMP {name}: {m['error']}")
+
+    def word(self, addr: int) -> int:
+        """One 32-bit word of guest memory, read while the machine runs (the monitor's xp)."""
+        r = self.cmd("human-monitor-command", **{"command-line": f"xp /1wx {addr:#x}"})
+        return int(r.split(":")[1].split()[0], 16)
+
+    def close(self):
+        self.s.close()
 
 
 def exchange(q: Qemu, lines: str, timeout: float = 60.0) -> dict:
@@ -254,12 +306,17 @@ INJECT_PER_CYCLE = 16
 
 
 def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(), injects=(), at_boot=None,
-                version: int = 1, resend_ms: float = 20.0, stop_pid: bool = False, key: bytes | None = None) -> dict:
+                version: int = 1, resend_ms: float = 20.0, stop_pid: bool = False, key: bytes | None = None,
+                preload=(), from_store: bool = False, dump: bool = False) -> dict:
     """The image in QEMU closing the loop in lockstep with the CAN plant host, for the fault and parameter-path
     cases: the scenario with `sets`, dp_hil faults (`faults`: KIND@CYCLE[:ARG]; with stop_pid the sigstop fault
     stops QEMU's process), another node's frames on bus a (`injects`: (cycle, slcan text)). at_boot(q, key, data):
     called once the image is up and before the run's own set (version `version`) goes in, for exchanges at boot.
-    Returns {log, diag, answers (the cycles of the image's T lines), boot (what at_boot returned), ack, key, data}."""
+    preload: (file, address) pairs in memory at boot (board_store: the record store as a run left it);
+    from_store: the image runs the set it booted from its store (it must say "BOOT set version"), none is sent;
+    dump: the store's sectors read from QEMU's memory at the end of the run (QMP), into out/store.bin.
+    Returns {log, diag, answers (the cycles of the image's T lines), boot (what at_boot returned), ack, key, data,
+    console, store (the dumped bytes, or None)}."""
     out.mkdir(parents=True, exist_ok=True)
     sc = S.load(sets=list(sets))
     vdc = load("f")
@@ -279,26 +336,52 @@ def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(),
             f.write_text("".join(lines[j:j + INJECT_PER_CYCLE]))
             extra += ["--inject", f"{k + j // INJECT_PER_CYCLE}:{f}"]
             n_file += 1
-    q = Qemu(target, image, out)
+    sock = pathlib.Path(tempfile.mkdtemp(prefix="pilqmp")) / "q" if dump else None
+    q = Qemu(target, image, out, qmp=sock, preload=preload)
     boot = None
+    store = None
     try:
         q.wait_for("PIL ready")
         if at_boot is not None:
             boot = at_boot(q, key, data)
-        ack = send_params(q, data, key, version)
+        if from_store:
+            if not any(ln.startswith("BOOT set version") for ln in q.lines):
+                raise PilError(f"the image did not boot a set from its store: {''.join(q.lines)[-400:]}")
+            ack = {"code": 0, "message": "from the store"}
+        else:
+            ack = send_params(q, data, key, version)
         if ack["code"] != 0:
             raise PilError(f"the image refused the parameters: {name_parameter(ack['message'])}")
         if stop_pid:
             extra += ["--stop-pid", str(q.p.pid)]
         hil_can(out, cycles, sets, f"{q.ptys['a']},{q.ptys['b']}", resend_ms, extra=extra)
+        if dump:
+            store = dump_store(sock, target, out / "store.bin")
     finally:
         q.stop()
+        if sock is not None:
+            shutil.rmtree(sock.parent, ignore_errors=True)
     log = out / f"algorithm_{alg}.lcmlog"
     A = logs.read(log, channels=["COMMAND"])["COMMAND"]
     counts = diag_log(out, log, A)
     answers = [int(ln.split()[1]) for ln in q.lines if len(ln.split()) == 5 and ln.split()[0] == "T"]
     return {"log": log, "diag": counts, "answers": answers, "boot": boot, "ack": ack, "key": key, "data": data,
-            "console": list(q.lines)}
+            "console": list(q.lines), "store": store}
+
+
+def dump_store(sock, target: str, path: pathlib.Path) -> bytes:
+    """QEMU stopped where it is (QMP stop: no instruction after it runs) and the record store's two sectors
+    saved from its memory: a power cut's flash, as the next boot finds it. sock: the QMP socket's path, or an
+    open Qmp (closed here)."""
+    addr, size = board.STORE[target]
+    qm = sock if isinstance(sock, Qmp) else Qmp(sock)
+    try:
+        qm.cmd("stop")
+        path.unlink(missing_ok=True)
+        qm.cmd("pmemsave", val=addr, size=2 * size, filename=str(path.resolve()))
+    finally:
+        qm.close()
+    return path.read_bytes()
 
 
 def stalled(target: str, cycles: int, out: pathlib.Path, k: int, ms: float, resend_ms: float = 20.0) -> dict:

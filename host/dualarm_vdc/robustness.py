@@ -426,7 +426,27 @@ def board(targets) -> dict:
         for n, r in B.param_cases(t, OUT / "board", only=STM32_PARAM_CASES if stm else None).items():
             pc[f"{n}@{t}"] = r
         sc.update(SC.pil_safety_cases(OUT / "board", (t,), names=STM32_SAFETY_CASES if stm else None))
-    return {"param_cases": pc, "pil_safety_cases": sc}
+    return {"param_cases": pc, "pil_safety_cases": sc, **flash_store_cases()}
+
+
+def flash_store_cases(pil_cuts: int = 20) -> dict:
+    """The record store: power cuts at every poll and at 1,000 random polls of saves against the register-level
+    fake of the STM32F405's flash controller (test_flash_store, its counts), and on the Cortex-M4F image in
+    QEMU (board_store: a reset, a record under another key, the learnt state at rest, real power cuts)."""
+    from . import board_store
+    from .lib import ROOT
+    OUT.mkdir(parents=True, exist_ok=True)
+    path = OUT / "flash_fake_cuts.json"
+    path.unlink(missing_ok=True)
+    exe = ROOT / "build" / "host" / "test_flash_store"
+    r = subprocess.run([str(exe)], capture_output=True, text=True, env={**os.environ, "FLASH_CUTS_JSON": str(path)})
+    fake = json.loads(path.read_text()) if path.exists() else {"cuts": 0, "corrupt_loads": None}
+    fake["pass"] = r.returncode == 0 and fake.get("corrupt_loads") == 0
+    store = board_store.cases("cortex-m4", OUT / "board-store", cuts=pil_cuts)
+    pc = store.get("power_cuts", {})
+    corrupt = None if fake.get("corrupt_loads") is None else fake["corrupt_loads"] + pc.get("corrupt_loads", 0)
+    return {"flash_power_cuts": fake.get("cuts", 0) + pc.get("cuts", 0), "flash_corrupt_loads": corrupt,
+            "flash_fake": fake, "store_cases": {f"{n}@cortex-m4": v for n, v in store.items()}}
 
 
 def _f(v, nd=2):
@@ -472,6 +492,29 @@ def results_doc(r: dict, source: str) -> str:
             out.append(f"| {n.split('@')[0]} | {c.get('target')} | {_f(c.get('detection_cycles'))} | {c.get('stop')} | "
                        f"{'yes' if c.get('object_held') else 'no'} | {'yes' if c['pass'] else 'no: ' + str(c.get('reported', ''))[:60]} |")
         out.append("")
+        if "flash_power_cuts" in b:
+            fk = b.get("flash_fake", {})
+            sc = b.get("store_cases", {})
+            pcut = next((v for k, v in sc.items() if k.startswith("power_cuts")), {})
+            out += ["### The record store: power cuts", "",
+                    f"{b['flash_power_cuts']} power cuts in all, {b['flash_corrupt_loads']} corrupt loads: "
+                    f"{fk.get('cuts_at_every_poll_of_a_64_byte_save')} at every poll of a 64-byte save and "
+                    f"{fk.get('random_cuts_of_6kB_saves')} at random polls of 6 kB saves ({fk.get('polls_per_6kB_save')} "
+                    f"polls a save; the next load gave the new record {fk.get('loads_of_the_new_record')} times, the old "
+                    f"one {fk.get('loads_of_the_old_record')}) against the register-level fake of the STM32F405's flash "
+                    f"controller; {pcut.get('cuts', 0)} on the Cortex-M4F image in QEMU (stopped in a save, its memory "
+                    f"read out, its process killed; where they fell: {pcut.get('cuts_by_phase')}; a save took "
+                    f"{pcut.get('save_wall_s')} s of wall time).", "",
+                    "| store case | target | booted version | state | save [ms of board time] | of it the flash's "
+                    "own [ms] | work [instructions] | pass |", "|" + " --- |" * 8]
+            for n, c in sc.items():
+                sv = c.get("saves") or [{}]
+                last = sv[-1]
+                out.append(f"| {n.split('@')[0]} | {c.get('target')} | {_f(c.get('booted_version'))} | "
+                           f"{c.get('state') or '-'} | {_f(last.get('ns', 0) / 1e6 if last else None, 1)} | "
+                           f"{_f(last.get('flash_wait_ns', 0) / 1e6 if last else None, 1)} | "
+                           f"{_f(last.get('work_instructions'))} | {'yes' if c['pass'] else 'no'} |")
+            out.append("")
     m = r.get("safety_matrix")
     if m:
         cells = [c for c in next(iter(v for k, v in m.items() if k != "summary")).keys()]
@@ -561,10 +604,13 @@ def main(argv=None) -> int:
                     print(f"  {name[:6]} {case:30s} {'pass' if v['pass'] else 'FAIL'}: detected {v.get('detected')} "
                           f"({v.get('detection_cycles')} cycles), stop {v.get('stop')}, held {v.get('object_held')}")
     if "board" in report:
-        for group in ("param_cases", "pil_safety_cases"):
-            for case, v in report["board"][group].items():
+        for group in ("param_cases", "pil_safety_cases", "store_cases"):
+            for case, v in report["board"].get(group, {}).items():
                 ok &= v["pass"]
                 print(f"  board {group[:5]} {case:30s} {'pass' if v['pass'] else 'FAIL'} ({v.get('target')})")
+        fc = report["board"].get("flash_corrupt_loads")
+        ok &= fc == 0 and report["board"].get("flash_power_cuts", 0) >= 1000 and report["board"]["flash_fake"]["pass"]
+        print(f"  board flash store: {report['board'].get('flash_power_cuts')} power cuts, {fc} corrupt loads")
     for name in ("faults",):
         if name in report:
             for tr, cases in report[name].items():

@@ -55,13 +55,13 @@ int param_rx_owns(uint32_t id)
     return id == PRX_ID_DATA || id == PRX_ID_END || id == PRX_ID_MAINT;
 }
 
-/* the staged signed set of len bytes: checked, then applied; the staged buffer is cleared by the caller */
-static int end_transfer(param_rx_t *r, uint32_t len, prx_reply_t *out)
+/* a signed set of len bytes checked for format and tag under the device key: 0 with its file length and
+ * version, else the reply (counted) */
+static int check_signed(param_rx_t *r, const uint8_t *set, uint32_t len, uint32_t *flen, uint32_t *version,
+                        prx_reply_t *out)
 {
     uint8_t tag[PRX_TAG];
-    uint32_t i, chunks, flen, version;
-    int32_t detail = 0;
-    int code;
+    uint32_t n;
     if (r->key_len == 0u) {
         r->n.no_key++;
         return reply(out, PRX_NO_KEY, 0, "this device has no key provisioned: it takes no parameter set");
@@ -70,31 +70,26 @@ static int end_transfer(param_rx_t *r, uint32_t len, prx_reply_t *out)
         r->n.file_refused++;
         return reply(out, PRX_FILE_REFUSED, 0, "the parameter set's length is outside what this image takes");
     }
-    chunks = (len + PRX_CHUNK - 1u) / PRX_CHUNK;
-    for (i = 0; i < chunks; ++i) {
-        if ((r->have[i / 8u] & (1u << (i % 8u))) == 0u) {
-            r->n.missing++;
-            return reply(out, PRX_MISSING, (int32_t)i, "chunks of the parameter set are missing");
-        }
-    }
-    flen = rd32(r->buf + 12);
-    if (rd32(r->buf) != PRX_MAGIC || (r->buf[4] | (r->buf[5] << 8)) != (int)PRX_FORMAT ||
-        flen != len - PRX_HEAD - PRX_TAG) {
+    n = rd32(set + 12);
+    if (rd32(set) != PRX_MAGIC || (set[4] | (set[5] << 8)) != (int)PRX_FORMAT || n != len - PRX_HEAD - PRX_TAG) {
         r->n.file_refused++;
         return reply(out, PRX_FILE_REFUSED, 0, "not a signed parameter set of this format (magic, format, length)");
     }
-    param_rx_tag(r->key, r->key_len, r->buf, PRX_HEAD + flen, tag);
-    if (!sha256_equal_ct(tag, r->buf + PRX_HEAD + flen, PRX_TAG)) {
+    param_rx_tag(r->key, r->key_len, set, PRX_HEAD + n, tag);
+    if (!sha256_equal_ct(tag, set + PRX_HEAD + n, PRX_TAG)) {
         r->n.bad_tag++;
         return reply(out, PRX_BAD_TAG, 0, "the parameter set's tag is not this device key's");
     }
-    version = rd32(r->buf + 8);
-    if (version <= r->version) {
-        r->n.not_newer++;
-        return reply(out, PRX_NOT_NEWER, (int32_t)(r->version & 0x7FFFu),
-                     "the parameter set's version is not above the accepted one (a replay)");
-    }
-    code = r->apply(r->ctx, r->buf + PRX_HEAD, flen, &detail, r->err, sizeof r->err);
+    *flen = n;
+    *version = rd32(set + 8);
+    return 0;
+}
+
+/* the set's file applied (apply_fn); 0 running, else the reply (counted) */
+static int apply_signed(param_rx_t *r, const uint8_t *set, uint32_t flen, prx_reply_t *out)
+{
+    int32_t detail = 0;
+    const int code = r->apply(r->ctx, set + PRX_HEAD, flen, &detail, r->err, sizeof r->err);
     if (code != 0) {
         if (code == PRX_CONFIG_REFUSED) {
             r->n.config_refused++;
@@ -103,10 +98,66 @@ static int end_transfer(param_rx_t *r, uint32_t len, prx_reply_t *out)
         }
         return reply(out, (prx_code_t)code, detail, r->err);
     }
+    return 0;
+}
+
+/* the staged signed set of len bytes: checked, then applied, then kept (store_fn); the staged buffer is
+ * cleared by the caller */
+static int end_transfer(param_rx_t *r, uint32_t len, prx_reply_t *out)
+{
+    uint32_t i, chunks, flen = 0u, version = 0u;
+    if (r->key_len != 0u && len >= PRX_HEAD + 24u + PRX_TAG && len <= PRX_MAX) {
+        chunks = (len + PRX_CHUNK - 1u) / PRX_CHUNK;
+        for (i = 0; i < chunks; ++i) {
+            if ((r->have[i / 8u] & (1u << (i % 8u))) == 0u) {
+                r->n.missing++;
+                return reply(out, PRX_MISSING, (int32_t)i, "chunks of the parameter set are missing");
+            }
+        }
+    }
+    if (check_signed(r, r->buf, len, &flen, &version, out) != 0) {
+        return 1;
+    }
+    if (version <= r->version) {
+        r->n.not_newer++;
+        return reply(out, PRX_NOT_NEWER, (int32_t)(r->version & 0x7FFFu),
+                     "the parameter set's version is not above the accepted one (a replay)");
+    }
+    if (apply_signed(r, r->buf, flen, out) != 0) {
+        return 1;
+    }
     r->version = version;
     r->maintenance = 0;
     r->n.accepted++;
+    if (r->store != NULL) {
+        r->store(r->ctx, r->buf, len, version);
+    }
     return reply(out, PRX_ACCEPTED, 0, NULL);
+}
+
+void param_rx_set_store(param_rx_t *r, prx_store_fn store)
+{
+    r->store = store;
+}
+
+int param_rx_boot(param_rx_t *r, const uint8_t *set, uint32_t len, prx_reply_t *out)
+{
+    uint32_t flen = 0u, version = 0u;
+    if (check_signed(r, set, len, &flen, &version, out) != 0) {
+        return out->code;
+    }
+    if (version == 0u) {
+        r->n.file_refused++;
+        reply(out, PRX_FILE_REFUSED, 0, "a kept parameter set of version 0: no accepted set has it");
+        return out->code;
+    }
+    if (apply_signed(r, set, flen, out) != 0) {
+        return out->code;
+    }
+    r->version = version;
+    r->n.booted++;
+    reply(out, PRX_ACCEPTED, 0, NULL);
+    return 0;
 }
 
 int param_rx_frame(param_rx_t *r, uint32_t id, const uint8_t d[8], int dlc, prx_reply_t *out)

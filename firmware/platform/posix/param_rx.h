@@ -71,6 +71,7 @@ typedef struct {
     uint32_t end_refused;     /**< PARAM_END outside maintenance */
     uint32_t bad_tag, not_newer, file_refused, config_refused, missing, no_key;
     uint32_t accepted;
+    uint32_t booted;          /**< sets applied from the store at boot (param_rx_boot) */
 } prx_counts_t;
 
 /** 1 when the board may stop its law for a new set: nothing runs yet, or its outputs are in a stop and the
@@ -79,6 +80,10 @@ typedef int (*prx_safe_fn)(void *ctx);
 /** Applies a parameter file whose tag and version were checked: 0 running; else PRX_FILE_REFUSED or
  *  PRX_CONFIG_REFUSED, *detail and the reason (NUL-ended, in err of err_len bytes) */
 typedef int (*prx_apply_fn)(void *ctx, const uint8_t *file, uint32_t len, int32_t *detail, char *err, size_t err_len);
+
+/** Keeps an accepted signed set (set, len bytes, its version) where it survives a reset; called after the set
+ *  runs, with the law in its first wait for the plant (a safe point to write flash) */
+typedef void (*prx_store_fn)(void *ctx, const uint8_t *set, uint32_t len, uint32_t version);
 
 typedef struct {
     uint8_t key[PRX_KEY_MAX];
@@ -90,6 +95,7 @@ typedef struct {
     prx_counts_t n;
     prx_safe_fn safe;
     prx_apply_fn apply;
+    prx_store_fn store;       /**< NULL: an accepted set is not kept */
     void *ctx;
     char err[160];
 } param_rx_t;
@@ -104,6 +110,12 @@ typedef struct {
  *  version: the newest accepted set's version (from the store; 0 at a first boot) */
 void param_rx_init(param_rx_t *r, const uint8_t *key, uint32_t key_len, uint32_t version, prx_safe_fn safe,
                    prx_apply_fn apply, void *ctx);
+/** Where an accepted set is kept (NULL: nowhere). */
+void param_rx_set_store(param_rx_t *r, prx_store_fn store);
+/** A kept signed set at boot (from the store): its format and tag checked under the device key again, then
+ *  applied; the accepted version becomes its version (so that an older set is a replay after the reset).
+ *  0 running, else the prx_code_t, with the reason in *out. */
+int param_rx_boot(param_rx_t *r, const uint8_t *set, uint32_t len, prx_reply_t *out);
 /** 1 for the identifiers this path owns */
 int param_rx_owns(uint32_t id);
 /** One frame of bus a with an identifier param_rx_owns: 1 when a reply is due (*out), 0 when none. */

@@ -26,16 +26,31 @@
  * prx_code_t) and, when refused, the reason as text in PARAM_MSG frames.
  * Any PARAM_* frame outside maintenance is refused and counted; it never
  * stops the law.
+ *
+ * The board's record store (board_store.h, flash_store.h) keeps the accepted
+ * signed set and the learnt state (vdc_persist.h) across a reset, written at
+ * safe points only: an accepted set before its PARAM_ACK (in maintenance, the
+ * law not yet running), the learnt state once in each stop with the arms at
+ * rest. At boot the newest valid record's set is checked under the device key
+ * again (param_rx_boot) and run, its version becomes the accepted one, and
+ * its learnt state is restored when it belongs to that set
+ * (vdc_persist_check): the board is ready without a host. The console says
+ * what happened: "STORE empty", "BOOT set version N", "BOOT refused: why",
+ * "STATE restored" or "STATE refused status", and per save
+ * "SAVE begin set|state" then "SAVE set|state ok|failed bytes ns wait_ns"
+ * (wait_ns: the flash's own operation times within ns).
  */
 #include <stdint.h>
 #include <string.h>
 
 #include "app.h"
+#include "board_store.h"
 #include "can_rx.h"
 #include "param_rx.h"
 #include "params_file.h"
 #include "pil_link.h"
 #include "platform.h"
+#include "vdc/vdc_persist.h"
 #ifdef PIL_DIAG
 #include "app_msgs.h"
 #endif
@@ -71,6 +86,14 @@ static uint32_t link_ticks;   /* this cycle's link work, since the last answer *
  * copies within a set (can_rx_repeat), and the answers to re-sent states. Counted apart, so that a cycle's
  * link cost is that of its own frame set. */
 static uint32_t resent_ticks;
+
+/* the record: set length, the signed set, state length, the learnt state (board_store.h) */
+static flash_store_t STORE;
+static uint32_t REC_WORDS[(8u + PRX_MAX + sizeof(vdc_persist_slot_t) + 3u) / 4u];
+#define REC ((uint8_t *)REC_WORDS)
+static uint32_t rec_set_len; /* 0: no set kept */
+static vdc_persist_slot_t SLOT;
+static int state_kept_in_this_stop;
 
 #ifndef PIL_LINK_CAN
 typedef struct {
@@ -129,6 +152,85 @@ static void note_rest(const app_state_t *s)
     rest_cycles = still ? (rest_cycles < REST_CYCLES ? rest_cycles + 1u : rest_cycles) : 0u;
 }
 
+static void wr32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
+
+static uint32_t rd32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
+/* the record as it stands (the kept set, and the learnt state when with_state) into the store */
+static int save_record(const char *what, int with_state)
+{
+    char line[80], *p = line;
+    const uint32_t state_len = with_state ? (uint32_t)sizeof SLOT : 0u;
+    const uint32_t len = 8u + rec_set_len + state_len;
+    int64_t t0, ns;
+    int st;
+    wr32(REC + 4u + rec_set_len, state_len);
+    if (with_state) {
+        memcpy(REC + 8u + rec_set_len, &SLOT, sizeof SLOT);
+    }
+    plat_puts("SAVE begin ");
+    plat_puts(what);
+    plat_puts("\n");
+    (void)board_store_wait_ns();
+    t0 = plat_ns();
+    st = flash_store_save(&STORE, REC, len);
+    ns = plat_ns() - t0;
+    memcpy(p, "SAVE ", 5);
+    p += 5;
+    while (*what != '\0') {
+        *p++ = *what++;
+    }
+    memcpy(p, st == FS_OK ? " ok " : " failed ", st == FS_OK ? 4u : 8u);
+    p += st == FS_OK ? 4 : 8;
+    p = plat_fmt_dec(p, len);
+    *p++ = ' ';
+    p = plat_fmt_dec(p, (uint32_t)ns);
+    *p++ = ' ';
+    p = plat_fmt_dec(p, (uint32_t)board_store_wait_ns());
+    *p++ = '\n';
+    *p = '\0';
+    plat_puts(line);
+    return st;
+}
+
+/* prx_store_fn: the accepted set kept, with no learnt state (the state before belongs to the set before) */
+static void keep_set(void *ctx, const uint8_t *set, uint32_t len, uint32_t version)
+{
+    (void)ctx;
+    (void)version;
+    wr32(REC, len);
+    memcpy(REC + 4u, set, len);
+    rec_set_len = len;
+    state_kept_in_this_stop = 0;
+    (void)save_record("set", 0);
+}
+
+/* the learnt state kept once in each stop with the arms at rest (the outputs hold: a save's stall is safe) */
+static void keep_state_at_rest(void)
+{
+    const int in_stop = running && (APP.last_cmd.flags & (int32_t)STOP_FLAGS) != 0;
+    if (!in_stop) {
+        state_kept_in_this_stop = 0;
+        return;
+    }
+    if (state_kept_in_this_stop || rest_cycles < REST_CYCLES || rec_set_len == 0u) {
+        return;
+    }
+    state_kept_in_this_stop = 1;
+    APP.persist_seq++;
+    vdc_persist_capture(&APP.p, &APP.c, APP.persist_seq, &SLOT);
+    (void)save_record("state", 1);
+}
+
 /* prx_safe_fn: nothing runs yet (no set, or a set that has answered no state: no output sent), or the outputs
  * in a stop with the arms at rest */
 static int safe_to_configure(void *ctx)
@@ -175,6 +277,42 @@ static int apply_set(void *ctx, const uint8_t *file, uint32_t len, int32_t *deta
     rest_cycles = 0u;
     running = 1;
     return 0;
+}
+
+/* the newest valid record's set run (its tag checked again), and its learnt state restored when it belongs */
+static void boot_from_store(void)
+{
+    uint32_t len = 0u, seq = 0u, set_len, state_len = 0u;
+    prx_reply_t o;
+    const int r = flash_store_load(&STORE, REC, (uint32_t)sizeof REC_WORDS, &len, &seq);
+    if (r == FS_NONE) {
+        plat_puts("STORE empty\n");
+        return;
+    }
+    set_len = r == FS_OK && len >= 8u ? rd32(REC) : 0u;
+    if (r != FS_OK || set_len > len - 8u || (state_len = rd32(REC + 4u + set_len)) != len - 8u - set_len) {
+        plat_puts("BOOT refused: the store's record is not a set and a state of this image\n");
+        return;
+    }
+    if (param_rx_boot(&PRX, REC + 4u, set_len, &o) != 0) {
+        plat_puts("BOOT refused: ");
+        plat_puts(o.msg != NULL ? o.msg : "?");
+        plat_puts("\n");
+        return;
+    }
+    rec_set_len = set_len;
+    plat_put_kv("BOOT set version", PRX.version);
+    if (state_len == (uint32_t)sizeof SLOT) {
+        vdc_status_t st;
+        memcpy(&SLOT, REC + 8u + set_len, sizeof SLOT);
+        st = vdc_persist_restore(&APP.p, &APP.c, &SLOT);
+        if (st == VDC_OK) {
+            APP.persist_seq = SLOT.seq;
+            plat_puts("STATE restored\n");
+        } else {
+            plat_put_kv("STATE refused", (uint32_t)-(int32_t)st);
+        }
+    }
 }
 
 #ifdef PIL_DIAG
@@ -300,6 +438,7 @@ static void on_frame(int b, uint32_t id, const uint8_t d[8], int dlc, uint32_t t
 #ifndef PIL_TICK
             run_pending();
 #endif
+            keep_state_at_rest(); /* after the answer: a save stalls the next cycle, not this one */
             return;
         }
         *acc += plat_ticks() - t0;
@@ -391,11 +530,13 @@ int main(void)
         for (i = 0; i < PRX_KEY_MAX; ++i) {
             key[i] = DEVICE_KEY.key[i];
         }
-        /* the newest accepted version: 0 until the flash store keeps it */
         param_rx_init(&PRX, key, n <= PRX_KEY_MAX ? n : 0u, 0u, safe_to_configure, apply_set, NULL);
+        param_rx_set_store(&PRX, keep_set);
         memset(key, 0, sizeof key);
         plat_puts(PRX.key_len != 0u ? "KEY provisioned\n" : "KEY none: no parameter set will be taken\n");
     }
+    board_store_open(&STORE);
+    boot_from_store();
     plat_puts("PIL ready\n");
     for (;;) {
         poll_links();

@@ -54,7 +54,7 @@ PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COM
           $(POSIX)/can_rx.c $(POSIX)/can_crc.c $(POSIX)/params_file.c $(POSIX)/param_rx.c $(POSIX)/sha256.c $(CANGEN)/dualarm_vdc.c \
           $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
 PILFLAGS := -DPIL_DIAG -I$(POSIX) -I$(CANGEN) -I$(LCMGEN) -I$(OUT)/lcm_include
-PILSRC := startup.c platform_mps2.c uart_cmsdk.c pil_link_mps2.c $(PILCOMMON)
+PILSRC := startup.c platform_mps2.c uart_cmsdk.c pil_link_mps2.c flash_nor_ram.c $(COMMON)/flash_store.c $(PILCOMMON)
 
 .PHONY: all pil
 all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
@@ -84,5 +84,5 @@ $(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h 
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
 $(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
-$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h uart_cmsdk.h Makefile
+$(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h $(COMMON)/flash_store.h flash_nor_ram.h uart_cmsdk.h Makefile
 	$(CC) $(CFLAGS) $(PILFLAGS) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory

@@ -14,10 +14,13 @@ SECTIONS
   .ARM.exidx : { *(.ARM.exidx*) } > FLASH
   _sidata = LOADADDR(.data);
   .data : { _sdata = .; *(.data*) . = ALIGN(4); _edata = .; } > RAM AT > FLASH
+  /* the record store's two 64 kB sectors (flash_nor_ram.h: FNR_BASE), below the device key; no section (so
+     that nothing in the image covers them) */
+  _store_start = 0x003D0000;
+  ASSERT(LOADADDR(.data) + SIZEOF(.data) <= _store_start, "the code reaches the record store")
   /* the device key (the last 64 kB of the code memory; written at provisioning, docs/targets.md) */
   .device_key 0x003F0000 : { KEEP(*(.device_key)) } > FLASH
-  ASSERT(LOADADDR(.data) + SIZEOF(.data) <= ADDR(.device_key), "the code reaches the device key")
-  .bss (NOLOAD) : { _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > RAM
+    .bss (NOLOAD) : { _sbss = .; *(.bss*) *(COMMON) . = ALIGN(4); _ebss = .; } > RAM
   _stack_bottom = _estack - _stack_size;
   ASSERT(_ebss <= _stack_bottom, "RAM overflows into the stack")
 }

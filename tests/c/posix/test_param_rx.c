@@ -413,6 +413,102 @@ static void test_a_refused_configuration_keeps_maintenance_and_leaving_resumes(v
     assert_int_equal(b.applied, 1);
 }
 
+
+/* what the store hook kept */
+static uint8_t KEPT[128];
+static uint32_t kept_len, kept_version, kept_calls;
+
+static void fake_store(void *ctx, const uint8_t *set, uint32_t len, uint32_t version)
+{
+    (void)ctx;
+    memcpy(KEPT, set, len < sizeof KEPT ? len : sizeof KEPT);
+    kept_len = len;
+    kept_version = version;
+    kept_calls++;
+}
+
+static void test_only_an_accepted_set_is_kept(void **st)
+{
+    board_t b = running_board();
+    prx_reply_t o;
+    uint8_t set[128];
+    uint32_t n;
+    (void)st;
+    kept_calls = 0u;
+    param_rx_set_store(&R, fake_store);
+    accept_version(&b, 4);
+    assert_int_equal(kept_calls, 1);
+    assert_int_equal(kept_version, 4);
+    n = make_set(set, 4, KEY, 4);
+    assert_int_equal(kept_len, n);
+    assert_memory_equal(KEPT, set, n); /* the signed set as it came: header, file and tag */
+    /* refused sets are not kept: a replay, a wrong tag, a configuration the board refuses */
+    b.safe = 1;
+    assert_int_equal(send_maint(&R, 1, &o), 1);
+    n = make_set(set, 4, KEY, 9);
+    send_data(&R, set, n);
+    assert_int_equal(send_end(&R, n, &o), 1);
+    assert_int_equal(o.code, PRX_NOT_NEWER);
+    set[PRX_HEAD] ^= 1u;
+    n = make_set(set, 5, KEY, 9);
+    set[PRX_HEAD + 3] ^= 0x40u;
+    send_data(&R, set, n);
+    assert_int_equal(send_end(&R, n, &o), 1);
+    assert_int_equal(o.code, PRX_BAD_TAG);
+    b.refuse = PRX_CONFIG_REFUSED;
+    n = make_set(set, 5, KEY, 9);
+    send_data(&R, set, n);
+    assert_int_equal(send_end(&R, n, &o), 1);
+    assert_int_equal(o.code, PRX_CONFIG_REFUSED);
+    assert_int_equal(kept_calls, 1);
+    param_rx_set_store(&R, NULL);
+}
+
+static void test_a_kept_set_boots_and_sets_the_version(void **st)
+{
+    board_t b;
+    prx_reply_t o;
+    uint8_t set[128], other[32];
+    uint32_t n;
+    (void)st;
+    memset(&b, 0, sizeof b);
+    param_rx_init(&R, KEY, 32, 0, fake_safe, fake_apply, &b);
+    n = make_set(set, 6, KEY, 6);
+    assert_int_equal(param_rx_boot(&R, set, n, &o), 0);
+    assert_int_equal(b.applied, 1);
+    assert_int_equal(b.file[0], 6);
+    assert_int_equal(R.version, 6);
+    assert_int_equal(R.n.booted, 1);
+    assert_false(R.maintenance);
+    /* after the boot an older or equal set is a replay */
+    b.safe = 1;
+    assert_int_equal(send_maint(&R, 1, &o), 1);
+    n = make_set(set, 6, KEY, 1);
+    send_data(&R, set, n);
+    assert_int_equal(send_end(&R, n, &o), 1);
+    assert_int_equal(o.code, PRX_NOT_NEWER);
+    assert_int_equal(b.applied, 1);
+    /* a kept set under another key (the device was re-provisioned), torn, or of version 0: not applied */
+    memset(other, 0x5A, sizeof other);
+    param_rx_init(&R, KEY, 32, 0, fake_safe, fake_apply, &b);
+    n = make_set(set, 7, other, 7);
+    assert_int_equal(param_rx_boot(&R, set, n, &o), PRX_BAD_TAG);
+    n = make_set(set, 7, KEY, 7);
+    set[n - 1] ^= 0x01u;
+    assert_int_equal(param_rx_boot(&R, set, n, &o), PRX_BAD_TAG);
+    n = make_set(set, 7, KEY, 7);
+    assert_int_equal(param_rx_boot(&R, set, n - 1u, &o), PRX_FILE_REFUSED);
+    n = make_set(set, 0, KEY, 7);
+    assert_int_equal(param_rx_boot(&R, set, n, &o), PRX_FILE_REFUSED);
+    assert_int_equal(b.applied, 1);
+    assert_int_equal(R.version, 0);
+    /* no key: nothing boots */
+    param_rx_init(&R, NULL, 0, 0, fake_safe, fake_apply, &b);
+    n = make_set(set, 7, KEY, 7);
+    assert_int_equal(param_rx_boot(&R, set, n, &o), PRX_NO_KEY);
+    assert_int_equal(b.applied, 1);
+}
+
 int main(void)
 {
     const struct CMUnitTest t[] = {
@@ -427,6 +523,8 @@ int main(void)
         cmocka_unit_test(test_a_wrong_tag_is_refused_before_the_file_is_read),
         cmocka_unit_test(test_no_key_takes_no_set),
         cmocka_unit_test(test_a_refused_configuration_keeps_maintenance_and_leaving_resumes),
+        cmocka_unit_test(test_only_an_accepted_set_is_kept),
+        cmocka_unit_test(test_a_kept_set_boots_and_sets_the_version),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }

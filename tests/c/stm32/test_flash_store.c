@@ -17,10 +17,11 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <cmocka.h>
 
-#include "flash_store.h"
+#include "flash_store_f4.h"
 
 #define SECT_WORDS (0x20000u / 4u)
 #define ERASE_POLLS 256u /* 512 bytes of the sector a poll */
@@ -202,7 +203,8 @@ static flash_store_t S;
 
 static void store_init(void)
 {
-    S.f = &R;
+    S.ops = &FLASH_F4_OPS;
+    S.dev = &R;
     S.sector[0] = 10;
     S.sector[1] = 11;
     S.base[0] = bus[0];
@@ -324,12 +326,28 @@ static uint32_t cut_save(uint32_t at, uint32_t new_tag, uint32_t len, uint32_t o
     return got_seq;
 }
 
+/* the counts as JSON into the file $FLASH_CUTS_JSON names, when set (make robustness's board step) */
+static void report_cuts(uint32_t every_poll, uint32_t random, uint32_t polls_6k, uint32_t kept_new, uint32_t kept_old,
+                        int corrupt)
+{
+    const char *path = getenv("FLASH_CUTS_JSON");
+    FILE *f;
+    if (path == NULL || (f = fopen(path, "w")) == NULL) {
+        return;
+    }
+    fprintf(f, "{\"cuts_at_every_poll_of_a_64_byte_save\": %u, \"random_cuts_of_6kB_saves\": %u, "
+               "\"polls_per_6kB_save\": %u, \"loads_of_the_new_record\": %u, \"loads_of_the_old_record\": %u, "
+               "\"cuts\": %u, \"corrupt_loads\": %d}\n",
+            every_poll, random, polls_6k, kept_new, kept_old, every_poll + random, corrupt);
+    fclose(f);
+}
+
 static void test_a_power_cut_at_every_step_loses_no_record(void **st)
 {
     /* one save of a small record, cut at every poll of it in turn; then 1000 cuts at random polls of
      * saves of a 6 kB record (the parameter set and the learnt state), each save starting from what the
      * cut before it left */
-    uint32_t total, at, seq = 0, tag = 1, len = 64, cuts = 0, kept_new = 0, kept_old = 0;
+    uint32_t total, at, seq = 0, tag = 1, len = 64, cuts = 0, kept_new = 0, kept_old = 0, every_poll_cuts;
     int corrupt = 0, cut = 0;
     (void)st;
     erase_all();
@@ -362,9 +380,10 @@ static void test_a_power_cut_at_every_step_loses_no_record(void **st)
             assert_true(got == 1u || got == 2u);
             assert_true(cut || got == 2u);
         }
-        assert_int_equal(corrupt, 0);
-        print_message("flash store: %u polls a 64-byte save, cut at each: %u cuts, 0 corrupt loads\n", total, cuts);
+        print_message("flash store: %u polls a 64-byte save, cut at each: %u cuts, %d corrupt loads\n", total, cuts,
+                      corrupt);
     }
+    every_poll_cuts = cuts;
     /* 1000 random cuts in a chain of 6 kB saves, at polls up to 5 % past a whole save's */
     erase_all();
     len = 6000;
@@ -398,10 +417,10 @@ static void test_a_power_cut_at_every_step_loses_no_record(void **st)
                 kept_old++;
             }
             seq = got;
-            assert_int_equal(corrupt, 0);
         }
         print_message("flash store: 1000 random cuts of 6 kB saves (%u polls a save; %u finished first): new record "
                       "%u, old %u, %d corrupt loads\n", total, whole, kept_new, kept_old, corrupt);
+        report_cuts(every_poll_cuts, cuts - every_poll_cuts, total, kept_new, kept_old, corrupt);
         assert_true(kept_new > 0u && kept_old > 0u);
     }
     assert_int_equal(corrupt, 0);

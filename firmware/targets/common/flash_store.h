@@ -15,24 +15,40 @@
  * newest, and an erase or program cut short leaves no sector that passes for
  * valid with other bytes (the CRC and the commit word).
  *
- * On the STM32F405 the store is sectors 10 and 11 (0x080C0000, 0x080E0000,
- * 128 kB each; the device key is in sector 9). A single-bank part stalls code
- * fetch while it erases, so saves happen at safe points only: in maintenance,
- * or in a stop with the arms at rest.
+ * The flash itself is a backend (fs_flash_ops_t) with NOR semantics: an erase
+ * sets a sector to all ones, programming only clears bits.
+ *  - STM32F405 (flash_store_f4.c): the embedded flash through flash_f4.c,
+ *    sectors 10 and 11 (0x080C0000, 0x080E0000, 128 kB each; the device key
+ *    is in sector 9).
+ *  - MPS2 in QEMU (flash_nor_ram.c): two 64 kB sectors of the code memory
+ *    (ZBT SSRAM1, 0x003D0000 and 0x003E0000, below the device key), erased and
+ *    programmed word by word at the STM32F405's datasheet times, so that a
+ *    power cut (QEMU stopped, its memory saved, the process killed) finds a
+ *    save part done.
+ * A single-bank part stalls code fetch while it erases, so saves happen at
+ * safe points only: in maintenance, or in a stop with the arms at rest.
  */
-#ifndef STM32_FLASH_STORE_H
-#define STM32_FLASH_STORE_H
+#ifndef VDC_FLASH_STORE_H
+#define VDC_FLASH_STORE_H
 #include <stdint.h>
-
-#include "flash_f4.h"
 
 #define FS_MAGIC 0x46434456u /* "VDCF" */
 #define FS_DONE 0x454E4F44u  /* "DONE" */
 #define FS_HEAD 16u
 
+/** The flash under the store; each returns 0 when done, non-zero when it failed. */
 typedef struct {
-    stm32_flash_t *f;
-    int sector[2];
+    int (*unlock)(void *dev);
+    void (*lock)(void *dev);
+    int (*erase)(void *dev, int sector); /**< the sector to all ones */
+    /** n words at dst (word-aligned; erased, or with bits only to clear), each read back */
+    int (*program)(void *dev, volatile uint32_t *dst, const uint32_t *src, uint32_t n);
+} fs_flash_ops_t;
+
+typedef struct {
+    const fs_flash_ops_t *ops;
+    void *dev;
+    int sector[2];                     /**< the backend's numbers of the two sectors */
     const volatile uint32_t *base[2]; /**< where each sector reads (on the part: flash_sector_addr) */
     uint32_t size;                     /**< bytes of each sector */
 } flash_store_t;
@@ -41,15 +57,13 @@ typedef enum {
     FS_OK = 0,
     FS_NONE = 1,        /**< load: no valid record in either sector */
     FS_ERR_SIZE = -10,  /**< save: the record does not fit the sector; load: the out buffer is too small */
-    FS_ERR_FLASH = -11  /**< save: the flash driver failed (flash_f4.h; the other sector's record stands) */
+    FS_ERR_FLASH = -11  /**< save: the flash driver failed (the backend; the other sector's record stands) */
 } fs_status_t;
 
-/** The store on the part's sectors (10 and 11). */
-void flash_store_default(flash_store_t *s, stm32_flash_t *f);
 /** Which sector (0 or 1) holds the newest valid record, or -1; its seq in *seq. */
 int flash_store_newest(const flash_store_t *s, uint32_t *seq);
 /** The newest valid record's payload into out (max bytes): FS_OK, FS_NONE or FS_ERR_SIZE. */
 int flash_store_load(const flash_store_t *s, uint8_t *out, uint32_t max, uint32_t *len, uint32_t *seq);
 /** A new record (seq one above the newest) into the other sector. */
 int flash_store_save(const flash_store_t *s, const uint8_t *data, uint32_t len);
-#endif
+#endif /* VDC_FLASH_STORE_H */

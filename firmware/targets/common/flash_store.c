@@ -8,16 +8,6 @@
 #define FS_CHUNK 16u /* words programmed per flash_program call */
 
 
-void flash_store_default(flash_store_t *s, stm32_flash_t *f)
-{
-    s->f = f;
-    s->sector[0] = 10;
-    s->sector[1] = 11;
-    s->base[0] = (const volatile uint32_t *)(uintptr_t)flash_sector_addr(10);
-    s->base[1] = (const volatile uint32_t *)(uintptr_t)flash_sector_addr(11);
-    s->size = flash_sector_size(10);
-}
-
 static uint32_t words_of(uint32_t len)
 {
     return (len + 3u) / 4u;
@@ -105,12 +95,12 @@ int flash_store_save(const flash_store_t *s, const uint8_t *data, uint32_t len)
     if (len > s->size - FS_HEAD - 4u) {
         return FS_ERR_SIZE;
     }
-    if (flash_unlock(s->f) != FLASH_OK) {
+    if (s->ops->unlock(s->dev) != 0) {
         return FS_ERR_FLASH;
     }
-    st = flash_erase_sector(s->f, s->sector[t]);
+    st = s->ops->erase(s->dev, s->sector[t]);
     /* the payload, FS_CHUNK words at a time from the bytes (little-endian, the last word padded with 0xFF) */
-    for (k = 0; st == FLASH_OK && k < words_of(len); k += FS_CHUNK) {
+    for (k = 0; st == 0 && k < words_of(len); k += FS_CHUNK) {
         uint32_t buf[FS_CHUNK], j, n = words_of(len) - k < FS_CHUNK ? words_of(len) - k : FS_CHUNK;
         for (j = 0; j < n; ++j) {
             uint32_t v = 0xFFFFFFFFu, b;
@@ -122,21 +112,21 @@ int flash_store_save(const flash_store_t *s, const uint8_t *data, uint32_t len)
             }
             buf[j] = v;
         }
-        st = flash_program(s->f, w + FS_HEAD / 4u + k, buf, n);
+        st = s->ops->program(s->dev, w + FS_HEAD / 4u + k, buf, n);
     }
     head[0] = FS_MAGIC;
     head[1] = newest < 0 ? 1u : seq + 1u;
     head[2] = len;
     head[3] = 0u;
-    if (st == FLASH_OK) {
+    if (st == 0) {
         head[3] = vdc_crc32(data, len); /* of the data given: a byte that did not land makes the record invalid */
-        st = flash_program(s->f, w, head, 4u);
+        st = s->ops->program(s->dev, w, head, 4u);
     }
-    if (st == FLASH_OK) {
-        st = flash_program(s->f, w + FS_HEAD / 4u + words_of(len), &done, 1u); /* the commit, last */
+    if (st == 0) {
+        st = s->ops->program(s->dev, w + FS_HEAD / 4u + words_of(len), &done, 1u); /* the commit, last */
     }
-    flash_lock(s->f);
-    if (st != FLASH_OK) {
+    s->ops->lock(s->dev);
+    if (st != 0) {
         return FS_ERR_FLASH;
     }
     {
