@@ -207,7 +207,7 @@ def power_cuts(target: str, out: pathlib.Path, cuts: int = 20, seed: int = 1, ke
             tsec = 1 - want[0] if want else 0                 # the sector the save writes (flash_store_save)
             first = addr + tsec * size + board.FS_HEAD     # the payload's first word in that sector
             if i == 0:
-                t_prog = _programming_started(qm, first, t_begin, 120)
+                t_prog = _programming_started(qm, first, t_begin, 120, q, n0)
                 _wait_line(q, "SAVE set ", n0, 120)
                 save_wall, program_wall = time.time() - t_begin, time.time() - t_prog
                 delay = None
@@ -217,7 +217,7 @@ def power_cuts(target: str, out: pathlib.Path, cuts: int = 20, seed: int = 1, ke
             else:
                 # in the programming: once the payload's first word has gone from erased to programmed (the
                 # sector's erase is 96 % of a save's time), within the programming's wall time (boot 0's)
-                _programming_started(qm, first, t_begin, 3 * save_wall)
+                _programming_started(qm, first, t_begin, 120, q, n0)
                 time.sleep(rng.uniform(0.0, 1.2 * program_wall))
                 delay = time.time() - t_begin
             store = pil.dump_store(qm, target, sf)
@@ -225,6 +225,7 @@ def power_cuts(target: str, out: pathlib.Path, cuts: int = 20, seed: int = 1, ke
         finally:
             q.stop()
             shutil.rmtree(sock.parent, ignore_errors=True)
+        th.join(30)                   # its exchange ends with the link (pil.exchange: the pseudo-terminal ended)
         got = board.store_read(store, size)
         if i == 0 or finished or (got is not None and got[2] == records[v]):
             whole = v if (got is not None and got[2] == records[v]) else whole
@@ -251,10 +252,13 @@ def power_cuts(target: str, out: pathlib.Path, cuts: int = 20, seed: int = 1, ke
             "pass": corrupt == 0 and cuts > 0}
 
 
-def _programming_started(qm, first: int, t0: float, timeout: float) -> float:
-    """when the word at first went from erased to programmed, read from the running machine (QMP)"""
+def _programming_started(qm, first: int, t0: float, timeout: float, q, n0: int) -> float:
+    """when the word at first went from erased to programmed, read from the running machine (QMP); or when
+    the save ended, if the programming went by between two reads (a loaded machine)"""
     seen_erased = False
     while time.time() - t0 < timeout:
+        if any(ln.startswith("SAVE set ") for ln in q.lines[n0:]):
+            return time.time()
         w = qm.word(first)
         if w == 0xFFFFFFFF:
             seen_erased = True
@@ -294,7 +298,10 @@ def cases(target: str = "cortex-m4", out_root: pathlib.Path | None = None, cuts:
                      ("state_at_rest", lambda: state_at_rest(target, out_root / "state", key=key)),
                      ("power_cuts", lambda: power_cuts(target, out_root / "cuts", cuts, key=key))):
         if only is None or name in only:
-            res[name] = fn()
+            try:
+                res[name] = fn()
+            except Exception as e:        # noqa: BLE001 - a case that cannot run is a failed case, reported
+                res[name] = {"name": name, "target": target, "pass": False, "reported": f"{type(e).__name__}: {e}"}
     return res
 
 

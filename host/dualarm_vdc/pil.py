@@ -219,11 +219,13 @@ def exchange(q: Qemu, lines: str, timeout: float = 60.0) -> dict:
             if m and b"\0" in b"".join(bytes.fromhex(x) for x in msgs.findall(acc[m.end():])):
                 break               # refused, and the reason complete (up to its NUL)
             r, _, _ = select.select([fd], [], [], max(0.0, timeout - (time.time() - t0)))
-            if not r:
+            chunk = os.read(fd, 4096) if r else b""
+            if not chunk:             # the time is up, or QEMU is gone (its pseudo-terminal reads as ended)
                 if m:
                     break
-                return {"code": None, "message": f"no answer within {timeout:g} s", "seconds": round(time.time() - t0, 3)}
-            acc += os.read(fd, 4096).decode(errors="replace")
+                why = f"no answer within {timeout:g} s" if not r else "the link closed (QEMU ended)"
+                return {"code": None, "message": why, "seconds": round(time.time() - t0, 3)}
+            acc += chunk.decode(errors="replace")
         d = bytes.fromhex(m.group(1))
         msg = b"".join(bytes.fromhex(x) for x in msgs.findall(acc[m.end():]))
         return {"code": d[0], "detail": int.from_bytes(d[1:3], "little", signed=True),
