@@ -489,17 +489,21 @@ def results_doc(r: dict, source: str, sources: dict | None = None) -> str:
         out.append("")
     b = r.get("board")
     if b:
-        out += ["## The board (`board`): the parameter path and the safety cases on the PIL images", "",
-                "| case | target | when | answers (PARAM_ACK codes) | expected | commands differing | pass |",
-                "|" + " --- |" * 7]
-        for n, c in b.get("param_cases", {}).items():
-            out.append(f"| {n.split('@')[0]} | {c.get('target')} | {c.get('when', '-')} | {c.get('answers', c.get('reported'))} | "
-                       f"{c.get('expected', '-')} | {_f(c.get('commands_differing'))} | {'yes' if c['pass'] else 'no'} |")
-        out += ["", "| safety case | target | detected (cycles) | stop | box held | pass |", "|" + " --- |" * 6]
-        for n, c in b.get("pil_safety_cases", {}).items():
-            out.append(f"| {n.split('@')[0]} | {c.get('target')} | {_f(c.get('detection_cycles'))} | {c.get('stop')} | "
-                       f"{'yes' if c.get('object_held') else 'no'} | {'yes' if c['pass'] else 'no: ' + str(c.get('reported', ''))[:60]} |")
-        out.append("")
+        out += ["## The board (`board`): the parameter path, the safety cases and the record store on the PIL "
+                "images", "", f"Parts run: {', '.join(b.get('parts', ['param', 'safety', 'store']))}.", ""]
+        if b.get("param_cases"):
+            out += ["| case | target | when | answers (PARAM_ACK codes) | expected | commands differing | pass |",
+                    "|" + " --- |" * 7]
+            for n, c in b["param_cases"].items():
+                out.append(f"| {n.split('@')[0]} | {c.get('target')} | {c.get('when', '-')} | {c.get('answers', c.get('reported'))} | "
+                           f"{c.get('expected', '-')} | {_f(c.get('commands_differing'))} | {'yes' if c['pass'] else 'no'} |")
+            out.append("")
+        if b.get("pil_safety_cases"):
+            out += ["| safety case | target | detected (cycles) | stop | box held | pass |", "|" + " --- |" * 6]
+            for n, c in b["pil_safety_cases"].items():
+                out.append(f"| {n.split('@')[0]} | {c.get('target')} | {_f(c.get('detection_cycles'))} | {c.get('stop')} | "
+                           f"{'yes' if c.get('object_held') else 'no'} | {'yes' if c['pass'] else 'no: ' + str(c.get('reported', ''))[:60]} |")
+            out.append("")
         if "flash_power_cuts" in b:
             fk = b.get("flash_fake", {})
             sc = b.get("store_cases", {})
