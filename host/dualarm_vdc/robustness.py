@@ -464,8 +464,9 @@ def results_doc(r: dict, source: str, sources: dict | None = None) -> str:
            "reports; every figure", "below is a report's, and every verdict was computed from the plant's ground "
            "truth of every cycle.", ""]
     if sources:
-        out += ["Each step from its own run's report: " + "; ".join(f"`{k}`: {v}" for k, v in sources.items()) + ".", ""]
-    steps_run = [k for k in r if k != "pass"]
+        out += ["Each step from its own run's report: " + "; ".join(
+            f"`{k}`: {v}" for k, v in sources.items() if k != "pass" and not k.endswith("_seconds")) + ".", ""]
+    steps_run = [k for k in r if k != "pass" and not k.endswith("_seconds")]
     out += ["Steps in these reports: " + ", ".join(f"`{k}`" for k in steps_run) + ".", ""]
     rs = r.get("real_stall_cases")
     if rs:
