@@ -3,11 +3,8 @@ firmware's (flash_store.c), and the store on the images in PIL: a reset, a recor
 learnt state kept at rest, and real power cuts (QEMU stopped in the middle of a save, its memory read out,
 its process killed, a new QEMU booted from that memory)."""
 import os
-import struct
 import subprocess
 import sys
-
-import pytest
 
 from dualarm_vdc import board, board_store, pil
 from dualarm_vdc.lib import ROOT
@@ -40,16 +37,22 @@ def test_the_host_reads_what_it_writes_and_refuses_torn_records():
     assert board.split_record(b"\x10\0\0\0abc") is None
 
 
+def _boot_console(elf, cwd, store):
+    """the STM32F405 image's console up to "PIL ready", booted with store at its sectors 10 and 11"""
+    q = pil.Qemu("stm32f405", elf, cwd, preload=[(store, board.STORE["stm32f405"][0])])
+    try:
+        q.wait_for("PIL ready", timeout=120)
+        return list(q.lines)
+    finally:
+        q.stop()
+
+
 def test_the_firmware_loads_what_the_host_writes(tmp_path):
     """A store image built by `board store-image` boots the STM32F405 image in QEMU (its flash preloaded at
     sectors 10 and 11): the flash-at-provisioning path."""
     key = os.urandom(32)
     (tmp_path / "k").write_bytes(key)
-    from dualarm_vdc import scenario as S
-    from dualarm_vdc.hil_setup import write_params
-    from dualarm_vdc.lib import load
-    sc, vdc = S.load(), load("f")
-    write_params(tmp_path / "p.bin", vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
+    board_store.params_file(tmp_path / "p.bin")
     run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.board", *a], capture_output=True, text=True,
                                     cwd=ROOT, env={"PYTHONPATH": str(ROOT / "host"), "PATH": "/usr/bin:/bin"})
     assert run("sign", str(tmp_path / "p.bin"), str(tmp_path / "k"), "--version", "5", "-o", str(tmp_path / "s")).returncode == 0
@@ -60,23 +63,13 @@ def test_the_firmware_loads_what_the_host_writes(tmp_path):
     got = board.store_read((tmp_path / "store.bin").read_bytes(), 0x20000)
     assert board.split_record(got[2]) == ((tmp_path / "s").read_bytes(), b"")
     elf = pil.provisioned("stm32f405", tmp_path, key=key)[0]
-    q = pil.Qemu("stm32f405", elf, tmp_path, preload=[(tmp_path / "store.bin", board.STORE["stm32f405"][0])])
-    try:
-        q.wait_for("PIL ready", timeout=120)
-        lines = list(q.lines)
-    finally:
-        q.stop()
+    lines = _boot_console(elf, tmp_path, tmp_path / "store.bin")
     assert "BOOT set version 5\n" in lines, lines[-5:]
     # the same bytes under another key: refused at boot
     (tmp_path / "k2").write_bytes(os.urandom(32))
     assert run("sign", str(tmp_path / "p.bin"), str(tmp_path / "k2"), "--version", "5", "-o", str(tmp_path / "s2")).returncode == 0
     assert run("store-image", str(tmp_path / "s2"), "--target", "stm32f405", "-o", str(tmp_path / "store2.bin")).returncode == 0
-    q = pil.Qemu("stm32f405", elf, tmp_path, preload=[(tmp_path / "store2.bin", board.STORE["stm32f405"][0])])
-    try:
-        q.wait_for("PIL ready", timeout=120)
-        lines = list(q.lines)
-    finally:
-        q.stop()
+    lines = _boot_console(elf, tmp_path, tmp_path / "store2.bin")
     assert any(ln.startswith("BOOT refused") and "tag" in ln for ln in lines), lines[-5:]
 
 
