@@ -74,6 +74,7 @@ void vdc_kf_reset(const vdc_kf_params_t *p, vdc_kf_state_t *s)
         s->rejected[c] = 0u;
     }
     s->gated = 0u;
+    s->warm_start = 0u;
 #if VDC_SHAPING
     if (p->dt_steady > VDC_R(0.0)) {
         for (c = 0; c < VDC_N_CH(p->n_ch); ++c) {
@@ -138,7 +139,11 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
         for (c = 0; c < VDC_N_CH(p->n_ch); ++c) {
             s->x[c][0] = z[c];
             s->x[c][1] = VDC_R(0.0);
-            if (!VDC_SHAPING || !(p->dt_steady > VDC_R(0.0))) { /* else P is the steady state, from vdc_kf_reset */
+            if (s->warm_start != 0u) {
+                s->P[c][0] = p->r[c]; /* a force already under way: its rate is not known to differ from 0 */
+                s->P[c][1] = VDC_R(0.0);
+                s->P[c][2] = VDC_R(0.0);
+            } else if (!VDC_SHAPING || !(p->dt_steady > VDC_R(0.0))) { /* else P is the steady state, from vdc_kf_reset */
                 s->P[c][0] = p->r[c];
                 s->P[c][1] = VDC_R(0.0);
                 s->P[c][2] = p->p0_rate;

@@ -44,7 +44,8 @@ class Messages:
         self.vdc, self.cp, self.n = vdc, cp, n_dof
         self.sp = vdc.new("vdc_setpoint_t")
 
-    def state(self, k, utime, m) -> bytes:
+    def state(self, k, utime, m, tau=None) -> bytes:
+        """tau: the torque the plant applied over the last period (the command of cycle k - 1), (2, n) [N m]."""
         msg = self.T["STATE"]()
         msg.utime, msg.cycle, msg.n_dof = utime, k, self.n
         q, qd = np.zeros((2, 7)), np.zeros((2, 7))
@@ -53,6 +54,10 @@ class Messages:
         msg.wrench = m["wrench"].tolist()
         msg.f_contact = float(m["f_contact"])
         msg.applied_cycle = k - 1          # lockstep: the plant applied the answer to the cycle before
+        if tau is not None and k > 0:
+            t = np.zeros((2, 7))
+            t[:, : self.n] = np.asarray(tau, float)[:, : self.n]
+            msg.tau_applied = t.tolist()
         return msg.encode()
 
     def truth(self, k, utime, g, tau) -> bytes:
@@ -201,7 +206,7 @@ def run_lcm(args, sc) -> int:
                 offset = k
                 link.commands.clear()
             w = k - offset                        # the cycle counter on the wire
-            state = msgs.state(w, int(round(w * dt * 1e6)), m)
+            state = msgs.state(w, int(round(w * dt * 1e6)), m, tau)
             history[k] = state
             if f and f[0] in ("pause", "delay"):   # the plant stops for a while / the state leaves late
                 t_end = time.perf_counter() + f[1] * 1e-3

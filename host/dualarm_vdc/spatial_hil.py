@@ -103,7 +103,7 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
         for k in range(cycles):
             utime = int(round(k * dt * 1e6))
             m, g = nan_input(k, plant.measure()), plant.truth()
-            state = msgs.state(k, utime, m)
+            state = msgs.state(k, utime, m, taus[k - 1] if k > 0 else None)
             kind = faults.get(k)
             if kind == "stale" and prev_state is None:
                 kind = None                      # cycle 0 has no cycle before: nothing to inject

@@ -485,6 +485,8 @@ int main(int argc, char **argv) {
     int64_t frozen_until = -1;
     double bias = 0.0, drift = 0.0;   // [N], [N per cycle]
     int64_t stall_until = -1;          // stall: no state leaves before this cycle
+    int64_t restart_at_ns = -1;        // restart in real time: the controller process starts again at this time
+    bool relink = false;               // ... started, its links not attached yet
     int64_t hold_until = -1;           // hold: the answers before this cycle are not applied
     bool stall_burst = false;
     std::vector<dp::WireState> held_back;   // stall_burst: the states held back, sent at once afterwards
@@ -570,6 +572,8 @@ int main(int argc, char **argv) {
         s.n_dof = n;
         s.m = m;
         s.applied = a.applied_cycle ? held_cycle : -1;   // the command tau held over the last period
+        s.tau_known = a.applied_cycle;
+        if (s.tau_known) copy_n(&s.tau[0][0], &tau[0][0], DP_NARMS * DP_MAX_DOF);
         if (f.kind == dp::Fault::Pause || f.kind == dp::Fault::Delay) {   // the plant stops / the state leaves late
             const double ms = f.has_arg ? f.arg : (f.kind == dp::Fault::Pause ? 300.0 : 20.0);
             link->pump(dp::mono_ns() + int64_t(ms * 1e6));
@@ -579,7 +583,15 @@ int main(int argc, char **argv) {
             error = std::string("sigstop: cannot stop the controller process: ") + std::strerror(errno);
             break;
         }
-        if (f.kind == dp::Fault::Restart) {   // the controller dies and comes back
+        if (f.kind == dp::Fault::Restart && a.realtime) {
+            // the controller dies and comes back ARG ms of wall time later; the plant runs on meanwhile, in real
+            // time, on the command it holds, and the new process takes over whenever its links are up
+            ctrl.stop(SIGKILL, 1.0);
+            if (a.transport == "can") link->close();   // its links went with it (LCM's bus stays)
+            drop_links();
+            restart_at_ns = dp::mono_ns() + int64_t((f.has_arg ? f.arg : 300.0) * 1e6);
+            relink = false;
+        } else if (f.kind == dp::Fault::Restart) {   // lockstep: the controller dies and comes back, the plant waits
             ctrl.stop(SIGKILL, 1.0);
             if (a.transport == "can") link->close();   // its links went with it (LCM's bus stays)
             drop_links();
@@ -592,6 +604,30 @@ int main(int argc, char **argv) {
             if (a.transport == "lcm") usleep(useconds_t(a.start_wait_s * 1e6));
             ++restarts;
             event(5, 0, 0, -1);
+        }
+        if (restart_at_ns >= 0 || relink) {   // real time: no controller process yet, or its links not up
+            if (restart_at_ns >= 0 && dp::mono_ns() >= restart_at_ns) {
+                if (!ctrl.start(err)) {
+                    ok = false;
+                    error = err;
+                    break;
+                }
+                restart_at_ns = -1;
+                relink = true;
+            }
+            if (relink && link->try_open(err)) {
+                relink = false;
+                ++restarts;
+                event(5, 0, 0, -1);
+            }
+        }
+        if (restart_at_ns >= 0 || relink) {
+            // nobody to send to: the plant runs this cycle on the held command
+            ++misses;
+            if (miss_cycles.size() < 1000) miss_cycles.push_back(k);
+            event(1, fault_index(dp::Fault::Restart), -1, held_cycle);
+            link->pump(t0 + k * dt_ns);
+            goto integrate;
         }
         if (k < stall_until) {
             // the link is stalled: the plant runs this cycle on the held command, nothing goes out

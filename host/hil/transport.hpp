@@ -25,6 +25,9 @@ struct WireState {
     int64_t utime = 0;               // w dt [us]
     int32_t n_dof = 3;
     int64_t applied = -1;            // the wire cycle of the command applied over the last period (-1: none, not known)
+    bool tau_known = false;          // the plant reports what it applies (applied, tau): off with --no-applied-cycle
+    double tau[DP_NARMS][DP_MAX_DOF]{};   // the torque applied over the last period [N m] (the drive's readback; 0
+                                          // before the first command)
     dp_meas_t m{};
 };
 
@@ -46,6 +49,8 @@ public:
     virtual const char *name() const = 0;
     // Attach to the controller's link (again after a restart of the controller).
     virtual bool open(std::string &err) = 0;
+    // One attempt to attach, without waiting for a controller that is still starting (true: attached).
+    virtual bool try_open(std::string &err) { return open(err); }
     virtual void close() = 0;
     // Encode and send cycle s with the wire fault f (Fault::None: intact); lost: sent (logged) but not delivered.
     virtual void send_state(const WireState &s, Fault f, bool lost) = 0;

@@ -48,7 +48,7 @@ namespace dp {
 namespace {
 
 constexpr uint32_t kBase[2] = {0x100u, 0x200u};
-constexpr uint32_t kSync = 0x00, kCmd = 0x10, kJq = 0x20, kJqd = 0x21, kWrist = 0x30, kStatus = 0x1F0;
+constexpr uint32_t kSync = 0x00, kCmd = 0x10, kJq = 0x20, kJqd = 0x21, kWrist = 0x30, kTauApplied = 0x31, kStatus = 0x1F0;
 constexpr double kQ = 6.103515625e-05, kQd = 0.000244140625, kF = 0.02, kM = 0.005, kTau = 0.01;
 
 struct Frame {
@@ -329,6 +329,28 @@ void state_frames(Encoder &e, int64_t w, const dp_meas_t &m, int64_t applied, Fr
 }
 
 // What the controller decodes from the frames of a cycle (the quantised state).
+// TAU_A and TAU_B of the state s: the torques the plant applied over the last period, sent before the cycle's
+// other frames when they are not the command of w - 1 (AppliedAge != 0), and in every resend (the controller did
+// not answer: it may be a new one, which knows no command of its own); 2 frames, or none (0).
+int tau_frames(Encoder &e, const WireState &s, bool resend, Frame out[2]) {
+    if (!s.tau_known || (!resend && s.applied == s.w - 1) || (resend && s.w == 0)) return 0;
+    const double (&tau)[DP_NARMS][DP_MAX_DOF] = s.tau;
+    const int64_t w = s.w;
+    for (int b = 0; b < 2; ++b) {
+        out[b] = Frame{};
+        out[b].bus = b;
+        out[b].id = kBase[b] + kTauApplied;
+        dualarm_vdc_tau_a_t t{};
+        t.tau1 = int16_t(e.raw(tau[b][0], kTau, 16));
+        t.tau2 = int16_t(e.raw(tau[b][1], kTau, 16));
+        t.tau3 = int16_t(e.raw(tau[b][2], kTau, 16));
+        t.alive = uint8_t(w & 0xF);
+        dualarm_vdc_tau_a_pack(out[b].d, &t, 8);
+        seal(out[b]);
+    }
+    return 2;
+}
+
 void as_seen(const Frame f[8], dp_meas_t &m) {
     std::memset(&m, 0, sizeof m);
     for (int i = 0; i < 8; ++i) {
@@ -377,7 +399,9 @@ public:
     ~CanTransport() override { close(); }
     const char *name() const override { return "can"; }
 
-    bool open(std::string &err) override {
+    bool open(std::string &err) override { return attach(err, o_.open_timeout_ns); }
+    bool try_open(std::string &err) override { return attach(err, 0); }
+    bool attach(std::string &err, int64_t timeout_ns) {
         std::string ch[2];
         if (split(o_.can_channels, ch) != 2) {
             err = "--can-channels needs two channels, bus a and bus b (e.g. can0,can1)";
@@ -387,7 +411,7 @@ public:
             if (o_.can_interface == "slcan") {
                 auto p = std::make_unique<SlcanPort>();
                 // the controller process creates its links as it starts: wait for them
-                const int64_t t_end = mono_ns() + o_.open_timeout_ns;
+                const int64_t t_end = mono_ns() + timeout_ns;
                 std::string e;
                 while (!p->open(ch[b], e)) {
                     if (mono_ns() > t_end) {
@@ -421,6 +445,8 @@ public:
     void send_state(const WireState &s, Fault f, bool lost) override {
         Frame fr[8];
         state_frames(enc_, s.w, s.m, s.applied, fr);
+        n_tau_ = tau_frames(enc_, s, false, tau_);
+        state_ = s;
         std::memcpy(last_, fr, sizeof fr);
         std::memcpy(hist_[size_t(s.k % kHist)], fr, sizeof fr);
         hist_k_[size_t(s.k % kHist)] = s.k;
@@ -446,6 +472,7 @@ public:
         ps.f_contact = float(seen.f_contact);
         log_.write_msg(now_us(), ch_state_, ps);
         const int lost_i = lost ? int(s.k % 8) : -1;   // --loss: one frame of the set, in turn
+        for (int i = 0; i < n_tau_; ++i) tx(tau_[i], true);
         for (int i = 0; i < 8; ++i) {
             Frame x = fr[i];
             if (i == lost_i || (f == Fault::Drop && i == 2)) {
@@ -470,7 +497,9 @@ public:
         }
     }
     void resend() override {
-        for (int i = 0; i < 8; ++i) tx(last_[i], true);   // the whole set again
+        n_tau_ = tau_frames(enc_, state_, true, tau_);   // the whole set again, with the torques applied
+        for (int i = 0; i < n_tau_; ++i) tx(tau_[i], true);
+        for (int i = 0; i < 8; ++i) tx(last_[i], true);
     }
     void send_raw(int bus, uint32_t id, const uint8_t *d, int dlc) override {
         Frame f;
@@ -621,6 +650,9 @@ private:
     std::unique_ptr<Port> port_[2];
     std::string ch_can_, ch_state_, ch_cmd_;
     Frame last_[8], hist_[kHist][8];
+    Frame tau_[2];   // the last set's TAU frames (n_tau_ of them: 0 or 2)
+    int n_tau_ = 0;
+    WireState state_;   // the last state sent (its TAU frames for a resend)
     int64_t hist_k_[kHist] = {-1, -1, -1, -1, -1, -1, -1, -1};
     std::vector<Frame> rx_;
     int64_t w_ = -1, utime_ = 0, rx_ns_ = 0;

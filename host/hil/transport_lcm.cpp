@@ -100,6 +100,8 @@ public:
         }
         ps.f_contact = static_cast<float>(s.m.f_contact);
         ps.applied_cycle = s.applied;
+        for (int a = 0; a < DP_NARMS; ++a)
+            for (int i = 0; i < DP_MAX_DOF; ++i) ps.tau_applied[a][i] = s.tau_known ? static_cast<float>(s.tau[a][i]) : 0.0f;
         const int n = ps.getEncodedSize();
         std::vector<uint8_t> &cur = hist_[size_t(s.k % kHist)];
         cur.resize(size_t(n));

@@ -117,6 +117,8 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
         s->cycle_ns.push_back(t1 - t0);
         if (cst != VDC_OK) ++s->st.faults;
         s->st.last_status = cst;
+        double tau_applied[2][DP_MAX_DOF];   // what the plant applied over the last period (the state's readback)
+        copy_n(&tau_applied[0][0], &s->tau[0][0], 2 * DP_MAX_DOF);
         for (int a = 0; a < 2; ++a)
             for (int i = 0; i < DP_MAX_DOF; ++i) {
                 s->tau[a][i] = i < nd[a] ? static_cast<double>(out.tau[a][i]) : 0.0;
@@ -160,6 +162,8 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             }
             ps.f_contact = static_cast<float>(pm.f_contact);
             ps.applied_cycle = k - 1;   // in process: every command is applied in its own period
+            for (int a = 0; a < 2; ++a)
+                for (int i = 0; i < DP_MAX_DOF; ++i) ps.tau_applied[a][i] = static_cast<float>(tau_applied[a][i]);
             dualarm::command_t cm{};
             cm.utime = utime;
             cm.cycle = k;

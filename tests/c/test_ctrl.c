@@ -181,6 +181,94 @@ static void test_init_errors(void **st)
     assert_string_equal(vdc_status_str(VDC_ERR_ALPHA_BOUND), "outer-loop alpha outside (0, bound of Eq. (66))");
 }
 
+/* A controller that starts on a running plant (vdc_ctrl_takeover): its first output starts from the torque
+ * the plant applies and blends to the law's over resync_cycles; a hold over gap_stop_cycles, or one of unknown
+ * length, is the LINK fault's stop; the filter starts with no force rate. */
+static void takeover_first(vdc_real held_tau, uint32_t held, vdc_output_t *first, vdc_output_t *law)
+{
+    vdc_meas_t m;
+    vdc_real tau[VDC_NARMS][VDC_MAX_DOF];
+    static vdc_ctrl_t ref; /* initialised on its own: a copy of C would share C's internal pointers */
+    int k, i;
+    tu_rest_meas(&m);
+    P.safety.tau_rate_max = VDC_R(1e6); /* the blend alone: no rate limit within a cycle's reach */
+    assert_int_equal(vdc_ctrl_init(&P, &C, NULL), VDC_OK);
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            tau[k][i] = (i < 3) ? held_tau : VDC_R(0.0);
+        }
+    }
+    /* the same first cycle without the takeover, at the same time: the law's own torque */
+    assert_int_equal(vdc_ctrl_init(&P, &ref, NULL), VDC_OK);
+    vdc_ctrl_sync(&P, &ref, 5000000u, VDC_R(0.001));
+    assert_int_equal(vdc_ctrl_step(&P, &ref, &m, NULL, VDC_R(0.001), law, NULL), VDC_OK);
+    vdc_ctrl_sync(&P, &C, 5000000u, VDC_R(0.001));
+    vdc_ctrl_takeover(&P, &C, (const vdc_real(*)[VDC_MAX_DOF])tau, held);
+    assert_int_equal(C.kf.warm_start, 1u);
+    {
+        const vdc_status_t st = vdc_ctrl_step(&P, &C, &m, NULL, VDC_R(0.001), first, NULL);
+        assert_int_equal(st, first->status);
+    }
+}
+
+static void test_takeover_starts_from_the_applied_torque(void **st)
+{
+    vdc_output_t first, law;
+    int k, i;
+    (void)st;
+    takeover_first(VDC_R(10.0), 3u, &first, &law);
+    assert_int_equal(first.status, VDC_OK);
+    assert_true((first.flags & VDC_FLAG_RESYNC) != 0u);
+    assert_int_equal(C.resync_len, P.safety.resync_cycles);
+    for (k = 0; k < 2; ++k) {
+        for (i = 0; i < 3; ++i) {
+            /* one 20th of the way from the held 10 N m to the law's torque (the rate limit is far) */
+            const double want = 10.0 + ((double)law.tau[k][i] - 10.0) / (double)P.safety.resync_cycles;
+            assert_near(first.tau[k][i], want, 1e-4);
+        }
+    }
+    /* the filter's rate states start at 0 and stay 0 after the first sample */
+    for (k = 0; k < (int)P.kf.n_ch; ++k) {
+        assert_true(C.kf.x[k][1] == VDC_R(0.0));
+        assert_true(C.kf.P[k][2] == VDC_R(0.0));
+    }
+    assert_int_equal(C.gaps, 1u);
+}
+
+static void test_takeover_after_a_long_hold_stops(void **st)
+{
+    vdc_output_t first, law;
+    (void)st;
+    takeover_first(VDC_R(10.0), P.safety.gap_stop_cycles + 1u, &first, &law);
+    assert_int_equal(first.status, VDC_ERR_SAFETY_GAP);
+    assert_int_equal(first.bad_index, (int32_t)P.safety.gap_stop_cycles + 1);
+    assert_true((first.flags & VDC_FLAG_CONTROLLED_STOP) != 0u);
+}
+
+static void test_takeover_of_unknown_age_stops(void **st)
+{
+    vdc_output_t first, law;
+    (void)st;
+    takeover_first(VDC_R(10.0), VDC_HELD_UNKNOWN, &first, &law);
+    assert_int_equal(first.status, VDC_ERR_SAFETY_GAP);
+    assert_true((first.flags & VDC_FLAG_CONTROLLED_STOP) != 0u);
+}
+
+static void test_takeover_on_a_running_controller_does_nothing(void **st)
+{
+    vdc_meas_t m;
+    vdc_output_t o;
+    vdc_real tau[VDC_NARMS][VDC_MAX_DOF];
+    vdc_ctrl_t before;
+    (void)st;
+    memset(tau, 0, sizeof tau);
+    tu_rest_meas(&m);
+    assert_int_equal(vdc_ctrl_step(&P, &C, &m, NULL, VDC_R(0.001), &o, NULL), VDC_OK);
+    before = C;
+    vdc_ctrl_takeover(&P, &C, (const vdc_real(*)[VDC_MAX_DOF])tau, VDC_HELD_UNKNOWN);
+    assert_memory_equal(&before, &C, sizeof C);
+}
+
 static void test_step_before_init(void **st)
 {
     vdc_ctrl_t c;
@@ -205,6 +293,10 @@ int main(void)
         cmocka_unit_test_setup(test_bad_dt, setup),
         cmocka_unit_test(test_init_errors),
         cmocka_unit_test_setup(test_step_before_init, setup),
+        cmocka_unit_test_setup(test_takeover_starts_from_the_applied_torque, setup),
+        cmocka_unit_test_setup(test_takeover_after_a_long_hold_stops, setup),
+        cmocka_unit_test_setup(test_takeover_of_unknown_age_stops, setup),
+        cmocka_unit_test_setup(test_takeover_on_a_running_controller_does_nothing, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -39,7 +39,7 @@ def test_dbc_is_readable_and_fits_classic_can():
     names = sorted(m.name for m in db.messages)
     # the parameter path (maintenance, the signed set, the answers)
     startup = ["PARAM_DATA", "PARAM_END", "PARAM_ACK", "PARAM_MSG", "PARAM_MAINT"]
-    assert names == sorted([f"{n}_{a}" for n in ("SYNC", "CMD", "JQ", "JQD", "WRIST") for a in "AB"] + ["STATUS_A"]
+    assert names == sorted([f"{n}_{a}" for n in ("SYNC", "CMD", "JQ", "JQD", "WRIST", "TAU") for a in "AB"] + ["STATUS_A"]
                            + startup)
     for m in db.messages:
         assert m.length == 8 and not m.is_extended_frame and m.frame_id < 0x800

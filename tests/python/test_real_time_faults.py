@@ -110,3 +110,27 @@ def test_a_stopped_pil_image_answers_its_queued_copies_without_the_law(tmp_path)
 def test_sigstop_is_refused_when_the_host_does_not_own_the_controller(tmp_path):
     r = hil(tmp_path, "lcm", "--cycles", "50", "--external-controller", "--fault", "sigstop@10:100", ok=False)
     assert r.returncode == 2 and "did not start it" in r.stderr and "--stop-pid" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("transport_,realtime", [("lcm", False), ("can", False), ("lcm", True), ("can", True)])
+def test_a_restarted_controller_takes_over_the_running_plant(tmp_path, transport_, realtime):
+    """The controller process killed at cycle 2000 and started again 150 ms later (restart; in real time the
+    plant runs on, on the command it holds). The new process starts from the torque the plant applies (the
+    state's tau_applied; CAN: the TAU frames, which a plant sends with a held command and with a resend) and
+    blends to its own law: the true internal force, cycle by cycle (no averaging), stays within twice its own
+    largest value over the 500 cycles before the kill (the sensors' noise and the law's ripple). A new process
+    that started from 0 N m, with its filter started as at rest, reached 40 to 340 N here. In real time over
+    CAN the plant can say only that it has held its command for 16 or more periods: that is a controlled stop."""
+    k = 2000
+    hil(tmp_path, transport_, "--cycles", "2800", "--fault", f"restart@{k}:150", *(["--realtime"] if realtime else []))
+    log = (tmp_path / "controller.log").read_text()
+    assert "took over a running plant 1 time(s)" in log, log[-2000:]
+    s = truth.series(read(tmp_path))
+    e1 = truth.internal_error(s, 1)
+    before = float(e1[(s["cycle"] >= k - 500) & (s["cycle"] < k)].max())
+    after = float(e1[(s["cycle"] >= k) & (s["cycle"] < k + 500)].max())
+    assert after <= 2.0 * before, (after, before)
+    assert truth.held(s, k * 1e-3)["object_held"]
+    if realtime and transport_ == "can":
+        assert "held -1 periods" in log
+        assert truth.stop_taken(s, k) == "controlled"

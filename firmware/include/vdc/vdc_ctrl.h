@@ -341,6 +341,27 @@ void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc
  */
 void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real tau[VDC_NARMS][VDC_MAX_DOF],
                       uint32_t held);
+/**
+ * This controller's first cycle is not the plant's: the plant has run and applied tau over the last
+ * `held` + 1 periods, the command of a controller before this one (a process started again, a board
+ * after a reset). Call after vdc_ctrl_sync and before the first vdc_ctrl_step; on a controller that has
+ * run a cycle it does nothing (vdc_ctrl_applied is the call then). The first cycle then starts from
+ * what the plant does, not from a run at rest:
+ *   - the output starts from tau, as after a gap (vdc_ctrl_applied), and blends to the law's over
+ *     safety.resync_cycles, the longest blend: the law's own start (its filter, impedances and
+ *     reference rates from their initial states) is a transient too; the rate limit counts from tau;
+ *   - `held` periods without a command are a gap of that length: over safety.gap_stop_cycles, the
+ *     LINK fault's stop, as for a state stream that stopped for as long; VDC_HELD_UNKNOWN (a plant
+ *     that can say only "16 or more", CAN's AppliedAge) is a gap over any limit: a controller that
+ *     cannot tell how stale the plant's command is takes the stop;
+ *   - the filter starts as for a force under way (vdc_kf_state_t.warm_start).
+ * Without it a start mid-run steps the torque from the held one towards 0 (at the rate limit), and
+ * the filter takes the first samples' noise as a force rate: in the restart case, 100 to 340 N of
+ * internal force for a few cycles (docs/safety.md). tau [N m].
+ */
+#define VDC_HELD_UNKNOWN 0xFFFFFFFFu /**< vdc_ctrl_takeover: held for an unknown number of periods */
+void vdc_ctrl_takeover(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real tau[VDC_NARMS][VDC_MAX_DOF],
+                       uint32_t held);
 /** Reset all states (time, estimates, integrators) to their initial values. */
 void vdc_ctrl_reset(const vdc_ctrl_params_t *p, vdc_ctrl_t *c);
 /**

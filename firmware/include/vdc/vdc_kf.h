@@ -47,6 +47,10 @@ typedef struct {
     uint32_t gated;               /**< samples the gate did not take since the reset */
     uint8_t rejected[VDC_KF_MAX_CH]; /**< 1: the gate is open (a sample beyond it was not taken; the next ones are
                                           taken until one lies within it) */
+    uint8_t warm_start;           /**< 1: the first sample is of a force already under way (a start on a running plant:
+                                       vdc_ctrl_takeover), not of a run starting from rest: the rate starts at 0 with
+                                       variance 0 (P01 = P11 = 0, not p0_rate), so the first samples' noise is averaged,
+                                       not taken as a force rate; 0 after the reset */
 } vdc_kf_state_t;
 
 vdc_status_t vdc_kf_init(const vdc_kf_params_t *p, vdc_kf_state_t *s);

@@ -44,6 +44,7 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
     a->dt_us = (int64_t)(dt * 1e6 + 0.5);
     a->link.mode = APP_WAITING;
     a->link.last_cycle = -1;
+    a->link.takeover_cycle = -1;
     forget_outputs(a);
     return 0;
 }
@@ -84,19 +85,45 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
     }
     /* the controller's clock follows the plant's cycle counter: t_k = k dt, as in the in-process
      * loop, and right again after a gap or a restart; a jump tells the law that periods were lost */
+    if (a->link.last_cycle < 0 && s->cycle > 0 && s->applied_cycle != -1 && s->tau_known == 0) {
+        /* the first state this controller sees, from a plant that runs and applies a command this controller did
+         * not send, and without that command's torque (a CAN set carries it only when the plant holds one, or in
+         * a resend): no answer yet. The plant holds its command meanwhile and says so in the next state (or
+         * sends this one again), with the torque; the law starts from it (vdc_ctrl_takeover) */
+        a->link.rx_wait_applied++;
+        return 0;
+    }
     vdc_ctrl_sync(&a->p, &a->c, (uint64_t)(s->cycle * a->dt_us), a->dt);
+    if (a->link.last_cycle < 0 && s->cycle > 0 && s->tau_known != 0 && s->applied_cycle != -1) {
+        /* the first state this controller runs, from a plant that ran before it and holds the command of a
+         * controller before this one: the law starts from that torque (vdc_ctrl_takeover); an age CAN can only
+         * give as "16 or more" is not known (-1 in takeover_held) */
+        const int64_t held = (s->applied_cycle == APP_APPLIED_OLDER || s->applied_cycle >= s->cycle)
+                                 ? -1 : s->cycle - 1 - s->applied_cycle;
+        vdc_ctrl_takeover(&a->p, &a->c, (const vdc_real(*)[VDC_MAX_DOF])s->tau_applied,
+                          held < 0 ? VDC_HELD_UNKNOWN : (uint32_t)(held > 0x7FFFFFFF ? 0x7FFFFFFF : held));
+        a->link.takeovers++;
+        a->link.takeover_cycle = s->cycle;
+        a->link.takeover_held = held;
+    }
     /* the plant applied an older command than our last one (that one came late): the law starts from what was
      * applied, through the same blend as after a gap (vdc_ctrl_applied) */
     {
         /* a plant that can say only "16 or more cycles old" (CAN) still holds the one it held before */
         const int64_t ap = (s->applied_cycle == APP_APPLIED_OLDER && a->held.cycle >= 0 && a->held.cycle <= s->cycle - 16)
                                ? a->held.cycle : s->applied_cycle;
-        if (ap >= 0 && ap < s->cycle && a->link.last_cycle >= 0 && ap < a->link.last_cycle) {
-            if (a->held.cycle != ap && a->hist[ap % APP_HIST].cycle == ap) {
+        if (a->link.last_cycle >= 0 && ((ap >= 0 && ap < s->cycle && ap < a->link.last_cycle) || ap == APP_APPLIED_OLDER)) {
+            if (ap >= 0 && a->held.cycle != ap && a->hist[ap % APP_HIST].cycle == ap) {
                 a->held = a->hist[ap % APP_HIST];
             }
-            if (a->held.cycle == ap) {
+            if (ap >= 0 && a->held.cycle == ap) {
                 vdc_ctrl_applied(&a->p, &a->c, (const vdc_real(*)[VDC_MAX_DOF])a->held.tau, (uint32_t)(s->cycle - 1 - ap));
+                a->link.held_commands++;
+            } else if (s->tau_known != 0) {
+                /* not in this controller's history (older, or another controller's): the torque the plant says it
+                 * holds, for the periods it says (CAN's "16 or more": 15) */
+                vdc_ctrl_applied(&a->p, &a->c, (const vdc_real(*)[VDC_MAX_DOF])s->tau_applied,
+                                 (uint32_t)(ap >= 0 ? s->cycle - 1 - ap : 15));
                 a->link.held_commands++;
             }
         }

@@ -44,6 +44,9 @@ typedef struct {
     int64_t applied_cycle;    /**< whose command the plant applied over the last period (-1: not known;
                                    APP_APPLIED_OLDER: one of cycle - 16 or older, CAN's AppliedAge at its top) */
     int32_t n_dof;
+    int32_t tau_known;        /**< 1: tau_applied is the torque the plant applied over the last period (its drive's
+                                   readback: LCM's tau_applied, CAN's TAU frames); 0: the transport did not carry it */
+    vdc_real tau_applied[VDC_NARMS][VDC_MAX_DOF]; /**< [N m] the command of applied_cycle, as the plant holds it */
     vdc_meas_t m;
 } app_state_t;
 
@@ -64,6 +67,10 @@ typedef struct {
     int64_t rx_superseded;    /**< valid states not run because a newer one came in the same wake-up */
     int64_t bursts;           /**< wake-ups with more than APP_BURST_MAX cycles: passed over whole (app_run_pending) */
     int64_t held_commands;    /**< states saying the plant applied an older command than the last one sent (it came late) */
+    int64_t takeovers;        /**< first states of this process from a plant that ran before it (vdc_ctrl_takeover) */
+    int64_t rx_wait_applied;  /**< first states not run: the plant applied a command, but the state lacks its torque */
+    int64_t takeover_cycle;   /**< the cycle of the last takeover (-1: none) */
+    int64_t takeover_held;    /**< ... the periods the plant had held its command by then */
     int64_t last_cycle;
     int32_t mode, last_status;
     int64_t cycle_ns, cycle_ns_max;

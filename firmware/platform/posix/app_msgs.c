@@ -20,6 +20,12 @@ void app_state_from_msg(const dualarm_plant_state_t *msg, app_state_t *s)
     }
     s->m.f_contact = (vdc_real)msg->f_contact;
     s->applied_cycle = msg->applied_cycle;
+    s->tau_known = (msg->applied_cycle != -1) ? 1 : 0;
+    for (k = 0; k < VDC_NARMS; ++k) {
+        for (i = 0; i < VDC_MAX_DOF; ++i) {
+            s->tau_applied[k][i] = (vdc_real)msg->tau_applied[k][i];
+        }
+    }
 }
 
 void app_cmd_to_msg(const app_cmd_t *c, dualarm_command_t *msg)

@@ -24,7 +24,7 @@ static void drop(can_rx_t *r, app_link_t *link, int b)
     memset(&r->set[b], 0, sizeof r->set[b]);
 }
 
-/* the slot of a state frame of bus b in its cycle's set (0 SYNC, 1 JQ, 2 JQD, 3 WRIST), -1: not one */
+/* the slot of a state frame of bus b in its cycle's set (0 SYNC, 1 JQ, 2 JQD, 3 WRIST, 4 TAU), -1: not one */
 static int slot_of(int b, uint32_t id)
 {
     const uint32_t base = b == 0 ? 0x100u : 0x200u;
@@ -33,7 +33,16 @@ static int slot_of(int b, uint32_t id)
     if (id == base + 0x20u) return 1;
     if (id == base + 0x21u) return 2;
     if (id == base + 0x30u) return 3;
+    if (id == base + 0x31u) return 4;
     return -1;
+}
+
+/* 1 when a bus's set is complete: SYNC, JQ, JQD and WRIST. TAU is not needed: a plant sends it first in the set,
+ * when SYNC's AppliedAge is not 0 and in a resend, so it is in by then or the set goes without it (lost, or a
+ * plant that does not send it) */
+static int complete(const can_bus_set_t *s)
+{
+    return (s->have & 0xFu) == 0xFu;
 }
 
 int can_rx_repeat(const can_rx_t *r, int b, uint32_t id, const uint8_t *d, int dlc)
@@ -61,7 +70,7 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         /* a frame of another cycle: this bus's set goes, and this frame starts a new one. A set that was
          * complete (waiting for its partner on the other bus) gave way to a newer cycle: superseded, as a
          * state the link passed over; an incomplete one lost a frame on the bus. */
-        if (s->have == 0xFu) {
+        if (complete(s)) {
             link->rx_superseded++;
             memset(s, 0, sizeof(*s));
         } else {
@@ -87,15 +96,21 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         s->qd[0] = can_sna17(m.qd1, dualarm_vdc_jqd_a_qd1_decode(m.qd1));
         s->qd[1] = can_sna17(m.qd2, dualarm_vdc_jqd_a_qd2_decode(m.qd2));
         s->qd[2] = can_sna17(m.qd3, dualarm_vdc_jqd_a_qd3_decode(m.qd3));
-    } else {
+    } else if (slot == 3) {
         struct dualarm_vdc_wrist_a_t m;
         dualarm_vdc_wrist_a_unpack(&m, d, 8);
         s->w[0] = can_sna16(m.fx, dualarm_vdc_wrist_a_fx_decode(m.fx));
         s->w[1] = can_sna16(m.fy, dualarm_vdc_wrist_a_fy_decode(m.fy));
         s->w[2] = can_sna16(m.mz, dualarm_vdc_wrist_a_mz_decode(m.mz));
+    } else {
+        struct dualarm_vdc_tau_a_t m;
+        dualarm_vdc_tau_a_unpack(&m, d, 8); /* TAU_A and TAU_B share the layout */
+        s->tau[0] = can_sna16(m.tau1, dualarm_vdc_tau_a_tau1_decode(m.tau1));
+        s->tau[1] = can_sna16(m.tau2, dualarm_vdc_tau_a_tau2_decode(m.tau2));
+        s->tau[2] = can_sna16(m.tau3, dualarm_vdc_tau_a_tau3_decode(m.tau3));
     }
     s->have |= 1u << slot;
-    if (r->set[0].have != 0xFu || r->set[1].have != 0xFu) return 0;
+    if (!complete(&r->set[0]) || !complete(&r->set[1])) return 0;
     if (r->set[0].alive != r->set[1].alive || r->set[0].cycle != r->set[1].cycle) {
         /* The buses are out of step (a burst after a late cycle, a frame lost on one bus): the older set
          * goes and the newer one waits for its partner. Dropping both would keep them out of step for
@@ -116,6 +131,16 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         st->m.wrench[b][0] = (vdc_real)r->set[b].w[0];
         st->m.wrench[b][1] = (vdc_real)r->set[b].w[1];
         st->m.wrench[b][5] = (vdc_real)r->set[b].w[2];
+    }
+    /* the torques the plant applies, when it sent them: both buses' TAU frames, and finite (an SNA is not known) */
+    st->tau_known = ((r->set[0].have & r->set[1].have & 0x10u) != 0u) ? 1 : 0;
+    for (b = 0; b < 2 && st->tau_known != 0; ++b) {
+        for (j = 0; j < 3; ++j) {
+            if (!isfinite(r->set[b].tau[j])) {
+                st->tau_known = 0;
+            }
+            st->tau_applied[b][j] = (vdc_real)r->set[b].tau[j];
+        }
     }
     st->m.f_contact = (vdc_real)r->set[0].contact;
     /* AppliedAge: the command of cycle - 1 - age was applied; 15: one of cycle - 16 or older (APP_APPLIED_OLDER), or none */

@@ -12,12 +12,13 @@
 #include "app.h"
 
 typedef struct {
-    uint32_t have;          /* bit 0 SYNC, 1 JQ, 2 JQD, 3 WRIST */
+    uint32_t have;          /* bit 0 SYNC, 1 JQ, 2 JQD, 3 WRIST, 4 TAU (in the set only when AppliedAge is not 0) */
     int alive;
     uint32_t cycle;
     int applied_age;        /* SYNC's AppliedAge (0..15) */
     float contact;
     float q[3], qd[3], w[3];
+    float tau[3];           /* TAU: the torques the plant holds [N m] */
 } can_bus_set_t;
 
 typedef struct {

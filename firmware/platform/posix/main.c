@@ -162,6 +162,12 @@ int main(int argc, char **argv)
             (long long)app.link.rx_bad_decode, (long long)app.link.rx_bad_dof, (long long)app.link.rx_stale,
             (long long)app.link.rx_bad_frame, (long long)app.link.ctrl_faults, (long long)app.link.timeouts,
             (long long)app.link.restarts, (long long)app.link.cycle_ns_max);
+    if (app.link.takeovers > 0 || app.link.rx_wait_applied > 0) {
+        fprintf(stderr, "vdc_ctrl_app: took over a running plant %lld time(s), last at cycle %lld from the torque it "
+                        "applied (held %lld periods, -1: 16 or more); %lld first states waited for that torque\n",
+                (long long)app.link.takeovers, (long long)app.link.takeover_cycle, (long long)app.link.takeover_held,
+                (long long)app.link.rx_wait_applied);
+    }
     if (persist_path != NULL) {
         persist_file_close(&store);
         fprintf(stderr, "vdc_ctrl_app: %s: %lld states stored (%lld failed)\n", persist_path, store.stores, store.store_errors);

@@ -7,6 +7,7 @@
 #include <stdint.h>
 #include <string.h>
 #include <cmocka.h>
+#include <math.h>
 
 #include "can_crc.h"
 #include "can_rx.h"
@@ -131,6 +132,66 @@ static void test_the_applied_age_gives_the_applied_cycle(void **st)
     assert_int_equal(s.applied_cycle, -1);
 }
 
+#define assert_near(a, b, tol) assert_true(fabs((double)(a) - (double)(b)) <= (double)(tol))
+
+/* bus b's TAU frame of cycle k with the torques t1, t2, t3 [N m] */
+static void tau_frame(int b, uint32_t k, double t1, double t2, double t3, fr_t *f)
+{
+    struct dualarm_vdc_tau_a_t t = {0};
+    t.tau1 = (int16_t)(t1 / 0.01);
+    t.tau2 = (int16_t)(t2 / 0.01);
+    t.tau3 = (int16_t)(t3 / 0.01);
+    t.alive = (uint8_t)(k & 0xF);
+    f->id = (b == 0 ? 0x100u : 0x200u) + 0x31u;
+    dualarm_vdc_tau_a_pack(f->d, &t, 8);
+    f->d[7] = can_crc8(f->id, f->d);
+}
+
+/* cycle k with AppliedAge 15, TAU first on the buses in `with` (bit b); the state it completes */
+static int with_tau(can_rx_t *r, app_link_t *l, uint32_t k, unsigned with, app_state_t *out)
+{
+    int b, i, n = 0;
+    for (b = 0; b < 2; ++b) {
+        fr_t f[4], t;
+        struct dualarm_vdc_sync_a_t s;
+        if ((with >> b) & 1u) {
+            tau_frame(b, k, 10.0 * (b + 1), -20.5, 0.25, &t);
+            n += can_rx_frame(r, l, b, t.id, t.d, 8, out);
+        }
+        bus_frames(b, k, f);
+        dualarm_vdc_sync_a_unpack(&s, f[0].d, 8);
+        s.applied_age = 15;
+        dualarm_vdc_sync_a_pack(f[0].d, &s, 8);
+        f[0].d[7] = can_crc8(f[0].id, f[0].d);
+        for (i = 0; i < 4; ++i) n += can_rx_frame(r, l, b, f[i].id, f[i].d, 8, out);
+    }
+    return n;
+}
+
+static void test_tau_frames_give_the_applied_torque(void **st)
+{
+    /* TAU_A and TAU_B ahead of the set: the torques the plant holds are known; a set completes without them
+     * (not known), and with one bus's only it is not known either */
+    can_rx_t r;
+    app_link_t l;
+    app_state_t s;
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    assert_int_equal(with_tau(&r, &l, 200, 3u, &s), 1);
+    assert_int_equal(s.tau_known, 1);
+    assert_int_equal(s.applied_cycle, APP_APPLIED_OLDER);
+    assert_near(s.tau_applied[0][0], 10.0, 1e-6);
+    assert_near(s.tau_applied[1][0], 20.0, 1e-6);
+    assert_near(s.tau_applied[0][1], -20.5, 1e-6);
+    assert_near(s.tau_applied[1][2], 0.25, 1e-6);
+    assert_int_equal(with_tau(&r, &l, 201, 0u, &s), 1);
+    assert_int_equal(s.tau_known, 0);
+    assert_int_equal(with_tau(&r, &l, 202, 1u, &s), 1);
+    assert_int_equal(s.tau_known, 0);
+    assert_int_equal(l.rx_bad_frame, 0);
+}
+
 static void test_a_lost_frame_is_a_bad_frame(void **st)
 {
     /* bus a's set of cycle 50 loses its WRIST frame: when 51 begins, the incomplete set goes as a bad frame */
@@ -246,6 +307,7 @@ int main(void)
         cmocka_unit_test(test_buses_out_of_step_recover),
         cmocka_unit_test(test_a_lost_frame_is_a_bad_frame),
         cmocka_unit_test(test_the_applied_age_gives_the_applied_cycle),
+        cmocka_unit_test(test_tau_frames_give_the_applied_torque),
         cmocka_unit_test(test_a_retrying_hosts_copies_are_told_apart),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
