@@ -46,18 +46,6 @@ def _line(console, prefix):
     return next((ln.strip() for ln in console if ln.startswith(prefix)), None)
 
 
-def params_file(path: pathlib.Path) -> bytes:
-    """The parameter file of the scenario's first algorithm for the float image (as pil.closed_loop sends it),
-    written at path; its bytes."""
-    from . import scenario as S
-    from .hil_setup import write_params
-    from .lib import load
-    sc, vdc = S.load(), load("f")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_params(path, vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
-    return path.read_bytes()
-
-
 def _boot(console) -> dict:
     """What the image said of its store at boot."""
     v = _line(console, "BOOT set version")
@@ -107,7 +95,7 @@ def boot_bad_tag(target: str, out: pathlib.Path, cycles: int = CYCLES, key: byte
     from . import pil
     key = key or os.urandom(32)
     addr, size = board.STORE[target]
-    forged = board.sign(params_file(out / "params.bin"), os.urandom(32), 9)
+    forged = board.sign(pil.params_file(out / "params.bin"), os.urandom(32), 9)
     img = out / "forged_store.bin"
     img.write_bytes(board.store_image(board.board_record(forged), size))
     r = pil.closed_loop(target, cycles, out / "run", key=key, version=1, preload=[(img, addr)])
@@ -169,7 +157,7 @@ def power_cuts(target: str, out: pathlib.Path, cuts: int = 20, seed: int = 1, ke
     rng = random.Random(seed)
     key = key or os.urandom(32)
     addr, size = board.STORE[target]
-    data = params_file(out / "params.bin")
+    data = pil.params_file(out / "params.bin")
     image = pil.provisioned(target, out, key=key)[0]
     records = {}                  # version -> the record the image writes for it
     whole = 0                     # the newest version whose save the store holds whole

@@ -307,6 +307,16 @@ def diag_log(out: pathlib.Path, log: pathlib.Path, C: dict) -> dict:
 INJECT_PER_CYCLE = 16
 
 
+def params_file(path: pathlib.Path, sets=()) -> bytes:
+    """The parameter file of the scenario's first algorithm (with `sets`: KEY=VALUE overrides) for the float
+    image, written at path; its bytes."""
+    sc = S.load(sets=list(sets))
+    vdc = load("f")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_params(path, vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
+    return path.read_bytes()
+
+
 def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(), injects=(), at_boot=None,
                 version: int = 1, resend_ms: float = 20.0, stop_pid: bool = False, key: bytes | None = None,
                 preload=(), from_store: bool = False, dump: bool = False) -> dict:
@@ -320,11 +330,8 @@ def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(),
     Returns {log, diag, answers (the cycles of the image's T lines), boot (what at_boot returned), ack, key, data,
     console, store (the dumped bytes, or None)}."""
     out.mkdir(parents=True, exist_ok=True)
-    sc = S.load(sets=list(sets))
-    vdc = load("f")
-    alg = sc["run"]["algorithms"][0]
-    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
-    data = (out / "ctrl_params.bin").read_bytes()
+    data = params_file(out / "ctrl_params.bin", sets)
+    alg = S.load(sets=list(sets))["run"]["algorithms"][0]
     (out / "pil_diag.bin").unlink(missing_ok=True)
     image, key = provisioned(target, out, key=key)
     extra = [*sum((["--fault", f] for f in faults), [])]
@@ -399,9 +406,8 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
         resend_ms: float = 20.0) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     sc = S.load(sets=list(sets))
-    vdc = load("f")
     alg = sc["run"]["algorithms"][0]
-    write_params(out / "ctrl_params.bin", vdc, S.ctrl_params(vdc, sc, alg))
+    params_file(out / "ctrl_params.bin", sets)
     (out / "pil_diag.bin").unlink(missing_ok=True)
     image, key = provisioned(target, out, tick)
     q = Qemu(target, image, out)

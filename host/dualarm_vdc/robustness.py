@@ -348,21 +348,24 @@ def res_verdict(s: dict, scan: dict) -> None:
     s["pass"] = not fails
 
 
-def soak(seconds: int, repeats: int = 1) -> dict:
+SOAK_TRANSPORTS = ("lcm", "can")
+
+
+def soak(seconds: int, repeats: int = 1, transports=SOAK_TRANSPORTS) -> dict:
     """The real-time soak on the C++ plant host, over LCM and over CAN (slcan), 1 % of the states lost,
     `repeats` times in a row per transport (each judged on its own; the soak passes if every run does)."""
     if repeats > 1:
-        runs = [soak_once(seconds, f"-{i + 1}") for i in range(repeats)]
-        res = {tr: {"pass": all(r[tr]["pass"] for r in runs), "runs": [r[tr] for r in runs]} for tr in ("lcm", "can")}
+        runs = [soak_once(seconds, f"-{i + 1}", transports) for i in range(repeats)]
+        res = {tr: {"pass": all(r[tr]["pass"] for r in runs), "runs": [r[tr] for r in runs]} for tr in transports}
         res["repeats"] = repeats
         res["pass"] = all(r["pass"] for r in runs)
         return res
-    return soak_once(seconds)
+    return soak_once(seconds, transports=transports)
 
 
-def soak_once(seconds: int, suffix: str = "") -> dict:
+def soak_once(seconds: int, suffix: str = "", transports=SOAK_TRANSPORTS) -> dict:
     res = {}
-    for tr in ("lcm", "can"):
+    for tr in transports:
         out = OUT / f"soak-{tr}{suffix}"
         if seconds > 0:
             rc, _, err = hil(tr, out, int(seconds * 1000), [], extra=["--realtime", "--loss", "0.01", "--no-metrics",
@@ -550,8 +553,10 @@ def results_doc(r: dict, source: str, sources: dict | None = None) -> str:
     if so:
         out += ["## The soak (`soak`)", "", "| transport | run | cycles | deadline misses (states lost on purpose) | "
                 "latency p99.9 [us] | true internal-force error after 1 s [N] | verdict |", "|" + " --- |" * 7]
-        for tr in ("lcm", "can"):
-            v = so.get(tr, {})
+        for tr in SOAK_TRANSPORTS:
+            if tr not in so:
+                continue
+            v = so[tr]
             for i, run in enumerate(v.get("runs", [v])):
                 out.append(f"| {tr} | {i + 1} | {_f(run.get('cycles'))} | {_f(run.get('deadline_misses'))} "
                            f"({_f(run.get('states_lost_on_purpose'))}) | {_f(run.get('latency_us_p999'), 1)} | "
@@ -566,6 +571,9 @@ def main(argv=None) -> int:
     ap.add_argument("--fuzz-seconds", type=int, default=60)
     ap.add_argument("--soak-seconds", type=int, default=600, help="0: summarise an existing soak run")
     ap.add_argument("--soak-repeats", type=int, default=1, help="run the soak this many times in a row per transport")
+    ap.add_argument("--soak-transports", default="lcm,can", help="the soak's transports (lcm, can)")
+    ap.add_argument("--report", default=str(OUT / "report.json"),
+                    help="where the report goes (results.md beside it)")
     ap.add_argument("--doc-from", default=None, nargs="+", metavar="REPORT",
                     help="only write docs/robustness-results.md from this report.json (a make robustness run's); "
                          "several: each step's figures from the last report that has that step, each named")
@@ -584,12 +592,25 @@ def main(argv=None) -> int:
         merged, sources = {}, {}
         for src in a.doc_from:
             for step, v in json.loads(pathlib.Path(src).read_text()).items():
+                if step == "soak" and isinstance(v, dict):
+                    # per transport: a report of one transport's soak keeps the other's from an earlier report
+                    so = merged.setdefault("soak", {})
+                    for tr in SOAK_TRANSPORTS:
+                        if tr in v:
+                            so[tr] = v[tr]
+                            sources[f"soak ({tr})"] = src
+                    so["pass"] = all(so[tr].get("pass") for tr in SOAK_TRANSPORTS if tr in so)
+                    continue
                 merged[step] = v
                 sources[step] = src
         doc.write_text(results_doc(merged, ", ".join(a.doc_from), sources if len(a.doc_from) > 1 else None))
         print(f"written: {doc}")
         return 0
     skip = set(filter(None, a.skip.split(",")))
+    soak_transports = tuple(filter(None, a.soak_transports.split(",")))
+    if not soak_transports or set(soak_transports) - set(SOAK_TRANSPORTS):
+        ap.error(f"--soak-transports: one or more of {', '.join(SOAK_TRANSPORTS)}")
+    rep_path = pathlib.Path(a.report)
     OUT.mkdir(parents=True, exist_ok=True)
     report = {}
     steps = [("faults", lambda: {"lcm": lcm_faults(), "can": can_faults(),
@@ -599,7 +620,7 @@ def main(argv=None) -> int:
              ("safety_matrix", lambda: safety_matrix(a.matrix_cells)), ("stall_cases", stall_cases),
              ("real_stall_cases", real_stall_cases), ("board", lambda: board(a.board_targets.split(","), a.board_parts.split(","))),
              ("persistence", persistence),
-             ("soak", lambda: soak(a.soak_seconds, a.soak_repeats))]
+             ("soak", lambda: soak(a.soak_seconds, a.soak_repeats, soak_transports))]
     for name, fn in steps:
         if name in skip:
             continue
@@ -645,9 +666,10 @@ def main(argv=None) -> int:
             ok &= report[name]["pass"]
             print(f"  {name:38s} {'pass' if report[name]['pass'] else 'FAIL'}")
     report["pass"] = bool(ok)
-    (OUT / "report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
-    (OUT / "results.md").write_text(results_doc(report, str(OUT / "report.json")))
-    print(f"written: {OUT / 'report.json'} ({'all pass' if ok else 'FAILURES'})")
+    rep_path.parent.mkdir(parents=True, exist_ok=True)
+    rep_path.write_text(json.dumps(report, indent=2, default=str) + "\n")
+    (rep_path.parent / "results.md").write_text(results_doc(report, str(rep_path)))
+    print(f"written: {rep_path} ({'all pass' if ok else 'FAILURES'})")
     return 0 if ok else 1
 
 

@@ -8,7 +8,7 @@
 //     real time: sleep until the absolute deadline T_k = T_0 + k dt
 //     1. read the sensors (once: the noise is drawn per cycle), apply sensor faults
 //     2. send the state, with the cycle's wire fault
-//     3. lockstep: wait for the answer of w, re-sending every --resend-ms;
+//     3. lockstep: wait for the answer of w, re-sending after --resend-ms without any answer;
 //        real time: wait for it until T_{k+1}; if it has not come, that is a
 //        deadline miss: counted, logged, and the newest command is held
 //     4. log ground truth and setpoint of cycle k, integrate the plant over [t_k, t_k + dt]
@@ -478,7 +478,7 @@ int main(int argc, char **argv) {
     int64_t t_answer = -1;   // when the last answer came in: host_us = from there to the next state sent
     wake_us.reserve(size_t(a.cycles));
     std::vector<int64_t> miss_cycles;
-    int64_t misses = 0, resends = 0, restarts = 0, offset = 0, k = 0;
+    int64_t misses = 0, resends = 0, resends_deferred = 0, restarts = 0, offset = 0, k = 0;
     double tau[DP_NARMS][DP_MAX_DOF] = {};
     int64_t held_cycle = -1;
     dp_meas_t frozen{};
@@ -678,6 +678,12 @@ int main(int argc, char **argv) {
                     error = "no command for cycle " + std::to_string(k) + " after " + std::to_string(a.give_up_s) + " s";
                     break;
                 }
+                // the controller answered something (older copies) within the last interval: it is working
+                // through a queue, and another copy would only lengthen it; the re-send waits for silence
+                if (link->last_rx_ns > dp::mono_ns() - resend_ns) {
+                    ++resends_deferred;
+                    continue;
+                }
                 link->resend();   // lost on the way, or the controller is away: again
                 ++resends;
                 event(4, 0, 0, -1);
@@ -797,7 +803,7 @@ int main(int argc, char **argv) {
     j.obj("plant_step_us", dist_json(dp::dist_of(step_us)));
     j.obj("send_us", dist_json(dp::dist_of(send_us)));
     if (!a.realtime) j.obj("host_turnaround_us", dist_json(dp::dist_of(host_us)));
-    j.i("state_resends", resends).i("controller_restarts_by_host", restarts);
+    j.i("state_resends", resends).i("state_resends_deferred", resends_deferred).i("controller_restarts_by_host", restarts);
     j.i("states_lost_on_purpose", plan.lost_count);
     {
         dp::Json inj, rnd;

@@ -73,6 +73,7 @@ public:
     Command answer;       // the answer of the cycle last waited for
     Command newest;       // the newest command received, of any cycle
     int64_t late_commands = 0;   // first answers to a cycle that came after that cycle's deadline
+    int64_t last_rx_ns = 0;      // when the last command of any cycle arrived (CLOCK_MONOTONIC)
     int64_t rx_messages = 0, tx_messages = 0, rx_undecodable = 0;
 
 protected:

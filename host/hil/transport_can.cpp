@@ -626,6 +626,7 @@ private:
         }
         const int b = f.bus;
         if (f.id != kBase[b] + kCmd) return;
+        last_rx_ns = mono_ns();   // the controller is answering, this cycle or an older copy
         dualarm_vdc_cmd_a_t c;
         dualarm_vdc_cmd_a_unpack(&c, f.d, 8);
         if (alive != int(w_ & 0xF)) {

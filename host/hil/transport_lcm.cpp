@@ -37,6 +37,7 @@ int64_t now_us() { return mono_ns() / 1000; }
 
 void Transport::on_command(const Command &c) {
     if (c.cycle > newest.cycle || newest.cycle < 0) newest = c;
+    if (c.rx_ns > last_rx_ns) last_rx_ns = c.rx_ns;
     if (c.cycle == waiting_for_ && !got_) {
         answer = c;
         got_ = true;

@@ -52,7 +52,7 @@ def test_the_firmware_loads_what_the_host_writes(tmp_path):
     sectors 10 and 11): the flash-at-provisioning path."""
     key = os.urandom(32)
     (tmp_path / "k").write_bytes(key)
-    board_store.params_file(tmp_path / "p.bin")
+    pil.params_file(tmp_path / "p.bin")
     run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.board", *a], capture_output=True, text=True,
                                     cwd=ROOT, env={"PYTHONPATH": str(ROOT / "host"), "PATH": "/usr/bin:/bin"})
     assert run("sign", str(tmp_path / "p.bin"), str(tmp_path / "k"), "--version", "5", "-o", str(tmp_path / "s")).returncode == 0

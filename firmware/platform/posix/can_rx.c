@@ -52,7 +52,10 @@ int can_rx_repeat(const can_rx_t *r, int b, uint32_t id, const uint8_t *d, int d
     if (slot < 0 || dlc != 8) return 0;
     alive = alive_of(d);
     if (r->done != 0u && alive == r->done_alive) return 1; /* of the set completed last */
-    return (r->set[b].have & (1u << slot)) != 0u && alive == r->set[b].alive; /* a second copy in this set */
+    if (r->set[b].have == 0u || alive != r->set[b].alive) return 0;
+    /* a second copy in this set; or a TAU frame after other frames of its set: a plant sends TAU first, so one
+     * that comes later opens a re-sent copy of the set */
+    return (r->set[b].have & (1u << slot)) != 0u || slot == 4;
 }
 
 int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_t *d, int dlc, app_state_t *st)

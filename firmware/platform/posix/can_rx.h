@@ -36,7 +36,8 @@ void can_rx_reset(can_rx_t *r);
 int can_rx_frame(can_rx_t *r, app_link_t *link, int bus, uint32_t id, const uint8_t *d, int dlc, app_state_t *s);
 /**
  * 1 when a state frame repeats one already taken: a frame of the set completed last (same alive counter),
- * or a second copy of a slot of its bus's incomplete set (same alive counter); 0 otherwise (the CRC is not
+ * a second copy of a slot of its bus's incomplete set (same alive counter), or a TAU frame that comes after
+ * other frames of its set (a plant sends TAU first, so it opens a re-sent copy); 0 otherwise (the CRC is not
  * checked). A retrying host's copies tell themselves apart from the next cycle's frames this way (lockstep:
  * the next cycle's alive counter is the next value). Lets a link count its work on them apart.
  */

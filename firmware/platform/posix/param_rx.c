@@ -1,12 +1,8 @@
 /* The board's parameter path (param_rx.h): maintenance, staging, tag, version, apply. */
 #include "param_rx.h"
+#include "le32.h"
 
 #include <string.h>
-
-static uint32_t rd32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
-}
 
 static void clear_staged(param_rx_t *r)
 {
@@ -70,8 +66,8 @@ static int check_signed(param_rx_t *r, const uint8_t *set, uint32_t len, uint32_
         r->n.file_refused++;
         return reply(out, PRX_FILE_REFUSED, 0, "the parameter set's length is outside what this image takes");
     }
-    n = rd32(set + 12);
-    if (rd32(set) != PRX_MAGIC || (set[4] | (set[5] << 8)) != (int)PRX_FORMAT || n != len - PRX_HEAD - PRX_TAG) {
+    n = le32_get(set + 12);
+    if (le32_get(set) != PRX_MAGIC || (set[4] | (set[5] << 8)) != (int)PRX_FORMAT || n != len - PRX_HEAD - PRX_TAG) {
         r->n.file_refused++;
         return reply(out, PRX_FILE_REFUSED, 0, "not a signed parameter set of this format (magic, format, length)");
     }
@@ -81,7 +77,7 @@ static int check_signed(param_rx_t *r, const uint8_t *set, uint32_t len, uint32_
         return reply(out, PRX_BAD_TAG, 0, "the parameter set's tag is not this device key's");
     }
     *flen = n;
-    *version = rd32(set + 8);
+    *version = le32_get(set + 8);
     return 0;
 }
 
@@ -200,7 +196,7 @@ int param_rx_frame(param_rx_t *r, uint32_t id, const uint8_t d[8], int dlc, prx_
         return 0;
     }
     {
-        const int due = end_transfer(r, rd32(d), out);
+        const int due = end_transfer(r, le32_get(d), out);
         clear_staged(r);
         return due;
     }

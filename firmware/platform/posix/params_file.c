@@ -3,16 +3,12 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "le32.h"
 #include "vdc/vdc_persist.h"
 
 uint32_t params_crc32(const void *data, size_t n)
 {
     return vdc_crc32(data, (uint32_t)n); /* CRC-32 (IEEE 802.3, reflected, poly 0xEDB88320), as zlib.crc32 */
-}
-
-static uint32_t rd32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
 /* the message of a refusal without stdio (a board's image formats it too): text with %u replaced by
@@ -46,12 +42,12 @@ static void msg(char *err, size_t errlen, const char *fmt, const uint32_t *v, in
 
 int params_parse(const uint8_t *buf, size_t n, void *dst, size_t size, uint32_t real_size, char *err, size_t errlen)
 {
-    if (n < 24u || memcmp(buf, "VDCP", 4) != 0 || rd32(buf + 4) != 1u) {
+    if (n < 24u || memcmp(buf, "VDCP", 4) != 0 || le32_get(buf + 4) != 1u) {
         msg(err, errlen, "not a version-1 controller parameter file", NULL, 0);
         return -1;
     }
-    if (rd32(buf + 8) != (uint32_t)size || rd32(buf + 12) != real_size) {
-        const uint32_t v[4] = {rd32(buf + 8), rd32(buf + 12), (uint32_t)size, real_size};
+    if (le32_get(buf + 8) != (uint32_t)size || le32_get(buf + 12) != real_size) {
+        const uint32_t v[4] = {le32_get(buf + 8), le32_get(buf + 12), (uint32_t)size, real_size};
         msg(err, errlen, "holds %u bytes of %u-byte scalars; this build needs %u bytes of %u-byte scalars", v, 4);
         return -1;
     }
@@ -60,7 +56,7 @@ int params_parse(const uint8_t *buf, size_t n, void *dst, size_t size, uint32_t 
         msg(err, errlen, "is truncated or too long (%u bytes, expected %u)", v, 2);
         return -1;
     }
-    if (params_crc32(buf + 24, size) != rd32(buf + 16)) {
+    if (params_crc32(buf + 24, size) != le32_get(buf + 16)) {
         msg(err, errlen, "fails its CRC-32 (corrupted)", NULL, 0);
         return -1;
     }

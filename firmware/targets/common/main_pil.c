@@ -46,6 +46,7 @@
 #include "app.h"
 #include "board_store.h"
 #include "can_rx.h"
+#include "le32.h"
 #include "param_rx.h"
 #include "params_file.h"
 #include "pil_link.h"
@@ -152,19 +153,6 @@ static void note_rest(const app_state_t *s)
     rest_cycles = still ? (rest_cycles < REST_CYCLES ? rest_cycles + 1u : rest_cycles) : 0u;
 }
 
-static void wr32(uint8_t *p, uint32_t v)
-{
-    p[0] = (uint8_t)v;
-    p[1] = (uint8_t)(v >> 8);
-    p[2] = (uint8_t)(v >> 16);
-    p[3] = (uint8_t)(v >> 24);
-}
-
-static uint32_t rd32(const uint8_t *p)
-{
-    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
-}
-
 /* the record as it stands (the kept set, and the learnt state when with_state) into the store */
 static int save_record(const char *what, int with_state)
 {
@@ -173,7 +161,7 @@ static int save_record(const char *what, int with_state)
     const uint32_t len = 8u + rec_set_len + state_len;
     int64_t t0, ns;
     int st;
-    wr32(REC + 4u + rec_set_len, state_len);
+    le32_put(REC + 4u + rec_set_len, state_len);
     if (with_state) {
         memcpy(REC + 8u + rec_set_len, &SLOT, sizeof SLOT);
     }
@@ -207,7 +195,7 @@ static void keep_set(void *ctx, const uint8_t *set, uint32_t len, uint32_t versi
 {
     (void)ctx;
     (void)version;
-    wr32(REC, len);
+    le32_put(REC, len);
     memcpy(REC + 4u, set, len);
     rec_set_len = len;
     state_kept_in_this_stop = 0;
@@ -289,8 +277,8 @@ static void boot_from_store(void)
         plat_puts("STORE empty\n");
         return;
     }
-    set_len = r == FS_OK && len >= 8u ? rd32(REC) : 0u;
-    if (r != FS_OK || set_len > len - 8u || (state_len = rd32(REC + 4u + set_len)) != len - 8u - set_len) {
+    set_len = r == FS_OK && len >= 8u ? le32_get(REC) : 0u;
+    if (r != FS_OK || set_len > len - 8u || (state_len = le32_get(REC + 4u + set_len)) != len - 8u - set_len) {
         plat_puts("BOOT refused: the store's record is not a set and a state of this image\n");
         return;
     }

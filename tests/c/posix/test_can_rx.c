@@ -263,6 +263,29 @@ static void test_a_retrying_hosts_copies_are_told_apart(void **st)
     assert_int_equal(can_rx_repeat(&r, 0, f[0].id, f[0].d, 8), 0);    /* the reset forgets the last set */
 }
 
+static void test_a_tau_frame_after_its_set_began_is_a_repeat(void **st)
+{
+    /* A plant sends TAU first in a set. The host re-sends cycle k with TAU while k's set is still coming in:
+     * that TAU, after other frames of the same cycle, opens the copy and is a repeat; a TAU first in the next
+     * cycle's set is not. */
+    can_rx_t r;
+    app_link_t l;
+    app_state_t s;
+    fr_t f[4], t;
+    (void)st;
+    can_rx_reset(&r);
+    memset(&l, 0, sizeof l);
+    bus_frames(0, 60, f);
+    tau_frame(0, 60, 1.0, 2.0, 3.0, &t);
+    assert_int_equal(can_rx_repeat(&r, 0, t.id, t.d, 8), 0);   /* no set begun */
+    assert_int_equal(can_rx_frame(&r, &l, 0, f[0].id, f[0].d, 8, &s), 0);
+    assert_int_equal(can_rx_frame(&r, &l, 0, f[1].id, f[1].d, 8, &s), 0);
+    assert_int_equal(can_rx_repeat(&r, 0, t.id, t.d, 8), 1);   /* the re-sent copy's TAU */
+    tau_frame(0, 61, 1.0, 2.0, 3.0, &t);
+    assert_int_equal(can_rx_repeat(&r, 0, t.id, t.d, 8), 0);   /* the next cycle's TAU */
+    assert_int_equal(l.rx_bad_frame, 0);
+}
+
 /* issue 13: the CRC's byte table is the bitwise definition, entry by entry, and can_crc8 with it equals
  * the bitwise CRC over identifier and data on frames of every identifier */
 static uint8_t crc8_bitwise_step(uint8_t crc, uint8_t byte)
@@ -309,6 +332,7 @@ int main(void)
         cmocka_unit_test(test_the_applied_age_gives_the_applied_cycle),
         cmocka_unit_test(test_tau_frames_give_the_applied_torque),
         cmocka_unit_test(test_a_retrying_hosts_copies_are_told_apart),
+        cmocka_unit_test(test_a_tau_frame_after_its_set_began_is_a_repeat),
     };
     return cmocka_run_group_tests(t, NULL, NULL);
 }
