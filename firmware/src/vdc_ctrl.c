@@ -159,19 +159,18 @@ void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real 
 void vdc_ctrl_takeover(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real tau[VDC_NARMS][VDC_MAX_DOF],
                        uint32_t held)
 {
-    if (p == NULL || c == NULL || tau == NULL || c->cycles != 0u) {
-        return;
-    }
-    vdc_ctrl_applied(p, c, tau, held);
-    begin_resync(p, c, p->safety.resync_cycles); /* the law's own start is a transient too: the longest blend */
-    c->gap_lost = held;
-    if (held > 0u) {
-        c->gaps++;
-        if (held > c->gap_lost_max) {
-            c->gap_lost_max = held;
+    if ((p != NULL) && (c != NULL) && (tau != NULL) && (c->cycles == 0u)) {
+        vdc_ctrl_applied(p, c, tau, held);
+        begin_resync(p, c, p->safety.resync_cycles); /* the law's own start is a transient too: the longest blend */
+        c->gap_lost = held; /* VDC_HELD_UNKNOWN is above every gap_stop_cycles: the controlled stop */
+        if (held > 0u) {
+            c->gaps++;
+            if (held > c->gap_lost_max) {
+                c->gap_lost_max = held;
+            }
         }
+        c->kf.warm_start = 1u;
     }
-    c->kf.warm_start = 1u;
 }
 
 void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc_real dt)

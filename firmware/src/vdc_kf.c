@@ -143,10 +143,12 @@ void vdc_kf_update(const vdc_kf_params_t *p, vdc_kf_state_t *s, const vdc_real *
                 s->P[c][0] = p->r[c]; /* a force already under way: its rate is not known to differ from 0 */
                 s->P[c][1] = VDC_R(0.0);
                 s->P[c][2] = VDC_R(0.0);
-            } else if (!VDC_SHAPING || !(p->dt_steady > VDC_R(0.0))) { /* else P is the steady state, from vdc_kf_reset */
+            } else if (!VDC_SHAPING || !(p->dt_steady > VDC_R(0.0))) {
                 s->P[c][0] = p->r[c];
                 s->P[c][1] = VDC_R(0.0);
                 s->P[c][2] = p->p0_rate;
+            } else {
+                /* P is the steady state, from vdc_kf_reset */
             }
             out[c] = z[c];
         }

@@ -12,7 +12,15 @@
   just before, the machine's floor: an empty loop with absolute deadlines,
   its wake-ups later than one period ("misses") and its lateness p99.9.
 
+- the goals, each computed from the same run (`goals` in bench.json):
+  real-time misses <= 2 x the floor's + 10 per 100k and latency p99.9 <=
+  1.5 x the floor's, on each transport; LCM lockstep >= 0.9 x the bare
+  liblcm ping-pong;
+- the CPU time the hypervisor took from this VM while each real-time run
+  ran (the steal column of /proc/stat).
+
     python -m dualarm_vdc.hil_bench [--cycles 10000] [--repeats 3] [--seconds 60] [--floor-seconds 30]
+    python -m dualarm_vdc.hil_bench --doc-from runs/hil-bench/bench.json   # -> docs/hil-bench-results.md
 """
 from __future__ import annotations
 
@@ -29,6 +37,7 @@ from .hil_setup import LCM_URL, netns_argv
 from .lib import ROOT, build_dir
 
 OUT = ROOT / "runs" / "hil-bench"
+DOC = ROOT / "docs" / "hil-bench-results.md"
 ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
 
 
@@ -58,10 +67,28 @@ def lcm_floor(n: int) -> dict:
             "message_bytes": 300}
 
 
+def cpu_times() -> dict:
+    """The summed CPU times of /proc/stat [jiffies]: user ... steal (steal: time the hypervisor ran another guest
+    while this VM had work), and the jiffy length [s]."""
+    f = pathlib.Path("/proc/stat").read_text().splitlines()[0].split()
+    names = ("user", "nice", "system", "idle", "iowait", "irq", "softirq", "steal")
+    return {"jiffies": dict(zip(names, (int(x) for x in f[1:9]))), "hz": os.sysconf("SC_CLK_TCK")}
+
+
+def steal_between(a: dict, b: dict, seconds: float) -> dict:
+    d = {k: b["jiffies"][k] - a["jiffies"][k] for k in a["jiffies"]}
+    total = max(1, sum(d.values()))
+    return {"steal_ms": round(d["steal"] * 1000.0 / a["hz"], 1),
+            "steal_ms_per_s": round(d["steal"] * 1000.0 / a["hz"] / max(seconds, 1e-9), 2),
+            "steal_share": round(d["steal"] / total, 5)}
+
+
 def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
     cycles, floor_cycles = int(seconds * 1000), int(floor_seconds * 1000)
+    c0, w0 = cpu_times(), time.time()
     t = hil(transport, OUT / f"{transport}-realtime", "--realtime", "--cycles", str(cycles),
             "--floor-cycles", str(floor_cycles), "--floor-load", "--set", f"run.duration={max(seconds, 10.0)}")
+    r_steal = steal_between(c0, cpu_times(), time.time() - w0)
     fl = t.get("floor", {})
     r = {k: t[k] for k in ("cycles", "deadline_misses", "latency_us_p50", "latency_us_p99", "latency_us_p999",
                            "latency_us_max", "sched_fifo", "mlockall", "floor_deadline_misses", "floor_latency_us_p999")}
@@ -84,7 +111,73 @@ def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
         "misses_per_100k_above_floor": round(r["misses_per_100k"] - r["floor_misses_per_100k"], 2),
         "latency_us_p999_above_floor": round(t["latency_us_p999"] - t["floor_latency_us_p999"], 1),
     }
+    r["hypervisor_steal"] = r_steal
     return r
+
+
+def goals(res: dict) -> list[dict]:
+    """The real-time and lockstep goals, each with its measured value, its bound and whether it is met, from the
+    figures of one run."""
+    out = []
+    for tr in ("lcm", "can"):
+        rt = res.get(tr, {}).get("realtime")
+        if not rt:
+            continue
+        bound = 2.0 * rt["floor_misses_per_100k"] + 10.0
+        out.append({"goal": f"{tr}: real-time misses per 100k <= 2 x floor + 10", "value": rt["misses_per_100k"],
+                    "bound": round(bound, 2), "met": rt["misses_per_100k"] <= bound})
+        bound = 1.5 * rt["floor_latency_us_p999"]
+        out.append({"goal": f"{tr}: latency p99.9 [us] <= 1.5 x floor", "value": rt["latency_us_p999"],
+                    "bound": round(bound, 1), "met": rt["latency_us_p999"] <= bound})
+    lcm = res.get("lcm", {})
+    if "transport_floor" in lcm and "lockstep_cycles_per_s" in lcm:
+        bound = 0.9 * lcm["transport_floor"]["round_trips_per_s"]
+        out.append({"goal": "lcm: lockstep cycles/s >= 0.9 x liblcm ping-pong", "value": lcm["lockstep_cycles_per_s"],
+                    "bound": round(bound, 1), "met": lcm["lockstep_cycles_per_s"] >= bound})
+    return out
+
+
+def _n(v, nd=0) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return str(v)
+    return f"{v:,.{nd}f}" if isinstance(v, float) and nd else f"{round(v):,}" if isinstance(v, (int, float)) else str(v)
+
+
+def results_doc(res: dict, source: str) -> str:
+    """The bench's figures and goals as markdown, every number from `res` (a bench.json)."""
+    L, C = res["lcm"], res["can"]
+    rows = [("lockstep, C++ host (`dp_hil`) [cycles/s, median]", lambda t: _n(t["lockstep_cycles_per_s"])),
+            ("lockstep, Python host [cycles/s, median]", lambda t: _n(t["python_host_lockstep_cycles_per_s"])),
+            ("real time: cycles", lambda t: _n(t["realtime"]["cycles"])),
+            ("real time: deadline misses (per 100k)",
+             lambda t: f'{_n(t["realtime"]["deadline_misses"])} ({_n(t["realtime"]["misses_per_100k"], 1)})'),
+            ("the floor: wake-ups > 1 ms late (per 100k)",
+             lambda t: f'{_n(t["realtime"]["floor_deadline_misses"])} of {_n(t["realtime"]["floor_cycles"])} '
+                       f'({_n(t["realtime"]["floor_misses_per_100k"], 1)})'),
+            ("latency p50 / p99 / p99.9 / max [us]",
+             lambda t: " / ".join(_n(t["realtime"][k]) for k in ("latency_us_p50", "latency_us_p99", "latency_us_p999",
+                                                                  "latency_us_max"))),
+            ("the floor's wake-up lateness p99.9 [us]", lambda t: _n(t["realtime"]["floor_latency_us_p999"])),
+            ("hypervisor steal during the run [ms] (share of CPU time)",
+             lambda t: (f'{_n(t["realtime"]["hypervisor_steal"]["steal_ms"], 1)} '
+                        f'({100 * t["realtime"]["hypervisor_steal"]["steal_share"]:.2f} %)')
+             if "hypervisor_steal" in t["realtime"] else "-"),
+            ("SCHED_FIFO / mlockall granted", lambda t: f'{t["realtime"]["sched_fifo"]} / {t["realtime"]["mlockall"]}')]
+    out = ["# `make hil-bench`: measured", "",
+           f"Generated by `python -m dualarm_vdc.hil_bench --doc-from {source}` from one run of `make hil-bench` "
+           f"({_n(res.get('seconds'))} s on {res.get('machine', {}).get('uname', '?')}, "
+           f"{res.get('machine', {}).get('cpus', '?')} CPUs). What the figures mean: `docs/hil.md`.", "",
+           "| | LCM | CAN (slcan) |", "| --- | --- | --- |"]
+    out += [f"| {name} | {f(L)} | {f(C)} |" for name, f in rows]
+    tf = L.get("transport_floor", {})
+    out += ["", f"The bare liblcm ping-pong in the same run (two processes, {_n(tf.get('message_bytes'))} B, no plant): "
+            f"{_n(tf.get('round_trips_per_s'))} round trips/s.", "", "## The goals", "",
+            "| goal | measured | bound | met |", "| --- | --- | --- | --- |"]
+    out += [f"| {g['goal']} | {_n(g['value'], 1)} | {_n(g['bound'], 1)} | {'yes' if g['met'] else '**no**'} |"
+            for g in res.get("goals", goals(res))]
+    return "\n".join(out) + "\n"
 
 
 def main(argv=None) -> int:
@@ -94,7 +187,22 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=60.0, help="length of each real-time run")
     ap.add_argument("--floor-seconds", type=float, default=30.0, help="length of each floor measurement")
+    ap.add_argument("--doc-from", metavar="BENCH_JSON", default=None,
+                    help=f"only write {DOC.relative_to(ROOT)} from this bench.json (a make hil-bench run's)")
     a = ap.parse_args(argv)
+    if a.doc_from:
+        src = pathlib.Path(a.doc_from)
+        try:
+            res = json.loads(src.read_text())
+        except (OSError, ValueError) as e:
+            ap.error(f"--doc-from {src}: {e}")
+        try:
+            shown = src.resolve().relative_to(ROOT)
+        except ValueError:
+            shown = src
+        DOC.write_text(results_doc(res, str(shown)))
+        print(f"written: {DOC}")
+        return 0
     OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     res: dict = {}
@@ -113,7 +221,9 @@ def main(argv=None) -> int:
     res["machine"] = {"uname": subprocess.run(["uname", "-srm"], capture_output=True, text=True).stdout.strip(),
                       "cpus": os.cpu_count()}
     res["seconds"] = round(time.time() - t0, 1)
+    res["goals"] = goals(res)
     (OUT / "bench.json").write_text(json.dumps(res, indent=2) + "\n")
+    (OUT / "results.md").write_text(results_doc(res, str((OUT / "bench.json").relative_to(ROOT))))
     print(f"{'':26s}{'lcm':>14s}{'can':>14s}")
     rows = [("lockstep cycles/s (C++)", lambda t: t["lockstep_cycles_per_s"]),
             ("lockstep cycles/s (Python)", lambda t: t["python_host_lockstep_cycles_per_s"]),
@@ -127,6 +237,8 @@ def main(argv=None) -> int:
     for name, f in rows:
         print(f"{name:26s}{str(f(res['lcm'])):>14s}{str(f(res['can'])):>14s}")
     print(f"LCM ping-pong floor: {res['lcm']['transport_floor']['round_trips_per_s']:.0f} round trips/s")
+    for g in res["goals"]:
+        print(f"goal {'met    ' if g['met'] else 'NOT met'}  {g['goal']}: {g['value']} (bound {g['bound']})")
     print(f"written: {OUT / 'bench.json'}")
     return 0
 
