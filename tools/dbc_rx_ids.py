@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The CAN identifiers a node receives, per bus, from the DBC (issue #12: the
+"""The CAN identifiers a node receives, per bus, from the DBC (the
 STM32F405's bxCAN filters), as a C header in build/.
 
     python tools/dbc_rx_ids.py DBC OUT.h [--node CTRL]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The Monte Carlo study's report (issue #15): a sweep's Parquet whose samples were each run with the four
+"""The Monte Carlo study's report: a sweep's Parquet whose samples were each run with the four
 algorithms (host/sweeps/monte_carlo.toml) to each metric's distribution per algorithm and the fraction of
 samples in which each of the paper's findings holds (docs/findings.md), as markdown and JSON.
 

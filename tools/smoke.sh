@@ -43,7 +43,7 @@ step timing build/timing/cortex-m4.json make timing
 step pil runs/pil/cortex-m7/timing.json make pil PIL_CYCLES=300
 step bench runs/bench/bench.json make bench
 # robustness: every case must pass except the 3 s real-time soak, whose verdict depends on this machine's
-# timing in those 3 s (a burst of late answers can still make the loop diverge: issue #11); it must run
+# timing in those 3 s (a burst of late answers can still make the loop diverge); it must run
 # and be reported
 step robustness runs/robustness/report.json sh -c 'make robustness FUZZ_SECONDS=2 SOAK_SECONDS=3 \
     ROBUSTNESS_SKIP=sanitizers,analysers,stall_cases,real_stall_cases,board ROBUSTNESS_CELLS=lcm-lockstep; .venv/bin/python tools/smoke_robustness_check.py runs/robustness/report.json'

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """make smoke's check of a short `make robustness`: every case passed (the fault cases, the safety
-cases of issue #11 with their fields, the A/B store's kill test), and the soak ran on both
+safety cases with their fields, the A/B store's kill test), and the soak ran on both
 transports and has a verdict (printed; over 3 s it depends on the machine's timing)."""
 import json
 import sys

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""C register definitions from a CMSIS-SVD file (issue #12: the STM32F405 port).
+"""C register definitions from a CMSIS-SVD file (the STM32F405 port).
 
     python tools/svd_header.py SVD OUT.h --peripherals RCC,FLASH,USART1,... [--sha256 HEX]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Figures of a sweep's results (issue #15): a Parquet file of `make sweep` to PNG.
+"""Figures of a sweep's results: a Parquet file of `make sweep` to PNG.
 
     tools/sweep_figures.py runs/sweeps/<name>.parquet --x environment.stiffness \
         [--y controller.alpha] [--metric contact_force_steady_error_N] [--out DIR] [--bound alpha]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Where a Cortex-M replay image's instructions go, by function (issue 13's cost work).
+"""Where a Cortex-M replay image's instructions go, by function.
 
     tools/trace_functions.py IMAGE.elf [--board mps2-an386 --cpu cortex-m4] [--cycles 2500] [--lines 40]
 

@@ -935,7 +935,7 @@ static vdc_status_t stage_reference(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, c
         xr_ddot[j] = Xddd + edd + lam * (xr_d - ks->ve[r]) - jdqd;
     }
     if (a->posture_gain > VDC_R(0.0) && (int)a->m < (int)a->n_dof) {
-        /* redundancy (issue 14): qd_r = J_t^+ x_r_dot + (I - J_t^+ J_t) z with z = k_0 (q_p - q), the posture
+        /* redundancy: qd_r = J_t^+ x_r_dot + (I - J_t^+ J_t) z with z = k_0 (q_p - q), the posture
          * term in the null space of the task; qdd_r takes z_dot = -k_0 qd (the null-space projector's rate is
          * left out). J_t^+ (x - J_t z) + z is that projection with the solve's one inverse, so the task rows are
          * solved as before: x_r_dot - J_t z1 and x_r_ddot - J_t z2 go in, z1 and z2 are added after */

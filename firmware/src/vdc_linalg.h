@@ -12,7 +12,7 @@
 /* VDC_UNROLL, before a loop over the preset's fixed dimensions (arms, joints, task rows): GCC unrolls it
  * completely even at -Os. Only in a preset with fixed dimensions (VDC_FIXED_DIMS), where the bounds are
  * constants; elsewhere nothing, so a loop with a run-time bound is never unrolled with a remainder. Each use
- * was measured (docs/targets.md, "Issue 13, third round"). */
+ * was measured (docs/targets.md). */
 #if VDC_FIXED_DIMS && defined(__GNUC__)
 #define VDC_UNROLL _Pragma("GCC unroll 8")
 #else

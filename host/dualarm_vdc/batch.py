@@ -1,4 +1,4 @@
-"""Issue #15: one run of a scenario without a log. The in-process loop records the values the metrics read
+"""One run of a scenario without a log. The in-process loop records the values the metrics read
 in memory (dp_sim_sample_t, the same casts as the log's messages) and the metrics are computed from them by
 the same code as from a log (metrics.compute), so a batch run's metrics equal those of the logged run.
 

@@ -114,7 +114,7 @@ def as_seen(codec: Codec, frames) -> dict:
     return m
 
 
-# ------------------------------------------------------------------ CAN FD: two arms of 7 joints (issue 14)
+# ------------------------------------------------------------------ CAN FD: two arms of 7 joints
 DBC_FD = ROOT / "firmware" / "can" / "dualarm_vdc_fd.dbc"
 ID_STATE_FD, ID_CMD_FD, ID_STATUS_FD = 0x40, 0x50, 0x1F0
 FD_BITRATES = (1_000_000, 5_000_000)   # nominal (arbitration) and data phase [bit/s]: ASSUMPTION, a common pairing

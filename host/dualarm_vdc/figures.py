@@ -126,7 +126,7 @@ def paper_figures(out: pathlib.Path, S: dict, extra3: dict | None = None) -> lis
 
 
 def spatial_figures(out: pathlib.Path, recs: dict, f_int: dict, ang_err: dict) -> list[pathlib.Path]:
-    """The spatial scenario's figures (issue 14), every curve from the per-cycle ground truth: contact
+    """The spatial scenario's figures, every curve from the per-cycle ground truth: contact
     force against its demand, the internal wrench's error, the box's pose error, the joint torques."""
     files = []
     algs = sorted(recs)

@@ -12,7 +12,7 @@ injects the faults and writes the log and transport.json. Afterwards it turns
 the log into metrics and figures exactly as `make run` does. LCM multicast
 stays inside a network namespace this command makes (`unshare --net`,
 loopback only) unless --no-netns. `--host python` runs the Python plant host
-of issue #4 instead (lockstep only; `make hil-bench` compares the two).
+in Python instead (lockstep only; `make hil-bench` compares the two).
 See docs/hil.md.
 """
 from __future__ import annotations
@@ -158,7 +158,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--transport", choices=("lcm", "can"), default="lcm")
     ap.add_argument("--host", choices=("cpp", "python"), default="cpp",
-                    help="the plant host: dp_hil (C++, default) or the Python one of issue #4 (comparison)")
+                    help="the plant host: dp_hil (C++, default) or the Python one (comparison)")
     ap.add_argument("--realtime", action="store_true", help="1 kHz wall clock with absolute deadlines instead of lockstep")
     ap.add_argument("--rt-priority", type=int, default=80, help="real time: SCHED_FIFO priority of the plant host (0: none)")
     ap.add_argument("--cpu", type=int, default=0, help="real time: pin the plant host to this CPU (-1: no)")

@@ -2,7 +2,7 @@
 -> runs/hil-bench/bench.json.
 
 - lockstep cycles/s over LCM and over CAN-slcan with the C++ host (median of
-  --repeats runs of --cycles cycles), and the Python host of issue #4 in the
+  --repeats runs of --cycles cycles), and the Python host in the
   same run for comparison;
 - the LCM transport's own floor: a bare two-process ping-pong (no plant, no
   controller, no log);

@@ -1,4 +1,4 @@
-"""The Franka Emika Panda from the `example-robot-data` wheel (issue 14, item 1): its URDF loaded
+"""The Franka Emika Panda from the `example-robot-data` wheel: its URDF loaded
 with Pinocchio, the fingers locked, and the 7-joint arm turned into our arm table (ArmModel, the
 table the firmware and the plant read). No number of the robot is written here: the joint
 placements, masses, centres of mass, inertias and limits all come from the URDF.
@@ -150,7 +150,7 @@ def dual_setup(separation: float = 1.2, box_width: float = 0.3, height: float = 
     about z), their flanges on the two faces of a box of width box_width centred at (0, 0, height),
     each flange's z axis (the tool axis) pointing into the box, its x axis up. Returns
     (arm_a, arm_b, q_a, q_b, box_centre); the grasp poses are reached to 1e-12 by solve_ik. The three
-    lengths are ASSUMPTIONs of issue 14's scenario, not Franka's."""
+    lengths are ASSUMPTIONs of the dual-Panda scenario, not Franka's."""
     import pinocchio as pin
     a = arm(base_p=(-separation / 2, 0.0, 0.0))
     b = arm(base_p=(separation / 2, 0.0, 0.0), base_R=np.diag([-1.0, -1.0, 1.0]))

@@ -1,4 +1,4 @@
-"""The A/B state store killed in mid-write, many times at random points (issue #11).
+"""The A/B state store killed in mid-write, many times at random points.
 
 A writer (build/host/persist_stress) stores slot after slot in 64-byte pieces
 with 20 us between them, so that a kill lands inside a write most of the time;

@@ -1,4 +1,4 @@
-"""Processor-in-the-loop (issue #12): the controller image
+"""Processor-in-the-loop: the controller image
 (firmware/targets/common/main_pil.c) closes the loop in QEMU against the CAN
 plant host of `make hil-can`, over two UARTs carrying the DBC's two buses as
 slcan text: the MPS2 boards' CMSDK UARTs, or the STM32F405's USART1/USART2.
@@ -205,7 +205,7 @@ def exchange(q: Qemu, lines: str, timeout: float = 60.0) -> dict:
     fdb = os.open(q.ptys["b"], os.O_RDWR | os.O_NOCTTY)
     try:
         tty.setraw(fd)
-        tty.setraw(fdb)           # host ptys must be raw (issue #12's pitfalls)
+        tty.setraw(fdb)           # host ptys must be raw (or QEMU's serial echoes and translates)
         t0 = time.time()
         data = lines.encode()
         os.write(fd, data)

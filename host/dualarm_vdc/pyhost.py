@@ -1,4 +1,4 @@
-"""The plant host in Python (the host of issue #4), kept only as the
+"""The plant host in Python (the project's first plant host), kept only as the
 comparison of `make hil-bench`: `python -m dualarm_vdc.hil --host python`.
 The plant host of every other run is C++ (host/hil, build/host/dp_hil).
 Lockstep only; faults on LCM as before; no faults on CAN (refused in hil.py).

@@ -284,7 +284,7 @@ def _soak_figure(out: pathlib.Path, f_int: np.ndarray, err: np.ndarray) -> None:
     plt.close(fig)
 
 
-SOAK_F_INT_ERROR_MAX = 5.0   # [N] after the first second (issue #11's bound for the soak)
+SOAK_F_INT_ERROR_MAX = 5.0   # [N] after the first second (the soak's bound)
 
 
 def soak_truth(scan: dict) -> dict:

@@ -100,7 +100,7 @@ def main(argv=None) -> int:
     ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto")
     args, rest = ap.parse_known_args(argv)
     from . import spatial_run
-    if spatial_run.is_spatial(args.scenario):   # two spatial arms (issue 14): its own loop and metrics
+    if spatial_run.is_spatial(args.scenario):   # two spatial arms: its own loop and metrics
         fwd = ["--scenario", args.scenario, *sum((["--set", s] for s in args.sets), [])] + rest
         if args.out != str(ROOT / "runs" / "paper"):
             fwd += ["--out", args.out]

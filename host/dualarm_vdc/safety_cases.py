@@ -1,4 +1,4 @@
-"""Issue #11's cases for `make robustness` (runs/robustness/report.json,
+"""The safety cases for `make robustness` (runs/robustness/report.json,
 `safety_cases` and `stall_cases`): a host-in-the-loop run per case on the C++
 plant host, judged from the ground truth of every cycle (truth.py) and the
 commands the controller sent. Each case reports name, pass, detected,
@@ -19,7 +19,7 @@ from . import logs, truth
 from .lib import ROOT, load
 
 OUT = ROOT / "runs" / "robustness"
-CONTACT_TOL_N = 1.0          # issue #11: degraded mode keeps the contact force within 1 N of the schedule
+CONTACT_TOL_N = 1.0          # degraded mode keeps the contact force within 1 N of the schedule
 SPIKE_ERROR_N = 1.0          # [N] a gated spike: the true internal-force error (20 ms average) after it stays under this
 STALL_RECOVERY_N = 1.0       # [N] the 20 ms average internal-force error back under this ... (truth.py: a fault-free run peaks at 0.72 N)
 STALL_RECOVERY_S = 0.5       # ... within this time after the gap
@@ -245,7 +245,7 @@ def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5500, cycles: int =
 
 
 def stall_case(n: int, realtime: bool, transport: str, out_root: pathlib.Path = OUT, k: int = 3000) -> dict:
-    """stall@k:n: goals of issue #11: n <= 50 no safety trip, joints under their limit, the 20 ms average
+    """stall@k:n: the goals: n <= 50 no safety trip, joints under their limit, the 20 ms average
     internal-force error back under STALL_RECOVERY_N within STALL_RECOVERY_S; n = 200: a controlled stop,
     object held."""
     from . import scenario as S

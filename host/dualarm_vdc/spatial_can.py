@@ -1,4 +1,4 @@
-"""The dual-Panda scenario over CAN FD (issue 14, item 5): the frames of firmware/can/dualarm_vdc_fd.dbc on
+"""The dual-Panda scenario over CAN FD: the frames of firmware/can/dualarm_vdc_fd.dbc on
 a python-can bus with FD frames and bit-rate switching, the plant on one end and the controller (the float
 library, through cffi) on the other, in lockstep. Every frame goes into a Vector ASC log (python-can's
 writer, FD records). The torques the plant applies at every cycle are compared with the in-process run's

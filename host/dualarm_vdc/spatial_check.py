@@ -1,4 +1,4 @@
-"""Cross-checks of the spatial closed chain (issue 14, item 3) against Pinocchio's constrained
+"""Cross-checks of the spatial closed chain against Pinocchio's constrained
 dynamics: the same two Pandas (built here from the URDF model, not from our arm table), the box as a
 free-flyer, one 6-D rigid constraint model per grasp (`pin.RigidConstraintModel(CONTACT_6D)`), solved
 by `pin.constraintDynamics`.

@@ -1,4 +1,4 @@
-"""Host-in-the-loop of the spatial scenario over LCM (issue 14, item 5): the dual-Panda plant
+"""Host-in-the-loop of the spatial scenario over LCM: the dual-Panda plant
 (spatial_plant) on this side, the controller process (build/host/vdc_ctrl_app, the float build, the
 parameters of spatial_run.ctrl_params) on the other, in lockstep. The LCM types already carry two arms
 of 7 joints and 6-D wrenches (lcm_types/). Every message goes into an LCM log as it is sent or received;

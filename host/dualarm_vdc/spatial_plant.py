@@ -1,4 +1,4 @@
-"""The spatial closed chain (host/plant/dp_spatial.h, issue 14 item 3) from Python: two arms in 3-D,
+"""The spatial closed chain (host/plant/dp_spatial.h) from Python: two arms in 3-D,
 the free box they hold by rigid 6-D grasps, the compliant table.
 
     from dualarm_vdc import spatial_plant as sp

@@ -1,4 +1,4 @@
-"""The spatial scenario (issue 14): two Pandas, the box, the table, the controller in 6-D.
+"""The spatial scenario: two Pandas, the box, the table, the controller in 6-D.
 
     sc = spatial_run.load("host/scenarios/dual_panda.toml")
     rec = spatial_run.run(sc, algorithm=1)        # per-cycle records of the closed loop
@@ -358,7 +358,7 @@ def orientation_error_deg(rec: dict) -> np.ndarray:
 
 def metrics_of(rec: dict, s: sp.DualSetup, dt: float) -> dict:
     """The paper's metrics (metrics.compute_series) of the spatial run, each from the ground truth of every
-    cycle, and issue 14's: the internal moments' largest error after the first second, the box's
+    cycle, and the dual-Panda scenario's: the internal moments' largest error after the first second, the box's
     orientation error in free motion, the joints' largest limit fraction."""
     fi = internal_wrench(rec, s)
     ser = {"t": rec["t"], "f": rec["f_contact"], "f_d": rec["f_contact_d"], "p": rec["box_p"], "p_d": rec["box_p_d"],

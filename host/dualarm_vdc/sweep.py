@@ -1,4 +1,4 @@
-"""Issue #15: sweeps of batch runs (dualarm_vdc.batch) on Dask.
+"""Sweeps of batch runs (dualarm_vdc.batch) on Dask.
 
     make sweep ARGS="--spec host/sweeps/<name>.toml [--out DIR] [--workers N] [--scheduler tcp://HOST:8786]"
 

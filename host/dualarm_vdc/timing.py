@@ -29,14 +29,14 @@ from .lib import ROOT, load as load_vdc
 from .sim import Sim
 
 REPLAY_N = 2500
-PANDA_N = 2500   # the dual-Panda replay (issue 14): 2.5 s, free motion and the first contact
+PANDA_N = 2500   # the dual-Panda replay: 2.5 s, free motion and the first contact
 TARGETS = {
     "cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4", "mhz": 168, "cpi": (1.0, 1.6)},
     "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7", "mhz": 480, "cpi": (0.6, 1.2)},
 }
 BLOCKS = ["check", "kinematics", "filter", "force_separation", "outer_loop", "inner_loop", "reference_arm_a",
           "vdc_arm_a", "reference_arm_b", "vdc_arm_b", "ifc_and_output"]
-# issue #13: the presets of vdc_config.h, each a library build ("f": the default, "f3": the paper's board) and
+# the presets of vdc_config.h, each a library build ("f": the default, "f3": the paper's board) and
 # the images' PRESET= value; the preset images replay the planar form (the planar3 preset has no other)
 PRESETS = {"spatial7": {"variant": "f", "make": ""}, "planar3": {"variant": "f3", "make": "planar3"}}
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "timing_budget.json"
@@ -128,7 +128,7 @@ def firmware(n=REPLAY_N) -> dict:
     write_replay_c(meas, [bytes(v3.ffi.buffer(p3))], sc["run"]["dt"], OUT / "planar3" / "replay_data.c",
                    v3.ffi.sizeof("vdc_ctrl_params_t"))
     ref["planar3"] = host_outputs(v3, p3, meas)
-    # issue 14: the dual-Panda cycle (2 x 7 joints, 6 task rows, the spatial VDC, the posture term) on the inputs of
+    # the dual-Panda cycle (2 x 7 joints, 6 task rows, the spatial VDC, the posture term) on the inputs of
     # its own closed-loop run, the default build
     from . import spatial_run as SR
     scp = SR.load()
@@ -239,7 +239,7 @@ def inputs() -> list[pathlib.Path]:
 
 def stale(path: pathlib.Path) -> list[pathlib.Path]:
     """The inputs changed after `path` was written (all of them if it does not exist): a result to remake,
-    not to check (issue #13: test_timing.py read an earlier run's JSON)."""
+    not to check (a test that read an earlier run's JSON checked nothing)."""
     if not path.exists():
         return inputs()
     t = path.stat().st_mtime
@@ -303,11 +303,11 @@ def timing(ref=None) -> dict:
             "stack_bytes": main["STACK"],
             "stack_note": "high-water mark of the painted stack over the whole program (the cycle is its deepest call)",
             "image_memory_usage": sz["image_memory_usage"],
-            # issue #11: the A/B store's slots on a RAM-backed page (erased, torn, restored, both whole)
+            # the A/B store's slots on a RAM-backed page (erased, torn, restored, both whole)
             "persist_selftest_ok": bool(main.get("PERSIST_OK") == 1),
             "persist_slot_bytes": main.get("PERSIST_SLOT_BYTES"),
         })
-        # issue #13: the presets, each replaying the planar form; flash and static RAM from the linked image
+        # the presets, each replaying the planar form; flash and static RAM from the linked image
         p3 = parse(qemu(name + "-planar3", "replay.elf"))
         doc["presets"] = {}
         for pname, res, img in (("spatial7", main, name), ("planar3", p3, name + "-planar3")):
@@ -330,13 +330,13 @@ def timing(ref=None) -> dict:
         doc["presets_note"] = ("flash: the library's sections kept in the linked replay image (--gc-sections); RAM: its "
                                "static data plus one vdc_ctrl_params_t, vdc_ctrl_t and vdc_output_t; both presets replay "
                                "the planar form, compared with the host's default float build")
-        # issue 13's output: flash_bytes and ram_bytes are the planar preset's (the paper's board)
+        # the output: flash_bytes and ram_bytes are the planar preset's (the paper's board)
         doc["flash_bytes"] = doc["presets"]["planar3"]["flash_bytes"]
         doc["ram_bytes"] = doc["presets"]["planar3"]["ram_bytes"]
         doc["flash_ram_preset"] = "planar3"
         doc["host_preset_builds_agree"] = bool(np.array_equal(ref_np["planar3_tau"], ref_np["planar_tau"]) and
                                                np.array_equal(ref_np["planar3_status"], ref_np["planar_status"]))
-        # issue 14: two Pandas (2 x 7 joints, 6 task rows) in the spatial form, the default build
+        # two Pandas (2 x 7 joints, 6 task rows) in the spatial form, the default build
         pd = parse(qemu(name + "-panda", "replay.elf"))["forms"]["panda"]
         ins = np.array(pd["ticks"]) * per_tick
         tau = np.array(pd["tau"], dtype=np.uint32).reshape(-1, 2, 7)
@@ -426,7 +426,7 @@ def check(results) -> int:
 
 
 def write_budget(results, margin: float = 0.05, stage_floor: int = 40) -> dict:
-    """timing_budget.json from a run: the cycle's mean and each stage's (issue #13) with `margin` on top, a stage
+    """timing_budget.json from a run: the cycle's mean and each stage's with `margin` on top, a stage
     at least `stage_floor` instructions over its cost (one SysTick tick of resolution); the stack with 15 %."""
     old = json.loads(BUDGET.read_text())
     out = {"_about": old["_about"]}

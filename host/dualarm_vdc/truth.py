@@ -15,7 +15,7 @@ error of the force rows up to 11.6 N; its 20 ms moving average up to 0.72 N).
 The verdicts use the average over WINDOW cycles: the force the object is held
 with, not the ringing of the constraint.
 
-"Held" (issue #11): from the event to the end, in every cycle, the true squeeze
+"Held": from the event to the end, in every cycle, the true squeeze
 of each arm (20 ms average, along the grasp's x) has the sign of F_Id and more
 than HELD_SQUEEZE_FRACTION of it; and while a controlled stop holds (status
 latched, VDC_FLAG_CONTROLLED_STOP), from HELD_AFTER_S after it began, the box
@@ -29,8 +29,8 @@ from . import metrics
 from . import scenario as S
 
 ROWS = (0, 1, 5)                # the planar task rows (f_x, f_y, m_z) of a wrench
-HELD_SQUEEZE_FRACTION = 0.5     # issue #11: "internal force > 50 % of F_Id"
-HELD_SPEED_MAX = 0.1            # [m/s] issue #11: "box speed < 0.1 m/s"
+HELD_SQUEEZE_FRACTION = 0.5     # "internal force > 50 % of F_Id"
+HELD_SPEED_MAX = 0.1            # [m/s] "box speed < 0.1 m/s"
 HELD_AFTER_S = 1.0              # [s] after the event
 WINDOW = 20                     # [cycles] the moving average of the true internal force
 FLAG_CONTROLLED_STOP = 0x0800   # vdc_status.h

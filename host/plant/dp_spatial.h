@@ -1,6 +1,6 @@
 /**
  * @file dp_spatial.h
- * @brief The spatial closed chain (issue 14): two serial arms in 3-D holding one free rigid body by
+ * @brief The spatial closed chain: two serial arms in 3-D holding one free rigid body by
  *        rigid 6-D grasps, pressed onto a compliant table (C API of the C++ simulator).
  *
  * Model (docs/spatial.md, "The 3-D plant"):

@@ -23,7 +23,7 @@ extern "C" {
 
 /**
  * One cycle's values that the metrics read (dualarm_vdc/metrics.py: series), recorded in memory for a run
- * without a log (issue #15's batch runner). Each has the type of the log message field it mirrors and is
+ * without a log (the batch runner). Each has the type of the log message field it mirrors and is
  * converted from the same source with the same cast, so the metrics of a recorded run equal those of its log.
  */
 typedef struct {

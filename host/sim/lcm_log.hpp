@@ -4,7 +4,7 @@
 // int32 channel length, int32 data length, channel bytes, data bytes; all
 // big-endian (lcm/eventlog.c). Events are written through a buffer and the
 // file is flushed every `flush_every` events, so a killed process loses at
-// most that many (issue 6 hardens this further).
+// most that many.
 #pragma once
 #include <cstdint>
 #include <cstdio>

@@ -29,7 +29,7 @@ typedef float vdc_real;
 #define VDC_R(x) ((vdc_real)(x))
 
 /*
- * Presets (issue #13): the maximum dimensions, chosen at build time. They size every array of the
+ * Presets: the maximum dimensions, chosen at build time. They size every array of the
  * parameters, the state and the output; loops run to the configured n, m and n_ch, never to these.
  *   - default:               two spatial arms of up to 7 joints, 6 task rows, both VDC forms
  *                            (VDC_PRESET_NAME "spatial7");

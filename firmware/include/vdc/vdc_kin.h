@@ -52,7 +52,7 @@ typedef struct {
     vdc_real w;                       /**< manipulability sqrt(det(J_t J_t^T)) of the task rows */
 #if VDC_SPATIAL
     vdc_real L[VDC_TASK_MAX * VDC_TASK_MAX]; /**< a redundant arm (m < n_dof): Cholesky factor of J_t J_t^T from
-                                                  vdc_kin_step's manipulability, reused by the solves (issue 14) */
+                                                  vdc_kin_step's manipulability, reused by the solves */
     uint8_t L_ok;                     /**< 1: L is the factor of this state's J_t J_t^T */
 #endif
 } vdc_kin_state_t;

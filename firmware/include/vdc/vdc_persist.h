@@ -1,6 +1,6 @@
 /**
  * @file vdc_persist.h
- * @brief What the controller has learnt, kept across a restart (issue #11):
+ * @brief What the controller has learnt, kept across a restart:
  *        two slots (A/B), each with a header, a sequence number and a CRC-32.
  *
  * A slot holds the adapted link and joint parameters (theta_hat), the outer

@@ -120,7 +120,7 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out);
  * The transports drain what has arrived before they run the law: each decoded state of one
  * wake-up is offered, and only the newest runs (app_run_pending). After a stall a burst of
  * queued states is therefore one cycle on the newest state, not a quick replay of stale ones
- * (issue #11: the replay wound the integrators on states already out of date). The ones
+ * (a replay would wind the integrators on states already out of date). The ones
  * passed over are counted in rx_superseded.
  */
 void app_offer(app_t *a, const app_state_t *s);

@@ -2,7 +2,7 @@
 
 /* CRC-8 SAE J1850 (poly 0x1D): CRC8_TABLE[b] is the bitwise step (crc ^= b, 8 shifts with the
  * polynomial) of b from 0, so crc' = TABLE[crc ^ byte]. One lookup a byte instead of eight shifts:
- * the 9 bytes of a frame's CRC took about 360 instructions, the PIL link's largest cost (issue 13).
+ * the 9 bytes of a frame's CRC took about 360 instructions, the PIL link's largest cost.
  * tests/c/posix/test_can_rx.c checks every entry against the bitwise definition. */
 static const uint8_t CRC8_TABLE[256] = {
     0x00u, 0x1Du, 0x3Au, 0x27u, 0x74u, 0x69u, 0x4Eu, 0x53u, 0xE8u, 0xF5u, 0xD2u, 0xCFu,

@@ -1,6 +1,6 @@
 /**
  * @file can_fd.h
- * @brief The controller's CAN FD frame handling without I/O (issue 14; used by link_can.c with
+ * @brief The controller's CAN FD frame handling without I/O (used by link_can.c with
  *        --transport canfd): the frames of firmware/can/dualarm_vdc_fd.dbc, packed and unpacked by the code
  *        cantools generates from it (build/can). One bus carries both arms of up to 7 joints:
  *        per cycle the plant sends STATE_FD_A and STATE_FD_B (64 bytes each: cycle, contact force, q, qd and

@@ -17,7 +17,7 @@
  * another cycle while a set is incomplete, is rejected (rx_bad_frame) and
  * the incomplete set is dropped.
  *
- * --transport canfd (issue 14): one CAN FD bus (DIR/can0) with the frames of
+ * --transport canfd: one CAN FD bus (DIR/can0) with the frames of
  * firmware/can/dualarm_vdc_fd.dbc (can_fd.h): STATE_FD_A and STATE_FD_B a
  * cycle, 7 joints and the 6-D wrench of an arm each, answered by CMD_FD_A,
  * CMD_FD_B and STATUS_FD; slcan's FD lines ('b', 'd') carry them.

@@ -1,5 +1,5 @@
 /*
- * Processor-in-the-loop (issue #12): the controller image closes the loop
+ * Processor-in-the-loop: the controller image closes the loop
  * itself. The DBC's two CAN buses arrive as slcan text on two byte links
  * (pil_link.h: the CMSDK UARTs on MPS2, USART1/USART2 on the STM32F405), the
  * plant host being the CAN host of `make hil-can`,

@@ -121,7 +121,7 @@ static int run_form(int form)
     return 0;
 }
 
-/* issue #11: the slots of the A/B store on the target, over a RAM-backed "flash page". Erased flash
+/* the slots of the A/B store on the target, over a RAM-backed "flash page". Erased flash
  * reads 0xFF; a reset in mid-program leaves a slot half written. */
 static vdc_persist_slot_t PAGE[2];
 static vdc_ctrl_t C2;
