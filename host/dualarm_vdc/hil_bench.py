@@ -17,9 +17,14 @@
   1.5 x the floor's, on each transport; LCM lockstep >= 0.9 x the bare
   liblcm ping-pong;
 - the CPU time the hypervisor took from this VM while each real-time run
-  ran (the steal column of /proc/stat).
+  ran (the steal column of /proc/stat);
+- with --kernel-trace (on by default where tracefs is writable), the kernel's
+  scheduler trace of each real-time run: every cycle answered later than the
+  latency goal's bound, or missed, with what its path waited for
+  (`dualarm_vdc.ktrace`; `kernel_trace` in bench.json).
 
     python -m dualarm_vdc.hil_bench [--cycles 10000] [--repeats 3] [--seconds 60] [--floor-seconds 30]
+                                    [--kernel-trace auto|on|off] [--keep-kernel-trace]
     python -m dualarm_vdc.hil_bench --doc-from runs/hil-bench/bench.json   # -> docs/hil-bench-results.md
 """
 from __future__ import annotations
@@ -33,6 +38,7 @@ import subprocess
 import sys
 import time
 
+from . import ktrace
 from .hil_setup import LCM_URL, netns_argv
 from .lib import ROOT, build_dir
 
@@ -41,10 +47,10 @@ DOC = ROOT / "docs" / "hil-bench-results.md"
 ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
 
 
-def hil(transport: str, out: pathlib.Path, *extra: str) -> dict:
+def hil(transport: str, out: pathlib.Path, *extra: str, env: dict | None = None) -> dict:
     cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", transport, "--out", str(out), "--no-figures",
            "--no-metrics", "--quiet", *extra]
-    r = subprocess.run(cmd, env=ENV, capture_output=True, text=True)
+    r = subprocess.run(cmd, env=env or ENV, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr[-2000:]}")
     return json.loads((out / "transport.json").read_text())
@@ -83,11 +89,19 @@ def steal_between(a: dict, b: dict, seconds: float) -> dict:
             "steal_share": round(d["steal"] / total, 5)}
 
 
-def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
+def realtime(transport: str, seconds: float, floor_seconds: float, trace: bool = False, keep_trace: bool = False) -> dict:
     cycles, floor_cycles = int(seconds * 1000), int(floor_seconds * 1000)
+    out = OUT / f"{transport}-realtime"
+    out.mkdir(parents=True, exist_ok=True)
+    cycle_trace, kernel_trace = out / "cycles.txt", out / "kernel_trace.txt"
+    argv = (transport, out, "--realtime", "--cycles", str(cycles), "--floor-cycles", str(floor_cycles), "--floor-load",
+            "--set", f"run.duration={max(seconds, 10.0)}")
     c0, w0 = cpu_times(), time.time()
-    t = hil(transport, OUT / f"{transport}-realtime", "--realtime", "--cycles", str(cycles),
-            "--floor-cycles", str(floor_cycles), "--floor-load", "--set", f"run.duration={max(seconds, 10.0)}")
+    if trace:
+        with ktrace.KernelTrace(kernel_trace) as kt:
+            t = hil(*argv, env=dict(ENV, DP_HIL_TRACE=str(cycle_trace)))
+    else:
+        t = hil(*argv)
     r_steal = steal_between(c0, cpu_times(), time.time() - w0)
     fl = t.get("floor", {})
     r = {k: t[k] for k in ("cycles", "deadline_misses", "latency_us_p50", "latency_us_p99", "latency_us_p999",
@@ -112,6 +126,11 @@ def realtime(transport: str, seconds: float, floor_seconds: float) -> dict:
         "latency_us_p999_above_floor": round(t["latency_us_p999"] - t["floor_latency_us_p999"], 1),
     }
     r["hypervisor_steal"] = r_steal
+    if trace:
+        r["kernel_trace"] = ktrace.late_cycles(kernel_trace, cycle_trace, 1.5 * t["floor_latency_us_p999"],
+                                               overrun=kt.overrun, excerpt=out / "kernel_trace_late.txt")
+        if not keep_trace:
+            kernel_trace.unlink()
     return r
 
 
@@ -129,6 +148,10 @@ def goals(res: dict) -> list[dict]:
         bound = 1.5 * rt["floor_latency_us_p999"]
         out.append({"goal": f"{tr}: latency p99.9 [us] <= 1.5 x floor", "value": rt["latency_us_p999"],
                     "bound": round(bound, 1), "met": rt["latency_us_p999"] <= bound})
+        if "kernel_trace" in rt:   # a goal missed: its measured cause, from the run's scheduler trace
+            for g in out[-2:]:
+                if not g["met"]:
+                    g["cause"] = ktrace.summary(rt["kernel_trace"])
     lcm = res.get("lcm", {})
     if "transport_floor" in lcm and "lockstep_cycles_per_s" in lcm:
         bound = 0.9 * lcm["transport_floor"]["round_trips_per_s"]
@@ -175,8 +198,34 @@ def results_doc(res: dict, source: str) -> str:
     out += ["", f"The bare liblcm ping-pong in the same run (two processes, {_n(tf.get('message_bytes'))} B, no plant): "
             f"{_n(tf.get('round_trips_per_s'))} round trips/s.", "", "## The goals", "",
             "| goal | measured | bound | met |", "| --- | --- | --- | --- |"]
+    gs = res.get("goals", goals(res))
     out += [f"| {g['goal']} | {_n(g['value'], 1)} | {_n(g['bound'], 1)} | {'yes' if g['met'] else '**no**'} |"
-            for g in res.get("goals", goals(res))]
+            for g in gs]
+    missed = [g for g in gs if not g["met"]]
+    if missed:
+        out += ["", "The cause of each goal not met, from the run's own scheduler trace (next section):", ""]
+        out += [f"- {g['goal']}: {g.get('cause', 'no kernel trace was recorded')}" for g in missed]
+    traced = [(name, res[tr]["realtime"]["kernel_trace"]) for tr, name in (("lcm", "LCM"), ("can", "CAN"))
+              if "kernel_trace" in res.get(tr, {}).get("realtime", {})]
+    if traced:
+        out += ["", "## Late cycles and what they waited for", "",
+                "Every real-time cycle answered later than the latency goal's bound, or not by its deadline, "
+                "with its cause from the kernel's scheduler trace of the same run (`dualarm_vdc.ktrace`): the "
+                "process that held the CPU longest while a thread on the cycle's path (the plant host, the "
+                "controller, the kernel workers that move a pseudo-terminal's bytes, the soft-interrupt threads) "
+                "was woken and waiting for it. prio is the kernel's: 120 is nice 0, 110 nice -10, below 100 real "
+                "time.", ""]
+        for name, kt in traced:
+            pw = kt["path_wait_us"]
+            out += [f"**{name}**: {_n(kt['late_cycles'])} cycles over {_n(kt['late_threshold_us'], 1)} us, "
+                    f"{_n(kt['missed_cycles'])} of them missed (and {_n(kt.get('missed_on_purpose', 0))} states lost on "
+                    f"purpose, not counted here); {_n(kt['events'])} trace events "
+                    f"({_n(kt['overrun'])} lost). The path's threads were woken {_n(pw['n'])} times and waited for "
+                    f"a CPU p50 / p99 / p99.9 {_n(pw['p50'], 1)} / {_n(pw['p99'], 1)} / {_n(pw['p999'], 1)} us.", "",
+                    "| cause | late cycles | of them missed |", "| --- | --- | --- |"]
+            out += [f"| {c['cause']} | {_n(c['late_cycles'])} | {_n(c['missed_cycles'])} |" for c in kt["causes"]]
+            out += [""]
+        out.pop()
     return "\n".join(out) + "\n"
 
 
@@ -187,6 +236,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=60.0, help="length of each real-time run")
     ap.add_argument("--floor-seconds", type=float, default=30.0, help="length of each floor measurement")
+    ap.add_argument("--kernel-trace", choices=("auto", "on", "off"), default="auto",
+                    help="record the kernel's scheduler trace of each real-time run and the cause of each late cycle "
+                         "(auto: where tracefs is writable)")
+    ap.add_argument("--keep-kernel-trace", action="store_true",
+                    help="keep the whole trace (runs/hil-bench/<transport>-realtime/kernel_trace.txt, ~100 MB)")
     ap.add_argument("--doc-from", metavar="BENCH_JSON", default=None,
                     help=f"only write {DOC.relative_to(ROOT)} from this bench.json (a make hil-bench run's)")
     a = ap.parse_args(argv)
@@ -203,6 +257,13 @@ def main(argv=None) -> int:
         DOC.write_text(results_doc(res, str(shown)))
         print(f"written: {DOC}")
         return 0
+    trace = False
+    if a.kernel_trace != "off":
+        trace, why = ktrace.available()
+        if not trace:
+            if a.kernel_trace == "on":
+                ap.error(f"--kernel-trace on: {why}")
+            print(f"hil-bench: no kernel trace ({why})", flush=True)
     OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     res: dict = {}
@@ -217,7 +278,7 @@ def main(argv=None) -> int:
     res["lcm"]["transport_floor"] = lcm_floor(max(2000, a.cycles))
     for tr in ("lcm", "can"):
         print(f"hil-bench: {tr} real time, {a.seconds:g} s (floor {a.floor_seconds:g} s first) ...", flush=True)
-        res[tr]["realtime"] = realtime(tr, a.seconds, a.floor_seconds)
+        res[tr]["realtime"] = realtime(tr, a.seconds, a.floor_seconds, trace, a.keep_kernel_trace)
     res["machine"] = {"uname": subprocess.run(["uname", "-srm"], capture_output=True, text=True).stdout.strip(),
                       "cpus": os.cpu_count()}
     res["seconds"] = round(time.time() - t0, 1)
@@ -239,6 +300,8 @@ def main(argv=None) -> int:
     print(f"LCM ping-pong floor: {res['lcm']['transport_floor']['round_trips_per_s']:.0f} round trips/s")
     for g in res["goals"]:
         print(f"goal {'met    ' if g['met'] else 'NOT met'}  {g['goal']}: {g['value']} (bound {g['bound']})")
+        if "cause" in g:
+            print(f"    cause: {g['cause']}")
     print(f"written: {OUT / 'bench.json'}")
     return 0
 

@@ -475,6 +475,7 @@ int main(int argc, char **argv) {
     latency_us.reserve(size_t(a.cycles));
     host_us.reserve(size_t(a.cycles));
     step_us.reserve(size_t(a.cycles));
+    send_us.reserve(size_t(a.cycles));   // all of them up front: a vector that doubles mid-run stalls the cycle
     int64_t t_answer = -1;   // when the last answer came in: host_us = from there to the next state sent
     wake_us.reserve(size_t(a.cycles));
     std::vector<int64_t> miss_cycles;
@@ -505,8 +506,13 @@ int main(int argc, char **argv) {
     };
 
     // DP_HIL_TRACE=FILE: one line per cycle (k, wake lateness, send, latency [us], misses so far, the cycle's work [us],
-    // voluntary and involuntary context switches so far), for diagnosis
+    // voluntary and involuntary context switches so far, the CLOCK_MONOTONIC time the state went out [ns], 1 if
+    // the cycle's state was lost or faulted on purpose), for diagnosis against a kernel trace on the same clock
     std::FILE *trace = std::getenv("DP_HIL_TRACE") ? std::fopen(std::getenv("DP_HIL_TRACE"), "w") : nullptr;
+    // the per-cycle samples never grow inside the loop (counted: sample_buffers_regrown)
+    const double *sample_data[] = {latency_us.data(), wake_us.data(), host_us.data(), step_us.data(), send_us.data()};
+    int64_t t_sent_trace = 0;
+    int injected_trace = 0;
     for (k = 0; k < a.cycles && !g_stop; ++k) {
         // the clock: cycle 0 is a handshake (lockstep), the real-time clock starts when its answer is in
         if (a.realtime && k > 0) {
@@ -519,6 +525,7 @@ int main(int argc, char **argv) {
         if (const int64_t stopped_ns = ctrl.resume_if_due(); stopped_ns >= 0) event(6, fault_index(dp::Fault::Sigstop), stopped_ns, held_cycle);
         dp::FaultAt f = plan.at(k);
         if (f.kind != dp::Fault::None) event(3, fault_index(f.kind), 0, -1);
+        injected_trace = f.kind != dp::Fault::None;
         dp_meas_t m;
         dp_plant_measure(plant, &m);
         dp_truth_t g;
@@ -651,7 +658,9 @@ int main(int argc, char **argv) {
             if (x.k == k) link->send_raw(0, x.id, x.d, x.dlc);
         {
         const bool lost = plan.lost();
+        injected_trace |= lost;
         const int64_t t_sent = dp::mono_ns();
+        t_sent_trace = t_sent;
         if (t_answer > 0 && f.kind == dp::Fault::None && !a.realtime) host_us.push_back(double(t_sent - t_answer) * 1e-3);
         link->send_state(s, f.kind, lost);
         send_us.push_back(double(dp::mono_ns() - t_sent) * 1e-3);
@@ -751,10 +760,11 @@ int main(int argc, char **argv) {
             // involuntary: another thread took the CPU)
             rusage ru{};
             getrusage(RUSAGE_THREAD, &ru);
-            std::fprintf(trace, "%lld %.1f %.1f %.1f %d %.1f %ld %ld\n", static_cast<long long>(k),
+            std::fprintf(trace, "%lld %.1f %.1f %.1f %d %.1f %ld %ld %lld %d\n", static_cast<long long>(k),
                          wake_us.empty() ? 0.0 : wake_us.back(), send_us.back(),
                          latency_us.empty() ? 0.0 : latency_us.back(), int(misses),
-                         double(dp::mono_ns() - t_cycle) * 1e-3, ru.ru_nvcsw, ru.ru_nivcsw);
+                         double(dp::mono_ns() - t_cycle) * 1e-3, ru.ru_nvcsw, ru.ru_nivcsw,
+                         static_cast<long long>(t_sent_trace), injected_trace);
         }
         if (a.progress && k % 500 == 0) {
             std::fprintf(stderr, "\r%s: cycle %lld/%lld", a.transport.c_str(), static_cast<long long>(k),
@@ -793,6 +803,12 @@ int main(int argc, char **argv) {
     j.fix("latency_us_p50", lat.p50, 1).fix("latency_us_p99", lat.p99, 1).fix("latency_us_p999", lat.p999, 1)
         .fix("latency_us_max", lat.max, 1).i("latency_samples", lat.n);
     j.i("deadline_misses", misses);
+    {
+        const double *now[] = {latency_us.data(), wake_us.data(), host_us.data(), step_us.data(), send_us.data()};
+        int regrown = 0;
+        for (size_t i = 0; i < sizeof now / sizeof now[0]; ++i) regrown += now[i] != sample_data[i];
+        j.i("sample_buffers_regrown", regrown);
+    }
     {
         std::string mc = "[";
         for (size_t i = 0; i < miss_cycles.size() && i < 50; ++i) mc += (i ? ", " : "") + std::to_string(miss_cycles[i]);

@@ -123,6 +123,9 @@ def test_realtime_over_can(tmp_path):
     assert t["floor"]["cycles"] == 500 and t["wake_lateness_us"]["n"] == 1999
     assert {"sched_fifo", "mlockall"} <= set(t) and t["scheduling"]["asked"] is True
     assert 0 < t["latency_us_p50"] <= t["latency_us_p99"] <= t["latency_us_p999"] <= t["latency_us_max"]
+    # every per-cycle sample buffer was sized before the loop: one that doubled mid-run (2^17, 2^18 cycles)
+    # stalled the cycle thread for 5 and 11 ms
+    assert t["sample_buffers_regrown"] == 0
 
 
 def test_both_lcm_receive_paths_give_the_same_run(tmp_path):
