@@ -177,3 +177,19 @@ def test_can_faults(tmp_path):
     i = list(cm["cycle"]).index(450)
     assert cm["status"][i] == -20 and cm["bad_index"][i] == 1 and cm["status"][list(cm["cycle"]).index(451)] == 0
     assert transport["sent_as_not_available"] == 1
+
+
+def test_a_stall_after_an_old_hold_blends_from_the_command_the_plant_holds(tmp_path):
+    """CAN says only "16 or more cycles old" of a long hold. A drive that held a late command once (hold@1500)
+    and later goes 20 cycles without a state (stall@3000): the plant holds the controller's last command, so the
+    first command after the stall starts from it. The controller used to take the command of the earlier, long
+    ended hold as the one held and blended from it: a step of 14 N m on arm a's joint 2 in this run (then held
+    through the next stall, the soak's failure). The bound, 2 N m, is four times the same step without the
+    earlier hold (0.46 N m: the law's own change over the gap, 1/20 of it per cycle)."""
+    k, n = 3000, 20
+    L, t = hil(tmp_path, "--cycles", str(k + 200), "--fault", "hold@1500:3", "--fault", f"stall@{k}:{n}")
+    assert t["faults_injected"] == {"hold": 1, "stall": 1}
+    C = L["COMMAND"]
+    before = C["tau"][np.nonzero(C["cycle"] == k - 1)[0][-1]]
+    after = C["tau"][np.nonzero(C["cycle"] == k + n)[0][0]]
+    assert np.abs(after - before).max() < 2.0, after - before

@@ -109,9 +109,20 @@ int app_on_state(app_t *a, const app_state_t *s, app_cmd_t *out)
     /* the plant applied an older command than our last one (that one came late): the law starts from what was
      * applied, through the same blend as after a gap (vdc_ctrl_applied) */
     {
-        /* a plant that can say only "16 or more cycles old" (CAN) still holds the one it held before */
-        const int64_t ap = (s->applied_cycle == APP_APPLIED_OLDER && a->held.cycle >= 0 && a->held.cycle <= s->cycle - 16)
-                               ? a->held.cycle : s->applied_cycle;
+        int64_t ap = s->applied_cycle;
+        if (ap >= 0 && a->held.cycle >= 0 && ap > a->held.cycle) {
+            a->held.cycle = -1; /* the plant applies a newer command than the one it held: that hold is over */
+        }
+        if (ap == APP_APPLIED_OLDER) {
+            /* a plant that can say only "16 or more cycles old" (CAN) holds the newest command it had by then: the
+             * one it was found holding, while that hold lasts; else this controller's last, if that is as old (a
+             * gap: the law blends from its own last output) */
+            if (a->held.cycle >= 0 && a->held.cycle <= s->cycle - 16) {
+                ap = a->held.cycle;
+            } else if (a->link.last_cycle >= 0 && a->link.last_cycle <= s->cycle - 16) {
+                ap = a->link.last_cycle;
+            }
+        }
         if (a->link.last_cycle >= 0 && ((ap >= 0 && ap < s->cycle && ap < a->link.last_cycle) || ap == APP_APPLIED_OLDER)) {
             if (ap >= 0 && a->held.cycle != ap && a->hist[ap % APP_HIST].cycle == ap) {
                 a->held = a->hist[ap % APP_HIST];
