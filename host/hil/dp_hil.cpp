@@ -472,12 +472,15 @@ int main(int argc, char **argv) {
     const int64_t dt_ns = int64_t(std::llround(a.dt * 1e9));
     const int64_t resend_ns = int64_t(a.resend_ms * 1e6);
     std::vector<double> latency_us, wake_us, host_us, step_us, send_us;
-    latency_us.reserve(size_t(a.cycles));
-    host_us.reserve(size_t(a.cycles));
-    step_us.reserve(size_t(a.cycles));
-    send_us.reserve(size_t(a.cycles));   // all of them up front: a vector that doubles mid-run stalls the cycle
+    // the per-cycle samples, all sized up front: a vector that doubles mid-run stalls the cycle; they never grow
+    // inside the loop (counted: sample_buffers_regrown)
+    std::vector<double> *const samples[] = {&latency_us, &wake_us, &host_us, &step_us, &send_us};
+    const double *sample_data[std::size(samples)];
+    for (size_t i = 0; i < std::size(samples); ++i) {
+        samples[i]->reserve(size_t(a.cycles));
+        sample_data[i] = samples[i]->data();
+    }
     int64_t t_answer = -1;   // when the last answer came in: host_us = from there to the next state sent
-    wake_us.reserve(size_t(a.cycles));
     std::vector<int64_t> miss_cycles;
     int64_t misses = 0, resends = 0, resends_deferred = 0, restarts = 0, offset = 0, k = 0;
     double tau[DP_NARMS][DP_MAX_DOF] = {};
@@ -509,8 +512,6 @@ int main(int argc, char **argv) {
     // voluntary and involuntary context switches so far, the CLOCK_MONOTONIC time the state went out [ns], 1 if
     // the cycle's state was lost or faulted on purpose), for diagnosis against a kernel trace on the same clock
     std::FILE *trace = std::getenv("DP_HIL_TRACE") ? std::fopen(std::getenv("DP_HIL_TRACE"), "w") : nullptr;
-    // the per-cycle samples never grow inside the loop (counted: sample_buffers_regrown)
-    const double *sample_data[] = {latency_us.data(), wake_us.data(), host_us.data(), step_us.data(), send_us.data()};
     int64_t t_sent_trace = 0;
     int injected_trace = 0;
     for (k = 0; k < a.cycles && !g_stop; ++k) {
@@ -804,9 +805,8 @@ int main(int argc, char **argv) {
         .fix("latency_us_max", lat.max, 1).i("latency_samples", lat.n);
     j.i("deadline_misses", misses);
     {
-        const double *now[] = {latency_us.data(), wake_us.data(), host_us.data(), step_us.data(), send_us.data()};
         int regrown = 0;
-        for (size_t i = 0; i < sizeof now / sizeof now[0]; ++i) regrown += now[i] != sample_data[i];
+        for (size_t i = 0; i < std::size(samples); ++i) regrown += samples[i]->data() != sample_data[i];
         j.i("sample_buffers_regrown", regrown);
     }
     {
