@@ -47,7 +47,7 @@ can-codec: $(BUILD)/can/.stamp $(BUILD)/can/dbc_rx_ids.h
 $(BUILD)/can/dbc_rx_ids.h: $(DBC) tools/dbc_rx_ids.py $(BUILD)/can/.stamp
 	@.venv/bin/python tools/dbc_rx_ids.py $(DBC) $@
 
-# The STM32F405's register definitions (issue #12), generated from the part's SVD file as shipped in
+# The STM32F405's register definitions, generated from the part's SVD file as shipped in
 # the cmsis-svd 0.4 source distribution on PyPI (both checked by SHA-256); nothing is committed.
 SVD_DIR := $(BUILD)/svd
 SVD_TGZ_SHA256 := b5f439fc6bbc43c9b56dd822f1f764359d503c685a42f913a1cfc2a3c6c42b2c
@@ -82,7 +82,7 @@ test: build firmware-check test-c timing-check test-py test-sanitizers fuzz-smok
 run: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
 
-# Sweeps of batch runs on Dask (issue #15, docs/sweeps.md): ARGS="--spec host/sweeps/<name>.toml ..."
+# Sweeps of batch runs on Dask (docs/sweeps.md): ARGS="--spec host/sweeps/<name>.toml ..."
 sweep: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.sweep $(ARGS)
 
@@ -157,7 +157,7 @@ HIL_BENCH_ARGS ?=
 hil-bench: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil_bench --seconds $(or $(SOAK_SECONDS),60) $(HIL_BENCH_ARGS)
 
-# Processor-in-the-loop (issue #12): the Cortex-M4F and M7 images close the loop in QEMU against the
+# Processor-in-the-loop: the Cortex-M4F and M7 images close the loop in QEMU against the
 # CAN plant host, over two UARTs (runs/pil/<target>/timing.json); PIL_CYCLES (10000) per target.
 pil: build
 	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m4 --cycles $(or $(PIL_CYCLES),10000)

@@ -37,7 +37,7 @@ foreach(variant f d)
   endforeach()
 endforeach()
 
-# The planar preset (issue #13: the paper's board, 3 joints per arm, the planar VDC form only) as a float
+# The planar preset (the paper's board, 3 joints per arm, the planar VDC form only) as a float
 # shared library, for the host side of the preset's checks (the parameters' layout, the agreement).
 add_library(vdc_f3_shared SHARED ${VDC_SOURCES})
 target_include_directories(vdc_f3_shared PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

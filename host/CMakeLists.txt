@@ -103,7 +103,7 @@ target_include_directories(test_can_rx PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
 target_link_libraries(test_can_rx PRIVATE vdc_f cmocka)
 target_compile_options(test_can_rx PRIVATE -Wall -Wextra -Werror)
 add_test(NAME test_can_rx COMMAND test_can_rx)
-# cmocka: the same for the CAN FD frames (issue 14)
+# cmocka: the same for the CAN FD frames
 add_executable(test_can_fd ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_can_fd.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_rx.c
                ${POSIX_DIR}/can_crc.c ${CAN_GEN_DIR}/dualarm_vdc.c ${CAN_GEN_DIR}/dualarm_vdc_fd.c)
 target_include_directories(test_can_fd PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
@@ -122,7 +122,7 @@ add_executable(prx_tag ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/prx_tag.c ${
 target_include_directories(prx_tag PRIVATE ${POSIX_DIR})
 target_compile_options(prx_tag PRIVATE -Wall -Wextra -Werror)
 
-# issue #11: the A/B state store under SIGKILL (tests/python/test_persist.py): a writer that stores
+# The A/B state store under SIGKILL (tests/python/test_persist.py): a writer that stores
 # slot after slot in slow pieces, and a loader that checks what survives
 add_executable(persist_stress ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/persist_stress.c ${POSIX_DIR}/persist_file.c)
 target_include_directories(persist_stress PRIVATE ${POSIX_DIR})

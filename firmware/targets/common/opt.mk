@@ -1,4 +1,4 @@
-# The library's optimisation flags, one copy for every target Makefile (issue #13). Set PRESET before
+# The library's optimisation flags, one copy for every target Makefile. Set PRESET before
 # including; the including Makefile compiles each library object with $(OPT) $(LIB_OPT) $(FILE_OPT).
 #
 # OPT: -O2 for the default build; the planar3 preset builds with -Os, measured better on both counts there

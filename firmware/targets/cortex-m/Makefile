@@ -8,7 +8,7 @@ BOARD ?= mps2-an386
 OUT ?= ../../../build/fw/$(BOARD)
 DATA ?= $(OUT)/replay_data.c
 CONTRACT ?= off
-# PRESET (issue #13): empty for the default build (two spatial arms of up to 7 joints, vdc_config.h), planar3 for
+# PRESET: empty for the default build (two spatial arms of up to 7 joints, vdc_config.h), planar3 for
 # the paper's board (3 joints per arm, the planar VDC form only)
 PRESET ?=
 ROOT := ../../..
@@ -48,7 +48,7 @@ CANGEN := $(ROOT)/build/can
 LCMGEN := $(ROOT)/build/lcm/c
 .DEFAULT_GOAL := all
 include $(COMMON)/lcm_core.mk
-# the processor-in-the-loop image (issue #12): the POSIX controller's portable core and CAN code, and the
+# the processor-in-the-loop image: the POSIX controller's portable core and CAN code, and the
 # DIAG/LINK encoders of lcm-gen (PIL_DIAG: written to the host over semihosting, outside the counted work)
 PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c $(COMMON)/semihost.c $(POSIX)/app.c $(POSIX)/app_msgs.c \
           $(POSIX)/can_rx.c $(POSIX)/can_crc.c $(POSIX)/params_file.c $(POSIX)/param_rx.c $(POSIX)/sha256.c $(CANGEN)/dualarm_vdc.c \
@@ -74,7 +74,7 @@ $(OUT)/lib $(OUT)/lib_prof:
 
 LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
 PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC))
-# defined above this line, so that a change of the flags rebuilds the objects (issue #13's defect)
+# defined above this line, so that a change of the flags rebuilds the objects
 $(LIBOBJ) $(PROFOBJ): Makefile $(COMMON)/opt.mk
 
 -include $(LIBOBJ:.o=.d) $(PROFOBJ:.o=.d)

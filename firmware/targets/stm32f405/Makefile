@@ -1,4 +1,4 @@
-# The STM32F405 port (issue #12). Register definitions come from the part's SVD (build/svd/stm32f40x.h,
+# The STM32F405 port. Register definitions come from the part's SVD (build/svd/stm32f40x.h,
 # made by the top-level Makefile's svd-header rule), the bxCAN filter identifiers from the DBC
 # (build/can/dbc_rx_ids.h); nothing generated is committed.
 #   make -C firmware/targets/stm32f405 OUT=../../../build/fw/stm32f405 pil pil-tick board
