@@ -79,7 +79,7 @@ static void run_fault(vdc_meas_t *bad, vdc_status_t want, int32_t want_idx)
     assert_false(o.flags & VDC_FLAG_SAFE_STATE);
 }
 
-/* issue #13's defect: a failed cycle left diag as the previous cycle had it, so DIAG went out under the new
+/* a defect once: a failed cycle left diag as the previous cycle had it, so DIAG went out under the new
  * cycle number with the old cycle's time and values; now it says which cycle it is and that it is not fresh */
 static void test_failed_cycle_diagnostics(void **st)
 {

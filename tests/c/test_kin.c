@@ -50,7 +50,7 @@ static void test_twist_equals_j_qdot(void **st)
     assert_near(s.ve[4], 0.0, 1e-12);
 }
 
-/* issue #13: the planar path of the kinematics (angle sums) gives the generic path's outputs */
+/* the planar path of the kinematics (angle sums) gives the generic path's outputs */
 static void test_planar_path_equals_generic(void **st)
 {
     vdc_arm_params_t a;

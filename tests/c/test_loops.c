@@ -250,7 +250,7 @@ static void test_fsep_identities(void **st)
             assert_near(FE[i] + FI[i], F[i], TOL_TIGHT * scale); /* (17) */
         }
         {
-            /* issue #13: the closed form for two planar grasps gives the Cholesky solve's parts */
+            /* the closed form for two planar grasps gives the Cholesky solve's parts */
             vdc_real PE[6], PI[6];
             assert_int_equal(vdc_fsep_planar(R, ra, rb, F, PE, PI), VDC_OK);
             for (i = 0; i < 6; ++i) {

@@ -1,4 +1,4 @@
-/* Bytes as slcan lines of the CAN FD link (issue 14): through the FD line parser, the FD frame-set assembly
+/* Bytes as slcan lines of the CAN FD link: through the FD line parser, the FD frame-set assembly
  * (length, CRC, alive, cycle, SNA) and the controller core, and the command frames back through the encoder
  * and the line formatter. (The core runs the paper's configuration: a complete set of 7 joints is refused as
  * the wrong number of joints, which is the core's check under fuzzing here.) */

@@ -1,5 +1,5 @@
 """Every function the firmware's public headers declare has a caller somewhere else: in the
-library, a platform, a target, the host, the tools or a test (issue #13 found vdc_kin_select with
+library, a platform, a target, the host, the tools or a test (a check once found vdc_kin_select with
 none). A declared function nobody calls is dead weight in the interface and in flash."""
 import pathlib
 import re

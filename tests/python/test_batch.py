@@ -1,4 +1,4 @@
-"""Issue #15, the batch runner without a log (dualarm_vdc/batch.py, dp_sim_sample_t): a run's metrics
+"""The batch runner without a log (dualarm_vdc/batch.py, dp_sim_sample_t): a run's metrics
 computed from its in-memory records equal, value for value, those computed from the LCM log of the same
 run; the stability verdict comes from every cycle and fails when a cycle's status or the contact force
 says so."""

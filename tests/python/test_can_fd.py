@@ -1,4 +1,4 @@
-"""The CAN FD layout of the dual-Panda cell (issue 14, item 5): firmware/can/dualarm_vdc_fd.dbc, its codec,
+"""The CAN FD layout of the dual-Panda cell: firmware/can/dualarm_vdc_fd.dbc, its codec,
 round trips, the bus load at 1 kHz, and the closed loop over an FD bus."""
 import json
 import math

@@ -1,4 +1,4 @@
-"""The spatial scenario (issue 14): two Pandas hold a box and press it onto a table, the controller in
+"""The spatial scenario: two Pandas hold a box and press it onto a table, the controller in
 6-D (force separation, internal-wrench impedance and PI, outer loop along the table's normal, the
 spatial VDC, the null-space posture term). Every figure checked here is computed by the run from the
 ground truth of every cycle (spatial_run.metrics_of)."""
@@ -76,7 +76,7 @@ def test_algorithm_1_reaches_every_plateau_on_other_tables(doc):
 
 
 def test_the_internal_wrench_stays_near_its_demand(doc):
-    # issue 14's goals are 0.5 N and 0.05 N m (after the first second, at every cycle, from the truth):
+    # the scenario's goals are 0.5 N and 0.05 N m (after the first second, at every cycle, from the truth):
     # NOT met, and out of reach of any causal controller here (the passive jump, the test above): 0.71 N and
     # 0.46 N m measured; 0.75-0.79 N and 0.43-0.44 N m with seeds 2 and 3 (docs/spatial.md). These bounds guard
     # what is reached: the largest errors with some 40 % of margin, the RMS (0.13 N, 0.025 N m) with 50 %. The

@@ -61,7 +61,7 @@ def test_the_python_host_refuses_what_it_does_not_implement(tmp_path):
 
 @pytest.mark.parametrize("transport_", ["lcm", "can"])
 def test_every_fault_kind_runs(tmp_path, transport_):
-    """The process and sensor kinds on both transports (the CAN host of issue #4 ignored them), lockstep,
+    """The process and sensor kinds on both transports (an earlier CAN host ignored them), lockstep,
     each with its documented effect; the wire kinds have their own tests (test_hil_lcm, test_hil_can)."""
     faults = ["pause@100:300", "delay@500:30", "spike@700:400", "freeze@800:50", "bias@900:20",
               "restart@1000:200", "plant_restart@1300"]
@@ -110,7 +110,7 @@ def test_transport_json_is_counted_from_the_run(tmp_path):
 
 
 def test_realtime_over_can(tmp_path):
-    """Real time at 1 kHz over CAN (the CAN host of issue #4 stayed in lockstep): every cycle is either
+    """Real time at 1 kHz over CAN (an earlier CAN host stayed in lockstep): every cycle is either
     answered in time or a deadline miss, each miss is logged, and the figures are consistent."""
     hil(tmp_path, "can", "--realtime", "--cycles", "2000", "--floor-cycles", "500")
     L, t = read(tmp_path, "HIL"), transport(tmp_path)
@@ -181,7 +181,7 @@ def test_canlog_writes_asc_and_blf_that_python_can_reads(tmp_path):
 @pytest.mark.parametrize("transport_", ["lcm", "can"])
 def test_stall_and_stall_burst(tmp_path, transport_):
     """stall@K:N: N cycles go by on the held command and no state leaves; stall_burst@K:N then sends the
-    held-back states all at once before the next one (issue #11's gap, made reproducible)."""
+    held-back states all at once before the next one (the gap that once diverged the loop, made reproducible)."""
     for kind in ("stall", "stall_burst"):
         out = tmp_path / kind
         hil(out, transport_, "--cycles", "3200", "--fault", f"{kind}@3000:50")

@@ -1,4 +1,4 @@
-"""Issue 14's robot: the Franka Emika Panda of the example-robot-data wheel (dualarm_vdc.panda).
+"""The dual-Panda scenario's robot: the Franka Emika Panda of the example-robot-data wheel (dualarm_vdc.panda).
 Its URDF, loaded by Pinocchio with the fingers locked, is the oracle; our arm table is built from the
 same model, and three independent computations must agree with its RNEA / CRBA on random states:
 - the table itself, rebuilt by ArmModel.pinocchio (joint by joint, RZ joints): 1e-9;
@@ -80,7 +80,7 @@ def test_the_spatial_vdc_equals_rnea_on_the_panda(variant, request):
 
 
 def test_two_pandas_hold_the_box_between_their_flanges():
-    """dual_setup's postures (the IK of issue 14's scenario, its lengths ASSUMPTIONs): checked on the
+    """dual_setup's postures (the IK of the dual-Panda scenario, its lengths ASSUMPTIONs): checked on the
     URDF model, placed at each base, independently of the IK's own model: the flanges are on the box's
     two faces (box_width apart, centred on the box), their z axes point at each other, the joints are
     inside their limits, and the two arms' postures mirror each other."""

@@ -1,4 +1,4 @@
-"""Issue #13: the one table of parameter ranges (firmware/src/vdc_params.def). Its locations agree with
+"""The one table of parameter ranges (firmware/src/vdc_params.def). Its locations agree with
 the struct layouts as cffi sees them; every entry, pushed just outside its range in the paper's
 configuration, is refused by vdc_ctrl_init with its status and its name, and by the block's own init
 with the same status (the two could disagree before); just inside, that entry passes; docs/parameters.md

@@ -1,4 +1,4 @@
-"""Issue #11: the controller's learnt state in two slots (A/B) with header,
+"""The controller's learnt state in two slots (A/B) with header,
 sequence number and CRC (vdc_persist.h, firmware/platform/posix/persist_file.c),
 killed in mid-write, refused when torn, corrupt or foreign, and restored by a
 restarted controller process."""

@@ -1,4 +1,4 @@
-"""Issue #12: the processor-in-the-loop image in QEMU (firmware/targets/common/main_pil.c,
+"""The processor-in-the-loop image in QEMU (firmware/targets/common/main_pil.c,
 dualarm_vdc/pil.py): a short closed loop on the Cortex-M4F and on the STM32F405 port against the
 CAN plant host, every command and the metrics equal to the host float build's, the in-loop cost
 inside its budget; the STM32F405 in real-time mode (TIM2 tick); the parameters over the link

@@ -1,4 +1,4 @@
-"""Issue 14's planar-spatial agreement: the paper's planar scenario run through the generic 3-D blocks of the
+"""The planar-spatial agreement: the paper's planar scenario run through the generic 3-D blocks of the
 cycle (the generic kinematics with its 3 x 3 rotations, the generic reference and task-space solve, the
 generic force separation, the spatial VDC form) gives the planar path's torques."""
 import numpy as np

@@ -1,4 +1,4 @@
-"""Issue #13: the build-time presets of vdc_config.h on the host. The planar3 build (the paper's board:
+"""The build-time presets of vdc_config.h on the host. The planar3 build (the paper's board:
 3 joints per arm, the planar VDC form only) sizes its structs by the preset, refuses what the preset left
 out with its own status, and runs the paper's scenario bit for bit as the default build does."""
 import numpy as np

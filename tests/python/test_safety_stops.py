@@ -1,4 +1,4 @@
-"""Issue #11 in the firmware (vdc_ctrl.h, vdc_safety.c, docs/safety.md): the stop
+"""Safety stops in the firmware (vdc_ctrl.h, vdc_safety.c, docs/safety.md): the stop
 categories per fault class, the gap handling of vdc_ctrl_sync (bumpless resync,
 the LINK fault), and the plausibility monitors (stuck channel, encoder rate,
 contact sensor against the wrists, degraded mode). Each case on the double build

@@ -1,4 +1,4 @@
-"""The spatial closed chain (host/plant/dp_spatial.h, issue 14 item 3): two Pandas, a free box held
+"""The spatial closed chain (host/plant/dp_spatial.h): two Pandas, a free box held
 by rigid 6-D grasps, the compliant table. Checked against Pinocchio's constrained dynamics, for its
 invariants (orthonormal rotation, grasps held, energy) and for its refusals."""
 import math

@@ -1,4 +1,4 @@
-"""Issue #15: sweeps on Dask (dualarm_vdc.sweep). The spec's runs and their ids; a row equals the batch
+"""Sweeps on Dask (dualarm_vdc.sweep). The spec's runs and their ids; a row equals the batch
 run it stands for; a rerun resumes (runs nothing twice); a killed worker and a killed client lose no
 finished row and duplicate none."""
 import json
@@ -67,7 +67,7 @@ def test_a_sweep_writes_one_row_per_run_equal_to_the_batch_run(tmp_path):
             assert row[k] == v, k
     assert json.loads(row["contact_force_plateaus"]) == direct["metrics"]["contact_force_plateaus"]
     assert json.loads(row["status_counts"]) == {str(c): n for c, n in direct["status_counts"].items()}
-    # issue 15's columns: every row has status and metrics.json's metrics under their own names
+    # the sweep's columns: every row has status and metrics.json's metrics under their own names
     assert set(direct["metrics"]) <= set(df.columns)
     assert set(df["status"]) <= {"stable", "unstable", "error"} and df["status"].notna().all()
     assert (df["status"] == "stable").tolist() == df["stable"].tolist()
@@ -77,7 +77,7 @@ def test_a_sweep_writes_one_row_per_run_equal_to_the_batch_run(tmp_path):
 
 
 def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
-    """Issue 15's check: a sweep of 8 runs on a local cluster of 2 workers, one worker SIGKILLed
+    """A sweep of 8 runs on a local cluster of 2 workers, one worker SIGKILLed
     as soon as the first row is written; the sweep completes with 8 rows, each id once."""
     from distributed import Client, LocalCluster
     out = tmp_path / "out"

@@ -20,7 +20,7 @@ def results():
 
 
 def test_an_earlier_runs_json_is_stale(tmp_path):
-    """issue #13's defect: the fixture took any existing JSON, also one older than the firmware it describes"""
+    """a defect once: the fixture took any existing JSON, also one older than the firmware it describes"""
     old = tmp_path / "cortex-m4.json"
     old.write_text("{}")
     src = timing.inputs()[0]
@@ -57,7 +57,7 @@ def test_budget_guard_fails_on_a_regression(results, capsys):
     wrong = copy.deepcopy(results)
     wrong["cortex-m7"]["forms"]["spatial"]["max_abs_error_vs_host"] = 1e-3
     assert timing.check(wrong) == 1
-    stage = copy.deepcopy(results)                                   # issue #13: one stage over its budget
+    stage = copy.deepcopy(results)                                   # one stage over its budget
     stage["cortex-m7"]["forms"]["planar"]["per_block_instructions_mean"]["kinematics"] *= 1.5
     assert timing.check(stage) == 1
     torn = copy.deepcopy(results)
@@ -68,7 +68,7 @@ def test_budget_guard_fails_on_a_regression(results, capsys):
 
 
 def test_the_planar3_preset_is_smaller_and_agrees_bit_for_bit(results):
-    """issue #13: the presets of vdc_config.h. The paper's board (planar3) replays the scenario's 2,500 cycles
+    """the presets of vdc_config.h. The paper's board (planar3) replays the scenario's 2,500 cycles
     bit for bit as the host's default build does, in less RAM and flash than the 7-DOF build."""
     for t, d in results.items():
         p = d["presets"]
@@ -95,7 +95,7 @@ def test_a_budget_written_from_a_run_never_goes_up():
 def test_two_pandas_run_on_both_targets_bit_for_bit_within_issue_14s_budget(results):
     # the dual-Panda cycle (2 x 7 joints, 6 task rows, the spatial VDC, the null-space posture term) on the
     # inputs of its closed loop: every cycle's torques the host float build's, bit for bit, and the M7 within
-    # issue 14's 60,000 instructions (125 us at 480 MHz at one instruction per clock)
+    # the spatial goal's 60,000 instructions (125 us at 480 MHz at one instruction per clock)
     for t, d in results.items():
         dp = d["dual_panda"]
         assert dp["cycles"] == timing.PANDA_N

@@ -1,4 +1,4 @@
-/* The A/B state store under SIGKILL (issue #11; tests/python/test_persist.py).
+/* The A/B state store under SIGKILL (tests/python/test_persist.py).
  *
  *   persist_stress write FILE [CHUNK PAUSE_US]  store slot after slot (seq n+1, n+2, ...) whose estimates
  *                                               are a known function of seq, in pieces of CHUNK bytes with

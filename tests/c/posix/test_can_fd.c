@@ -1,4 +1,4 @@
-/* The controller's CAN FD frame handling (can_fd.c, issue 14): a cycle's two 64-byte state frames make a set
+/* The controller's CAN FD frame handling (can_fd.c): a cycle's two 64-byte state frames make a set
  * with 7 joints and a 6-D wrench per arm; a bad CRC, a wrong length, a frame of another cycle and the SNA value
  * are told apart; the command frames carry the torques on the DBC's grid with their CRC; the slcan FD lines
  * format and parse both ways. */

@@ -286,7 +286,7 @@ static void test_a_tau_frame_after_its_set_began_is_a_repeat(void **st)
     assert_int_equal(l.rx_bad_frame, 0);
 }
 
-/* issue 13: the CRC's byte table is the bitwise definition, entry by entry, and can_crc8 with it equals
+/* the CRC's byte table is the bitwise definition, entry by entry, and can_crc8 with it equals
  * the bitwise CRC over identifier and data on frames of every identifier */
 static uint8_t crc8_bitwise_step(uint8_t crc, uint8_t byte)
 {
