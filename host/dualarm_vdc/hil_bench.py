@@ -149,9 +149,9 @@ def goals(res: dict) -> list[dict]:
         out.append({"goal": f"{tr}: latency p99.9 [us] <= 1.5 x floor", "value": rt["latency_us_p999"],
                     "bound": round(bound, 1), "met": rt["latency_us_p999"] <= bound})
         if "kernel_trace" in rt:   # a goal missed: its measured cause, from the run's scheduler trace
-            for g in out[-2:]:
+            for g, what in zip(out[-2:], ("missed", "late")):
                 if not g["met"]:
-                    g["cause"] = ktrace.summary(rt["kernel_trace"])
+                    g["cause"] = ktrace.summary(rt["kernel_trace"], what)
     lcm = res.get("lcm", {})
     if "transport_floor" in lcm and "lockstep_cycles_per_s" in lcm:
         bound = 0.9 * lcm["transport_floor"]["round_trips_per_s"]
@@ -254,6 +254,7 @@ def main(argv=None) -> int:
             shown = src.resolve().relative_to(ROOT)
         except ValueError:
             shown = src
+        res["goals"] = goals(res)   # computed again from the run's figures, by the current rules
         DOC.write_text(results_doc(res, str(shown)))
         print(f"written: {DOC}")
         return 0

@@ -231,8 +231,13 @@ def late_cycles(kernel_trace: pathlib.Path, cycle_trace: pathlib.Path, late_us: 
             "worst": worst}
 
 
-def summary(kt: dict) -> str:
-    """One line: how many cycles were late, and their causes."""
+def summary(kt: dict, what: str = "late") -> str:
+    """One line: how many cycles were late (what="late": over the threshold or missed) or missed (what="missed"),
+    and their causes, most cycles first."""
+    if what == "missed":
+        causes = sorted((c for c in kt["causes"] if c["missed_cycles"]), key=lambda c: -c["missed_cycles"])
+        parts = ", ".join(f"{c['cause']} {c['missed_cycles']}" for c in causes)
+        return f"{kt['missed_cycles']} cycles missed (not counting states lost on purpose): {parts or 'none'}"
     parts = ", ".join(f"{c['cause']} {c['late_cycles']}" + (f" ({c['missed_cycles']} missed)" if c["missed_cycles"]
                                                             else "") for c in kt["causes"])
     return f"{kt['late_cycles']} cycles over {kt['late_threshold_us']:g} us or missed: {parts or 'none'}"

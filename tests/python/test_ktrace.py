@@ -67,6 +67,8 @@ def test_each_late_cycle_gets_the_process_that_held_its_cpu(tmp_path):
     assert {c["cause"]: c["missed_cycles"] for c in r["causes"]}["kdamond.0 (prio 120)"] == 1
     assert "kdamond.0" in (tmp_path / "late.txt").read_text()
     assert ktrace.summary(r).startswith("3 cycles over 200 us or missed: ")
+    missed = ktrace.summary(r, "missed")
+    assert missed.startswith("1 cycles missed") and "kdamond.0" in missed and "tokio" not in missed
 
 
 def test_a_cycle_under_the_bound_is_not_late(tmp_path):
