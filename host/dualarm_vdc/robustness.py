@@ -576,7 +576,8 @@ def main(argv=None) -> int:
                     help="where the report goes (results.md beside it)")
     ap.add_argument("--doc-from", default=None, nargs="+", metavar="REPORT",
                     help="only write docs/robustness-results.md from this report.json (a make robustness run's); "
-                         "several: each step's figures from the last report that has that step, each named")
+                         "several: each step's figures from the last report that has that step, each named (the "
+                         "soak per transport and the board's cases per target from every report that has them)")
     ap.add_argument("--matrix-cells", default="", help="the safety matrix's cells (default all: lcm-lockstep,lcm-rt,"
                     "can-lockstep,can-rt); lcm-lockstep is always one")
     ap.add_argument("--skip", default="", help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
@@ -600,6 +601,16 @@ def main(argv=None) -> int:
                             so[tr] = v[tr]
                             sources[f"soak ({tr})"] = src
                     so["pass"] = all(so[tr].get("pass") for tr in SOAK_TRANSPORTS if tr in so)
+                    continue
+                if step == "board" and isinstance(v, dict) and "board" in merged:
+                    # the board's cases per target and part: a report of some of them keeps the others'
+                    bo = merged["board"]
+                    for group in ("param_cases", "pil_safety_cases", "store_cases"):
+                        bo.setdefault(group, {}).update(v.get(group, {}))
+                    bo.update({g: x for g, x in v.items() if g not in ("param_cases", "pil_safety_cases",
+                                                                         "store_cases", "parts")})
+                    bo["parts"] = sorted(set(bo.get("parts", [])) | set(v.get("parts", [])))
+                    sources["board"] += f", {src}"
                     continue
                 merged[step] = v
                 sources[step] = src
