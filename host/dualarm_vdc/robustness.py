@@ -411,26 +411,18 @@ def real_stall_cases() -> dict:
     return SC.real_stall_cases()
 
 
-# QEMU's STM32F405 (netduinoplus2) closes the loop over its USART model at about a quarter of the MPS2 boards'
-# rate here (11 against 43 cycles/s in one CI run: timing.json's cycles_per_s_wall), so every case on it would
-# take more than an hour: on it the board step runs these
-STM32_PARAM_CASES = {"end_mid_motion", "replay", "wrong_tag", "boot_replay", "boot_no_key"}
-STM32_SAFETY_CASES = ("spike", "freeze")
-
-
 def board(targets, parts=("param", "safety", "store")) -> dict:
-    """The board: the parameter path's cases and the safety cases on the PIL images (QEMU); every case on the
-    MPS2 images, STM32_PARAM_CASES and STM32_SAFETY_CASES on the STM32F405's; the record store's cases."""
+    """The board: the parameter path's cases and the safety cases on each PIL image (QEMU), and the record
+    store's cases."""
     from . import board as B
     from . import safety_cases as SC
     pc, sc = {}, {}
     for t in targets:
-        stm = t == "stm32f405"
         if "param" in parts:
-            for n, r in B.param_cases(t, OUT / "board", only=STM32_PARAM_CASES if stm else None).items():
+            for n, r in B.param_cases(t, OUT / "board").items():
                 pc[f"{n}@{t}"] = r
         if "safety" in parts:
-            sc.update(SC.pil_safety_cases(OUT / "board", (t,), names=STM32_SAFETY_CASES if stm else None))
+            sc.update(SC.pil_safety_cases(OUT / "board", (t,)))
     return {"param_cases": pc, "pil_safety_cases": sc, "parts": list(parts),
             **(flash_store_cases() if "store" in parts else {})}
 
