@@ -150,7 +150,13 @@ void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real 
     }
     for (k = 0; k < VDC_NARMS; ++k) {
         for (i = 0; i < VDC_MAX_DOF; ++i) {
-            c->tau_prev[k][i] = tau[k][i];
+            /* the start of the blend and of the rate limit is a torque the output could have had: a
+             * readback beyond tau_max is taken at tau_max, a non-finite one leaves this controller's own
+             * last output, so no output starts outside the limits from what a link says */
+            const vdc_real t = tau[k][i], lim = p->tau_max[k][i];
+            if (vdc_isfinite(t) != 0) {
+                c->tau_prev[k][i] = vdc_clamp(t, -lim, lim);
+            }
         }
     }
     begin_resync(p, c, (held < 0xFFFFFFF0u) ? held + 1u : 0xFFFFFFF0u);

@@ -254,6 +254,35 @@ static void test_takeover_of_unknown_age_stops(void **st)
     assert_true((first.flags & VDC_FLAG_CONTROLLED_STOP) != 0u);
 }
 
+/* A readback the output could not have had (a link's corrupt or foreign value) is no start: one beyond tau_max
+ * starts the blend at tau_max, a non-finite one at the controller's own last output (0 after init); the first
+ * output stays within the limits either way. */
+static void test_takeover_from_a_readback_outside_the_limits(void **st)
+{
+    vdc_output_t first, law;
+    volatile vdc_real zero = VDC_R(0.0);
+    const vdc_real nan = zero / zero;
+    int k, i;
+    (void)st;
+    takeover_first(VDC_R(1.0e9), 3u, &first, &law);
+    for (k = 0; k < 2; ++k) {
+        for (i = 0; i < 3; ++i) {
+            const double lim = (double)P.tau_max[k][i];
+            const double want = lim + ((double)law.tau[k][i] - lim) / (double)P.safety.resync_cycles;
+            assert_true(first.tau[k][i] <= P.tau_max[k][i] && first.tau[k][i] >= -P.tau_max[k][i]);
+            assert_near(first.tau[k][i], want, 1e-3);
+        }
+    }
+    takeover_first(nan, 3u, &first, &law);
+    for (k = 0; k < 2; ++k) {
+        for (i = 0; i < 3; ++i) {
+            const double want = (double)law.tau[k][i] / (double)P.safety.resync_cycles;
+            assert_true(first.tau[k][i] == first.tau[k][i]);
+            assert_near(first.tau[k][i], want, 1e-4);
+        }
+    }
+}
+
 static void test_takeover_on_a_running_controller_does_nothing(void **st)
 {
     vdc_meas_t m;
@@ -296,6 +325,7 @@ int main(void)
         cmocka_unit_test_setup(test_takeover_starts_from_the_applied_torque, setup),
         cmocka_unit_test_setup(test_takeover_after_a_long_hold_stops, setup),
         cmocka_unit_test_setup(test_takeover_of_unknown_age_stops, setup),
+        cmocka_unit_test_setup(test_takeover_from_a_readback_outside_the_limits, setup),
         cmocka_unit_test_setup(test_takeover_on_a_running_controller_does_nothing, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -338,6 +338,8 @@ void vdc_ctrl_sync(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, uint64_t t_us, vdc
  * takes tau as the torque it starts from: the output blends from it to the law's over
  * min(held + 1, safety.resync_cycles) cycles and the rate limit counts from it, as after a gap,
  * so the plant sees no step the controller did not see. [N m]
+ * A tau the output could not have had is no start: beyond tau_max it is taken at tau_max, non-finite
+ * it leaves the controller's own last output (per joint), so no output starts outside the limits.
  */
 void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real tau[VDC_NARMS][VDC_MAX_DOF],
                       uint32_t held);
