@@ -3,12 +3,17 @@ SHELL := /bin/bash
 BUILD := build
 HOST := $(BUILD)/host
 PY := .venv/bin/python
+DV := .venv/bin/dualarm-vdc
 
-.PHONY: sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
+.PHONY: help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
 
-all: build
+all: build ## the same as build
 
-deps:
+help: ## this list
+	@grep -hE '^[a-z][a-z0-9_-]*:.*## ' $(MAKEFILE_LIST) | sed -E 's/^([a-z0-9_-]+):.*## (.*)$$/\1\t\2/' | \
+	  awk -F'\t' '{ printf "  %-16s %s\n", $$1, $$2 }'
+
+deps: ## install what is missing: Debian packages, .venv, this package (editable)
 	@tools/bootstrap.sh
 
 LCM_INC = $(shell .venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'include')" 2>/dev/null)
@@ -16,7 +21,7 @@ LCM_INC = $(shell .venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(l
 $(HOST)/build.ninja: firmware/CMakeLists.txt host/CMakeLists.txt $(BUILD)/lcm/.stamp $(BUILD)/can/.stamp | deps
 	@cmake -S host -B $(HOST) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib >/dev/null
 
-build: deps lcm-types can-codec svd-header $(HOST)/build.ninja
+build: deps lcm-types can-codec svd-header $(HOST)/build.ninja ## the host build: controller libraries, plant, controller process, plant host (build/host)
 	@cmake --build $(HOST)
 
 # LCM types: lcm-gen (from the pinned PyPI wheel) writes C (no pub/sub, so only
@@ -29,7 +34,7 @@ $(LCM_OUT)/.stamp: $(LCM_TYPES) | deps
 	  --cpp --cpp-hpath $(LCM_OUT)/cpp --python --ppath $(LCM_OUT)/python $(LCM_TYPES)
 	@touch $@
 
-lcm-types: $(LCM_OUT)/.stamp
+lcm-types: $(LCM_OUT)/.stamp ## lcm-gen's C, C++ and Python types into build/lcm
 
 # The CAN codec: cantools generates C (single-precision scaling, as on the
 # target) from the DBC into build/can; nothing is committed.
@@ -41,7 +46,7 @@ $(BUILD)/can/.stamp: $(DBC) $(DBC_FD) | deps
 	@.venv/bin/python -m cantools generate_c_source --use-float $(DBC_FD) -o $(BUILD)/can >/dev/null
 	@touch $@
 
-can-codec: $(BUILD)/can/.stamp $(BUILD)/can/dbc_rx_ids.h
+can-codec: $(BUILD)/can/.stamp $(BUILD)/can/dbc_rx_ids.h ## cantools' C codec of the DBCs into build/can
 
 # The bxCAN acceptance filters of the STM32F405 port: the identifiers the controller receives, per bus.
 $(BUILD)/can/dbc_rx_ids.h: $(DBC) tools/dbc_rx_ids.py $(BUILD)/can/.stamp
@@ -63,49 +68,57 @@ $(SVD_DIR)/STM32F40x.svd: | deps
 $(SVD_DIR)/stm32f40x.h: $(SVD_DIR)/STM32F40x.svd tools/svd_header.py Makefile
 	@.venv/bin/python tools/svd_header.py $< $@ --peripherals $(SVD_PERIPHERALS) --sha256 $(SVD_SHA256) \
 	  --source "(cmsis-svd 0.4 sdist, PyPI)"
-svd-header: $(SVD_DIR)/stm32f40x.h
+svd-header: $(SVD_DIR)/stm32f40x.h ## the STM32F405's register header from its SVD file (build/svd)
 
-test-c: build
+test-c: build ## the cmocka tests (ctest)
 	@cd $(HOST) && ctest --output-on-failure
 
-test-py: build
+test-py: build ## the Python tests (pytest)
 	@$(PY) -m pytest -q tests/python
 
-firmware-check: deps
+firmware-check: deps ## the firmware's sources use no double-precision code
 	@tools/check_firmware_float.sh
 
 # timing-check before test-py: test_timing.py reads the JSON timing-check writes (and remakes a stale one)
-test: build firmware-check test-c timing-check test-py test-sanitizers fuzz-smoke analyze
+test: build firmware-check test-c timing-check test-py test-sanitizers fuzz-smoke analyze ## every test: C, Python, timing check, sanitizers, fuzz smoke, static analysis
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
-run: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.run $(ARGS)
+run: build ## the paper's scenario, four algorithms, in-process (runs/paper); ARGS passed on
+	@$(DV) run $(ARGS)
 
 # Sweeps of batch runs on Dask (docs/sweeps.md): ARGS="--spec host/sweeps/<name>.toml ..."
-sweep: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.sweep $(ARGS)
+sweep: build ## a sweep of batch runs on Dask; ARGS="--spec host/sweeps/NAME.toml ..."
+	@$(DV) sweep $(ARGS)
 
 # Host-in-the-loop: controller (vdc_ctrl_app) and plant host (dp_hil, C++) as separate
 # processes, algorithm 1 of the paper's scenario, lockstep (ARGS="--realtime" for the
 # 1 kHz wall clock with absolute deadlines).
 # LCM multicast stays inside a private network namespace (unshare --net).
-hil-lcm: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil --transport lcm --progress $(ARGS)
+hil-lcm: build ## host-in-the-loop over LCM, controller and plant host as processes (runs/hil-lcm)
+	@$(DV) hil --transport lcm --progress $(ARGS)
 
-hil-can: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil --transport can --progress $(ARGS)
+hil-can: build ## host-in-the-loop over CAN-slcan (runs/hil-can)
+	@$(DV) hil --transport can --progress $(ARGS)
+
+# The dual-Panda scenario against the controller process: over LCM (in a private network namespace),
+# and over CAN FD on a python-can bus; ARGS passed on (--cycles N, --fault KIND@CYCLE, --out DIR).
+dual-panda-hil: build ## the dual-Panda scenario over LCM against the controller process (runs/dual_panda_hil)
+	@$(DV) dual-panda-hil $(ARGS)
+
+dual-panda-can: build ## the dual-Panda scenario over CAN FD against the controller process (runs/dual_panda_canfd_process)
+	@$(DV) dual-panda-can --process $(ARGS)
 
 # Cortex-M4F (mps2-an386) and Cortex-M7 (mps2-an500) images; QEMU runs them:
 # agreement with the host's float build and the instructions of one cycle.
-firmware: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing firmware
+firmware: build ## the Cortex-M images (build/fw)
+	@$(DV) timing firmware
 
-timing: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing timing
+timing: build ## the images in QEMU: agreement with the host, instructions per cycle (build/timing)
+	@$(DV) timing timing
 
-timing-check: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.timing check
+timing-check: build ## timing, failing on disagreement or a budget exceeded
+	@$(DV) timing check
 
 # AddressSanitizer + UndefinedBehaviorSanitizer: every C and C++ part (controller,
 # plant, loop, controller process, codec) rebuilt into build/asan; the cmocka tests,
@@ -118,7 +131,7 @@ SAN_TESTS := tests/python/test_plant.py tests/python/test_spatial_plant.py tests
   tests/python/test_hil_can.py::test_can_faults tests/python/test_hil_can.py::test_round_trips_python_c_and_across \
   tests/python/test_hil_host.py::test_every_fault_kind_runs tests/python/test_hil_host.py::test_transport_json_is_counted_from_the_run \
   tests/python/test_hil_host.py::test_realtime_over_can
-test-sanitizers: build
+test-sanitizers: build ## ASan+UBSan builds of every C and C++ part, and the tests against them
 	@cmake -S host -B $(BUILD)/asan -G Ninja -DCMAKE_BUILD_TYPE=Debug "-DCMAKE_C_FLAGS=$(SAN)" \
 	  "-DCMAKE_CXX_FLAGS=$(SAN)" "-DCMAKE_EXE_LINKER_FLAGS=$(SAN)" "-DCMAKE_SHARED_LINKER_FLAGS=$(SAN)" \
 	  -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib >/dev/null
@@ -130,23 +143,23 @@ test-sanitizers: build
 
 # cppcheck (+ MISRA C:2012 addon) and clang-tidy on firmware/; findings against
 # firmware/analysis_baseline.json, each with its rationale in docs/static-analysis.md
-analyze: deps
+analyze: deps ## cppcheck (MISRA addon) and clang-tidy against the baseline
 	@$(PY) tools/analyze.py
 
 # libFuzzer (clang): FUZZ_SECONDS per target (make fuzz: 60; make test: a 10 s smoke run)
 FUZZ_SECONDS ?= 60
-fuzz: build
+fuzz: build ## libFuzzer, FUZZ_SECONDS (60) per target
 	@tools/fuzz.sh $(FUZZ_SECONDS)
 
-fuzz-smoke: build
+fuzz-smoke: build ## libFuzzer, 10 s per target
 	@tools/fuzz.sh 10
 
 # Fault injection, SIGKILL of the host, fuzzing (FUZZ_SECONDS per target), sanitizers,
 # analysers and a real-time soak (SOAK_SECONDS, 1 % message loss) -> runs/robustness/report.json
 # (SOAK_SECONDS: 600 here, 60 for make hil-bench; ROBUSTNESS_SKIP: steps to leave out; ROBUSTNESS_CELLS: the
 # safety matrix's cells, all by default)
-robustness: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.robustness --fuzz-seconds $(FUZZ_SECONDS) --soak-seconds $(or $(SOAK_SECONDS),600) \
+robustness: build ## faults, stalls, fuzzing, sanitizers, analysers, soak, board (runs/robustness/report.json)
+	@$(DV) robustness --fuzz-seconds $(FUZZ_SECONDS) --soak-seconds $(or $(SOAK_SECONDS),600) \
 	  --skip "$(ROBUSTNESS_SKIP)" --matrix-cells "$(ROBUSTNESS_CELLS)" \
 	  --soak-repeats $(or $(SOAK_REPEATS),1)
 
@@ -154,32 +167,37 @@ robustness: build
 # CAN-slcan (C++ host, and the Python host for comparison), the LCM ping-pong floor, and
 # real-time runs of SOAK_SECONDS (60) per transport beside the machine's own floor.
 HIL_BENCH_ARGS ?=
-hil-bench: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.hil_bench --seconds $(or $(SOAK_SECONDS),60) $(HIL_BENCH_ARGS)
+hil-bench: build ## the plant host measured (runs/hil-bench/bench.json)
+	@$(DV) hil-bench --seconds $(or $(SOAK_SECONDS),60) $(HIL_BENCH_ARGS)
 
 # Processor-in-the-loop: the Cortex-M4F and M7 images close the loop in QEMU against the
 # CAN plant host, over two UARTs (runs/pil/<target>/timing.json); PIL_CYCLES (10000) per target.
-pil: build
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m4 --cycles $(or $(PIL_CYCLES),10000)
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target cortex-m7 --cycles $(or $(PIL_CYCLES),10000)
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.pil --target stm32f405 --cycles $(or $(PIL_CYCLES),10000)
+pil: build ## processor-in-the-loop on M4F, M7 and STM32F405 in QEMU (runs/pil)
+	@$(DV) pil --target cortex-m4 --cycles $(or $(PIL_CYCLES),10000)
+	@$(DV) pil --target cortex-m7 --cycles $(or $(PIL_CYCLES),10000)
+	@$(DV) pil --target stm32f405 --cycles $(or $(PIL_CYCLES),10000)
 	@$(MAKE) -s -C firmware/targets/stm32f405 OUT=$(CURDIR)/$(BUILD)/fw/stm32f405 board && \
 	  cat $(BUILD)/fw/stm32f405/board.memory
 
 # Every command the README documents, in a short form, on this checkout (.ci/run runs it
 # after make test, so a command that is broken on a fresh clone cannot land).
-smoke: build
+smoke: build ## every README command in a short form
 	@tools/smoke.sh
+
+# The wheel as a cluster's worker has it: built, installed alone into a new venv outside the checkout,
+# a dask scheduler and worker from that venv, the smoke sweep run on them (runs/wheel-check.json)
+wheel-check: build ## the wheel on a separate Dask scheduler and worker: the smoke sweep
+	@$(PY) tools/wheel_check.py
 
 # Timings (runs/bench/bench.json): the benchmark compiles against Pinocchio's
 # headers and MuJoCo's library from the pinned wheels (about a minute, once).
 SITE = $(shell .venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])" 2>/dev/null)
-bench: build
+bench: build ## timings on this machine (runs/bench/bench.json)
 	@cmake -S host -B $(BUILD)/bench -G Ninja -DCMAKE_BUILD_TYPE=Release -DVDC_BUILD_TESTS=OFF \
 	  -DLCM_INCLUDE_DIR=$(LCM_INC) -DLCM_LIB_DIR=$(LCM_INC)/../lib -DDP_BENCH=ON -DPIN_INCLUDE_DIR=$(SITE)/cmeel.prefix/include \
 	  -DMUJOCO_DIR=$(SITE)/mujoco >/dev/null
 	@cmake --build $(BUILD)/bench --target dp_bench
-	@PYTHONPATH=host $(PY) -m dualarm_vdc.bench
+	@$(DV) bench
 
-clean:
+clean: ## remove build/
 	rm -rf $(BUILD)

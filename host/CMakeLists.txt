@@ -17,6 +17,10 @@ add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../firmware firmware)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 set(DP_WARN -Wall -Wextra -Werror -Wshadow -Wno-unused-parameter)
+option(DP_WHEEL "The wheel's build (scikit-build-core): generate the LCM and CAN code here, no tests, install into the package" OFF)
+if(DP_WHEEL)
+  include(wheel.cmake)   # sets LCM_GEN_DIR, CAN_GEN_DIR, LCM_INCLUDE_DIR, LCM_LIB_DIR from the build environment
+endif()
 set(LCM_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/lcm CACHE PATH "lcm-gen output (make lcm-types)")
 set(LCM_INCLUDE_DIR "" CACHE PATH "directory holding lcm/lcm_coretypes.h (the lcm wheel's include/)")
 
@@ -79,12 +83,6 @@ target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB} Threads::Threads)
 set_target_properties(vdc_ctrl_app PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(vdc_ctrl_app PRIVATE -Wall -Wextra -Werror -Wno-unused-parameter)
 
-# The firmware's CAN codec as a command-line tool for the cross-language tests.
-add_executable(can_codec_tool ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/can_codec_tool.c ${POSIX_DIR}/can_crc.c
-               ${CAN_GEN_DIR}/dualarm_vdc.c)
-target_include_directories(can_codec_tool PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
-target_compile_options(can_codec_tool PRIVATE -Wall -Wextra -Werror)
-
 # The plant host of host-in-the-loop (host/hil): the plant, one transport
 # (LCM with the lcm-gen C++ types, or CAN over slcan / SocketCAN with the
 # cantools codec), the real-time clock, fault injection and the log.
@@ -95,6 +93,17 @@ target_include_directories(dp_hil SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
 target_link_libraries(dp_hil PRIVATE dp_plant_obj vdc_f ${LCM_LIB} Threads::Threads)
 set_target_properties(dp_hil PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(dp_hil PRIVATE $<$<COMPILE_LANGUAGE:CXX>:${DP_WARN}> -O2)
+
+if(DP_WHEEL)
+  include(wheel_install.cmake)
+  return()
+endif()
+
+# The firmware's CAN codec as a command-line tool for the cross-language tests.
+add_executable(can_codec_tool ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/can_codec_tool.c ${POSIX_DIR}/can_crc.c
+               ${CAN_GEN_DIR}/dualarm_vdc.c)
+target_include_directories(can_codec_tool PRIVATE ${POSIX_DIR} ${CAN_GEN_DIR})
+target_compile_options(can_codec_tool PRIVATE -Wall -Wextra -Werror)
 
 # cmocka: the controller's CAN frame-set assembly (float build, as the controller process)
 add_executable(test_can_rx ${CMAKE_CURRENT_SOURCE_DIR}/../tests/c/posix/test_can_rx.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_crc.c

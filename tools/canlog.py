@@ -21,8 +21,6 @@ import struct
 import sys
 import time
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "host"))
 
 SYNC = 0xEDA1DA01
 

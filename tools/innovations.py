@@ -6,12 +6,10 @@ scenario's q and r (the same recursion as vdc_kf_update, section 5's start), ind
     .venv/bin/python tools/innovations.py runs/paper/algorithm_1.lcmlog [--scenario host/scenarios/paper.toml]
 """
 import argparse
-import pathlib
 import sys
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "host"))
 from dualarm_vdc import logs, scenario as S  # noqa: E402
 
 CHANNELS = ("a f_x", "a f_y", "a m_z", "b f_x", "b f_y", "b m_z", "contact")

@@ -10,8 +10,6 @@ import json
 import pathlib
 import sys
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "host"))
 
 import numpy as np  # noqa: E402
 

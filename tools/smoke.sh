@@ -27,12 +27,15 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
 step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
 step run-dual-panda "$S/dual_panda/metrics.json" make run ARGS="--scenario host/scenarios/dual_panda.toml \
     --set run.duration=1.0 --set run.algorithms=[1] --no-robustness --out $S/dual_panda --progress never"
-step spatial-hil "$S/spatial_hil/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_hil \
-    --cycles 300 --fault nan@100 --fault lose@150 --out $S/spatial_hil
-step spatial-can "$S/spatial_can/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_can \
+step help "$S/help.txt" sh -c "make -s help > $S/help.txt && grep -q '^  run ' $S/help.txt"
+step cli-help "$S/cli-help.txt" sh -c ".venv/bin/dualarm-vdc --help > $S/cli-help.txt && \
+    .venv/bin/dualarm-vdc run --help | grep -q -- --no-robustness"
+step dual-panda-hil "$S/spatial_hil/transport.json" make dual-panda-hil ARGS="--cycles 300 --fault nan@100 \
+    --fault lose@150 --out $S/spatial_hil"
+step dual-panda-can-inprocess "$S/spatial_can/transport.json" .venv/bin/dualarm-vdc dual-panda-can \
     --cycles 300 --out $S/spatial_can
-step spatial-can-process "$S/spatial_can_process/transport.json" env PYTHONPATH=host .venv/bin/python -m dualarm_vdc.spatial_can \
-    --process --cycles 300 --fault corrupt@100 --out $S/spatial_can_process
+step dual-panda-can "$S/spatial_can_process/transport.json" make dual-panda-can ARGS="--cycles 300 \
+    --fault corrupt@100 --out $S/spatial_can_process"
 step hil-lcm runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 500 --no-figures"
 step hil-can runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --no-figures"
 step hil-lcm-persist runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 1500 --ctrl-persist $S/state.bin --fault restart@1200:100 --no-figures"
@@ -51,4 +54,5 @@ step hil-bench runs/hil-bench/bench.json make hil-bench SOAK_SECONDS=2 \
     HIL_BENCH_ARGS="--cycles 1000 --python-cycles 300 --repeats 1 --floor-seconds 1"
 step sweep runs/sweeps/smoke.parquet sh -c 'rm -rf runs/sweeps/smoke runs/sweeps/smoke.parquet && make sweep ARGS="--spec host/sweeps/smoke.toml --no-progress"'
 step canlog "$S/hil-can.asc" .venv/bin/python tools/canlog.py convert runs/hil-can/algorithm_1.lcmlog "$S/hil-can.asc"
+step wheel-check runs/wheel-check.json make wheel-check
 echo "smoke: every README command ran"

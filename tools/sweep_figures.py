@@ -23,8 +23,6 @@ import sys
 
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "host"))
 
 
 def alpha_bound(k_env: np.ndarray, sets: dict) -> np.ndarray:

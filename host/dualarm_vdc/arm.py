@@ -147,3 +147,20 @@ def random_spatial_arm(rng, n: int = 6) -> ArmModel:
                     base_p=rng.uniform(-1, 1, size=3), base_R=random_rotation(rng),
                     tool_p=rng.uniform(-0.2, 0.2, size=3), tool_R=random_rotation(rng),
                     task_rows=(0, 1, 2, 3, 4, 5))
+
+
+def write_arm(pl, arm: ArmModel, a) -> None:
+    """Fill a dp_arm_t of the plant library pl (plant.PlantLib) from an ArmModel (the same table the
+    firmware reads)."""
+    n = arm.n
+    max_dof = len(pl.arr(a.mass))
+    a.n_dof = n
+    pl.arr(a.base_p)[:] = arm.base_p
+    pl.arr(a.base_R)[:] = np.asarray(arm.base_R).ravel()
+    pl.arr(a.tool_p)[:] = arm.tool_p
+    pl.arr(a.tool_R)[:] = np.asarray(arm.tool_R).ravel()
+    pl.arr(a.joint_p, (max_dof, 3))[:n] = arm.joint_p
+    pl.arr(a.joint_R, (max_dof, 9))[:n] = np.asarray(arm.joint_R).reshape(n, 9)
+    pl.arr(a.mass)[:n] = arm.mass
+    pl.arr(a.com, (max_dof, 3))[:n] = arm.com
+    pl.arr(a.inertia_c, (max_dof, 9))[:n] = np.asarray(arm.inertia_c).reshape(n, 9)

@@ -25,7 +25,8 @@ import numpy as np
 
 from . import mujoco_model as MJ
 from . import scenario as S
-from .lib import ROOT, load as load_vdc
+from .lib import load as load_vdc
+from .paths import ROOT
 from .plant import load as load_plant
 from .sim import Sim
 

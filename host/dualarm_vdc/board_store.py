@@ -37,7 +37,7 @@ import tempfile
 import threading
 import time
 
-from . import board
+from . import board, board_cases
 
 CYCLES = 300
 
@@ -82,7 +82,7 @@ def boot_from_store(target: str, out: pathlib.Path, cycles: int = CYCLES, key: b
 
     again = pil.closed_loop(target, cycles, out / "booted", key=key, preload=[(store_file, addr)], from_store=True,
                             at_boot=replays)
-    same = board._same_commands(ref["log"], again["log"])
+    same = board_cases._same_commands(ref["log"], again["log"])
     b = _boot(again["console"])
     ok = (kept_ok and b["booted_version"] == 3 and again["boot"] == [7, 6, 6, 10]
           and same["commands_differing"] == 0 and same["commands_compared"] >= cycles - 1)
@@ -275,7 +275,7 @@ def _wait_line(q, prefix, n0, timeout):
 
 
 def cases(target: str = "cortex-m4", out_root: pathlib.Path | None = None, cuts: int = 20, only=None) -> dict:
-    from .lib import ROOT
+    from .paths import ROOT
     out_root = pathlib.Path(out_root or ROOT / "runs" / "robustness" / "board-store")
     key = os.urandom(32)
     res = {}

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .lib import ROOT
+from . import paths
 
-DBC = ROOT / "firmware" / "can" / "dualarm_vdc.dbc"
+DBC = paths.data("can", "dualarm_vdc.dbc")
 BASE = (0x100, 0x200)
 ID_SYNC, ID_CMD, ID_JQ, ID_JQD, ID_WRIST, ID_STATUS = 0x00, 0x10, 0x20, 0x21, 0x30, 0x1F0
 BITS_NOMINAL, BITS_WORST = 111, 135   # classic CAN, 11-bit ID, 8 data bytes (with worst-case stuffing)
@@ -115,7 +115,7 @@ def as_seen(codec: Codec, frames) -> dict:
 
 
 # ------------------------------------------------------------------ CAN FD: two arms of 7 joints
-DBC_FD = ROOT / "firmware" / "can" / "dualarm_vdc_fd.dbc"
+DBC_FD = paths.data("can", "dualarm_vdc_fd.dbc")
 ID_STATE_FD, ID_CMD_FD, ID_STATUS_FD = 0x40, 0x50, 0x1F0
 FD_BITRATES = (1_000_000, 5_000_000)   # nominal (arbitration) and data phase [bit/s]: ASSUMPTION, a common pairing
 

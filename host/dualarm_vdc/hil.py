@@ -29,12 +29,11 @@ from . import logs
 from . import scenario as S
 from .can_codec import BITS_NOMINAL, BITS_WORST
 from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, RunSetup, finish, in_netns, merge_logs, netns_argv, write_plant_params
-from .lib import ROOT, build_dir
+from . import faults as F
+from .paths import ROOT, native as build_dir
 
-FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst", "drift", "sigstop", "hold")
 # what the Python comparison host implements (it is kept for `make hil-bench` only)
-PY_HOST_FAULTS = {"lcm": set(FAULTS[:14]), "can": {"drop", "duplicate", "stale", "truncate", "corrupt", "nan"}}
+PY_HOST_FAULTS = {t: set(k) for t, k in F.PYTHON_HOST.items()}
 
 
 def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) -> list[str]:
@@ -218,10 +217,13 @@ def main(argv=None) -> int:
     ap.add_argument("--random-faults", type=float, default=0.0,
                     help="inject a random wire or sensor fault in this fraction of the cycles")
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",
-                    help="inject a fault: " + ", ".join(FAULTS) +
-                         "; pause:MS, delay:MS, restart:MS, spike:NEWTONS, freeze:CYCLES, bias:NEWTONS, drift:NEWTONS_PER_S, stall:CYCLES, "
-                         "stall_burst:CYCLES, sigstop:MS (the controller process itself stopped), hold:CYCLES (the drive holds its command)")
+                    help="inject a fault (repeatable), KIND one of: " + F.help_text(F.PLANT_HOST) +
+                         " (sigstop: the controller process itself stopped; hold: the drive holds its command)")
     args = ap.parse_args(argv)
+    try:
+        F.plan(args.fault, F.PLANT_HOST)
+    except F.FaultError as e:
+        ap.error(str(e))
     if args.out is None:
         args.out = str(ROOT / "runs" / f"hil-{args.transport}")
     if args.transport == "lcm" and not args.no_netns and not in_netns():

@@ -40,11 +40,11 @@ import time
 
 from . import ktrace
 from .hil_setup import LCM_URL, netns_argv
-from .lib import ROOT, build_dir
+from .paths import ROOT, native as build_dir
 
 OUT = ROOT / "runs" / "hil-bench"
 DOC = ROOT / "docs" / "hil-bench-results.md"
-ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+ENV = dict(os.environ)
 
 
 def hil(transport: str, out: pathlib.Path, *extra: str, env: dict | None = None) -> dict:

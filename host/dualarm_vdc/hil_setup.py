@@ -116,3 +116,13 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
     if not args.no_figures:
         figures.paper_figures(out, {alg: s})
+
+
+def hil_process(transport, out, cycles, faults, extra=()):
+    """One `dualarm-vdc hil` run as a process (no figures): (return code, stdout, stderr)."""
+    import subprocess
+    import sys
+    cmd = [sys.executable, "-m", "dualarm_vdc.hil", "--transport", transport, "--out", str(out), "--no-figures",
+           "--cycles", str(cycles), *extra, *sum((["--fault", f] for f in faults), [])]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    return r.returncode, r.stdout, r.stderr

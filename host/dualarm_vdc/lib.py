@@ -9,19 +9,11 @@ vdc_config.h: the paper's board).
 from __future__ import annotations
 
 import functools
-import os
-import pathlib
-import subprocess
 
 import cffi
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-INCLUDE = ROOT / "firmware" / "include"
-
-
-def build_dir() -> pathlib.Path:
-    return pathlib.Path(os.environ.get("VDC_BUILD_DIR", ROOT / "build" / "host"))
+from . import paths
 
 
 class Vdc:
@@ -32,17 +24,9 @@ class Vdc:
             raise ValueError("variant must be 'f' (float), 'd' (double) or 'f3' (float, the planar3 preset)")
         self.variant = variant
         self.dtype = np.float64 if variant == "d" else np.float32
-        defs = ["-DVDC_CFFI"] + (["-DVDC_REAL_DOUBLE"] if variant == "d" else []) + \
-            (["-DVDC_PRESET_PLANAR3"] if variant == "f3" else [])
-        cdef = subprocess.run(
-            ["cc", "-E", "-P", *defs, f"-I{INCLUDE}", str(INCLUDE / "vdc" / "vdc.h")],
-            check=True, capture_output=True, text=True).stdout
         self.ffi = cffi.FFI()
-        self.ffi.cdef(cdef)
-        path = build_dir() / f"libvdc_{variant}.so"
-        if not path.exists():
-            raise FileNotFoundError(f"{path} not built: run `make build`")
-        self.lib = self.ffi.dlopen(str(path))
+        self.ffi.cdef(paths.cdef(f"vdc_{variant}"))
+        self.lib = self.ffi.dlopen(str(paths.compiled(f"libvdc_{variant}.so")))
         if self.lib.vdc_real_size() != np.dtype(self.dtype).itemsize:
             raise RuntimeError("scalar size of the loaded library does not match its variant")
         # the preset's maximum dimensions (vdc_config.h), read from the struct layouts, never retyped

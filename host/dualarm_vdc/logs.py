@@ -4,13 +4,10 @@ from __future__ import annotations
 
 import importlib
 import struct
-import sys
 
 import numpy as np
 
-from .lib import ROOT
-
-LCM_PY = ROOT / "build" / "lcm" / "python"
+from . import paths
 
 CHANNELS = {  # suffix -> type
     "STATE": "plant_state_t",
@@ -26,8 +23,7 @@ EXTRA = {"CAN": "can_frame_t", "HIL": "hil_event_t"}   # read when asked for by 
 
 
 def types():
-    if str(LCM_PY) not in sys.path:
-        sys.path.insert(0, str(LCM_PY))
+    paths.lcm_types_package()
     return {k: getattr(importlib.import_module(f"dualarm.{v}"), v) for k, v in {**CHANNELS, **EXTRA}.items()}
 
 

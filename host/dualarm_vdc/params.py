@@ -13,7 +13,8 @@ import argparse
 import functools
 import sys
 
-from .lib import ROOT, load
+from .lib import load
+from .paths import ROOT
 
 DOC = ROOT / "docs" / "parameters.md"
 BLOCKS = {0: ("arm", "vdc_arm_params_t", "per arm"), 1: ("link", "vdc_link_params_t", "per arm"),

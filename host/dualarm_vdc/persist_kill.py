@@ -20,7 +20,7 @@ import sys
 import tempfile
 import time
 
-from .lib import build_dir
+from .paths import native as build_dir
 
 
 def run(kills: int = 1000, seed: int = 1, chunk: int = 64, pause_us: int = 20) -> dict:

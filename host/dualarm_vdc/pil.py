@@ -44,7 +44,8 @@ import numpy as np
 from . import board, logs
 from . import scenario as S
 from .hil_setup import finish, merge_logs, write_params
-from .lib import ROOT, load
+from .lib import load
+from .paths import ROOT
 
 TARGETS = {"cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4", "dir": "cortex-m"},
            "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7", "dir": "cortex-m"},
@@ -252,7 +253,7 @@ def hil_can(out: pathlib.Path, cycles: int, sets, channels: str | None, resend_m
         cmd.append("--no-metrics")    # the image's DIAG joins the log afterwards (diag_log); then the metrics
     if channels:
         cmd += ["--external-controller", "--can-channels", channels, "--give-up-s", "30"]
-    r = subprocess.run(cmd, cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT / "host")), capture_output=True,
+    r = subprocess.run(cmd, cwd=ROOT, capture_output=True,
                        text=True, timeout=3600)
     if r.returncode != 0:
         raise PilError(f"the CAN plant host failed ({r.returncode}): {r.stderr[-800:]}")

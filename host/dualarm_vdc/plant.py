@@ -6,29 +6,25 @@ through the preprocessor, so the Python side cannot drift from the C++ side.
 from __future__ import annotations
 
 import functools
-import subprocess
 
 import cffi
 import numpy as np
 
-from .arm import ArmModel
-from .lib import ROOT, build_dir
+from .arm import ArmModel, write_arm  # noqa: F401  (write_arm: the plant's arm struct)
+from . import paths
+from . import scenario as S
 
-HEADER = ROOT / "host" / "plant" / "dp_plant.h"
 MAX_DOF = 7
 
 
 class PlantLib:
     def __init__(self):
-        cdef = subprocess.run(["cc", "-E", "-P", str(HEADER)], check=True, capture_output=True, text=True).stdout
+        cdef = paths.cdef("dp_plant")
         cdef = "\n".join(line for line in cdef.splitlines() if not line.startswith("typedef") or "int" not in line
                          or "{" in line or "struct" in line or "enum" in line)
         self.ffi = cffi.FFI()
         self.ffi.cdef(_strip_stdint(cdef))
-        path = build_dir() / "libdp_plant.so"
-        if not path.exists():
-            raise FileNotFoundError(f"{path} not built: run `make build`")
-        self.lib = self.ffi.dlopen(str(path))
+        self.lib = self.ffi.dlopen(str(paths.compiled("libdp_plant.so")))
 
     def new(self, ctype: str):
         return self.ffi.new(ctype + " *")
@@ -57,21 +53,6 @@ def _strip_stdint(cdef: str) -> str:
 @functools.lru_cache(maxsize=None)
 def load() -> PlantLib:
     return PlantLib()
-
-
-def write_arm(pl: PlantLib, arm: ArmModel, a) -> None:
-    """Fill a dp_arm_t from an ArmModel (the same table the firmware reads)."""
-    n = arm.n
-    a.n_dof = n
-    pl.arr(a.base_p)[:] = arm.base_p
-    pl.arr(a.base_R)[:] = np.asarray(arm.base_R).ravel()
-    pl.arr(a.tool_p)[:] = arm.tool_p
-    pl.arr(a.tool_R)[:] = np.asarray(arm.tool_R).ravel()
-    pl.arr(a.joint_p, (MAX_DOF, 3))[:n] = arm.joint_p
-    pl.arr(a.joint_R, (MAX_DOF, 9))[:n] = np.asarray(arm.joint_R).reshape(n, 9)
-    pl.arr(a.mass)[:n] = arm.mass
-    pl.arr(a.com, (MAX_DOF, 3))[:n] = arm.com
-    pl.arr(a.inertia_c, (MAX_DOF, 9))[:n] = np.asarray(arm.inertia_c).reshape(n, 9)
 
 
 class ArmDyn:
@@ -114,7 +95,6 @@ class Plant:
 
     def __init__(self, sc: dict | None, params=None):
         """From a scenario, or (sc = None) from a filled dp_plant_params_t *."""
-        from . import scenario as S
         self.pl = load()
         self.p = S.plant_params(self.pl, sc) if params is None else params
         out = self.pl.ffi.new("dp_plant_t **")

@@ -28,7 +28,8 @@ import numpy as np
 from . import logs
 from .can_codec import BASE, BITS_NOMINAL, BITS_WORST, ID_CMD, ID_STATUS, Codec, as_seen, state_frames
 from .hil_setup import RunSetup, in_netns, stop_process
-from .lib import build_dir
+from . import faults as F
+from .paths import native as build_dir
 from .plant import Plant
 
 APP = "vdc_ctrl_app"
@@ -162,7 +163,7 @@ def run_lcm(args, sc) -> int:
     ctrl_log = open(out / "controller.log", "w")
     ctrl = subprocess.Popen(ctrl_cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
     time.sleep(0.2)  # let it subscribe
-    faults = parse_faults(args.fault)
+    faults = parse_faults(args.fault, F.PYTHON_HOST["lcm"])
     history: dict[int, bytes] = {}
     loss_rng = np.random.default_rng(args.loss_seed)
     lost = 0
@@ -309,23 +310,12 @@ def run_lcm(args, sc) -> int:
 
 
 RANDOM_KINDS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "spike")
-FAULTS = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
-          "spike", "freeze", "bias", "delay", "plant_restart")
-
-
-def parse_faults(specs) -> dict:
-    """['drop@100', 'pause@300:250'] -> {100: ('drop', 0), 300: ('pause', 250)}"""
-    out = {}
-    for spec in specs:
-        try:
-            kind, rest = spec.split("@")
-            cyc, _, arg = rest.partition(":")
-            if kind not in FAULTS:
-                raise ValueError
-            out[int(cyc)] = (kind, float(arg) if arg else 0.0)
-        except ValueError:
-            raise SystemExit(f"error: --fault {spec!r}: KIND@CYCLE[:ARG] with KIND one of {', '.join(FAULTS)}")
-    return out
+def parse_faults(specs, kinds) -> dict:
+    """['drop@100', 'pause@300:250'] -> {100: ('drop', 0.0), 300: ('pause', 250.0)}"""
+    try:
+        return {k: (f.kind, 0.0 if f.arg is None else f.arg) for k, f in F.plan(specs, kinds).items()}
+    except F.FaultError as e:
+        raise SystemExit(f"error: {e}") from None
 
 
 class CanLink:
@@ -406,7 +396,7 @@ def run_can(args, sc) -> int:
     else:
         channels = args.can_channels.split(",")
     link = CanLink(args.can_interface, channels, log, args.prefix, types)
-    faults = parse_faults(args.fault)
+    faults = parse_faults(args.fault, F.PYTHON_HOST["can"])
     tau, status, bad_index = np.zeros((2, 3)), 0, -1
     lat, resends = [], 0
     rejected_host = 0

@@ -18,18 +18,14 @@ import time
 import numpy as np
 
 from . import logs, truth
-from .lib import ROOT
+from .hil_setup import hil_process as hil
+from .paths import ROOT
 
 OUT = ROOT / "runs" / "robustness"
-ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+ENV = dict(os.environ)
 PY = sys.executable
 
 
-def hil(transport, out, cycles, faults, extra=()):
-    cmd = [PY, "-m", "dualarm_vdc.hil", "--transport", transport, "--out", str(out), "--no-figures",
-           "--cycles", str(cycles), *extra, *sum((["--fault", f] for f in faults), [])]
-    r = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=1800)
-    return r.returncode, r.stdout, r.stderr
 
 
 def first(ch, cycle, key):
@@ -414,7 +410,7 @@ def real_stall_cases() -> dict:
 def board(targets, parts=("param", "safety", "store")) -> dict:
     """The board: the parameter path's cases and the safety cases on each PIL image (QEMU), and the record
     store's cases."""
-    from . import board as B
+    from . import board_cases as B
     from . import safety_cases as SC
     pc, sc = {}, {}
     for t in targets:
@@ -432,7 +428,7 @@ def flash_store_cases(pil_cuts: int = 20) -> dict:
     fake of the STM32F405's flash controller (test_flash_store, its counts), and on the Cortex-M4F image in
     QEMU (board_store: a reset, a record under another key, the learnt state at rest, real power cuts)."""
     from . import board_store
-    from .lib import ROOT
+    from .paths import ROOT
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / "flash_fake_cuts.json"
     path.unlink(missing_ok=True)
@@ -558,6 +554,37 @@ def results_doc(r: dict, source: str, sources: dict | None = None) -> str:
     return "\n".join(out) + "\n"
 
 
+def doc_from(reports) -> str:
+    """docs/robustness-results.md from kept reports: each step from the last report that has it, the soak per
+    transport and the board's cases per target and part from every one."""
+    merged, sources = {}, {}
+    for src in reports:
+        for step, v in json.loads(pathlib.Path(src).read_text()).items():
+            if step == "soak" and isinstance(v, dict):
+                # per transport: a report of one transport's soak keeps the other's from an earlier report
+                so = merged.setdefault("soak", {})
+                for tr in SOAK_TRANSPORTS:
+                    if tr in v:
+                        so[tr] = v[tr]
+                        sources[f"soak ({tr})"] = src
+                so["pass"] = all(so[tr].get("pass") for tr in SOAK_TRANSPORTS if tr in so)
+                continue
+            if step == "board" and isinstance(v, dict) and "board" in merged:
+                # the board's cases per target and part: a report of some of them keeps the others'
+                bo = merged["board"]
+                for group in ("param_cases", "pil_safety_cases", "store_cases"):
+                    bo.setdefault(group, {}).update(v.get(group, {}))
+                bo.update({g: x for g, x in v.items() if g not in ("param_cases", "pil_safety_cases",
+                                                                     "store_cases", "parts")})
+                bo["parts"] = sorted(set(bo.get("parts", [])) | set(v.get("parts", [])))
+                sources["board"] += f", {src}"
+                continue
+            merged[step] = v
+            sources[step] = src
+    reports = [str(r) for r in reports]
+    return results_doc(merged, ", ".join(reports), sources if len(reports) > 1 else None)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fuzz-seconds", type=int, default=60)
@@ -582,31 +609,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.doc_from:
         doc = ROOT / "docs" / "robustness-results.md"
-        merged, sources = {}, {}
-        for src in a.doc_from:
-            for step, v in json.loads(pathlib.Path(src).read_text()).items():
-                if step == "soak" and isinstance(v, dict):
-                    # per transport: a report of one transport's soak keeps the other's from an earlier report
-                    so = merged.setdefault("soak", {})
-                    for tr in SOAK_TRANSPORTS:
-                        if tr in v:
-                            so[tr] = v[tr]
-                            sources[f"soak ({tr})"] = src
-                    so["pass"] = all(so[tr].get("pass") for tr in SOAK_TRANSPORTS if tr in so)
-                    continue
-                if step == "board" and isinstance(v, dict) and "board" in merged:
-                    # the board's cases per target and part: a report of some of them keeps the others'
-                    bo = merged["board"]
-                    for group in ("param_cases", "pil_safety_cases", "store_cases"):
-                        bo.setdefault(group, {}).update(v.get(group, {}))
-                    bo.update({g: x for g, x in v.items() if g not in ("param_cases", "pil_safety_cases",
-                                                                         "store_cases", "parts")})
-                    bo["parts"] = sorted(set(bo.get("parts", [])) | set(v.get("parts", [])))
-                    sources["board"] += f", {src}"
-                    continue
-                merged[step] = v
-                sources[step] = src
-        doc.write_text(results_doc(merged, ", ".join(a.doc_from), sources if len(a.doc_from) > 1 else None))
+        doc.write_text(doc_from(a.doc_from))
         print(f"written: {doc}")
         return 0
     skip = set(filter(None, a.skip.split(",")))

@@ -11,9 +11,12 @@ import pathlib
 import sys
 import time
 
-from . import figures, logs, metrics
+import numpy as np
+
+from . import figures, logs, metrics, spatial_check
+from . import spatial_run as sr
 from . import scenario as S
-from .lib import ROOT
+from .paths import ROOT
 from .sim import Sim, SimError
 
 CHUNK = 250  # cycles between progress updates
@@ -92,23 +95,22 @@ def table(results: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(S.PAPER), help="scenario TOML (default: the paper's)")
+    ap.add_argument("--scenario", default=str(S.PAPER),
+                    help="scenario TOML (default: the paper's; host/scenarios/dual_panda.toml: two spatial Pandas)")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value, e.g. --set environment.stiffness=20000 (repeatable)")
-    ap.add_argument("--out", default=str(ROOT / "runs" / "paper"), help="output directory")
+    ap.add_argument("--out", default=None, help="output directory (default: runs/paper, or runs/dual_panda)")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto")
-    args, rest = ap.parse_known_args(argv)
-    from . import spatial_run
-    if spatial_run.is_spatial(args.scenario):   # two spatial arms: its own loop and metrics
-        fwd = ["--scenario", args.scenario, *sum((["--set", s] for s in args.sets), [])] + rest
-        if args.out != str(ROOT / "runs" / "paper"):
-            fwd += ["--out", args.out]
-        if args.no_figures:
-            fwd.append("--no-figures")
-        return spatial_run.main(fwd)
-    if rest:
-        ap.error(f"unrecognized arguments: {' '.join(rest)}")
+    dp = ap.add_argument_group("a dual-Panda scenario only")
+    dp.add_argument("--no-robustness", action="store_true", help="skip the table's stiffness and height variants")
+    dp.add_argument("--no-crosscheck", action="store_true", help="skip the comparison with Pinocchio and MuJoCo")
+    args = ap.parse_args(argv)
+    if sr.is_spatial(args.scenario):   # two spatial arms: its own loop and metrics
+        return run_dual_panda(args)
+    if args.no_robustness or args.no_crosscheck:
+        ap.error("--no-robustness and --no-crosscheck apply to a dual-Panda scenario only")
+    args.out = args.out or str(ROOT / "runs" / "paper")
     try:
         sc = S.load(args.scenario, args.sets)
     except S.ScenarioError as e:
@@ -159,6 +161,63 @@ def main(argv=None) -> int:
     print(f"\n{len(jobs)} runs x {n} cycles in {t_sim:.1f} s (simulation) + {time.time() - t0 - t_sim:.1f} s "
           f"(logs, metrics, figures); written to {out}/: metrics.json, run.json, "
           f"{len(jobs)} LCM logs, {len(files)} figures")
+    return 0
+
+
+def run_dual_panda(args) -> int:
+    """A dual-Panda scenario: its own loop, metrics from the per-cycle ground truth, the cross-checks."""
+    try:
+        sc = sr.load(args.scenario, args.sets)
+    except S.ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = pathlib.Path(args.out or ROOT / "runs" / "dual_panda")
+    out.mkdir(parents=True, exist_ok=True)
+    s = sr.setup(sc)
+    dt = sc["run"]["dt"]
+    t0 = time.time()
+    doc, recs = {}, {}
+    for a in sc["run"]["algorithms"]:
+        rec = sr.run(sc, a)
+        np.savez_compressed(out / f"algorithm_{a}.npz", **rec)
+        recs[a] = rec
+        res = sr.metrics_of(rec, s, dt)
+        if not args.no_robustness:
+            res["robustness"] = []
+            for name, key, value, how in sr.ROBUSTNESS:
+                r2 = sr.metrics_of(sr.run(sr.variant(sc, key, value, how), a), s, dt)
+                res["robustness"].append({"variant": name, "contact_force_steady_error_N": r2["contact_force_steady_error_N"],
+                                          "contact_force_plateaus": r2["contact_force_plateaus"],
+                                          "controller_faults": r2["controller_faults"]})
+        doc[f"algorithm_{a}"] = res
+        def f(key, scale=1.0, spec=".3f"):
+            return "-" if res[key] is None else format(scale * res[key], spec)
+        print(f"algorithm {a}: contact steady error {f('contact_force_steady_error_N')} N, internal force "
+              f"{f('internal_force_max_error_N')} N, internal moment {f('internal_moment_max_error_Nm')} N m, "
+              f"free position RMSE {f('object_position_rmse_m_free', 1e3, '.2f')} mm, orientation "
+              f"{f('object_orientation_rmse_deg_free')} deg, joints at {f('max_joint_limit_fraction', 100, '.1f')} % "
+              f"of their range, faults {res['controller_faults']}", flush=True)
+    t_sim = time.time() - t0
+    doc["_about"] = {"scenario": str(args.scenario), "overrides": args.sets,
+                     "controller_scalar": sc["run"]["controller_scalar"], "seed": sc["run"]["seed"],
+                     "source": "computed from the per-cycle ground truth of each run (algorithm_<n>.npz here)",
+                     "sim_wall_time_s": round(t_sim, 2)}
+    (out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+    if not args.no_crosscheck:
+        cc = spatial_check.compare(s)
+        # MuJoCo over the whole scenario, each plant under its own controller (noise and friction off)
+        cc.update(spatial_check.compare_mujoco(sr.load(args.scenario, list(args.sets) + list(spatial_check.QUIET))))
+        (out / "crosscheck.json").write_text(json.dumps(cc, indent=2) + "\n")
+        print(f"plant against Pinocchio: qdd {cc['pinocchio_max_abs_error_qdd']:.1e}, "
+              f"lambda {cc['pinocchio_max_abs_error_lambda']:.1e}; against MuJoCo over {cc['cycles']} cycles: box "
+              f"{1e6 * cc['mujoco_object_position_max_diff_m']:.1f} um, contact force RMS "
+              f"{cc['mujoco_contact_force_rms_diff_N']:.3f} N")
+    files = []
+    if not args.no_figures:
+        files = figures.spatial_figures(out, recs, {a: sr.internal_wrench(r, s) for a, r in recs.items()},
+                                        {a: sr.orientation_error_deg(r) for a, r in recs.items()})
+    print(f"{len(recs)} algorithms in {t_sim:.1f} s; written to {out}/: metrics.json, "
+          f"{'crosscheck.json, ' if not args.no_crosscheck else ''}{len(recs)} records, {len(files)} figures")
     return 0
 
 

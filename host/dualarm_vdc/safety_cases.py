@@ -16,7 +16,8 @@ import sys
 import numpy as np
 
 from . import logs, truth
-from .lib import ROOT, load
+from .lib import load
+from .paths import ROOT
 
 OUT = ROOT / "runs" / "robustness"
 CONTACT_TOL_N = 1.0          # degraded mode keeps the contact force within 1 N of the schedule
@@ -57,7 +58,7 @@ def cases() -> dict:
 
 
 def hil(out: pathlib.Path, cycles: int, faults, sets, extra=(), transport="lcm"):
-    from .robustness import hil as run
+    from .hil_setup import hil_process as run
     args = ["--quiet", "--no-metrics", *extra, *sum((["--set", s] for s in sets), [])]
     return run(transport, out, cycles, list(faults), extra=args)
 

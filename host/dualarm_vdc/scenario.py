@@ -10,10 +10,10 @@ import tomllib
 
 import numpy as np
 
-from .arm import ArmModel, planar_arm, rotz
-from .lib import ROOT
+from .arm import ArmModel, planar_arm, rotz, write_arm
+from . import paths
 
-PAPER = ROOT / "host" / "scenarios" / "paper.toml"
+PAPER = paths.data("scenarios", "paper.toml")
 # overrides that take the sensors' noise and quantisation away (true velocities): the plant's checks
 QUIET = ("sensors.force_noise=0", "sensors.moment_noise=0", "sensors.contact_noise=0",
          "sensors.encoder_counts_per_rev=0", 'sensors.velocity="true"')
@@ -203,7 +203,6 @@ def grasp(sc: dict):
 
 # ------------------------------------------------------------------ plant
 def plant_params(pl, sc: dict):
-    from .plant import write_arm
     p = pl.new("dp_plant_params_t")
     a, b = arms(sc)
     me = sc["model_error"]   # the plant's truth against the controller's nominal model

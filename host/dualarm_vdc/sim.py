@@ -3,28 +3,22 @@ lockstep at 1 kHz, every cycle logged to an LCM log file."""
 from __future__ import annotations
 
 import functools
-import subprocess
 
 import cffi
 import numpy as np
 
 from . import params, scenario as S
-from .lib import ROOT, build_dir, load as load_vdc
+from . import paths
+from .lib import load as load_vdc
 from .plant import _strip_stdint, load as load_plant
 
-HEADER = ROOT / "host" / "sim" / "dp_sim.h"
 
 
 class SimLib:
     def __init__(self, variant: str):
-        cdef = subprocess.run(["cc", "-E", "-P", f"-I{ROOT / 'host' / 'plant'}", str(HEADER)], check=True,
-                              capture_output=True, text=True).stdout
         self.ffi = cffi.FFI()
-        self.ffi.cdef(_strip_stdint(cdef))
-        path = build_dir() / f"libdp_sim_{variant}.so"
-        if not path.exists():
-            raise FileNotFoundError(f"{path} not built: run `make build`")
-        self.lib = self.ffi.dlopen(str(path))
+        self.ffi.cdef(_strip_stdint(paths.cdef("dp_sim")))
+        self.lib = self.ffi.dlopen(str(paths.compiled(f"libdp_sim_{variant}.so")))
         self.variant = variant
 
 

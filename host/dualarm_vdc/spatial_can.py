@@ -29,7 +29,8 @@ import numpy as np
 
 from . import can_codec as C
 from . import spatial_run as sr
-from .lib import ROOT
+from .paths import ROOT
+from . import faults as F
 from .lib import load as load_vdc
 
 
@@ -103,7 +104,7 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
     return res
 
 
-FD_FAULTS = ("lose", "corrupt", "stale", "duplicate")
+FD_FAULTS = F.SPATIAL_CAN_FD
 
 
 def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: float = 10.0, resend_s: float = 0.02,
@@ -117,12 +118,12 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
     one bit of STATE_FD_A is flipped (its CRC fails), "stale" STATE_FD_A of the cycle before is sent instead
     (another alive counter), "duplicate" STATE_FD_A goes twice. The controller must reject what is broken and
     count it, the resent frames complete the cycle, and the torques stay those of the run without faults."""
-    from .spatial_hil import check_faults, process_setup
-    faults = check_faults(faults, FD_FAULTS, "CAN FD")
+    from .spatial_hil import process_setup
+    faults = F.check(faults, FD_FAULTS, "CAN FD")
     import subprocess
     import can
     from .hil_setup import stop_process
-    from .lib import build_dir
+    from .paths import native as build_dir
     codec = C.FdCodec()
     _, alg, _, params, dt, plant = process_setup(sc, out)
     link_dir = out / "link"

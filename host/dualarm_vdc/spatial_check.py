@@ -169,15 +169,6 @@ def compare(s: sp.DualSetup, n_states: int = 50, seed: int = 0, with_contact: bo
             "pinocchio_max_abs_error_box_acc": err_box, "pinocchio_max_abs_error_lambda": err_lam}
 
 
-def main(argv=None) -> int:
-    s = sp.dual_panda_setup()
-    r = compare(s)
-    print(json.dumps(r, indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
 
 
 # ------------------------------------------------------------------ MuJoCo over the whole scenario
@@ -317,3 +308,22 @@ def compare_mujoco(sc: dict, cycles: int | None = None, algorithm: int = 1) -> d
         Mj.step(taus[1])
     return {"cycles": n, "controller_faults": int(faults), "mujoco_object_position_max_diff_m": dp,
             "mujoco_object_orientation_max_diff_deg": dR, "mujoco_contact_force_rms_diff_N": float(np.sqrt(df2 / n))}
+
+
+def main(argv=None) -> int:
+    import argparse
+    ap = argparse.ArgumentParser(description="the dual-Panda plant against Pinocchio's constrained dynamics over "
+                                 "random states (and, with --mujoco, against MuJoCo over the whole scenario)")
+    ap.add_argument("--mujoco", action="store_true", help="also run the scenario's MuJoCo comparison")
+    args = ap.parse_args(argv)
+    s = sp.dual_panda_setup()
+    r = compare(s)
+    if args.mujoco:
+        from . import spatial_run
+        r.update(compare_mujoco(spatial_run.load(sets=list(QUIET))))
+    print(json.dumps(r, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -23,12 +23,13 @@ import numpy as np
 
 from . import spatial_run as sr
 from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, in_netns, netns_argv, stop_process, write_params
-from .lib import ROOT, build_dir
+from . import faults as F
+from .paths import ROOT, native as build_dir
 from .lib import load as load_vdc
 from .pyhost import LcmLink, LogWriter, Messages
 
 
-LCM_FAULTS = ("lose", "duplicate", "garbage", "stale", "nan")
+LCM_FAULTS = F.SPATIAL_LCM
 
 
 def process_setup(sc: dict, out: pathlib.Path):
@@ -44,24 +45,12 @@ def process_setup(sc: dict, out: pathlib.Path):
     return vdc, alg, cp, params, sc["run"]["dt"], sr.make_plant(sc, s)
 
 
-def check_faults(faults: dict | None, kinds, what: str) -> dict:
-    """{cycle: kind} as given (None: none), each kind one of kinds, or a ValueError naming the first other."""
-    faults = dict(faults or {})
-    bad = [k for k in faults.values() if k not in kinds]
-    if bad:
-        raise ValueError(f"unknown {what} fault {bad[0]!r} (one of {', '.join(kinds)})")
-    return faults
-
-
 def parse_faults(ap, specs, kinds) -> dict:
     """--fault KIND@CYCLE options as {cycle: kind}; a bad one is the parser's error."""
-    faults = {}
-    for spec in specs:
-        kind, _, cyc = spec.partition("@")
-        if kind not in kinds or not cyc.isdigit():
-            ap.error(f"--fault {spec!r}: KIND@CYCLE with KIND one of {', '.join(kinds)}")
-        faults[int(cyc)] = kind
-    return faults
+    try:
+        return {k: f.kind for k, f in F.plan(specs, kinds).items()}
+    except F.FaultError as e:
+        ap.error(str(e))
 
 
 def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_", resend_ms: float = 20.0,
@@ -72,7 +61,7 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
     again, not run), "nan" arm a's wrist force Fx is NaN (the controller refuses the input and answers with its
     safe output; the in-process reference gets the same NaN). The controller counts each in its LINK status,
     and every torque must stay the in-process run's."""
-    faults = check_faults(faults, LCM_FAULTS, "LCM")
+    faults = F.check(faults, LCM_FAULTS, "LCM")
     vdc, alg, cp, params, dt, plant = process_setup(sc, out)
     log = LogWriter(out / f"algorithm_{alg}.lcmlog")
     msgs = Messages(vdc, cp, 7)
@@ -184,9 +173,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     faults = parse_faults(ap, args.fault, LCM_FAULTS)
     if not args.no_netns and not in_netns():
-        host = str(ROOT / "host")   # the re-run finds this package whatever the caller's sys.path was
-        env = dict(os.environ, **{NETNS_ENV: "1"},
-                   PYTHONPATH=os.pathsep.join(p for p in (host, os.environ.get("PYTHONPATH", "")) if p))
+        env = dict(os.environ, **{NETNS_ENV: "1"})
         argv2 = [sys.executable, "-m", "dualarm_vdc.spatial_hil"] + (argv if argv is not None else sys.argv[1:])
         return subprocess.run(netns_argv(argv2), env=env).returncode
     sc = sr.load(args.scenario, args.sets)

@@ -13,29 +13,21 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import subprocess
 
 import cffi
 import numpy as np
 
 from . import plant as _plant
 from .arm import ArmModel
-from .lib import ROOT, build_dir
-
-HEADER = ROOT / "host" / "plant" / "dp_spatial.h"
+from . import paths
 MAX_DOF = _plant.MAX_DOF
 
 
 class SpatialLib(_plant.PlantLib):
     def __init__(self):
-        cdef = subprocess.run(["cc", "-E", "-P", "-I", str(HEADER.parent), str(HEADER)], check=True,
-                              capture_output=True, text=True).stdout
         self.ffi = cffi.FFI()
-        self.ffi.cdef(_plant._strip_stdint(cdef))
-        path = build_dir() / "libdp_plant.so"
-        if not path.exists():
-            raise FileNotFoundError(f"{path} not built: run `make build`")
-        self.lib = self.ffi.dlopen(str(path))
+        self.ffi.cdef(_plant._strip_stdint(paths.cdef("dp_spatial")))
+        self.lib = self.ffi.dlopen(str(paths.compiled("libdp_plant.so")))
 
 
 @functools.lru_cache(maxsize=None)

@@ -9,11 +9,8 @@ stepped with the plant in lockstep), written in Python around the spatial plant
 """
 from __future__ import annotations
 
-import argparse
 import functools
 import json
-import pathlib
-import sys
 import time
 import tomllib
 
@@ -23,11 +20,11 @@ from . import lib as vdclib
 from . import metrics as M
 from . import panda
 from . import spatial_plant as sp
-from .lib import ROOT
+from . import paths
 from . import scenario as S
 from .scenario import ScenarioError, apply_set
 
-DUAL_PANDA = ROOT / "host" / "scenarios" / "dual_panda.toml"
+DUAL_PANDA = paths.data("scenarios", "dual_panda.toml")
 
 
 def is_spatial(path) -> bool:
@@ -406,74 +403,3 @@ def variant(sc: dict, key: str, value: float, how: str) -> dict:
     sec, leaf = key.split(".")
     v[sec][leaf] = v[sec][leaf] * value if how == "scale" else v[sec][leaf] + value
     return v
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description="the spatial scenario: two Pandas, the box, the table")
-    ap.add_argument("--scenario", default=str(DUAL_PANDA))
-    ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE")
-    ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda"))
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--no-robustness", action="store_true", help="skip the table's stiffness and height variants")
-    ap.add_argument("--no-crosscheck", action="store_true")
-    ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto")
-    args = ap.parse_args(argv)
-    try:
-        sc = load(args.scenario, args.sets)
-    except ScenarioError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    s = setup(sc)
-    dt = sc["run"]["dt"]
-    t0 = time.time()
-    doc, recs = {}, {}
-    for a in sc["run"]["algorithms"]:
-        rec = run(sc, a)
-        np.savez_compressed(out / f"algorithm_{a}.npz", **rec)
-        recs[a] = rec
-        res = metrics_of(rec, s, dt)
-        if not args.no_robustness:
-            res["robustness"] = []
-            for name, key, value, how in ROBUSTNESS:
-                r2 = metrics_of(run(variant(sc, key, value, how), a), s, dt)
-                res["robustness"].append({"variant": name, "contact_force_steady_error_N": r2["contact_force_steady_error_N"],
-                                          "contact_force_plateaus": r2["contact_force_plateaus"],
-                                          "controller_faults": r2["controller_faults"]})
-        doc[f"algorithm_{a}"] = res
-        def f(key, scale=1.0, spec=".3f"):
-            return "-" if res[key] is None else format(scale * res[key], spec)
-        print(f"algorithm {a}: contact steady error {f('contact_force_steady_error_N')} N, internal force "
-              f"{f('internal_force_max_error_N')} N, internal moment {f('internal_moment_max_error_Nm')} N m, "
-              f"free position RMSE {f('object_position_rmse_m_free', 1e3, '.2f')} mm, orientation "
-              f"{f('object_orientation_rmse_deg_free')} deg, joints at {f('max_joint_limit_fraction', 100, '.1f')} % "
-              f"of their range, faults {res['controller_faults']}", flush=True)
-    t_sim = time.time() - t0
-    doc["_about"] = {"scenario": str(args.scenario), "overrides": args.sets,
-                     "controller_scalar": sc["run"]["controller_scalar"], "seed": sc["run"]["seed"],
-                     "source": "computed from the per-cycle ground truth of each run (algorithm_<n>.npz here)",
-                     "sim_wall_time_s": round(t_sim, 2)}
-    (out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
-    if not args.no_crosscheck:
-        from . import spatial_check
-        cc = spatial_check.compare(s)
-        # MuJoCo over the whole scenario, each plant under its own controller (noise and friction off)
-        cc.update(spatial_check.compare_mujoco(load(args.scenario, list(args.sets) + list(spatial_check.QUIET))))
-        (out / "crosscheck.json").write_text(json.dumps(cc, indent=2) + "\n")
-        print(f"plant against Pinocchio: qdd {cc['pinocchio_max_abs_error_qdd']:.1e}, "
-              f"lambda {cc['pinocchio_max_abs_error_lambda']:.1e}; against MuJoCo over {cc['cycles']} cycles: box "
-              f"{1e6 * cc['mujoco_object_position_max_diff_m']:.1f} um, contact force RMS "
-              f"{cc['mujoco_contact_force_rms_diff_N']:.3f} N")
-    files = []
-    if not args.no_figures:
-        from . import figures
-        files = figures.spatial_figures(out, recs, {a: internal_wrench(r, s) for a, r in recs.items()},
-                                        {a: orientation_error_deg(r) for a, r in recs.items()})
-    print(f"{len(recs)} algorithms in {t_sim:.1f} s; written to {out}/: metrics.json, "
-          f"{'crosscheck.json, ' if not args.no_crosscheck else ''}{len(recs)} records, {len(files)} figures")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -49,7 +49,7 @@ import tomllib
 
 import numpy as np
 
-from .lib import ROOT
+from .paths import ROOT
 
 SKIP = {"contact_force_plateaus"}   # a list of dicts: kept as JSON in a column of its own
 

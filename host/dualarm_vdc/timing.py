@@ -25,7 +25,8 @@ import numpy as np
 
 from . import logs
 from . import scenario as S
-from .lib import ROOT, load as load_vdc
+from .lib import load as load_vdc
+from .paths import ROOT
 from .sim import Sim
 
 REPLAY_N = 2500

@@ -1,5 +1,6 @@
 #include "faults.hpp"
 
+#include <cmath>
 #include <cstdlib>
 
 namespace dp {
@@ -63,6 +64,18 @@ std::string kind_refused(Fault f, const std::string &transport, bool owns_contro
     return "";
 }
 
+// the kinds whose KIND@CYCLE:ARG sets a duration, a count or a force (dualarm_vdc/faults.py: KINDS)
+bool takes_arg(Fault f) {
+    switch (f) {
+    case Fault::Pause: case Fault::Restart: case Fault::Spike: case Fault::Freeze: case Fault::Bias:
+    case Fault::Delay: case Fault::Stall: case Fault::StallBurst: case Fault::Drift: case Fault::Sigstop:
+    case Fault::Hold:
+        return true;
+    default:
+        return false;
+    }
+}
+
 bool FaultPlan::add(const std::string &spec, std::string &err) {
     const size_t at = spec.find('@');
     Fault f;
@@ -83,9 +96,14 @@ bool FaultPlan::add(const std::string &spec, std::string &err) {
     FaultAt fa;
     fa.kind = f;
     if (colon != std::string::npos) {
+        if (!takes_arg(f)) {
+            err = "--fault '" + spec + "': " + fault_name(f) + " takes no argument";
+            return false;
+        }
         const std::string a = rest.substr(colon + 1);
         fa.arg = std::strtod(a.c_str(), &end);
-        if (a.empty() || *end != '\0' || !(fa.arg >= 0.0 || f == Fault::Bias || f == Fault::Spike || f == Fault::Drift)) {
+        const bool signed_arg = f == Fault::Bias || f == Fault::Spike || f == Fault::Drift;
+        if (a.empty() || *end != '\0' || !std::isfinite(fa.arg) || !(fa.arg >= 0.0 || signed_arg)) {
             err = "--fault '" + spec + "': ARG must be a number (milliseconds, cycles or newtons)";
             return false;
         }

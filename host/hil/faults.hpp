@@ -50,6 +50,7 @@ std::vector<Fault> random_kinds(const std::string &transport);
 // Why a kind cannot run on this transport / set-up (empty: it can).
 // knows_pid: --stop-pid names a controller process that this host did not start (sigstop may stop it)
 std::string kind_refused(Fault f, const std::string &transport, bool owns_controller, bool knows_pid = false);
+bool takes_arg(Fault f);   // KIND@CYCLE:ARG allowed (a duration, a count or a force)
 
 class FaultPlan {
 public:

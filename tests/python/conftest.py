@@ -1,11 +1,6 @@
-import pathlib
-import sys
+import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "host"))
-
-import pytest  # noqa: E402
-
-from dualarm_vdc import lib  # noqa: E402
+from dualarm_vdc import lib
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dualarm_vdc import can_codec as C
-from dualarm_vdc.lib import ROOT
+from dualarm_vdc.paths import ROOT
 
 
 @pytest.fixture(scope="module")

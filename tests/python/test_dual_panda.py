@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from dualarm_vdc import run
 from dualarm_vdc import spatial_run as sr
 from dualarm_vdc import spatial_plant as sp
 from dualarm_vdc import metrics as M
@@ -25,7 +26,7 @@ SPATIAL_KEYS = ("internal_moment_max_error_Nm", "internal_force_rms_error_N", "i
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("dual_panda")
-    assert sr.main(["--out", str(out), "--progress", "never"]) == 0
+    assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(out), "--progress", "never"]) == 0
     return out
 
 

@@ -13,12 +13,12 @@ import pytest
 from dualarm_vdc import logs
 from dualarm_vdc import scenario as S
 from dualarm_vdc.can_codec import Codec, crc8, database
-from dualarm_vdc.lib import ROOT, build_dir
+from dualarm_vdc.paths import native as build_dir
 from dualarm_vdc.metrics import _align
 from dualarm_vdc.sim import Sim
 
 TOOL = build_dir() / "can_codec_tool"
-ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+ENV = dict(os.environ)
 Q_LSB, QD_LSB = 2.0 ** -14, 2.0 ** -12
 
 

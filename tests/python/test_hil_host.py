@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from dualarm_vdc import logs
-from dualarm_vdc.lib import ROOT
+from dualarm_vdc.paths import ROOT
 
 PY = sys.executable
-ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+ENV = dict(os.environ)
 
 
 def hil(out, transport, *args, ok=True):

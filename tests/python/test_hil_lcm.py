@@ -13,12 +13,13 @@ import pytest
 from dualarm_vdc import logs
 from dualarm_vdc import scenario as S
 from dualarm_vdc.hil_setup import write_params
-from dualarm_vdc.lib import ROOT, build_dir, load
+from dualarm_vdc.lib import load
+from dualarm_vdc.paths import ROOT, native as build_dir
 from dualarm_vdc.sim import Sim
 
 PY = sys.executable
 APP = build_dir() / "vdc_ctrl_app"
-ENV = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+ENV = dict(os.environ)
 # a receive buffer large enough for a burst of a whole cycle's messages at playback
 URL = "'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304'"
 

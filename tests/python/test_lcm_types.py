@@ -11,9 +11,11 @@ import sys
 import numpy as np
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
+from dualarm_vdc import paths
+
+ROOT = paths.root()
 GEN = ROOT / "build" / "lcm"
-sys.path.insert(0, str(GEN / "python"))
+paths.lcm_types_package()   # the generated package `dualarm`, imported from build/lcm/python
 
 TYPES = sorted(p.stem.replace("dualarm_", "") for p in (ROOT / "lcm_types").glob("dualarm_*.lcm"))
 

@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from dualarm_vdc import board
-from dualarm_vdc.lib import ROOT
+from dualarm_vdc import board, board_cases
+from dualarm_vdc.paths import ROOT
 
 PRX_TAG = ROOT / "build" / "host" / "prx_tag"
 
@@ -43,7 +43,7 @@ def test_a_signed_set_is_header_file_and_tag():
 def test_the_tool_makes_keys_signs_and_provisions(tmp_path):
     from dualarm_vdc import pil
     run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.board", *a], capture_output=True, text=True,
-                                    cwd=ROOT, env={"PYTHONPATH": str(ROOT / "host"), "PATH": "/usr/bin:/bin"})
+                                    cwd=ROOT, env={"PATH": "/usr/bin:/bin"})
     assert run("--help").returncode == 0
     kf = tmp_path / "dev.key"
     assert run("new-key", str(kf)).returncode == 0
@@ -72,7 +72,7 @@ def test_frames_from_another_node_change_nothing_while_the_law_runs(tmp_path):
     maintenance request then a set; a replay of the running set; a set under another key. Each is refused
     (4: not in maintenance; 8: maintenance refused), and every command is bit-identical to the run without
     those frames."""
-    r = board.param_cases("cortex-m4", tmp_path, k=300, cycles=500,
+    r = board_cases.param_cases("cortex-m4", tmp_path, k=300, cycles=500,
                           only={"end_mid_motion", "maintenance_in_motion", "replay", "wrong_tag"})
     assert set(r) == {"end_mid_motion", "maintenance_in_motion", "replay", "wrong_tag"}
     for name, c in r.items():
@@ -82,7 +82,7 @@ def test_frames_from_another_node_change_nothing_while_the_law_runs(tmp_path):
 
 
 def test_refusals_at_boot_and_an_image_without_a_key(tmp_path):
-    r = board.param_cases("cortex-m4", tmp_path, cycles=200, only={"boot_replay", "boot_wrong_tag", "boot_no_key"})
+    r = board_cases.param_cases("cortex-m4", tmp_path, cycles=200, only={"boot_replay", "boot_wrong_tag", "boot_no_key"})
     assert r["boot_replay"]["answers"] == [7, 0, 7, 6, 6]        # granted, v2 taken, granted, v2 and v1 replays refused
     assert r["boot_wrong_tag"]["answers"] == [7, 5]
     assert r["boot_no_key"]["answers"] == [7, 9]

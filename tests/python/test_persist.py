@@ -10,7 +10,7 @@ import pytest
 
 from dualarm_vdc import logs, persist_kill, truth
 from dualarm_vdc.blocks import Ctrl
-from dualarm_vdc.lib import ROOT, build_dir
+from dualarm_vdc.paths import ROOT, native as build_dir
 
 EXE = build_dir() / "persist_stress"
 
@@ -83,7 +83,7 @@ def _restart_run(out: pathlib.Path, persist):
            "--out", str(out), "--no-figures", "--quiet", "--no-metrics", "--fault", f"restart@{KILL}:300"]
     if persist:
         cmd += ["--ctrl-persist", str(persist)]
-    subprocess.run(cmd, check=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT / "host"), "PATH": "/usr/bin:/bin"},
+    subprocess.run(cmd, check=True, cwd=ROOT, env={"PATH": "/usr/bin:/bin"},
                    capture_output=True, timeout=300)
     s = truth.series(logs.read(out / "algorithm_1.lcmlog", channels=["TRUTH", "SETPOINT", "COMMAND"]))
     m = (s["cycle"] >= KILL) & (s["cycle"] < KILL + 100)

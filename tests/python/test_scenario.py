@@ -10,7 +10,7 @@ import pytest
 from dualarm_vdc import logs, metrics
 from dualarm_vdc import run as runner
 from dualarm_vdc import scenario as S
-from dualarm_vdc.lib import ROOT
+from dualarm_vdc.paths import ROOT
 from dualarm_vdc.sim import Sim, SimError
 
 METRIC_KEYS = ["contact_force_rmse_N", "contact_force_ripple_N", "contact_force_steady_error_N",

@@ -14,7 +14,16 @@ import pandas as pd
 import pytest
 
 from dualarm_vdc import batch, scenario as S, sweep
-from dualarm_vdc.lib import ROOT
+from dualarm_vdc.paths import ROOT
+
+
+def load_tool(name: str):
+    """A script of tools/, imported from its file."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 SPEC = """
 [sweep]
@@ -110,7 +119,7 @@ def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
 def test_a_killed_client_loses_and_duplicates_nothing(tmp_path):
     out = tmp_path / "out"
     sp = spec(tmp_path, n=8, cycles=6000)
-    env = dict(os.environ, PYTHONPATH=str(ROOT / "host"))
+    env = dict(os.environ)
     p = subprocess.Popen([sys.executable, "-m", "dualarm_vdc.sweep", "--spec", str(sp), "--out", str(out),
                           "--workers", "2", "--no-progress"], env=env, start_new_session=True,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -133,8 +142,7 @@ def test_a_killed_client_loses_and_duplicates_nothing(tmp_path):
 def test_the_figures_of_a_sweep_and_the_bound_of_eq_66(tmp_path):
     """tools/sweep_figures.py: a heatmap over a 2-D grid with the unstable runs crossed out, the 1-D plot, and
     Eq. (66)'s bound taken from the firmware, checked here against the formula written out."""
-    sys.path.insert(0, str(ROOT / "tools"))
-    import sweep_figures
+    sweep_figures = load_tool("sweep_figures")
     sp = tmp_path / "spec.toml"
     sp.write_text('''
 [sweep]
@@ -191,8 +199,7 @@ def test_model_errors_change_the_plant_not_the_controllers_model():
 
 
 def test_the_monte_carlo_report_judges_every_sample_on_its_four_runs(tmp_path):
-    sys.path.insert(0, str(ROOT / "tools"))
-    import monte_carlo_report as mc
+    mc = load_tool("monte_carlo_report")
     sp = tmp_path / "mc.toml"
     sp.write_text('''
 [sweep]

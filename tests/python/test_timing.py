@@ -6,7 +6,7 @@ import json
 import pytest
 
 from dualarm_vdc import timing
-from dualarm_vdc.lib import ROOT
+from dualarm_vdc.paths import ROOT
 
 OUT = ROOT / "build" / "timing"
 

@@ -1,0 +1,73 @@
+"""`dualarm-vdc`: one command, a subcommand per job. Each subcommand is a module's `main(argv)`;
+`dualarm-vdc SUBCOMMAND --help` lists every option of that job."""
+from __future__ import annotations
+
+import importlib
+import sys
+
+# subcommand -> (module, one line); the order is the order of `dualarm-vdc --help`
+COMMANDS = {
+    "run": ("run", "a scenario (the paper's by default, or the dual-Panda one), in-process lockstep: logs, "
+                   "metrics, figures"),
+    "batch": ("batch", "one run without a log: its metrics and its stability verdict as JSON"),
+    "sweep": ("sweep", "a sweep of batch runs on Dask (a local cluster, or --scheduler)"),
+    "hil": ("hil", "host-in-the-loop: the controller process and the plant host over LCM or CAN"),
+    "dual-panda-hil": ("spatial_hil", "the dual-Panda scenario over LCM against the controller process"),
+    "dual-panda-can": ("spatial_can", "the dual-Panda scenario over CAN FD (in-process or the controller process)"),
+    "dual-panda-check": ("spatial_check", "the dual-Panda plant against Pinocchio (and MuJoCo)"),
+    "pil": ("pil", "processor-in-the-loop: a Cortex-M image in QEMU closes the loop over CAN"),
+    "timing": ("timing", "the Cortex-M images: agreement with the host and the cost of a cycle"),
+    "bench": ("bench", "timings on this machine (runs/bench/bench.json)"),
+    "hil-bench": ("hil_bench", "the plant host measured: lockstep rates, the transport floor, real-time runs"),
+    "robustness": ("robustness", "faults, stalls, fuzzing, sanitizers, analysers, the soak, the board"),
+    "safety": ("safety_cases", "the safety cases, one host-in-the-loop run each"),
+    "board": ("board", "the board's parameter path: device keys, provisioning, signed sets, store images"),
+    "board-store": ("board_store", "the record store on the image in PIL: resets and power cuts"),
+    "persist-kill": ("persist_kill", "the A/B state store killed in mid-write"),
+    "params": ("params", "the controller's parameter table (list, or write docs/parameters.md)"),
+}
+
+# these build firmware images, compile a benchmark or write the docs: they need a checkout's sources
+NEEDS_CHECKOUT = {"pil", "timing", "bench", "hil-bench", "robustness", "safety", "board-store", "persist-kill"}
+
+
+def usage() -> str:
+    w = max(map(len, COMMANDS))
+    lines = ["usage: dualarm-vdc SUBCOMMAND [OPTIONS]   (dualarm-vdc SUBCOMMAND --help lists its options)", "",
+             "dual-arm VDC controller: runs, host- and processor-in-the-loop, sweeps, timing and robustness", "",
+             "subcommands:"]
+    lines += [f"  {name:<{w}}  {line}" for name, (_, line) in COMMANDS.items()]
+    lines += ["", "options:", f"  {'-h, --help':<{w}}  this list", f"  {'--version':<{w}}  the package's version"]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(usage())
+        return 0 if argv else 2
+    if argv[0] == "--version":
+        from importlib.metadata import PackageNotFoundError, version
+        try:
+            print(version("dualarm-vdc"))
+        except PackageNotFoundError:
+            print("dualarm-vdc (not installed)")
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"dualarm-vdc: unknown subcommand {name!r}\n\n{usage()}", file=sys.stderr)
+        return 2
+    if name in NEEDS_CHECKOUT and not {"-h", "--help"} & set(rest):
+        from . import paths
+        try:
+            paths.root()
+        except paths.NoCheckout as e:
+            print(f"dualarm-vdc {name}: {e}", file=sys.stderr)
+            return 2
+    mod = importlib.import_module(f"dualarm_vdc.{COMMANDS[name][0]}")
+    sys.argv[0] = f"dualarm-vdc {name}"   # argparse's prog
+    return int(mod.main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
