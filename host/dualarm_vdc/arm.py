@@ -58,8 +58,9 @@ class ArmModel:
         return ts[:, [0, 1, 2, 6]]
 
     # ---------------------------------------------------------- C structs
-    def write_c(self, vdc, p) -> None:
-        """Fill a vdc_arm_params_t."""
+    def write_c(self, vdc, p, w_min: float = 1e-3, lambda_max: float = 0.05) -> None:
+        """Fill a vdc_arm_params_t. w_min and lambda_max: the damped least squares' threshold and damping (a
+        scenario gives its own, [controller] w_min and lambda_max; these defaults serve the block tests)."""
         n = self.n
         p.n_dof = n
         p.m = len(self.task_rows)
@@ -77,8 +78,8 @@ class ArmModel:
         qmax = self.q_max if self.q_max is not None else 2 * np.pi * np.ones(n)
         vdc.arr(p.q_min)[:n] = qmin
         vdc.arr(p.q_max)[:n] = qmax
-        p.w_min = 1e-3
-        p.lambda_max = 0.05
+        p.w_min = w_min
+        p.lambda_max = lambda_max
 
     # ---------------------------------------------------------- Pinocchio
     def pinocchio(self, gravity=(0.0, -9.8, 0.0)):

@@ -261,9 +261,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int):
     a, b = arms(sc)
     _, _, r, Rg = grasp(sc)
     for k, arm in enumerate((a, b)):
-        arm.write_c(vdc, p.arm[k])
-        p.arm[k].w_min = 0.05
-        p.arm[k].lambda_max = 0.1
+        arm.write_c(vdc, p.arm[k], w_min=c["w_min"], lambda_max=c["lambda_max"])
         vdc.arr(p.grasp_r[k])[:] = r[k]
         vdc.arr(p.grasp_R[k])[:] = Rg[k].ravel()
         lp, jp = p.link[k], p.joint[k]

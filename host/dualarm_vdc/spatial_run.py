@@ -111,9 +111,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
     g = sc["plant"]["gravity"]
     for k, arm in enumerate((s.arm_a, s.arm_b)):
         n = arm.n
-        arm.write_c(vdc, p.arm[k])
-        p.arm[k].w_min = 0.01
-        p.arm[k].lambda_max = 0.05
+        arm.write_c(vdc, p.arm[k], w_min=c["w_min"], lambda_max=c["lambda_max"])
         p.arm[k].posture_gain = sc["robot"]["posture_gain"]
         vdc.arr(p.arm[k].q_posture)[:n] = (s.q_a, s.q_b)[k]     # the start's posture, centred by panda.solve_ik
         vdc.arr(p.grasp_r[k])[:] = s.grasp_p[k]
@@ -137,7 +135,7 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
         vdc.arr(p.safety.q_max, (2, N))[k, :n] = mid + half
         vdc.arr(p.safety.qd_limit, (2, N))[k, :n] = m0.velocityLimit
     S.write_gains(vdc, p, c, sc["run"]["dt"], 6)
-    p.kf.n_ch = 13
+    p.kf.n_ch = 2 * 6 + 1   # the force filter's channels: two 6-D wrenches and the contact force
     kq, kr = vdc.arr(p.kf.q), vdc.arr(p.kf.r)
     sn = sc["sensors"]
     for k in range(2):
