@@ -13,6 +13,10 @@ import numpy as np
 
 from . import figures, logs, metrics
 
+# the status of the commands the controller process sends in its safe state (firmware/platform/posix/app.h:
+# APP_ERR_TIMEOUT; tests/python/test_hil_host.py checks the two agree)
+APP_ERR_TIMEOUT = -100
+
 NETNS_ENV = "DUALARM_IN_NETNS"
 LCM_URL = "udpm://239.255.76.67:7667?ttl=0"       # plant -> controller (STATE)
 LCM_URL_IN = "udpm://239.255.76.68:7668?ttl=0"    # controller -> plant (COMMAND, DIAG, LINK)

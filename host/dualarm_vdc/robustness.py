@@ -18,7 +18,8 @@ import time
 import numpy as np
 
 from . import logs, truth
-from .hil_setup import hil_process as hil
+from .hil_setup import APP_ERR_TIMEOUT, hil_process as hil
+from .lib import load as _load
 from .paths import ROOT
 
 OUT = ROOT / "runs" / "robustness"
@@ -39,6 +40,7 @@ def link_at(lk, cycle):
 
 
 def lcm_faults() -> dict:
+    vdc = _load("f").lib   # the statuses by name
     faults = ["drop@100", "duplicate@150", "stale@200", "truncate@250", "corrupt@300", "overlong@320", "nan@350",
               "pause@400:300", "restart@600:200"]
     out = OUT / "faults-lcm"
@@ -62,10 +64,10 @@ def lcm_faults() -> dict:
                                                 L["_undecodable"].get("STATE") == 3,
                                                 "reported": f"rx_bad_decode +{d(249, 320, 'rx_bad_decode')}"}
     s350 = first(cm, 350, "status")[0]
-    res["nan@350"] = {"pass": s350 == -20 and first(cm, 350, "bad_index")[0] == 1 and first(cm, 351, "status")[0] == 0,
+    res["nan@350"] = {"pass": s350 == vdc.VDC_ERR_INPUT_NONFINITE and first(cm, 350, "bad_index")[0] == 1 and first(cm, 351, "status")[0] == 0,
                       "reported": f"status {s350} (VDC_ERR_INPUT_NONFINITE), bad_index {first(cm, 350, 'bad_index')[0]}, "
                                   "safe output, next cycle normal"}
-    safe = [s for s in first(cm, 399, "status") if s == -100]
+    safe = [s for s in first(cm, 399, "status") if s == APP_ERR_TIMEOUT]
     res["pause@400:300"] = {"pass": len(safe) >= 2 and link_at(lk, 400)["timeouts"] == 1 and link_at(lk, 400)["state"] == 0,
                             "reported": f"{len(safe)} safe-state commands (status -100) while the plant stood still, "
                                         "timeouts 1, running again at cycle 400"}
@@ -90,6 +92,7 @@ def plant_restart() -> dict:
 
 
 def can_faults() -> dict:
+    vdc = _load("f").lib   # the statuses by name
     faults = ["drop@100", "corrupt@200", "stale@300", "duplicate@400", "truncate@420", "nan@450"]
     out = OUT / "faults-can"
     rc, _, err = hil("can", out, 500, faults)
@@ -106,7 +109,7 @@ def can_faults() -> dict:
         "stale@300": {"pass": bad(299, 300) >= 1, "reported": f"rx_bad_frame +{bad(299, 300)} (alive counter)"},
         "duplicate@400": {"pass": sent[400] >= 16 and 400 in set(cm["cycle"]), "reported": "duplicates absorbed"},
         "truncate@420": {"pass": bad(419, 420) >= 1, "reported": f"rx_bad_frame +{bad(419, 420)} (DLC 6)"},
-        "nan@450": {"pass": first(cm, 450, "status")[0] == -20 and first(cm, 450, "bad_index")[0] == 1,
+        "nan@450": {"pass": first(cm, 450, "status")[0] == vdc.VDC_ERR_INPUT_NONFINITE and first(cm, 450, "bad_index")[0] == 1,
                     "reported": f"status {first(cm, 450, 'status')[0]}, bad_index {first(cm, 450, 'bad_index')[0]} "
                                 "(sent as signal-not-available)"},
     }

@@ -16,6 +16,7 @@ import sys
 import numpy as np
 
 from . import logs, truth
+from .hil_setup import APP_ERR_TIMEOUT
 from .lib import load
 from .paths import ROOT
 
@@ -211,7 +212,7 @@ def restart_persisted(out_root: pathlib.Path = OUT, k: int = 5500, cycles: int =
         # the restarted controller's first 100 cycles: from its first answer after the kill (in lockstep the
         # plant waits for it, so that is cycle k; in real time the plant ran on without it meanwhile)
         cc, cs = np.asarray(L["COMMAND"]["cycle"]), np.asarray(L["COMMAND"]["status"])
-        back = cc[(cc >= k) & (cs != -100)]
+        back = cc[(cc >= k) & (cs != APP_ERR_TIMEOUT)]
         k1 = int(back.min()) if back.size else k
         m = (s["cycle"] >= k1) & (s["cycle"] < k1 + 100)
         e = truth.internal_error(s)
@@ -357,7 +358,7 @@ def real_stall_case(ms: int, transport: str, out_root: pathlib.Path = OUT, k: in
     k_back = back[0]
     stopped_ms = float([v for v, kd in zip(ev["value_ns"], ev["kind"]) if kd == 6][0]) * 1e-6
     cmd_cycle, cmd_status = np.asarray(L["COMMAND"]["cycle"]), np.asarray(L["COMMAND"]["status"])
-    law = cmd_status != -100                     # the watchdog's safe commands are not the law's answers
+    law = cmd_status != APP_ERR_TIMEOUT          # the watchdog's safe commands are not the law's answers
     replayed = np.unique(cmd_cycle[law & (cmd_cycle > k) & (cmd_cycle < k_back)])
     after = cmd_cycle[law & (cmd_cycle >= k_back)]
     first_after = int(after.min()) if after.size else None

@@ -202,3 +202,11 @@ def test_stall_and_stall_burst(tmp_path, transport_):
             stamps = L["STATE"]["_log_utime"][first[(cyc >= 3000) & (cyc <= 3050)]]
             assert stamps.max() - stamps.min() < 20000
         assert (out / "metrics.json").exists()
+
+
+def test_the_safe_state_status_is_the_controller_process_one():
+    """hil_setup.APP_ERR_TIMEOUT, by which the Python side names the safe state's commands, is app.h's."""
+    import re
+    from dualarm_vdc.hil_setup import APP_ERR_TIMEOUT
+    app_h = (ROOT / "firmware" / "platform" / "posix" / "app.h").read_text()
+    assert int(re.search(r"#define APP_ERR_TIMEOUT \((-?\d+)\)", app_h).group(1)) == APP_ERR_TIMEOUT
