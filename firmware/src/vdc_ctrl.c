@@ -153,8 +153,9 @@ void vdc_ctrl_applied(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, const vdc_real 
             /* the start of the blend and of the rate limit is a torque the output could have had: a
              * readback beyond tau_max is taken at tau_max, a non-finite one leaves this controller's own
              * last output, so no output starts outside the limits from what a link says */
-            const vdc_real t = tau[k][i], lim = p->tau_max[k][i];
-            if (vdc_isfinite(t) != 0) {
+            const vdc_real t = tau[k][i];
+            const vdc_real lim = p->tau_max[k][i];
+            if (vdc_isfinite(t)) {
                 c->tau_prev[k][i] = vdc_clamp(t, -lim, lim);
             }
         }
