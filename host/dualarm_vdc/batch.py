@@ -79,10 +79,11 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(S.PAPER))
-    ap.add_argument("--set", dest="sets", action="append", default=[])
-    ap.add_argument("--algorithm", type=int, default=1)
-    ap.add_argument("--cycles", type=int, default=None)
+    ap.add_argument("--scenario", default=str(S.PAPER), help="scenario TOML (default: the paper's)")
+    ap.add_argument("--set", dest="sets", action="append", default=[],
+                    help="override a scenario value, KEY=VALUE (repeatable)")
+    ap.add_argument("--algorithm", type=int, default=1, help="the algorithm (1-4)")
+    ap.add_argument("--cycles", type=int, default=None, help="cycles to run (default: the scenario's duration)")
     a = ap.parse_args(argv)
     res = run(S.load(a.scenario, sets=a.sets), a.algorithm, a.cycles)
     print(json.dumps(res, indent=1))

@@ -81,9 +81,11 @@ def plant_accuracy(sets: list[str]) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--bench", default=str(ROOT / "build" / "bench" / "dp_bench"))
-    ap.add_argument("--out", default=str(ROOT / "runs" / "bench"))
-    ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--bench", default=str(ROOT / "build" / "bench" / "dp_bench"),
+                    help="the benchmark program (make bench builds it)")
+    ap.add_argument("--out", default=str(ROOT / "runs" / "bench"), help="output directory")
+    ap.add_argument("--set", dest="sets", action="append", default=[],
+                    help="override a scenario value, KEY=VALUE (repeatable)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

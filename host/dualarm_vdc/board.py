@@ -186,21 +186,22 @@ def main(argv=None) -> int:
     p = sub.add_parser("provision", help="the image with the key in its .device_key section")
     p.add_argument("elf")
     p.add_argument("key")
-    p.add_argument("-o", "--out", required=True)
+    p.add_argument("-o", "--out", required=True, help="the file to write")
     p = sub.add_parser("key-blob", help="the .device_key section's bytes")
     p.add_argument("key")
-    p.add_argument("-o", "--out", required=True)
+    p.add_argument("-o", "--out", required=True, help="the file to write")
     p = sub.add_parser("sign", help="a signed parameter set")
     p.add_argument("params")
     p.add_argument("key")
     p.add_argument("--version", type=int, required=True, help="above the version the board runs (1 ... 2^32 - 1)")
     p.add_argument("--key-id", type=int, default=0, help="which key signed it (informational; 0 ... 65535)")
-    p.add_argument("-o", "--out", required=True)
+    p.add_argument("-o", "--out", required=True, help="the file to write")
     p = sub.add_parser("store-image", help="the record store's two sectors holding a signed set (to flash at the "
                                            "store's address: 0x003D0000 on MPS2, 0x080C0000 on the STM32F405)")
     p.add_argument("signed", help="a signed set (board sign)")
-    p.add_argument("--target", choices=sorted(STORE), required=True)
-    p.add_argument("-o", "--out", required=True)
+    p.add_argument("--target", choices=sorted(STORE), required=True,
+                   help="the image the store is for (its flash address and sector size)")
+    p.add_argument("-o", "--out", required=True, help="the file to write")
     a = ap.parse_args(argv)
     try:
         if a.cmd == "new-key":

@@ -293,10 +293,11 @@ def cases(target: str = "cortex-m4", out_root: pathlib.Path | None = None, cuts:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--target", default="cortex-m4", choices=sorted(board.STORE))
+    ap.add_argument("--target", default="cortex-m4", choices=sorted(board.STORE), help="the image")
     ap.add_argument("--cuts", type=int, default=20, help="power cuts during saves (default 20)")
     ap.add_argument("--only", default="", help="comma-separated case names")
-    ap.add_argument("--out", type=pathlib.Path, default=None)
+    ap.add_argument("--out", type=pathlib.Path, default=None,
+                    help="output directory (default: runs/robustness/board-store)")
     ap.add_argument("--json", type=pathlib.Path, default=None, help="write the results here")
     a = ap.parse_args(argv)
     res = cases(a.target, a.out, a.cuts, set(filter(None, a.only.split(","))) or None)

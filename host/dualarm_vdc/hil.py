@@ -155,11 +155,14 @@ def run_python(args, sc) -> int:
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--transport", choices=("lcm", "can"), default="lcm")
+    ap.add_argument("--transport", choices=("lcm", "can"), default="lcm",
+                    help="the link: LCM (UDP multicast in a private network namespace) or CAN (two buses)")
     ap.add_argument("--host", choices=("cpp", "python"), default="cpp",
                     help="the plant host: dp_hil (C++, default) or the Python one (comparison)")
-    ap.add_argument("--realtime", action="store_true", help="1 kHz wall clock with absolute deadlines instead of lockstep")
-    ap.add_argument("--rt-priority", type=int, default=80, help="real time: SCHED_FIFO priority of the plant host (0: none)")
+    ap.add_argument("--realtime", action="store_true",
+                    help="1 kHz wall clock with absolute deadlines instead of lockstep")
+    ap.add_argument("--rt-priority", type=int, default=80,
+                    help="real time: SCHED_FIFO priority of the plant host (0: none)")
     ap.add_argument("--cpu", type=int, default=0, help="real time: pin the plant host to this CPU (-1: no)")
     ap.add_argument("--ctrl-rt-priority", type=int, default=70, help="real time: SCHED_FIFO priority of the controller")
     ap.add_argument("--ctrl-cpu", type=int, default=1, help="real time: pin the controller to this CPU (-1: no)")
@@ -169,9 +172,10 @@ def main(argv=None) -> int:
     ap.add_argument("--floor-load", action="store_true",
                     help="also measure the floor with every other CPU kept busy (after the run): the load a run puts on "
                          "the machine besides the plant host's cycle thread")
-    ap.add_argument("--scenario", default=str(S.PAPER))
-    ap.add_argument("--set", dest="sets", action="append", default=[])
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--scenario", default=str(S.PAPER), help="scenario TOML (default: the paper's)")
+    ap.add_argument("--set", dest="sets", action="append", default=[],
+                    help="override a scenario value, KEY=VALUE (repeatable)")
+    ap.add_argument("--out", default=None, help="output directory (default: runs/hil-TRANSPORT)")
     ap.add_argument("--cycles", type=int, default=None, help="run only this many cycles")
     ap.add_argument("--lcm-url", default=LCM_URL, help="LCM group of the states (plant -> controller)")
     ap.add_argument("--lcm-url-in", default=LCM_URL_IN,
@@ -182,15 +186,17 @@ def main(argv=None) -> int:
                     help="how the controller receives the states: its own socket, or liblcm's receive thread")
     ap.add_argument("--ctrl-expect-spin-us", type=int, default=150,
                     help="real time, LCM: the controller spins this long either side of the next state's expected arrival")
-    ap.add_argument("--spin-us", type=float, default=None, help="wait for an answer spinning this long before sleeping (100)")
-    ap.add_argument("--prefix", default="DUALARM_")
+    ap.add_argument("--spin-us", type=float, default=None,
+                    help="wait for an answer spinning this long before sleeping (100)")
+    ap.add_argument("--prefix", default="DUALARM_", help="the LCM channels' prefix")
     ap.add_argument("--timeout-ms", type=int, default=100, help="the controller's safe-state timeout")
     ap.add_argument("--ctrl-persist", default=None, metavar="FILE",
                     help="the controller keeps its adapted estimates in this A/B store and restores them at start")
     ap.add_argument("--timeout-stop", choices=("hold", "ramp", "zero"), default="hold",
                     help="what the controller's watchdog sends while no state comes (docs/safety.md)")
     ap.add_argument("--resend-ms", type=float, default=20.0, help="lockstep: re-send a state after this wait")
-    ap.add_argument("--give-up-s", type=float, default=10.0)
+    ap.add_argument("--give-up-s", type=float, default=10.0,
+                    help="lockstep: end the run when no command came for this long [s]")
     ap.add_argument("--keep-waiting", action="store_true", help="keep waiting if the controller exits")
     ap.add_argument("--no-applied-cycle", action="store_true",
                     help="the plant does not say whose command it applied (a drive without that field): the controller "
@@ -208,12 +214,13 @@ def main(argv=None) -> int:
     ap.add_argument("--can-channels", default=None,
                     help="channels of buses a and b: serial ports for slcan, interfaces for socketcan (can0,can1); "
                          "given, the controller is not started here")
-    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--no-figures", action="store_true", help="write no figures")
     ap.add_argument("--no-metrics", action="store_true", help="skip metrics.json (long soak runs: millions of events)")
-    ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--progress", action="store_true", help="a progress line on stderr")
     ap.add_argument("--quiet", action="store_true", help="do not print transport.json")
-    ap.add_argument("--loss", type=float, default=0.0, help="lose this fraction of the states (CAN: one frame of the set)")
-    ap.add_argument("--loss-seed", type=int, default=7)
+    ap.add_argument("--loss", type=float, default=0.0,
+                    help="lose this fraction of the states (CAN: one frame of the set)")
+    ap.add_argument("--loss-seed", type=int, default=7, help="the seed of --loss and --random-faults")
     ap.add_argument("--random-faults", type=float, default=0.0,
                     help="inject a random wire or sensor fault in this fraction of the cycles")
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE[:ARG]",

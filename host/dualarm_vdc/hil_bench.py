@@ -233,7 +233,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cycles", type=int, default=10000, help="lockstep cycles per run (C++ host)")
     ap.add_argument("--python-cycles", type=int, default=3000, help="lockstep cycles per run (Python host)")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3, help="lockstep runs per transport and host")
     ap.add_argument("--seconds", type=float, default=60.0, help="length of each real-time run")
     ap.add_argument("--floor-seconds", type=float, default=30.0, help="length of each floor measurement")
     ap.add_argument("--kernel-trace", choices=("auto", "on", "off"), default="auto",

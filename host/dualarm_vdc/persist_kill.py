@@ -58,8 +58,8 @@ def run(kills: int = 1000, seed: int = 1, chunk: int = 64, pause_us: int = 20) -
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--kills", type=int, default=1000)
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--kills", type=int, default=1000, help="kills of the writer in mid-write")
+    ap.add_argument("--seed", type=int, default=1, help="the seed of the kill times")
     a = ap.parse_args(argv)
     r = run(a.kills, a.seed)
     print(json.dumps(r, indent=1))

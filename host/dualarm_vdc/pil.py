@@ -500,12 +500,14 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--target", choices=sorted(TARGETS), default="cortex-m4")
-    ap.add_argument("--cycles", type=int, default=10000)
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--target", choices=sorted(TARGETS), default="cortex-m4",
+                    help="the image: Cortex-M4F (mps2-an386), Cortex-M7 (mps2-an500) or the STM32F405 port (netduinoplus2)")
+    ap.add_argument("--cycles", type=int, default=10000, help="closed-loop cycles")
+    ap.add_argument("--out", default=None, help="output directory (default: runs/pil/TARGET)")
     ap.add_argument("--tick", action="store_true", help="STM32F405: the law at TIM2's 1 kHz tick (real-time mode)")
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--set", dest="sets", action="append", default=[])
+    ap.add_argument("--no-figures", action="store_true", help="write no figures")
+    ap.add_argument("--set", dest="sets", action="append", default=[],
+                    help="override a scenario value, KEY=VALUE (repeatable)")
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out) if a.out else ROOT / "runs" / "pil" / (a.target + ("-tick" if a.tick else ""))
     try:

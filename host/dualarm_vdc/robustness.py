@@ -590,7 +590,7 @@ def doc_from(reports) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--fuzz-seconds", type=int, default=60)
+    ap.add_argument("--fuzz-seconds", type=int, default=60, help="seconds per fuzz target")
     ap.add_argument("--soak-seconds", type=int, default=600, help="0: summarise an existing soak run")
     ap.add_argument("--soak-repeats", type=int, default=1, help="run the soak this many times in a row per transport")
     ap.add_argument("--soak-transports", default="lcm,can", help="the soak's transports (lcm, can)")
@@ -602,7 +602,8 @@ def main(argv=None) -> int:
                          "soak per transport and the board's cases per target from every report that has them)")
     ap.add_argument("--matrix-cells", default="", help="the safety matrix's cells (default all: lcm-lockstep,lcm-rt,"
                     "can-lockstep,can-rt); lcm-lockstep is always one")
-    ap.add_argument("--skip", default="", help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
+    ap.add_argument("--skip", default="",
+                    help="comma-separated: faults,random_faults,sigkill,scenario_fuzz,fuzz,sanitizers,analysers,"
                          "safety_matrix,stall_cases,real_stall_cases,board,persistence,soak")
     ap.add_argument("--board-targets", default="cortex-m4,stm32f405",
                     help="the PIL images the board's cases run on (board: param_cases, pil_safety_cases)")

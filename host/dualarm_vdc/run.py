@@ -100,8 +100,9 @@ def main(argv=None) -> int:
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scenario value, e.g. --set environment.stiffness=20000 (repeatable)")
     ap.add_argument("--out", default=None, help="output directory (default: runs/paper, or runs/dual_panda)")
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto")
+    ap.add_argument("--no-figures", action="store_true", help="write no figures")
+    ap.add_argument("--progress", choices=("auto", "always", "never"), default="auto",
+                    help="the progress bar on stderr (auto: when it is a terminal)")
     dp = ap.add_argument_group("a dual-Panda scenario only")
     dp.add_argument("--no-robustness", action="store_true", help="skip the table's stiffness and height variants")
     dp.add_argument("--no-crosscheck", action="store_true", help="skip the comparison with Pinocchio and MuJoCo")

@@ -447,9 +447,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", default="", help="comma-separated case names")
     ap.add_argument("--stall", action="store_true", help="also the stall cases")
-    ap.add_argument("--real-stall", action="store_true", help="also the real stalls (SIGSTOP of the controller process)")
+    ap.add_argument("--real-stall", action="store_true",
+                    help="also the real stalls (SIGSTOP of the controller process)")
     ap.add_argument("--matrix", action="store_true", help="also every case over LCM and CAN, lockstep and real time")
-    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--out", default=str(OUT), help="output directory")
     a = ap.parse_args(argv)
     out = pathlib.Path(a.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -235,9 +235,10 @@ def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: flo
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(sr.DUAL_PANDA))
-    ap.add_argument("--set", dest="sets", action="append", default=[])
-    ap.add_argument("--cycles", type=int, default=2000)
+    ap.add_argument("--scenario", default=str(sr.DUAL_PANDA), help="scenario TOML (default: the dual-Panda one)")
+    ap.add_argument("--set", dest="sets", action="append", default=[],
+                    help="override a scenario value, KEY=VALUE (repeatable)")
+    ap.add_argument("--cycles", type=int, default=2000, help="cycles to run")
     ap.add_argument("--out", default=None, help="default runs/dual_panda_canfd (with --process: ..._process)")
     ap.add_argument("--process", action="store_true",
                     help="the controller process (vdc_ctrl_app --transport canfd) over slcan FD lines on a pseudo-terminal")

@@ -163,10 +163,11 @@ def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_",
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scenario", default=str(sr.DUAL_PANDA))
-    ap.add_argument("--set", dest="sets", action="append", default=[])
-    ap.add_argument("--cycles", type=int, default=2000)
-    ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda_hil"))
+    ap.add_argument("--scenario", default=str(sr.DUAL_PANDA), help="scenario TOML (default: the dual-Panda one)")
+    ap.add_argument("--set", dest="sets", action="append", default=[],
+                    help="override a scenario value, KEY=VALUE (repeatable)")
+    ap.add_argument("--cycles", type=int, default=2000, help="cycles to run")
+    ap.add_argument("--out", default=str(ROOT / "runs" / "dual_panda_hil"), help="output directory")
     ap.add_argument("--no-netns", action="store_true", help="already in a namespace with multicast on loopback")
     ap.add_argument("--fault", action="append", default=[], metavar="KIND@CYCLE",
                     help=f"damage that cycle's first sending; KIND one of {', '.join(LCM_FAULTS)}")

@@ -265,11 +265,11 @@ def sweep(spec_path: pathlib.Path, out: pathlib.Path | None = None, workers: int
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--spec", required=True)
-    ap.add_argument("--out", default=None)
+    ap.add_argument("--spec", required=True, help="the sweep's spec TOML (host/sweeps/NAME.toml)")
+    ap.add_argument("--out", default=None, help="working directory (default: runs/sweeps/NAME)")
     ap.add_argument("--workers", type=int, default=None, help="local cluster: worker processes (default: one per core)")
     ap.add_argument("--scheduler", default=None, help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
-    ap.add_argument("--no-progress", action="store_true")
+    ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
     try:
         s = sweep(pathlib.Path(a.spec), pathlib.Path(a.out) if a.out else None, a.workers, a.scheduler,

@@ -71,3 +71,35 @@ def test_nothing_edits_the_module_search_path():
             if edit.search(line):
                 hits.append(f"{f.relative_to(ROOT)}:{i}: {line.strip()}")
     assert not hits, "\n".join(hits)
+
+
+def test_every_option_of_every_subcommand_says_what_it_does(monkeypatch):
+    """Each subcommand's parser, caught as its main builds it: every option carries a help text."""
+    import argparse
+    import importlib
+
+    class Built(Exception):
+        pass
+
+    parsers = []
+
+    def catch(self, *a, **k):
+        parsers.append(self)
+        raise Built
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", catch)
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_known_args", catch)
+    bare = []
+    for name, (mod, _) in cli.COMMANDS.items():
+        parsers.clear()
+        with pytest.raises(Built):
+            importlib.import_module(f"dualarm_vdc.{mod}").main([])
+        stack = list(parsers)
+        while stack:
+            p = stack.pop()
+            for act in p._actions:
+                if isinstance(act, argparse._SubParsersAction):
+                    stack += list(act.choices.values())
+                elif act.option_strings and not act.help:
+                    bare.append(f"{name} {act.option_strings[-1]}")
+    assert not bare, bare
