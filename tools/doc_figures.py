@@ -10,7 +10,10 @@ and this tool rewrites what is between the two lines from the artefact. `--check
 fails when a block differs from what the artefact gives (tests/python/test_doc_figures.py runs the
 scenario and checks the README this way).
 
-    .venv/bin/python tools/doc_figures.py [--metrics runs/paper/metrics.json] [--check] [FILE ...]
+    .venv/bin/python tools/doc_figures.py [--metrics runs/paper/metrics.json] [--timing build/timing] [--check] [FILE ...]
+
+Blocks: paper-metrics (the README's table, from a `make run`); cycle-cost, cycle-stages and presets
+(docs/targets.md, from `make timing`).
 """
 from __future__ import annotations
 
@@ -51,7 +54,83 @@ def paper_metrics(m: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-RENDER = {"paper-metrics": ("metrics", paper_metrics)}
+def _n(x) -> str:
+    return f"{round(x):,}"
+
+
+def cycle_cost(t: dict) -> str:
+    """The cycle's cost per target and form, and per preset (build/timing/cortex-m{4,7}.json: make timing)."""
+    names = {"cortex-m4": "Cortex-M4F", "cortex-m7": "Cortex-M7"}
+    lines = ["| target | build | VDC form | instructions per cycle, mean / max | time per cycle (mean) | "
+             "bit-identical cycles | flash | RAM | stack |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for tgt in ("cortex-m4", "cortex-m7"):
+        d = t[tgt]
+        for form in ("planar", "spatial"):
+            f = d["forms"][form]
+            us = f["us_per_cycle_at_mhz"]
+            mem = (f"{d['objects_flash_bytes'] / 1000:.1f} kB (objects) | {d['objects_ram_bytes'] / 1000:.1f} kB | "
+                   f"{d['stack_bytes'] / 1000:.1f} kB") if form == "planar" else "| |"
+            lines.append(f"| {names[tgt]} | default | {form} | {_n(f['instructions_per_cycle_mean'])} / "
+                         f"{_n(f['instructions_per_cycle_max'])} | {us['mean_us'][0]:.0f}-{us['mean_us'][1]:.0f} us at "
+                         f"{us['mhz']} MHz | {f['bit_identical_cycles']} of {d['cycles_replayed']} | {mem} |")
+        pr = d["presets"]["planar3"]
+        lines.append(f"| {names[tgt]} | planar3 | planar | {_n(pr['instructions_per_cycle_mean'])} | | "
+                     f"{pr['bit_identical_cycles_vs_host']} of {pr['cycles']} | {pr['flash_bytes'] / 1000:.1f} kB "
+                     f"(linked) | {pr['ram_bytes'] / 1000:.1f} kB | {pr['stack_bytes'] / 1000:.1f} kB |")
+        dp = d["dual_panda"]
+        us = dp["us_per_cycle_at_mhz"]
+        lines.append(f"| {names[tgt]} | default | dual Panda, 2 x 7 spatial | {_n(dp['instructions_per_cycle_mean'])} / "
+                     f"{_n(dp['instructions_per_cycle_max'])} | {us['mean_us'][0]:.0f}-{us['mean_us'][1]:.0f} us at "
+                     f"{us['mhz']} MHz | {dp['bit_identical_cycles_vs_host']} of {dp['cycles']} | | | |")
+    return "\n".join(lines) + "\n"
+
+
+STAGES = (("check", "checks (inputs, internal reference, plausibility)"), ("kinematics", "kinematics, both arms"),
+          ("filter", "Kalman filter"), ("force_separation", "object pose, force separation"),
+          ("outer_loop", "outer loop"), ("inner_loop", "inner loop"),
+          ("reference_arm_a", "arm a: desired motion, required velocity"), ("vdc_arm_a", "arm a: VDC link + joint"),
+          ("reference_arm_b", "arm b: desired motion, required velocity"), ("vdc_arm_b", "arm b: VDC link + joint"),
+          ("ifc_and_output", "PI, torque sum, guard, safety monitor, output"))
+
+
+def cycle_stages(t: dict) -> str:
+    cols = [(tgt, form) for form in ("planar", "spatial") for tgt in ("cortex-m4", "cortex-m7")]
+    short = {"cortex-m4": "M4F", "cortex-m7": "M7"}
+    lines = ["| stage | " + " | ".join(f"{short[tg]} {fo}" for tg, fo in cols) + " |", "| --- |" + " --- |" * len(cols)]
+    for key, label in STAGES:
+        lines.append(f"| {label} | " + " | ".join(_n(t[tg]["forms"][fo]["per_block_instructions_mean"][key])
+                                               for tg, fo in cols) + " |")
+    lines.append("| the cycle | " + " | ".join(_n(t[tg]["forms"][fo]["instructions_per_cycle_mean"]) for tg, fo in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def presets(t: dict) -> str:
+    short = {"cortex-m4": "M4F", "cortex-m7": "M7"}
+    lines = ["| preset | target | flash (linked library) | RAM (static + params + state + output) | stack | "
+             "instructions/cycle | vs host |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name in ("spatial7", "planar3"):
+        for tgt in ("cortex-m4", "cortex-m7"):
+            pr = t[tgt]["presets"][name]
+            lines.append(f"| {name} | {short[tgt]} | {_n(pr['flash_bytes'])} B | {_n(pr['ram_bytes'])} B | "
+                         f"{_n(pr['stack_bytes'])} B | {_n(pr['instructions_per_cycle_mean'])} | "
+                         f"{_n(pr['bit_identical_cycles_vs_host'])}/{_n(pr['cycles'])} bit-identical |")
+    return "\n".join(lines) + "\n"
+
+
+RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", cycle_cost),
+          "cycle-stages": ("timing", cycle_stages), "presets": ("timing", presets)}
+
+
+class _Lazy(dict):
+    """The artefacts, each read when a block first needs it."""
+
+    def __init__(self, **loaders):
+        super().__init__()
+        self.loaders = loaders
+
+    def __missing__(self, key):
+        self[key] = self.loaders[key]()
+        return self[key]
 
 
 def render(text: str, artefacts: dict) -> str:
@@ -66,12 +145,16 @@ def render(text: str, artefacts: dict) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("files", nargs="*", default=[str(ROOT / "README.md")])
+    ap.add_argument("files", nargs="*", default=[str(ROOT / "README.md"), str(ROOT / "docs" / "targets.md")])
     ap.add_argument("--metrics", default=str(ROOT / "runs" / "paper" / "metrics.json"),
                     help="the metrics.json of a `make run` of the paper's scenario")
+    ap.add_argument("--timing", default=str(ROOT / "build" / "timing"),
+                    help="the directory of make timing's cortex-m4.json and cortex-m7.json")
     ap.add_argument("--check", action="store_true", help="fail when a block differs; write nothing")
     a = ap.parse_args(argv)
-    art = {"metrics": json.loads(pathlib.Path(a.metrics).read_text())}
+    art = _Lazy(metrics=lambda: json.loads(pathlib.Path(a.metrics).read_text()),
+                timing=lambda: {t: json.loads((pathlib.Path(a.timing) / f"{t}.json").read_text())
+                                for t in ("cortex-m4", "cortex-m7")})
     stale = []
     for f in map(pathlib.Path, a.files):
         old = f.read_text()

@@ -42,3 +42,17 @@ def test_the_robustness_page_is_generated_from_the_kept_reports():
     cmd = re.search(r"--doc-from ([^`]+)`", page).group(1).split()
     assert cmd and all(c.startswith("docs/results/") for c in cmd)   # kept in git, not runs/
     assert robustness.doc_from([ROOT / c for c in cmd]).replace(str(ROOT) + "/", "") == page
+
+
+def test_the_cycle_cost_in_the_targets_doc_is_this_commits(tmp_path):
+    """docs/targets.md's tables of instructions, memory and presets are make timing's JSON of these sources
+    (QEMU counts instructions: the same sources give the same figures on every machine)."""
+    from dualarm_vdc import timing
+    out = ROOT / "build" / "timing"
+    if any(timing.stale(out / f"{t}.json") for t in timing.TARGETS):
+        timing.timing()          # remade from the current sources, not an earlier run's
+    df = load_tool("doc_figures")
+    doc = (ROOT / "docs" / "targets.md").read_text()
+    for block in ("cycle-cost", "cycle-stages", "presets"):
+        assert f"<!-- generated: {block}" in doc
+    assert df.main(["--check", "--timing", str(out), str(ROOT / "docs" / "targets.md")]) == 0
