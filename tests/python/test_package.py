@@ -103,3 +103,18 @@ def test_every_option_of_every_subcommand_says_what_it_does(monkeypatch):
                 elif act.option_strings and not act.help:
                     bare.append(f"{name} {act.option_strings[-1]}")
     assert not bare, bare
+
+
+def test_the_readme_is_short_and_the_code_says_what_it_does_not_which_issue():
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 150
+    issue = re.compile(r"issue ?#?[0-9]+", re.I)
+    hits = [f"README.md:{i}" for i, line in enumerate(readme.splitlines(), 1) if issue.search(line)]
+    for top in ("firmware", "host", "tools"):
+        for p in (ROOT / top).rglob("*"):
+            if p.is_file() and p.suffix in (".c", ".h", ".cpp", ".hpp", ".py", ".sh", ".def", ".dbc", ".json", ".toml",
+                                            ".ld", ".s", ".txt", ".cmake", "") and "__pycache__" not in p.parts:
+                for i, line in enumerate(p.read_text(errors="replace").splitlines(), 1):
+                    if issue.search(line):
+                        hits.append(f"{p.relative_to(ROOT)}:{i}: {line.strip()}")
+    assert not hits, "\n".join(hits)
