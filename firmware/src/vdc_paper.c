@@ -113,7 +113,8 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
             }
             jp->kd[i] = VDC_R(10.0);
             for (j = 0; j < VDC_JOINT_NP; ++j) {
-                jp->P[i][j] = VDC_R(1.0);
+                /* (21)'s gains of [B, k_c, k_v, c]; B held at 0: the rotor inertia is not adapted */
+                jp->P[i][j] = (j == 0) ? VDC_R(0.0) : VDC_R(1.0);
                 jp->theta0[i][j] = VDC_R(0.0);
                 jp->theta_min[i][j] = VDC_R(-10.0);
                 jp->theta_max[i][j] = VDC_R(10.0);
@@ -165,13 +166,14 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
     p->outer.dyn_damping = 1u;
     p->kf.n_ch = 7u;
     for (i = 0; i < VDC_KF_MAX_CH; ++i) {
-        p->kf.q[i] = VDC_R(1.0e3);  /* [N^2/s^3]: natural frequency (q / (r dt))^(1/4) = 45 rad/s */
+        p->kf.q[i] = VDC_R(50.0);   /* [N^2/s^3]: natural frequency (q / (r dt))^(1/4) = 21 rad/s */
         p->kf.r[i] = VDC_R(0.25);   /* (0.5 N)^2 sensor noise (assumption) */
     }
     p->kf.r[2] = VDC_R(0.0025);     /* moments: (0.05 N m)^2 */
     p->kf.r[5] = VDC_R(0.0025);
-    p->kf.q[2] = VDC_R(10.0);       /* same bandwidth for the moment channels */
-    p->kf.q[5] = VDC_R(10.0);
+    p->kf.q[2] = VDC_R(0.5);        /* the same bandwidth for the moment channels */
+    p->kf.q[5] = VDC_R(0.5);
+    p->kf.q[6] = VDC_R(1000.0);     /* the contact force, faster (45 rad/s): at 21 rad/s the outer loop rings */
     p->kf.p0_rate = VDC_R(100.0);
     p->kf.dt_steady = VDC_R(0.0); /* section 5's start: P = diag(r, p0_rate) */
     p->kf.gate = VDC_R(0.0);      /* section 5's filter takes every sample */
@@ -182,8 +184,8 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
         p->lambda[i] = VDC_R(20.0);
     }
     for (i = 0; i < 3; ++i) {
-        p->wrench_max[i] = VDC_R(500.0);
-        p->wrench_max[3 + i] = VDC_R(100.0);
+        p->wrench_max[i] = VDC_R(2000.0);     /* [N]: the sensor's range */
+        p->wrench_max[3 + i] = VDC_R(500.0);  /* [N m] */
     }
     p->f_contact_max = VDC_R(500.0);
     p->contact_threshold = VDC_R(1.0);

@@ -34,7 +34,7 @@
 #define VDC_PNAME(name)
 #endif
 #define VDC_PARAM(block, name, type, field, rows, cols, lo, hi, bounds, lo_field, hi_field, status, cond, unit, \
-                  eq, doc)                                                                                        \
+                  eq, doc, dflt, key)                                                                             \
     {VDC_PNAME(name)(uint16_t)offsetof(VDC_PT_##block, field),                                                             \
      VDC_PSTRIDE_##rows(VDC_PT_##block, field), (uint16_t)offsetof(VDC_PT_##block, lo_field),                     \
      (uint16_t)offsetof(VDC_PT_##block, hi_field), (uint8_t)VDC_PB_##block, (uint8_t)VDC_PTY_##type,              \
@@ -47,9 +47,12 @@ static const vdc_param_t TABLE[] = {
 #undef VDC_PARAM
 
 #ifdef VDC_PARAM_DOCS
+/* the .def's defaults: DF(v) one value for every element, PER element by element (vdc_paper.c) */
+#define DF(v) 1u, (double)(v)
+#define PER 0u, 0.0
 #define VDC_PARAM(block, name, type, field, rows, cols, lo, hi, bounds, lo_field, hi_field, status, cond, unit, \
-                  eq, doc)                                                                                        \
-    {unit, eq, doc},
+                  eq, doc, dflt, key)                                                                             \
+    {unit, eq, doc, key, dflt},
 const vdc_param_doc_t *vdc_param_docs(void)
 {
     static const vdc_param_doc_t DOCS[] = {

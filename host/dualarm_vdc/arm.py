@@ -58,9 +58,9 @@ class ArmModel:
         return ts[:, [0, 1, 2, 6]]
 
     # ---------------------------------------------------------- C structs
-    def write_c(self, vdc, p, w_min: float = 1e-3, lambda_max: float = 0.05) -> None:
+    def write_c(self, vdc, p, w_min: float, lambda_max: float) -> None:
         """Fill a vdc_arm_params_t. w_min and lambda_max: the damped least squares' threshold and damping (a
-        scenario gives its own, [controller] w_min and lambda_max; these defaults serve the block tests)."""
+        scenario's [controller] w_min and lambda_max, or the table's defaults: params.default)."""
         n = self.n
         p.n_dof = n
         p.m = len(self.task_rows)

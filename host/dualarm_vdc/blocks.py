@@ -3,16 +3,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import params
 from .arm import ArmModel
 
 
 class Kin:
     """Kinematics of one arm through the C library."""
 
-    def __init__(self, vdc, arm: ArmModel):
+    def __init__(self, vdc, arm: ArmModel, w_min: float | None = None, lambda_max: float | None = None):
+        """w_min, lambda_max: the damped least squares' (None: the table's defaults)."""
         self.vdc, self.arm = vdc, arm
         self.p = vdc.new("vdc_arm_params_t")
-        arm.write_c(vdc, self.p)
+        arm.write_c(vdc, self.p, params.default("arm.w_min") if w_min is None else w_min,
+                    params.default("arm.lambda_max") if lambda_max is None else lambda_max)
         st = vdc.lib.vdc_kin_init(self.p)
         if st != 0:
             raise ValueError(vdc.status_str(st))

@@ -50,6 +50,7 @@ def table(variant: str = "d") -> tuple[dict, ...]:
             "rows": DIMS[e.rows], "cols": DIMS[e.cols], "flags": int(e.flags), "cond": CONDS[e.cond],
             "status": status, "status_name": _status_name(v, status),
             "lo": float(e.lo), "hi": float(e.hi),
+            "default": float(d.dflt) if d.has_default else None, "key": _s(v.ffi, d.key) or "",
         })
     return tuple(out)
 
@@ -99,6 +100,37 @@ def _member_at(v, struct: str, off: int, prefix: str = "", scalar: bool = False)
     return f"+{off}"
 
 
+def default(name: str) -> float:
+    """The table's default of an entry (vdc_paper_defaults' value of every element); KeyError for a name not in
+    the table or set element by element."""
+    for e in table():
+        if e["name"] == name and e["default"] is not None:
+            return e["default"]
+    raise KeyError(f"{name}: not a table entry with one default")
+
+
+def scenario_keys(e: dict) -> tuple[bool, list[str]]:
+    """An entry's scenario keys: (True, [key]) when the host writes the key's value to the field unchanged,
+    (False, keys) when it computes the field from them, (False, []) when no scenario sets it."""
+    k = e["key"]
+    if not k:
+        return False, []
+    if k.startswith("~"):
+        return False, k[1:].split(",")
+    return True, [k]
+
+
+def _default_text(e: dict) -> str:
+    return "per element" if e["default"] is None else f"{e['default']:g}"
+
+
+def _key_text(e: dict) -> str:
+    plain, keys = scenario_keys(e)
+    if plain:
+        return f"`{keys[0]}`"
+    return ("from " + ", ".join(f"`{k}`" for k in keys)) if keys else "-"
+
+
 def describe(name: str) -> str | None:
     """'unit ..., range ..., Eq. ...' of a table entry, or None for a name not in the table."""
     for e in with_bound_fields(table()):
@@ -118,19 +150,25 @@ def markdown() -> str:
              "an infinity is refused as `VDC_ERR_PARAM_NONFINITE`. Shapes: `n` joints of the arm, `m` task rows, "
              "`n_p` parameters of the link form (4 planar, 10 spatial), `n_ch` filter channels; the maxima are "
              "the build's preset (`vdc_config.h`). What is not a range (rotations, task rows, m <= n, "
-             "n_ch = 2 m + 1, schedules, the contact normal's length) is checked in the blocks' code.", ""]
+             "n_ch = 2 m + 1, schedules, the contact normal's length) is checked in the blocks' code.", "",
+             "The default is `vdc_paper_defaults`' value of every element (\"per element\": set element by element "
+             "from the arm model, per arm or per channel, `vdc_paper.c`). The scenario key is the scenario file's "
+             "key whose value the host writes to the field unchanged, one name from the TOML to the C struct; "
+             "\"from\" names the keys the host computes the field from. A test checks every default against "
+             "`vdc_paper_defaults` and every plain key three ways: `host/scenarios/paper.toml`'s value, the field "
+             "the host writes from it and the default agree.", ""]
     for b, (short, struct, per) in BLOCKS.items():
         rows = [e for e in t if e["block"] == short]
         if not rows:
             continue
         lines += [f"## `{struct}`" + (f" ({per})" if per else ""), "",
-                  "| name | type | shape | unit | range | refused as | equation | description |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "| name | type | shape | unit | default | range | refused as | scenario key | equation | description |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for e in rows:
             shape = " x ".join(x for x in (e["rows"], e["cols"]) if x and x != "1") or "1"
             cond = f" ({e['cond']})" if e["cond"] else ""
-            cells = [f"`{e['name']}`", e["type"], shape, e["unit"], range_text(e) + cond, f"`{e['status_name']}`",
-                     e["eq"], e["doc"]]
+            cells = [f"`{e['name']}`", e["type"], shape, e["unit"], _default_text(e), range_text(e) + cond,
+                     f"`{e['status_name']}`", _key_text(e), e["eq"], e["doc"]]
             lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
         lines.append("")
     return "\n".join(lines)

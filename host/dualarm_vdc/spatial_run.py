@@ -137,12 +137,12 @@ def ctrl_params(vdc, sc: dict, algorithm: int, s: sp.DualSetup | None = None):
     S.write_gains(vdc, p, c, sc["run"]["dt"], 6)
     p.kf.n_ch = 2 * 6 + 1   # the force filter's channels: two 6-D wrenches and the contact force
     kq, kr = vdc.arr(p.kf.q), vdc.arr(p.kf.r)
-    sn = sc["sensors"]
+    sn, (fl_f, fl_m, fl_c) = sc["sensors"], c["kf_noise_floor"]
     for k in range(2):
         kq[6 * k:6 * k + 3], kq[6 * k + 3:6 * k + 6] = c["kf_q_force"], c["kf_q_moment"]
-        kr[6 * k:6 * k + 3] = max(sn["force_noise"], 0.05) ** 2
-        kr[6 * k + 3:6 * k + 6] = max(sn["moment_noise"], 0.005) ** 2
-    kq[12], kr[12] = c["kf_q_contact"], max(sn["contact_noise"], 0.05) ** 2
+        kr[6 * k:6 * k + 3] = max(sn["force_noise"], fl_f) ** 2
+        kr[6 * k + 3:6 * k + 6] = max(sn["moment_noise"], fl_m) ** 2
+    kq[12], kr[12] = c["kf_q_contact"], max(sn["contact_noise"], fl_c) ** 2
     p.kf.dt_steady = c["kf_dt_steady"]
     p.kf.gate = c["kf_gate"]
     vdc.arr(p.contact_n)[:] = sc["environment"]["normal"]

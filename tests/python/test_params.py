@@ -2,7 +2,7 @@
 the struct layouts as cffi sees them; every entry, pushed just outside its range in the paper's
 configuration, is refused by vdc_ctrl_init with its status and its name, and by the block's own init
 with the same status (the two could disagree before); just inside, that entry passes; docs/parameters.md
-is the table's."""
+is the table's; the defaults and scenario keys agree with vdc_paper_defaults and paper.toml."""
 import math
 import re
 
@@ -143,3 +143,112 @@ def test_a_refusal_names_unit_range_and_equation():
     from dualarm_vdc.sim import Sim, SimError
     with pytest.raises(SimError, match=r"outer\.H must lie in \[0, 1e\+09\] \(\[kg\] in \(0, 1e\+09\], \(30\)"):
         Sim(S.load(sets=["controller.H_o=0.0"]), 1)
+
+
+# ---------------------------------------------------------------- defaults and scenario keys
+DIMS = {"n": 3, "m": 3, "n_p": 4, "n_ch": 7, "arm": 2}   # the paper's configuration: 3 joints, 3 task rows, planar
+
+
+def checked(p, e, arm):
+    """The values of the elements of an entry the init checks (rows x cols with the paper's extents), as a
+    float array of shape (rows, cols)."""
+    ptr, base, _, size = element(p, e, 0)
+    rows = 1 if e["rows"] is None else (int(e["rows"]) if e["rows"].isdigit() else DIMS[e["rows"]])
+    cols = int(e["cols"]) if e["cols"].isdigit() else DIMS[e["cols"]]
+    ptr, base, _, _ = element(p, e, arm if e["rows"] != "arm" else 0)
+    ty = V.ffi.typeof(ptr)
+    out = np.zeros((rows, cols))
+    for r in range(rows):
+        row = V.ffi.cast("uint8_t *", ptr) + r * e["row_stride"]
+        out[r] = [float(V.ffi.cast(ty, row + c * size)[0]) for c in range(cols)]
+    return out
+
+
+def toml_value(sc, key):
+    node = sc
+    for part in key.split("."):
+        node = node[part]
+    return node
+
+
+def defaults():
+    p = V.new("vdc_ctrl_params_t")
+    V.lib.vdc_paper_defaults(p)
+    return p
+
+
+ARMS = (0, 1)
+
+
+@pytest.mark.parametrize("i", range(len(T)), ids=[f"{e['name']}#{i}" for i, e in enumerate(T)])
+def test_every_default_is_the_paper_defaults_value(i):
+    """DF(v): vdc_paper_defaults sets every checked element to v (both arms of a per-arm block)."""
+    e = T[i]
+    if e["default"] is None:
+        pytest.skip("set element by element")
+    p = defaults()
+    for arm in (ARMS if e["block"] in ("arm", "link", "joint") else (0,)):
+        np.testing.assert_array_equal(checked(p, e, arm), e["default"], err_msg=e["name"])
+
+
+PLAIN = [e for e in T if params.scenario_keys(e)[0]]
+
+
+@pytest.mark.parametrize("e", PLAIN, ids=[e["name"] for e in PLAIN])
+def test_a_plain_key_is_written_unchanged_and_is_the_default(e):
+    """paper.toml's value of the key, the field the host writes from it, and vdc_paper_defaults agree on
+    every checked element: one name and one value from the TOML to the C struct."""
+    key = params.scenario_keys(e)[1][0]
+    v = np.asarray(toml_value(SC, key), float)
+    host, lib = config(), defaults()
+    for arm in (ARMS if e["block"] in ("arm", "link", "joint") else (0,)):
+        want = np.broadcast_to(v, checked(host, e, arm).shape)
+        np.testing.assert_array_equal(checked(host, e, arm), want, err_msg=f"{e['name']} from {key}")
+        np.testing.assert_array_equal(checked(lib, e, arm), want, err_msg=f"{e['name']}: vdc_paper_defaults")
+    if e["default"] is not None:
+        assert np.all(v == e["default"]), (e["name"], key)
+
+
+def test_every_key_is_a_scenario_files_and_every_parameter_of_the_paper_toml_has_an_entry():
+    """Each key the table names exists in a shipped scenario file (the paper's or the dual-Panda one), and each
+    key of paper.toml's [controller] and [safety] is named by the table, but the two switches that are not
+    ranges (their C fields carry the same names)."""
+    import tomllib
+    panda = tomllib.loads((S.paths.data("scenarios", "dual_panda.toml")).read_text())
+    named = set()
+    for e in T:
+        for key in params.scenario_keys(e)[1]:
+            named.add(key)
+            found = []
+            for sc in (SC, panda):
+                try:
+                    toml_value(sc, key)
+                    found.append(True)
+                except KeyError:
+                    pass
+            assert found, (e["name"], key)
+    switches = {"controller.tip_wrench_ff", "safety.enabled"}
+    for sec in ("controller", "safety"):
+        for k in SC[sec]:
+            assert f"{sec}.{k}" in named | switches, f"{sec}.{k} is named by no table entry"
+
+
+@pytest.mark.parametrize("e", PLAIN, ids=[e["name"] for e in PLAIN])
+def test_a_plain_key_alone_moves_its_field(e):
+    """The key's value moved to a probe of its own reaches the field, exactly (a value equal to another key's
+    cannot hide a swapped name)."""
+    import copy
+    key = params.scenario_keys(e)[1][0]
+    v = np.asarray(toml_value(SC, key), float)
+    probe = (1.0 - v) if e["type"] == "u8" else (v + 1.0 if e["type"] == "u32" else v * 1.25 + 0.125)
+    sc = copy.deepcopy(SC)
+    *path, last = key.split(".")
+    node = sc
+    for part in path:
+        node = node[part]
+    node[last] = probe.tolist() if probe.ndim else (int(probe) if e["type"] != "real" else float(probe))
+    p = S.ctrl_params(V, sc, 1)
+    for arm in (ARMS if e["block"] in ("arm", "link", "joint") else (0,)):
+        got = checked(p, e, arm)
+        want = np.broadcast_to(np.asarray(node[last], float), got.shape)
+        np.testing.assert_allclose(got, want, rtol=1e-15, atol=0, err_msg=f"{e['name']} from {key}")

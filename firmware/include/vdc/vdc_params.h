@@ -104,6 +104,9 @@ typedef struct {
     const char *unit;
     const char *eq;          /**< the paper's equation, or "-" */
     const char *doc;
+    const char *key;         /**< the scenario file's key, "~keys" (computed from them) or "" (vdc_params.def) */
+    uint8_t has_default;     /**< 1: every checked element defaults to dflt; 0: element by element (vdc_paper.c) */
+    double dflt;             /**< the default of vdc_paper_defaults (has_default) */
 } vdc_param_doc_t;
 
 /** The table and its length. */
