@@ -425,6 +425,7 @@ def real_stall_case_pil(ms: int, out_root: pathlib.Path = OUT, k: int = REAL_STA
          "law_runs_max_per_cycle": int(law_runs.max()), "cycles_without_law_run": int(np.count_nonzero(law_runs == 0)),
          "answers_to_queued_copies": int(answers.size - np.unique(answers).size),
          "answers_to_queued_copies_at_k": int(np.count_nonzero(answers == k) - 1),
+         "copies_sent_at_k": int(np.count_nonzero((np.asarray(ev["kind"]) == 4) & (np.asarray(ev["cycle"]) == k))),
          "internal_force_error_peak_N": float(e[judged].max()),
          "internal_force_error_peak_cycle": int(c[judged][np.argmax(e[judged])]),
          "stop": stop, "expected_stop": "none", "detected": stop != "none", "detection_cycles": None,

@@ -293,6 +293,21 @@ struct Controller {
         return true;
     }
     // SIGCONT once the stop is due to end (or at once with force); the time it was stopped [ns], or -1
+    // the process stopped until it is seen stopped (/proc: state T, at most 0.1 s), for a moment in which what
+    // is sent to it queues in its socket; false if it cannot be stopped
+    bool pause() {
+        if (stopped || stoppable() <= 0 || kill(stoppable(), SIGSTOP) != 0) return false;
+        const std::string stat = "/proc/" + std::to_string(stoppable()) + "/stat";
+        for (int i = 0; i < 1000; ++i) {
+            std::ifstream f(stat);
+            std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+            const auto r = s.rfind(')');
+            if (r == std::string::npos || r + 2 >= s.size() || s[r + 2] == 'T' || s[r + 2] == 't') return true;
+            usleep(100);
+        }
+        return true;
+    }
+    void unpause() { kill(stoppable(), SIGCONT); }
     int64_t resume_if_due(bool force = false) {
         if (!stopped || (!force && dp::mono_ns() < cont_at_ns)) return -1;
         kill(stoppable(), SIGCONT);
@@ -652,7 +667,13 @@ int main(int argc, char **argv) {
             goto integrate;
         }
         if (!held_back.empty()) {   // the end of a stall_burst: the held-back states, oldest first, at once
+            // over LCM a controller process this host can stop is stopped while they go out, so that all of them
+            // are queued in its socket when it next reads, as after a real stall (a controller that runs on the
+            // other core would otherwise take each datagram as it lands, one by one, as a live link's); the
+            // pseudo-terminal of CAN is not stopped for: its buffer could fill and block this host
+            const bool paused = a.transport == "lcm" && ctrl.pause();
             for (const auto &h : held_back) link->send_state(h, dp::Fault::None, false);
+            if (paused) ctrl.unpause();
             held_back.clear();
         }
         for (const auto &x : injected)
