@@ -164,7 +164,7 @@ robustness: build ## faults, stalls, fuzzing, sanitizers, analysers, soak, board
 	  --soak-repeats $(or $(SOAK_REPEATS),1)
 
 # The plant host measured (runs/hil-bench/bench.json): lockstep cycles/s over LCM and
-# CAN-slcan (C++ host, and the Python host for comparison), the LCM ping-pong floor, and
+# CAN-slcan, the LCM ping-pong floor, and
 # real-time runs of SOAK_SECONDS (60) per transport beside the machine's own floor.
 HIL_BENCH_ARGS ?=
 hil-bench: build ## the plant host measured (runs/hil-bench/bench.json)

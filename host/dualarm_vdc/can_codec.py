@@ -2,7 +2,7 @@
 (cantools): encode and decode with range checks, the signal-not-available
 value, alive counter and CRC-8; the frame set of a cycle. The plant host
 itself is C++ (host/hil); this module serves the tests, tools/canlog.py and
-the Python comparison host (pyhost.py)."""
+the plant host's report (bits per frame) and the CAN FD runs."""
 from __future__ import annotations
 
 import numpy as np

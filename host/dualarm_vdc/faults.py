@@ -40,7 +40,6 @@ KINDS = {
 # the kinds each link injects
 PLANT_HOST = ("drop", "duplicate", "stale", "truncate", "corrupt", "overlong", "nan", "pause", "restart",
               "spike", "freeze", "bias", "delay", "plant_restart", "stall", "stall_burst", "drift", "sigstop", "hold")
-PYTHON_HOST = {"lcm": PLANT_HOST[:14], "can": ("drop", "duplicate", "stale", "truncate", "corrupt", "nan")}
 SPATIAL_LCM = ("lose", "duplicate", "garbage", "stale", "nan")
 SPATIAL_CAN_FD = ("lose", "corrupt", "stale", "duplicate")
 

@@ -11,9 +11,7 @@ steps the plant in lockstep or on a 1 kHz wall clock with absolute deadlines,
 injects the faults and writes the log and transport.json. Afterwards it turns
 the log into metrics and figures exactly as `make run` does. LCM multicast
 stays inside a network namespace this command makes (`unshare --net`,
-loopback only) unless --no-netns. `--host python` runs the Python plant host
-in Python instead (lockstep only; `make hil-bench` compares the two).
-See docs/hil.md.
+loopback only) unless --no-netns. See docs/hil.md.
 """
 from __future__ import annotations
 
@@ -31,10 +29,6 @@ from .can_codec import BITS_NOMINAL, BITS_WORST
 from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, RunSetup, finish, in_netns, merge_logs, netns_argv, write_plant_params
 from . import faults as F
 from .paths import ROOT, native as build_dir
-
-# what the Python comparison host implements (it is kept for `make hil-bench` only)
-PY_HOST_FAULTS = {t: set(k) for t, k in F.PYTHON_HOST.items()}
-
 
 def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) -> list[str]:
     cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", args.transport,
@@ -138,27 +132,11 @@ def run_cpp(args, sc) -> int:
     return 0
 
 
-def run_python(args, sc) -> int:
-    from . import pyhost
-    bad = [f for f in args.fault if f.split("@")[0] not in PY_HOST_FAULTS[args.transport]]
-    if args.realtime or bad or (args.transport == "can" and (args.loss or args.random_faults)):
-        print("error: the Python plant host is kept as a lockstep comparison (make hil-bench); it does not implement "
-              + ("--realtime" if args.realtime else f"{', '.join(bad) or '--loss/--random-faults'} on {args.transport}")
-              + ". Use the C++ host (the default).", file=sys.stderr)
-        return 2
-    rc = pyhost.run_lcm(args, sc) if args.transport == "lcm" else pyhost.run_can(args, sc)
-    if rc == 0:
-        finish(pathlib.Path(args.out), sc["run"]["algorithms"][0], sc, args)
-    return rc
-
-
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--transport", choices=("lcm", "can"), default="lcm",
                     help="the link: LCM (UDP multicast in a private network namespace) or CAN (two buses)")
-    ap.add_argument("--host", choices=("cpp", "python"), default="cpp",
-                    help="the plant host: dp_hil (C++, default) or the Python one (comparison)")
     ap.add_argument("--realtime", action="store_true",
                     help="1 kHz wall clock with absolute deadlines instead of lockstep")
     ap.add_argument("--rt-priority", type=int, default=80,
@@ -244,7 +222,7 @@ def main(argv=None) -> int:
     except S.ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    return run_python(args, sc) if args.host == "python" else run_cpp(args, sc)
+    return run_cpp(args, sc)
 
 
 if __name__ == "__main__":

@@ -1,9 +1,8 @@
 """`make hil-bench`: the host-in-the-loop plant host measured on this machine
 -> runs/hil-bench/bench.json.
 
-- lockstep cycles/s over LCM and over CAN-slcan with the C++ host (median of
-  --repeats runs of --cycles cycles), and the Python host in the
-  same run for comparison;
+- lockstep cycles/s over LCM and over CAN-slcan (median of --repeats runs of
+  --cycles cycles);
 - the LCM transport's own floor: a bare two-process ping-pong (no plant, no
   controller, no log);
 - real time at 1 kHz over both transports for --seconds (SOAK_SECONDS): the
@@ -56,10 +55,10 @@ def hil(transport: str, out: pathlib.Path, *extra: str, env: dict | None = None)
     return json.loads((out / "transport.json").read_text())
 
 
-def lockstep(transport: str, host: str, cycles: int, repeats: int) -> dict:
+def lockstep(transport: str, cycles: int, repeats: int) -> dict:
     rates = []
     for i in range(repeats):
-        t = hil(transport, OUT / f"{transport}-{host}-lockstep", "--host", host, "--cycles", str(cycles))
+        t = hil(transport, OUT / f"{transport}-lockstep", "--cycles", str(cycles))
         rates.append(t["round_trips_per_s"])
     return {"median": round(statistics.median(rates), 1), "runs": rates, "cycles": cycles}
 
@@ -172,7 +171,6 @@ def results_doc(res: dict, source: str) -> str:
     """The bench's figures and goals as markdown, every number from `res` (a bench.json)."""
     L, C = res["lcm"], res["can"]
     rows = [("lockstep, C++ host (`dp_hil`) [cycles/s, median]", lambda t: _n(t["lockstep_cycles_per_s"])),
-            ("lockstep, Python host [cycles/s, median]", lambda t: _n(t["python_host_lockstep_cycles_per_s"])),
             ("real time: cycles", lambda t: _n(t["realtime"]["cycles"])),
             ("real time: deadline misses (per 100k)",
              lambda t: f'{_n(t["realtime"]["deadline_misses"])} ({_n(t["realtime"]["misses_per_100k"], 1)})'),
@@ -231,9 +229,8 @@ def results_doc(res: dict, source: str) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--cycles", type=int, default=10000, help="lockstep cycles per run (C++ host)")
-    ap.add_argument("--python-cycles", type=int, default=3000, help="lockstep cycles per run (Python host)")
-    ap.add_argument("--repeats", type=int, default=3, help="lockstep runs per transport and host")
+    ap.add_argument("--cycles", type=int, default=10000, help="lockstep cycles per run")
+    ap.add_argument("--repeats", type=int, default=3, help="lockstep runs per transport")
     ap.add_argument("--seconds", type=float, default=60.0, help="length of each real-time run")
     ap.add_argument("--floor-seconds", type=float, default=30.0, help="length of each floor measurement")
     ap.add_argument("--kernel-trace", choices=("auto", "on", "off"), default="auto",
@@ -270,11 +267,8 @@ def main(argv=None) -> int:
     res: dict = {}
     for tr in ("lcm", "can"):
         print(f"hil-bench: {tr} lockstep ...", flush=True)
-        cpp = lockstep(tr, "cpp", a.cycles, a.repeats)
-        py = lockstep(tr, "python", a.python_cycles, a.repeats)
-        res[tr] = {"lockstep_cycles_per_s": cpp["median"], "lockstep_runs": cpp["runs"],
-                   "python_host_lockstep_cycles_per_s": py["median"], "python_host_lockstep_runs": py["runs"],
-                   "speedup_over_python_host": round(cpp["median"] / py["median"], 2)}
+        cpp = lockstep(tr, a.cycles, a.repeats)
+        res[tr] = {"lockstep_cycles_per_s": cpp["median"], "lockstep_runs": cpp["runs"]}
     print("hil-bench: lcm ping-pong floor ...", flush=True)
     res["lcm"]["transport_floor"] = lcm_floor(max(2000, a.cycles))
     for tr in ("lcm", "can"):
@@ -288,7 +282,6 @@ def main(argv=None) -> int:
     (OUT / "results.md").write_text(results_doc(res, str((OUT / "bench.json").relative_to(ROOT))))
     print(f"{'':26s}{'lcm':>14s}{'can':>14s}")
     rows = [("lockstep cycles/s (C++)", lambda t: t["lockstep_cycles_per_s"]),
-            ("lockstep cycles/s (Python)", lambda t: t["python_host_lockstep_cycles_per_s"]),
             ("real time: cycles", lambda t: t["realtime"]["cycles"]),
             ("  deadline misses", lambda t: t["realtime"]["deadline_misses"]),
             ("  floor misses", lambda t: f'{t["realtime"]["floor_deadline_misses"]} / {t["realtime"]["floor_cycles"]}'),

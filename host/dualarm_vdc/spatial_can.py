@@ -22,12 +22,14 @@ from __future__ import annotations
 import argparse
 import json
 import pathlib
+import re
 import sys
 import time
 
 import numpy as np
 
 from . import can_codec as C
+from . import loop
 from . import spatial_run as sr
 from .paths import ROOT
 from . import faults as F
@@ -43,63 +45,73 @@ def _send_fd(bus, asc, fid: int, data: bytes) -> None:
     asc(msg)
 
 
+class VirtualFdLink(loop.Link):
+    """The in-process controller behind python-can's virtual bus: the plant's end sends the state frames, the
+    controller's end decodes them, steps the controller and sends its command frames, and the plant's end
+    decodes those; every frame goes into the ASC log."""
+    kinds = ()
+
+    def __init__(self, ctl, codec, dt: float, out: pathlib.Path, channel: str):
+        import can
+        self.ctl, self.codec, self.dt = ctl, codec, dt
+        self.bus_p = can.Bus(interface="virtual", channel=channel, fd=True)
+        self.bus_c = can.Bus(interface="virtual", channel=channel, fd=True)
+        self.asc = can.Logger(str(out / "can_fd.asc"))
+        self.frames = self.faults = 0
+
+    def _send(self, bus, fid, data):
+        _send_fd(bus, self.asc, fid, data)
+        self.frames += 1
+
+    @staticmethod
+    def _recv(bus, want: int):
+        got = []
+        while len(got) < want:
+            m = bus.recv(timeout=2.0)
+            if m is None:
+                raise loop.LinkError("a frame did not arrive")
+            got.append((m.arbitration_id, bytes(m.data)))
+        return got
+
+    def send(self, k, m, kind):
+        for fid, data in C.state_frames_fd(self.codec, k, m):
+            self._send(self.bus_p, fid, data)
+        seen = C.as_seen_fd(self.codec, self._recv(self.bus_c, 2))            # the controller's end
+        self.faults += self.ctl.step(k, seen, self.dt, diag=False) != 0
+        for fid, data in C.command_frames_fd(self.codec, k, self.ctl.tau):
+            self._send(self.bus_c, fid, data)
+        return False
+
+    def answer(self, k, timeout_s):
+        return C.command_as_seen_fd(self.codec, self._recv(self.bus_p, 2))   # the plant's end
+
+    def resend(self, k):
+        raise loop.LinkError("the virtual bus loses no frame")
+
+    def close(self):
+        self.asc.stop()
+        self.bus_p.shutdown()
+        self.bus_c.shutdown()
+        return {"frames": self.frames, "controller_faults": int(self.faults)}
+
+
 def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualarm_fd") -> dict:
-    import can
     out.mkdir(parents=True, exist_ok=True)
     codec = C.FdCodec()
     s = sr.setup(sc)
     vdc = load_vdc("f")
     alg = sc["run"]["algorithms"][0]
     ctl = sr.Controller(vdc, sr.ctrl_params(vdc, sc, alg, s))
-    plant = sr.make_plant(sc, s)
     dt = sc["run"]["dt"]
-    bus_p = can.Bus(interface="virtual", channel=channel, fd=True)
-    bus_c = can.Bus(interface="virtual", channel=channel, fd=True)
-    asc = can.Logger(str(out / "can_fd.asc"))
-    applied = np.zeros((cycles, 2, 7))
-    faults = frames = 0
-    t0 = time.perf_counter()
-
-    def send(bus, fid, data):
-        nonlocal frames
-        _send_fd(bus, asc, fid, data)
-        frames += 1
-
-    def recv(bus, want: int):
-        got = []
-        while len(got) < want:
-            m = bus.recv(timeout=2.0)
-            if m is None:
-                raise RuntimeError("a frame did not arrive")
-            got.append((m.arbitration_id, bytes(m.data)))
-        return got
-
-    try:
-        for k in range(cycles):
-            for fid, data in C.state_frames_fd(codec, k, plant.measure()):
-                send(bus_p, fid, data)
-            seen = C.as_seen_fd(codec, recv(bus_c, 2))            # the controller's end
-            faults += ctl.step(k, seen, dt, diag=False) != 0
-            for fid, data in C.command_frames_fd(codec, k, ctl.tau):
-                send(bus_c, fid, data)
-            applied[k] = C.command_as_seen_fd(codec, recv(bus_p, 2))   # the plant's end
-            plant.step(applied[k], dt)
-    finally:
-        asc.stop()
-        bus_p.shutdown()
-        bus_c.shutdown()
-    wall = time.perf_counter() - t0
+    r = loop.lockstep(sr.make_plant(sc, s), VirtualFdLink(ctl, codec, dt, out, channel), cycles, dt)
     ref = sr.run(sc, alg, cycles=cycles, variant="f",
                  meas_filter=lambda k, m: C.as_seen_fd(codec, C.state_frames_fd(codec, k, m)),
                  tau_filter=lambda k, tau: C.command_as_seen_fd(codec, C.command_frames_fd(codec, k, tau)))
-    same = np.all(applied == ref["tau_applied"], axis=(1, 2))
-    load = C.fd_bus_load(C.FD_CYCLE)
     res = {"cycles": cycles, "algorithm": alg, "transport": "CAN FD frames with bit-rate switching on python-can's "
-           "virtual bus (firmware/can/dualarm_vdc_fd.dbc)", "frames": frames,
-           "bit_identical_cycles_vs_in_process": int(same.sum()),
-           "first_differing_cycle": None if same.all() else int(np.argmin(same)),
-           "controller_faults": int(faults), "saturated": codec.saturated, "not_available": codec.not_available,
-           "bus_load_worst_case": load, "wall_time_s": round(wall, 2)}
+           "virtual bus (firmware/can/dualarm_vdc_fd.dbc)", **r.counts,
+           **loop.same_bits(r.applied, ref["tau_applied"]),
+           "saturated": codec.saturated, "not_available": codec.not_available,
+           "bus_load_worst_case": C.fd_bus_load(C.FD_CYCLE), "wall_time_s": round(r.wall_s, 2)}
     (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
 
@@ -107,128 +119,136 @@ def lockstep_fd(sc: dict, out: pathlib.Path, cycles: int, channel: str = "dualar
 FD_FAULTS = F.SPATIAL_CAN_FD
 
 
+class ProcessFdLink(loop.Link):
+    """The controller process (vdc_ctrl_app --transport canfd) as the CAN FD adapter on a pseudo-terminal,
+    spoken to with python-can's slcan interface: each cycle STATE_FD_A and STATE_FD_B out, that cycle's CMD_FD_A
+    and CMD_FD_B in (their alive counter); STATUS_FD frames are read and counted; every frame into the ASC log.
+    A fault damages the cycle's first sending: "lose" STATE_FD_B is not sent, "corrupt" one bit of STATE_FD_A
+    is flipped (its CRC fails), "stale" STATE_FD_A of the cycle before is sent instead (another alive counter),
+    "duplicate" STATE_FD_A goes twice."""
+    kinds = FD_FAULTS
+
+    def __init__(self, out: pathlib.Path, params: pathlib.Path, dt: float, codec):
+        import subprocess
+        import can
+        from .paths import native as build_dir
+        self.codec, self.out = codec, out
+        link_dir = out / "link"
+        link_dir.mkdir(exist_ok=True)
+        cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "canfd", "--can-link",
+               str(link_dir), "--timeout-ms", "1000", "--timeout-stop", "hold", "--dt", str(dt)]
+        self.ctrl_log = open(out / "controller.log", "w")
+        self.ctrl = subprocess.Popen(cmd, stdout=self.ctrl_log, stderr=subprocess.STDOUT)
+        t_end = time.perf_counter() + 5.0
+        while not (link_dir / "can0").exists():
+            if self.ctrl.poll() is not None or time.perf_counter() > t_end:
+                self._stop()
+                raise loop.LinkError("the controller process did not open its CAN FD link: "
+                                     + (out / "controller.log").read_text())
+            time.sleep(0.01)
+        self.bus = can.Bus(interface="slcan", channel=str(link_dir / "can0"), sleep_after_open=0.0)
+        self.bus.set_bitrate(C.FD_BITRATES[0], C.FD_BITRATES[1])   # "S8", "Y5": nominal and data bit rates
+        self.asc = can.Logger(str(out / "can_fd.asc"))
+        self.modes: dict[int, int] = {}   # the process's own verdict of each cycle: its command frames' Mode
+        self.status_frames = self.frames = 0
+        self.sf = self.prev = None
+        self.got: dict[int, bytes] = {}
+
+    def _stop(self):
+        from .hil_setup import stop_process
+        stop_process(self.ctrl)
+        self.ctrl_log.close()
+
+    def _send(self, fid, data):
+        _send_fd(self.bus, self.asc, fid, data)
+        self.frames += 1
+
+    def send(self, k, m, kind):
+        self.sf = C.state_frames_fd(self.codec, k, m)
+        first = list(self.sf)
+        if kind == "stale" and self.prev is None:
+            kind = None                      # cycle 0 has no cycle before: nothing to inject
+        if kind == "lose":
+            first = first[:1]
+        elif kind == "corrupt":
+            d = bytearray(first[0][1])
+            d[10] ^= 0x04
+            first[0] = (first[0][0], bytes(d))
+        elif kind == "stale":
+            first[0] = self.prev[0]
+        elif kind == "duplicate":
+            first = [first[0]] + first
+        for fid, data in first:
+            self._send(fid, data)
+        self.prev, self.got = self.sf, {}
+        return kind is not None
+
+    def answer(self, k, timeout_s):
+        t_end = time.perf_counter() + timeout_s
+        while len(self.got) < 2 and time.perf_counter() < t_end:
+            m = self.bus.recv(timeout=0.002)
+            if m is None:
+                continue
+            m.timestamp = time.time()
+            self.asc(m)
+            self.frames += 1
+            fid, data = m.arbitration_id, bytes(m.data)
+            if fid == C.ID_STATUS_FD:
+                self.status_frames += 1
+                continue
+            v, ok = self.codec.decode(fid, data)
+            if not ok:
+                raise loop.LinkError(f"cycle {k}: a broken command frame {fid:#x}")
+            if v["Alive"] == (k & 0xF):
+                self.got[fid] = data
+                self.modes[k] = max(self.modes.get(k, 0), int(v["Mode"]))
+        return C.command_as_seen_fd(self.codec, list(self.got.items())) if len(self.got) == 2 else None
+
+    def resend(self, k):
+        for fid, data in self.sf:
+            self._send(fid, data)
+
+    def gone(self):
+        return None if self.ctrl.poll() is None else "no command from the controller process (it exited)"
+
+    def close(self):
+        self.asc.stop()
+        self.bus.shutdown()
+        self._stop()
+        return {"frames": self.frames, "status_frames": self.status_frames}
+
+
 def lockstep_fd_process(sc: dict, out: pathlib.Path, cycles: int, give_up_s: float = 10.0, resend_s: float = 0.02,
                         faults: dict | None = None) -> dict:
-    """The closed loop with the controller process over slcan's CAN FD lines on a pseudo-terminal, in lockstep:
-    each cycle the plant sends STATE_FD_A and STATE_FD_B and waits for that cycle's CMD_FD_A and CMD_FD_B
-    (their alive counter); STATUS_FD frames are read and counted. Without both commands after resend_s the plant
-    sends the cycle's frames again. Every frame goes into a Vector ASC log.
-
-    faults {cycle: kind} damage the cycle's first sending (FD_FAULTS): "lose" STATE_FD_B is not sent, "corrupt"
-    one bit of STATE_FD_A is flipped (its CRC fails), "stale" STATE_FD_A of the cycle before is sent instead
-    (another alive counter), "duplicate" STATE_FD_A goes twice. The controller must reject what is broken and
-    count it, the resent frames complete the cycle, and the torques stay those of the run without faults."""
+    """The closed loop with the controller process over slcan's CAN FD lines (ProcessFdLink, faults {cycle:
+    kind} of FD_FAULTS), in lockstep: the controller must reject what is broken and count it, the resent frames
+    complete the cycle, and the torques stay those of the run without faults. The reference is the in-process
+    run through the process's own single-precision decoding and encoding."""
     from .spatial_hil import process_setup
     faults = F.check(faults, FD_FAULTS, "CAN FD")
-    import subprocess
-    import can
-    from .hil_setup import stop_process
-    from .paths import native as build_dir
     codec = C.FdCodec()
     _, alg, _, params, dt, plant = process_setup(sc, out)
-    link_dir = out / "link"
-    link_dir.mkdir(exist_ok=True)
-    cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "canfd", "--can-link",
-           str(link_dir), "--timeout-ms", "1000", "--timeout-stop", "hold", "--dt", str(dt)]
-    ctrl_log = open(out / "controller.log", "w")
-    ctrl = subprocess.Popen(cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
-    t_end = time.perf_counter() + 5.0
-    while not (link_dir / "can0").exists():
-        if ctrl.poll() is not None or time.perf_counter() > t_end:
-            ctrl_log.close()
-            raise RuntimeError(f"the controller process did not open its CAN FD link: {(out / 'controller.log').read_text()}")
-        time.sleep(0.01)
-    bus = can.Bus(interface="slcan", channel=str(link_dir / "can0"), sleep_after_open=0.0)
-    bus.set_bitrate(C.FD_BITRATES[0], C.FD_BITRATES[1])   # "S8", "Y5": the link's nominal and data bit rates
-    asc = can.Logger(str(out / "can_fd.asc"))
-    applied = np.zeros((cycles, 2, 7))
-    modes = np.zeros(cycles, np.int32)     # the process's own verdict of each cycle: its command frames' Mode
-    status_frames = frames = resends = 0
-    injected = {kind: 0 for kind in FD_FAULTS}
-    prev = None
-    t0 = time.perf_counter()
-
-    def send(fid, data):
-        nonlocal frames
-        _send_fd(bus, asc, fid, data)
-        frames += 1
-
-    try:
-        for k in range(cycles):
-            sf = C.state_frames_fd(codec, k, plant.measure())
-            first = list(sf)
-            kind = faults.get(k)
-            if kind == "stale" and prev is None:
-                kind = None                      # cycle 0 has no cycle before: nothing to inject
-            if kind == "lose":
-                first = first[:1]
-            elif kind == "corrupt":
-                d = bytearray(first[0][1])
-                d[10] ^= 0x04
-                first[0] = (first[0][0], bytes(d))
-            elif kind == "stale":
-                first[0] = prev[0]
-            elif kind == "duplicate":
-                first = [first[0]] + first
-            if kind is not None:
-                injected[kind] += 1
-            for fid, data in first:
-                send(fid, data)
-            prev = sf
-            got, deadline, t_resend = {}, time.perf_counter() + give_up_s, time.perf_counter() + resend_s
-            while len(got) < 2:
-                m = bus.recv(timeout=0.002)
-                if m is None:
-                    if time.perf_counter() > deadline or ctrl.poll() is not None:
-                        raise RuntimeError(f"cycle {k}: no command from the controller process")
-                    if time.perf_counter() > t_resend:
-                        for fid, data in sf:
-                            send(fid, data)
-                        resends += 1
-                        t_resend = time.perf_counter() + resend_s
-                    continue
-                m.timestamp = time.time()
-                asc(m)
-                frames += 1
-                fid, data = m.arbitration_id, bytes(m.data)
-                if fid == C.ID_STATUS_FD:
-                    status_frames += 1
-                    continue
-                v, ok = codec.decode(fid, data)
-                if not ok:
-                    raise RuntimeError(f"cycle {k}: a broken command frame {fid:#x}")
-                if v["Alive"] == (k & 0xF):
-                    got[fid] = data
-                    modes[k] = max(modes[k], int(v["Mode"]))
-            applied[k] = C.command_as_seen_fd(codec, list(got.items()))
-            plant.step(applied[k], dt)
-    finally:
-        asc.stop()
-        bus.shutdown()
-        stop_process(ctrl)
-        ctrl_log.close()
-    wall = time.perf_counter() - t0
+    link = ProcessFdLink(out, params, dt, codec)
+    r = loop.lockstep(plant, link, cycles, dt, faults, resend_s, give_up_s)
     ref = sr.run(sc, alg, cycles=cycles, variant="f",
                  meas_filter=lambda k, m: C.as_seen_fd_float(codec, C.state_frames_fd(codec, k, m)),
                  tau_filter=lambda k, tau: C.command_as_applied_fd(tau))
-    same = np.all(applied == ref["tau_applied"], axis=(1, 2))
+    modes = np.array([link.modes.get(k, 0) for k in range(cycles)])
     log = (out / "controller.log").read_text()
-    import re
     counts = re.search(r"accepted (\d+) states, rejected (\d+) \(decode (\d+), dof (\d+), stale (\d+), frame (\d+)\)", log)
     res = {"cycles": cycles, "algorithm": alg, "transport": "CAN FD frames with bit-rate switching as slcan lines on a "
            "pseudo-terminal to the controller process (vdc_ctrl_app --transport canfd; firmware/can/dualarm_vdc_fd.dbc)",
-           "frames": frames, "status_frames": status_frames, "resends": resends, "faults_injected": injected,
+           **r.counts, "resends": r.resends, "faults_injected": r.injected,
            "controller_counts": None if counts is None else dict(zip(
                ("accepted", "rejected", "rejected_decode", "rejected_dof", "rejected_stale", "rejected_frame"),
                map(int, counts.groups()))),
-           "bit_identical_cycles_vs_in_process": int(same.sum()),
-           "first_differing_cycle": None if same.all() else int(np.argmin(same)),
+           **loop.same_bits(r.applied, ref["tau_applied"]),
            # the faults the process reported in its command frames, cycle by cycle, and whether they are the
            # in-process run's
            "controller_faults": int(np.count_nonzero(modes)),
            "fault_cycles_match_in_process": bool(np.array_equal(modes != 0, ref["status"] != 0)),
            "controller_log": log.strip().splitlines()[-1:],
-           "bus_load_worst_case": C.fd_bus_load(C.FD_CYCLE), "wall_time_s": round(wall, 2)}
+           "bus_load_worst_case": C.fd_bus_load(C.FD_CYCLE), "wall_time_s": round(r.wall_s, 2)}
     (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
 

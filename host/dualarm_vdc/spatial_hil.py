@@ -21,12 +21,13 @@ import time
 
 import numpy as np
 
+from . import loop
 from . import spatial_run as sr
 from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, in_netns, netns_argv, stop_process, write_params
 from . import faults as F
 from .paths import ROOT, native as build_dir
 from .lib import load as load_vdc
-from .pyhost import LcmLink, LogWriter, Messages
+from .lcm_link import LcmLink, LogWriter, Messages
 
 
 LCM_FAULTS = F.SPATIAL_LCM
@@ -53,110 +54,124 @@ def parse_faults(ap, specs, kinds) -> dict:
         ap.error(str(e))
 
 
-def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_", resend_ms: float = 20.0,
-             give_up_s: float = 10.0, faults: dict | None = None) -> dict:
-    """faults {cycle: kind} (LCM_FAULTS) act on the cycle's first sending: "lose" the STATE is not sent (the
-    resend after resend_ms carries it), "duplicate" it goes twice, "garbage" 64 random bytes go on the STATE
-    channel first (a message that does not decode), "stale" the cycle before's STATE goes first (answered
-    again, not run), "nan" arm a's wrist force Fx is NaN (the controller refuses the input and answers with its
-    safe output; the in-process reference gets the same NaN). The controller counts each in its LINK status,
-    and every torque must stay the in-process run's."""
-    faults = F.check(faults, LCM_FAULTS, "LCM")
-    vdc, alg, cp, params, dt, plant = process_setup(sc, out)
-    log = LogWriter(out / f"algorithm_{alg}.lcmlog")
-    msgs = Messages(vdc, cp, 7)
-    link = LcmLink(LCM_URL_IN, prefix, log)
-    import lcm
-    tx = lcm.LCM(LCM_URL)
-    ctrl_cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "lcm",
-                "--timeout-ms", "1000", "--timeout-stop", "hold", "--dt", str(dt), "--prefix", prefix,
-                "--lcm-url", LCM_URL, "--lcm-url-out", LCM_URL_IN, "--lcm-rx", "direct"]
-    ctrl_log = open(out / "controller.log", "w")
-    ctrl = subprocess.Popen(ctrl_cmd, stdout=ctrl_log, stderr=subprocess.STDOUT)
-    time.sleep(0.3)
-    taus = np.zeros((cycles, 2, 7), np.float32)
-    status = np.zeros(cycles, np.int32)
-    resends = 0
-    injected = {kind: 0 for kind in LCM_FAULTS}
-    rng = np.random.default_rng(7)
-    prev_state = None
-
-    def nan_input(k, m):
+def nan_fault(faults: dict):
+    """The "nan" fault as a measurement filter: arm a's wrist force Fx is NaN in the cycles it is planned for
+    (the LCM link's state and the in-process reference get the same)."""
+    def apply(k, m):
         if faults.get(k) == "nan":
             m = dict(m, wrench=np.array(m["wrench"], float))
             m["wrench"][0, 0] = np.nan
         return m
+    return apply
 
-    t0 = time.perf_counter()
-    try:
-        for k in range(cycles):
-            utime = int(round(k * dt * 1e6))
-            m, g = nan_input(k, plant.measure()), plant.truth()
-            state = msgs.state(k, utime, m, taus[k - 1] if k > 0 else None)
-            kind = faults.get(k)
-            if kind == "stale" and prev_state is None:
-                kind = None                      # cycle 0 has no cycle before: nothing to inject
-            if kind is not None:
-                injected[kind] += 1
-            if kind == "garbage":
-                junk = rng.integers(0, 256, 64, dtype=np.uint8).tobytes()
-                tx.publish(prefix + "STATE", junk)
-                log.write(prefix + "STATE", junk)
-            elif kind == "stale":
-                tx.publish(prefix + "STATE", prev_state)
-                log.write(prefix + "STATE", prev_state)
-            if kind != "lose":
-                tx.publish(prefix + "STATE", state)
-                log.write(prefix + "STATE", state)
-            if kind == "duplicate":
-                tx.publish(prefix + "STATE", state)
-                log.write(prefix + "STATE", state)
-            prev_state = state
-            t_sent = t_last = time.perf_counter()
-            while k not in link.commands:
-                link.poll(resend_ms * 1e-3)   # returns after one message (DIAG, LINK or COMMAND) or the timeout
-                if k in link.commands:
-                    break
-                if ctrl.poll() is not None:
-                    raise RuntimeError(f"the controller process exited ({ctrl.returncode}); see {out / 'controller.log'}")
-                now = time.perf_counter()
-                if now - t_sent > give_up_s:
-                    raise RuntimeError(f"no command for cycle {k} in {give_up_s} s")
-                if now - t_last >= resend_ms * 1e-3:   # lost or late: the same state again
-                    tx.publish(prefix + "STATE", state)
-                    log.write(prefix + "STATE", state)
-                    resends += 1
-                    t_last = now
-            tau, st, _, _ = link.commands.pop(k)
-            for old in [c for c in link.commands if c < k]:   # a stale state's second answer
-                link.commands.pop(old)
-            taus[k] = np.asarray(tau, np.float32).reshape(2, 7)
-            status[k] = st
-            log.write(prefix + "TRUTH", msgs.truth(k, utime, g, taus[k].astype(float)))
-            plant.step(taus[k].astype(float), dt)
-        # the LINK status of the last cycle (the controller sends one after every DIAG)
-        t_end = time.perf_counter() + 1.0
-        while (link.link_status is None or link.link_status.cycle < cycles - 1) and time.perf_counter() < t_end:
-            link.poll(0.05)
-    finally:
-        stop_process(ctrl)
-        ctrl_log.close()
-        log.close()
-    wall = time.perf_counter() - t0
-    ref = sr.run(sc, alg, cycles=cycles, variant="f", meas_filter=nan_input)
-    ref_tau = ref["tau"].astype(np.float32)
-    same = np.all(taus.view(np.uint32) == ref_tau.view(np.uint32), axis=(1, 2))
+
+class LcmProcessLink(loop.Link):
+    """The controller process (vdc_ctrl_app --transport lcm) on LCM: STATE out on the states' group, COMMAND,
+    DIAG and LINK in on the other; every message into the run's LCM log. A fault acts on the cycle's first
+    sending: "lose" the STATE is not sent (the resend carries it), "duplicate" it goes twice, "garbage" 64
+    random bytes go on the STATE channel first (a message that does not decode), "stale" the cycle before's
+    STATE goes first (answered again, not run), "nan" arm a's wrist force Fx is NaN (nan_fault)."""
+    kinds = LCM_FAULTS
+
+    def __init__(self, out: pathlib.Path, vdc, cp, params: pathlib.Path, dt: float, faults: dict, prefix: str):
+        import lcm
+        self.prefix, self.nan = prefix, nan_fault(faults)
+        self.log = LogWriter(out / f"algorithm_{cp.algorithm}.lcmlog")
+        self.msgs = Messages(vdc, cp, 7)
+        self.rx = LcmLink(LCM_URL_IN, prefix, self.log)
+        self.tx = lcm.LCM(LCM_URL)
+        cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", "lcm",
+               "--timeout-ms", "1000", "--timeout-stop", "hold", "--dt", str(dt), "--prefix", prefix,
+               "--lcm-url", LCM_URL, "--lcm-url-out", LCM_URL_IN, "--lcm-rx", "direct"]
+        self.ctrl_log_path = out / "controller.log"
+        self.ctrl_log = open(self.ctrl_log_path, "w")
+        self.ctrl = subprocess.Popen(cmd, stdout=self.ctrl_log, stderr=subprocess.STDOUT)
+        time.sleep(0.3)
+        self.dt, self.rng = dt, np.random.default_rng(7)
+        self.state = self.prev_state = None
+        self.tau_prev = None
+        self.status: dict[int, int] = {}
+        self.cycles = 0
+
+    def _pub(self, data: bytes) -> None:
+        self.tx.publish(self.prefix + "STATE", data)
+        self.log.write(self.prefix + "STATE", data)
+
+    def send(self, k, m, kind):
+        m = self.nan(k, m)
+        self.state = self.msgs.state(k, int(round(k * self.dt * 1e6)), m, self.tau_prev)
+        if kind == "stale" and self.prev_state is None:
+            kind = None                      # cycle 0 has no cycle before: nothing to inject
+        if kind == "garbage":
+            self._pub(self.rng.integers(0, 256, 64, dtype=np.uint8).tobytes())
+        elif kind == "stale":
+            self._pub(self.prev_state)
+        if kind != "lose":
+            self._pub(self.state)
+        if kind == "duplicate":
+            self._pub(self.state)
+        self.prev_state = self.state
+        return kind is not None
+
+    def answer(self, k, timeout_s):
+        if k not in self.rx.commands:
+            self.rx.poll(timeout_s)   # returns after one message (DIAG, LINK or COMMAND) or the timeout
+        if k not in self.rx.commands:
+            return None
+        tau, st, _, _ = self.rx.commands.pop(k)
+        for old in [c for c in self.rx.commands if c < k]:   # a stale state's second answer
+            self.rx.commands.pop(old)
+        if st:
+            self.status[k] = int(st)
+        self.tau_prev = np.asarray(tau, np.float32).reshape(2, 7)
+        self.cycles = k + 1
+        return self.tau_prev.astype(float)
+
+    def resend(self, k):
+        self._pub(self.state)
+
+    def log_truth(self, k, g, m, tau):
+        """The plant's ground truth of cycle k and the torques applied over it, into the run's log."""
+        self.log.write(self.prefix + "TRUTH", self.msgs.truth(k, int(round(k * self.dt * 1e6)), g, tau))
+
+    def gone(self):
+        if self.ctrl.poll() is None:
+            return None
+        return f"the controller process exited ({self.ctrl.returncode}); see {self.ctrl_log_path}"
+
+    def close(self):
+        try:
+            # the LINK status of the last cycle (the controller sends one after every DIAG)
+            t_end = time.perf_counter() + 1.0
+            while (self.rx.link_status is None or self.rx.link_status.cycle < self.cycles - 1) \
+                    and time.perf_counter() < t_end and self.ctrl.poll() is None:
+                self.rx.poll(0.05)
+        finally:
+            stop_process(self.ctrl)
+            self.ctrl_log.close()
+            self.log.close()
+        ls = self.rx.link_status
+        return {"controller_faults": len(self.status),
+                "controller_status_cycles": {str(k): v for k, v in sorted(self.status.items())[:20]},
+                "link_status": None if ls is None else {
+                    f: int(getattr(ls, f)) for f in ("rx_ok", "rx_bad_decode", "rx_bad_dof", "rx_stale",
+                                                     "ctrl_faults", "timeouts", "restarts", "rx_superseded")},
+                "log_events": self.log.events}
+
+
+def lockstep(sc: dict, out: pathlib.Path, cycles: int, prefix: str = "DUALARM_", resend_ms: float = 20.0,
+             give_up_s: float = 10.0, faults: dict | None = None) -> dict:
+    """The closed loop against the controller process over LCM (LcmProcessLink, faults {cycle: kind} of
+    LCM_FAULTS): the controller counts each fault in its LINK status, and every torque must stay the in-process
+    run's (the same NaN input included)."""
+    faults = F.check(faults, LCM_FAULTS, "LCM")
+    vdc, alg, cp, params, dt, plant = process_setup(sc, out)
+    link = LcmProcessLink(out, vdc, cp, params, dt, faults, prefix)
+    r = loop.lockstep(plant, link, cycles, dt, faults, resend_ms * 1e-3, give_up_s, answer=link.log_truth)
+    ref = sr.run(sc, alg, cycles=cycles, variant="f", meas_filter=link.nan)
     res = {"cycles": cycles, "algorithm": alg, "transport": "lcm (udpm, loopback in a private network namespace)",
-           "bit_identical_cycles_vs_in_process": int(same.sum()),
-           "first_differing_cycle": int(np.argmin(same)) if not same.all() else None,
-           "max_abs_tau_difference_Nm": float(np.max(np.abs(taus.astype(float) - ref_tau.astype(float)))),
-           "controller_faults": int(np.count_nonzero(status)), "state_resends": resends,
-           "faults_injected": injected,
-           "controller_status_cycles": {str(k): int(status[k]) for k in np.flatnonzero(status)[:20]},
-           "link_status": None if link.link_status is None else {
-               f: int(getattr(link.link_status, f)) for f in ("rx_ok", "rx_bad_decode", "rx_bad_dof", "rx_stale",
-                                                              "ctrl_faults", "timeouts", "restarts", "rx_superseded")},
-           "log_events": log.events, "wall_time_s": round(wall, 2)}
+           **loop.same_bits(r.applied, ref["tau_applied"]), "state_resends": r.resends,
+           "faults_injected": r.injected, **r.counts, "wall_time_s": round(r.wall_s, 2)}
     (out / "transport.json").write_text(json.dumps(res, indent=2) + "\n")
     return res
 

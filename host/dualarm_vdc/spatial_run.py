@@ -17,6 +17,7 @@ import tomllib
 import numpy as np
 
 from . import lib as vdclib
+from . import loop
 from . import metrics as M
 from . import panda
 from . import spatial_plant as sp
@@ -301,16 +302,13 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
     edges = disturbance_edges(sc, n * dt)
     jump = PassiveJump(sc, s) if edges else None
     jt, jw = [], []
-    applied = np.zeros((2, 7))
-    for i in range(n):
-        gt = pl.truth()
+
+    def at_truth(i, gt):
         if len(jt) < len(edges) and gt["t"] >= edges[len(jt)] - 1e-9:
             jt.append(gt["t"])
-            jw.append(jump(pl.state(), applied, gt["t"], gt["obj_R"]))
-        mm = pl.measure()
-        if meas_filter is not None:
-            mm = meas_filter(i, mm)
-        ctl.step(i, mm, dt)
+            jw.append(jump(pl.state(), rec["tau_applied"][i - 1] if i > 0 else np.zeros((2, 7)), gt["t"], gt["obj_R"]))
+
+    def at_answer(i, gt, mm, applied):
         rec["inputs"][i] = ctl.inputs()
         rec["cycle_ns"][i] = ctl.step_ns
         vdc.lib.vdc_ctrl_internal_setpoint(p, diag.t, spt)
@@ -330,9 +328,9 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         rec["violation_pos"][i] = gt["violation_pos"]
         rec["psi"][i] = diag.psi
         rec["f_int_est"][i] = vdc.arr(diag.f_int, (2, vdc.TASK_MAX))[:, :6]
-        applied = ctl.tau.astype(float) if tau_filter is None else tau_filter(i, ctl.tau.copy())
         rec["tau_applied"][i] = applied
-        pl.step(applied, dt)
+
+    loop.lockstep(pl, loop.InProcess(ctl, dt, meas_filter, tau_filter), n, dt, truth=at_truth, answer=at_answer)
     rec["disturbance_jump_t"] = np.asarray(jt, float)
     rec["disturbance_jump"] = np.asarray(jw, float).reshape(len(jw), 2, 6)
     return rec

@@ -57,4 +57,4 @@ def test_each_link_refuses_the_kinds_it_cannot_inject():
         F.parse("drop@1", F.SPATIAL_LCM)
     assert F.parse("lose@3", F.SPATIAL_CAN_FD).kind == "lose"
     with pytest.raises(F.FaultError):
-        F.parse("sigstop@1:200", F.PYTHON_HOST["lcm"])
+        F.parse("sigstop@1:200", F.SPATIAL_CAN_FD)

@@ -9,7 +9,7 @@ def bench(misses100k, floor100k, p999, floor_p999, lockstep, pingpong):
           "latency_us_p50": 40.0, "latency_us_p99": 300.0, "latency_us_p999": p999, "latency_us_max": 5000.0,
           "floor_latency_us_p999": floor_p999, "sched_fifo": True, "mlockall": True,
           "hypervisor_steal": {"steal_ms": 12.5, "steal_ms_per_s": 0.2, "steal_share": 0.001}}
-    side = {"lockstep_cycles_per_s": lockstep, "python_host_lockstep_cycles_per_s": 1000.0, "realtime": rt}
+    side = {"lockstep_cycles_per_s": lockstep, "realtime": rt}
     return {"lcm": dict(side, transport_floor={"round_trips_per_s": pingpong, "message_bytes": 300}),
             "can": dict(side), "seconds": 250.0, "machine": {"uname": "Linux", "cpus": 2}}
 

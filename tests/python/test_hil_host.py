@@ -52,13 +52,6 @@ def test_restart_is_refused_when_the_host_does_not_own_the_controller(tmp_path):
     assert r.returncode == 2 and "did not start it" in r.stderr, r.stderr
 
 
-def test_the_python_host_refuses_what_it_does_not_implement(tmp_path):
-    r = hil(tmp_path, "can", "--host", "python", "--cycles", "50", "--fault", "pause@10", ok=False)
-    assert r.returncode == 2 and "does not implement" in r.stderr
-    r = hil(tmp_path, "lcm", "--host", "python", "--cycles", "50", "--realtime", ok=False)
-    assert r.returncode == 2 and "--realtime" in r.stderr
-
-
 @pytest.mark.parametrize("transport_", ["lcm", "can"])
 def test_every_fault_kind_runs(tmp_path, transport_):
     """The process and sensor kinds on both transports (an earlier CAN host ignored them), lockstep,
