@@ -10,10 +10,12 @@ and this tool rewrites what is between the two lines from the artefact. `--check
 fails when a block differs from what the artefact gives (tests/python/test_doc_figures.py runs the
 scenario and checks the README this way).
 
-    .venv/bin/python tools/doc_figures.py [--metrics runs/paper/metrics.json] [--timing build/timing] [--check] [FILE ...]
+    .venv/bin/python tools/doc_figures.py [--metrics runs/paper/metrics.json] [--timing build/timing]
+        [--bench runs/bench/bench.json] [--check] [FILE ...]
 
 Blocks: paper-metrics (the README's table, from a `make run`); cycle-cost, cycle-stages and presets
-(docs/targets.md, from `make timing`).
+(docs/targets.md, from `make timing`); plant-accuracy (docs/plant.md, from `make bench`'s bench.json:
+plant_accuracy_by_substeps, deterministic: the double controller, noise off).
 """
 from __future__ import annotations
 
@@ -117,8 +119,39 @@ def presets(t: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _sig2(x: float) -> str:
+    """x to two significant digits, without an exponent (220, 0.47)."""
+    import math
+    if x == 0:
+        return "0"
+    return f"{x:.{max(0, 1 - math.floor(math.log10(abs(x))))}f}"
+
+
+def _exp(x: float) -> str:
+    """x as 7.7e-8 (two significant digits, the exponent without padding)."""
+    m, e = f"{x:.1e}".split("e")
+    return f"{m}e{int(e)}"
+
+
+def plant_accuracy(b: dict) -> str:
+    """The plant's accuracy at 1, 2 and 4 RK4 sub-steps against 16 (bench.json: plant_accuracy_by_substeps)."""
+    a = b["plant_accuracy_by_substeps"]
+    lines = ["| sub-steps | object centre, max error | contact force, max error | constraint violation, max |",
+             "| --- | --- | --- | --- |"]
+    for r in a["rows"]:
+        f = r["contact_force_max_error_N"]
+        cells = [str(r["substeps"]) + (" (default)" if r["substeps"] == a["default_substeps"] else ""),
+                 f"{_sig2(r['object_centre_max_error_m'] * 1e6)} um",
+                 f"{_sig2(f)} N" if f >= 0.1 else f"{_sig2(f * 1e3)} mN", f"{_exp(r['constraint_violation_max_m'])} m"]
+        if r["substeps"] == a["default_substeps"]:
+            cells = [f"**{c}**" for c in cells]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + f"\n\nAgainst {a['reference_substeps']} sub-steps, over {a['rows'][0]['cycles']:,} cycles.\n"
+
+
 RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", cycle_cost),
-          "cycle-stages": ("timing", cycle_stages), "presets": ("timing", presets)}
+          "cycle-stages": ("timing", cycle_stages), "presets": ("timing", presets),
+          "plant-accuracy": ("bench", plant_accuracy)}
 
 
 class _Lazy(dict):
@@ -150,11 +183,14 @@ def main(argv=None) -> int:
                     help="the metrics.json of a `make run` of the paper's scenario")
     ap.add_argument("--timing", default=str(ROOT / "build" / "timing"),
                     help="the directory of make timing's cortex-m4.json and cortex-m7.json")
+    ap.add_argument("--bench", default=str(ROOT / "runs" / "bench" / "bench.json"),
+                    help="the bench.json of a `make bench`")
     ap.add_argument("--check", action="store_true", help="fail when a block differs; write nothing")
     a = ap.parse_args(argv)
     art = _Lazy(metrics=lambda: json.loads(pathlib.Path(a.metrics).read_text()),
                 timing=lambda: {t: json.loads((pathlib.Path(a.timing) / f"{t}.json").read_text())
-                                for t in ("cortex-m4", "cortex-m7")})
+                                for t in ("cortex-m4", "cortex-m7")},
+                bench=lambda: json.loads(pathlib.Path(a.bench).read_text()))
     stale = []
     for f in map(pathlib.Path, a.files):
         old = f.read_text()
@@ -164,7 +200,7 @@ def main(argv=None) -> int:
             if not a.check:
                 f.write_text(new)
     if a.check and stale:
-        print(f"doc_figures: out of date with {a.metrics}: {', '.join(stale)}", file=sys.stderr)
+        print(f"doc_figures: out of date with the artefacts: {', '.join(stale)}", file=sys.stderr)
         return 1
     print(f"doc_figures: {'checked' if a.check else 'wrote'} {len(a.files)} file(s), {len(stale)} changed")
     return 0

@@ -79,6 +79,13 @@ def plant_accuracy(sets: list[str]) -> dict:
             "constraint_violation_max_m": float(np.max(r["violation"][:m]))}
 
 
+def plant_accuracy_by_substeps(sets: list[str] = (), substeps=(1, 2, 4)) -> dict:
+    """plant_accuracy at each of `substeps` (docs/plant.md's table), and the scenario's own sub-steps."""
+    sc = S.load(sets=list(sets))
+    return {"default_substeps": int(sc["plant"]["substeps"]), "reference_substeps": REFERENCE_SUBSTEPS,
+            "rows": [plant_accuracy(list(sets) + [f"plant.substeps={n}"]) for n in substeps]}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--bench", default=str(ROOT / "build" / "bench" / "dp_bench"),
@@ -109,6 +116,7 @@ def main(argv=None) -> int:
     r["closed_loop_realtime_factor_median"] = round(rtf[len(rtf) // 2], 1)
     r["closed_loop_runs"] = REPEATS
     r["plant_accuracy"] = plant_accuracy(args.sets)
+    r["plant_accuracy_by_substeps"] = plant_accuracy_by_substeps(args.sets)
     sim = Sim(sc, 1, out / "algorithm_1.lcmlog")
     t0 = time.perf_counter()
     sim.run(sim.n_cycles)

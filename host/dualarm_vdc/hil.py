@@ -42,7 +42,7 @@ def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) ->
     if args.realtime:
         cmd += ["--rt-priority", str(args.ctrl_rt_priority), "--cpu", str(args.ctrl_cpu)]
         if args.transport == "lcm" and args.ctrl_lcm_rx == "direct":
-            # measured here: LCM latency p50 100 -> 37 us; CAN unchanged (the pty path dominates), so not there
+            # the spin shortens LCM's latency; CAN's is the pseudo-terminal's (docs/hil.md), so not there
             cmd += ["--expect-spin-us", str(args.ctrl_expect_spin_us)]
     return cmd
 

@@ -56,3 +56,15 @@ def test_the_cycle_cost_in_the_targets_doc_is_this_commits(tmp_path):
     for block in ("cycle-cost", "cycle-stages", "presets"):
         assert f"<!-- generated: {block}" in doc
     assert df.main(["--check", "--timing", str(out), str(ROOT / "docs" / "targets.md")]) == 0
+
+
+def test_the_plant_accuracy_in_the_plant_doc_is_this_commits(tmp_path):
+    """docs/plant.md's accuracy table is the closed loop at 1, 2 and 4 sub-steps against 16, computed now
+    (double controller, noise off: the same on every run)."""
+    import json
+    from dualarm_vdc.bench import plant_accuracy_by_substeps
+    b = tmp_path / "bench.json"
+    b.write_text(json.dumps({"plant_accuracy_by_substeps": plant_accuracy_by_substeps()}))
+    doc = ROOT / "docs" / "plant.md"
+    assert "<!-- generated: plant-accuracy" in doc.read_text()
+    assert load_tool("doc_figures").main(["--check", "--bench", str(b), str(doc)]) == 0

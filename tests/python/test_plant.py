@@ -202,9 +202,8 @@ def test_plant_accuracy_against_16_substeps():
     """docs/plant.md's accuracy, measured as make bench measures it: the
     whole closed loop (double controller, noise off) at the default 2 RK4
     sub-steps against 16. Bounds: 1 um on the object's centre, 10 mN on the
-    contact force, 1e-10 m constraint violation (measured 0.47 um, 3.3 mN,
-    1.6e-12 m; one sub-step gives 220 um and 0.32 N, so the bounds separate
-    the integrators by orders of magnitude)."""
+    contact force, 1e-10 m constraint violation, orders of magnitude apart
+    from what one sub-step gives (docs/plant.md's table, generated)."""
     from dualarm_vdc.bench import plant_accuracy
     a = plant_accuracy([])
     assert a["substeps"] == 2 and a["reference_substeps"] == 16 and a["cycles"] == 10000

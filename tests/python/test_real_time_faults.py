@@ -106,8 +106,8 @@ def test_a_stopped_pil_image_answers_its_queued_copies_without_the_law(tmp_path)
     assert "reported" not in r, r.get("reported")
     assert 100 <= r["stopped_ms_measured"] < 160
     # the host re-sends after 20 ms of silence, so a 100 ms stop queues about four copies. Whether the image
-    # answers some of them again or passes them over in one read depends on where in QEMU's UART the stop fell
-    # (from 0 to 3 answers to copies here): either way the law runs once per cycle
+    # answers some of them again or passes them over in one read depends on where in QEMU's UART the stop fell:
+    # either way the law runs once per cycle
     assert r["copies_sent_at_k"] >= 3, r["copies_sent_at_k"]
     assert r["law_runs_max_per_cycle"] == 1 and r["cycles_without_law_run"] == 0
     assert r["stop"] == "none" and r["object_held"] and r["pass"], r
