@@ -19,6 +19,8 @@ import time
 
 import numpy as np
 
+from . import faults as F
+
 
 class LinkError(RuntimeError):
     """The link lost its controller, or no answer came in time."""
@@ -65,11 +67,11 @@ def lockstep(plant, link: Link, cycles: int, dt: float, faults: dict | None = No
              give_up_s: float = 10.0, truth=None, answer=None) -> Result:
     """The closed loop for `cycles` periods. faults {cycle: kind} (kinds of link.kinds); truth(k, g) and
     answer(k, g, m, tau) the caller's hooks."""
-    faults = faults or {}
-    bad = sorted({kind for kind in faults.values() if kind not in link.kinds})
-    if bad:
+    try:
+        faults = F.check(faults, link.kinds, type(link).__name__)
+    except F.FaultError:
         link.close()
-        raise ValueError(f"fault(s) {', '.join(bad)} not implemented on this link (it has: {', '.join(link.kinds)})")
+        raise
     applied = np.zeros((cycles, 2, 7))
     injected = {kind: 0 for kind in link.kinds}
     resends = 0
