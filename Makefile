@@ -5,7 +5,7 @@ HOST := $(BUILD)/host
 PY := .venv/bin/python
 DV := .venv/bin/dualarm-vdc
 
-.PHONY: help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil
+.PHONY: franka-sim franka-reflex help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil franka
 
 all: build ## the same as build
 
@@ -73,7 +73,19 @@ svd-header: $(SVD_DIR)/stm32f40x.h ## the STM32F405's register header from its S
 test-c: build ## the cmocka tests (ctest)
 	@cd $(HOST) && ctest --output-on-failure
 
-test-py: build ## the Python tests (pytest)
+# franka-sim (the FCI's communication constraints, docs/franka.md) pins numpy 1.26 and MuJoCo < 3.3: a venv of its own
+FRANKA_SIM_VERSION := 1.1.7
+$(BUILD)/franka-sim/.installed-$(FRANKA_SIM_VERSION):
+	@rm -rf $(BUILD)/franka-sim && python3 -m venv $(BUILD)/franka-sim
+	@$(BUILD)/franka-sim/bin/pip install -q franka-sim==$(FRANKA_SIM_VERSION)
+	@touch $@
+franka-sim: $(BUILD)/franka-sim/.installed-$(FRANKA_SIM_VERSION) ## franka-sim in its own venv (build/franka-sim)
+
+# the reflex case: a stalled controller process against franka-sim's communication constraints
+franka-reflex: build franka-sim ## a controller process stalled against franka-sim: the reflex (runs/franka-reflex)
+	@$(DV) franka-reflex $(ARGS)
+
+test-py: build franka-sim ## the Python tests (pytest)
 	@$(PY) -m pytest -q tests/python
 
 firmware-check: deps ## the firmware's sources use no double-precision code
@@ -181,6 +193,11 @@ pil: build ## processor-in-the-loop on M4F, M7 and STM32F405 in QEMU (runs/pil)
 
 # Every command the README documents, in a short form, on this checkout (.ci/run runs it
 # after make test, so a command that is broken on a fresh clone cannot land).
+# Two FR3s through libfranka against the robot cell (franky-sim), algorithms 1-4: runs/dual_fr3 (docs/franka.md).
+# Extra arguments: make franka ARGS="--algorithms 1 --seconds 3"; real arms: ARGS="--hosts A B --table-host T"
+franka: build ## two FR3s through libfranka against the robot cell: runs/dual_fr3 (metrics.json, link.json)
+	@$(DV) franka $(ARGS)
+
 smoke: build ## every README command in a short form
 	@tools/smoke.sh
 

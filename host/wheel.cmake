@@ -20,7 +20,7 @@ foreach(dbc dualarm_vdc dualarm_vdc_fd)
     ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/can/${dbc}.dbc -o ${_gen}/can COMMAND_ERROR_IS_FATAL ANY OUTPUT_QUIET)
 endforeach()
 # the headers of the cffi bindings, preprocessed (the installed package runs no compiler)
-execute_process(COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dualarm_vdc/paths.py ${_gen}/include
+execute_process(COMMAND ${Python_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/dualarm_vdc/core/paths.py ${_gen}/include
   COMMAND_ERROR_IS_FATAL ANY)
 set(LCM_GEN_DIR ${_gen}/lcm CACHE PATH "" FORCE)
 set(CAN_GEN_DIR ${_gen}/can CACHE PATH "" FORCE)

@@ -1,4 +1,4 @@
-# The wheel's contents under dualarm_vdc/_native (dualarm_vdc.paths finds them there): the libraries the
+# The wheel's contents under dualarm_vdc/_native (dualarm_vdc.core.paths finds them there): the libraries the
 # bindings load, the controller process and the plant host, the preprocessed headers, the lcm-gen Python
 # types, the DBCs and the scenario and sweep files.
 set(_dst dualarm_vdc/_native)

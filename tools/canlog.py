@@ -47,7 +47,7 @@ def lcm_events(f, follow: bool = False, idle_s: float = 2.0):
 
 
 def frames(path: pathlib.Path, prefix: str, follow: bool):
-    from dualarm_vdc import logs
+    from dualarm_vdc.core import logs
     T = logs.can_frame_type()
     with open(path, "rb") as f:
         for _, ch, data in lcm_events(f, follow):
@@ -62,7 +62,7 @@ def to_message(fr):
 
 
 def describe(db, msg) -> str:
-    from dualarm_vdc.can_codec import crc8
+    from dualarm_vdc.links.can_codec import crc8
     try:
         m = db.get_message_by_frame_id(msg.arbitration_id)
     except KeyError:
@@ -75,7 +75,7 @@ def describe(db, msg) -> str:
 
 def convert(a) -> int:
     import can
-    from dualarm_vdc.can_codec import database, crc8
+    from dualarm_vdc.links.can_codec import database, crc8
     db = database()
     n = bad = 0
     with can.Logger(str(a.out)) as out:
@@ -91,7 +91,7 @@ def convert(a) -> int:
 
 def monitor(a) -> int:
     import can
-    from dualarm_vdc.can_codec import database
+    from dualarm_vdc.links.can_codec import database
     db = database()
     out = can.Logger(str(a.log)) if a.log else None
     n = 0

@@ -10,7 +10,8 @@ import sys
 
 import numpy as np
 
-from dualarm_vdc import logs, scenario as S  # noqa: E402
+from dualarm_vdc.core import logs  # noqa: E402
+from dualarm_vdc.model import scenario as S  # noqa: E402
 
 CHANNELS = ("a f_x", "a f_y", "a m_z", "b f_x", "b f_y", "b m_z", "contact")
 

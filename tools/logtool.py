@@ -13,7 +13,8 @@ import sys
 
 import numpy as np  # noqa: E402
 
-from dualarm_vdc import figures, logs, metrics  # noqa: E402
+from dualarm_vdc.jobs import figures  # noqa: E402
+from dualarm_vdc.core import logs, metrics  # noqa: E402
 
 
 def main(argv):

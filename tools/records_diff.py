@@ -10,7 +10,7 @@ import sys
 
 import numpy as np
 
-from dualarm_vdc import logs
+from dualarm_vdc.core import logs
 
 WALL_CLOCK = ("cycle_ns",)
 

@@ -5,7 +5,7 @@
         [--y controller.alpha] [--metric contact_force_steady_error_N] [--out DIR] [--bound alpha]
 
 One figure per algorithm. With --y it is a heatmap of the metric over the (x, y) grid, with the unstable runs
-crossed out (the verdict of dualarm_vdc.batch) and the stable region's edge drawn. Without --y, it is the
+crossed out (the verdict of dualarm_vdc.sweeps.batch) and the stable region's edge drawn. Without --y, it is the
 metric against x, with the unstable runs marked. `--bound alpha` overlays the Routh bound of Eq. (66) on the
 y axis (y must be controller.alpha and x environment.stiffness): alpha_max(K_env) from the firmware's own
 vdc_outer_alpha_bound, with the scenario's H_o, K_o, beta, d0 and dt. A key of the grid that the figure does
@@ -23,19 +23,10 @@ import sys
 
 import numpy as np
 
+from dualarm_vdc.sweeps import tables as T
 
+alpha_bound = T.alpha_bound   # Eq. (66) at each K_env, from the firmware
 
-def alpha_bound(k_env: np.ndarray, sets: dict) -> np.ndarray:
-    """Eq. (66) at each K_env, from the firmware (the paper scenario's outer loop, with `sets` applied)."""
-    from dualarm_vdc import scenario as S
-    from dualarm_vdc.lib import load
-    v = load("d")
-    out = []
-    for k in k_env:
-        sc = S.load(sets=[f"{a}={b!r}" for a, b in sets.items()] + [f"controller.env_stiffness_max={float(k)!r}"])
-        p = S.ctrl_params(v, sc, 1)
-        out.append(v.lib.vdc_outer_alpha_bound(v.ffi.addressof(p.outer)))
-    return np.array(out)
 
 
 def ratio_figures(df, a, xc, yc, mc, out, plt) -> int:
@@ -43,11 +34,8 @@ def ratio_figures(df, a, xc, yc, mc, out, plt) -> int:
     if not yc:
         print("sweep_figures: --ratio-to needs --y", file=sys.stderr)
         return 1
-    ref = df[df["algorithm"] == a.ratio_to].set_index([xc, yc])[mc]
-    for alg, d in df[df["algorithm"] != a.ratio_to].groupby("algorithm"):
-        r = d.set_index([xc, yc])[mc] / ref
-        xs, ys = np.sort(d[xc].unique()), np.sort(d[yc].unique())
-        Z = np.array([[r.get((x, y), np.nan) for x in xs] for y in ys], dtype=float)
+    for alg in sorted(set(df["algorithm"]) - {a.ratio_to}):
+        xs, ys, Z = T.ratio_grid(df, a.x, a.y, mc, alg, a.ratio_to)
         fig, ax = plt.subplots(figsize=(7, 5))
         im = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="RdBu_r", vmin=0.0, vmax=2.0)
         fig.colorbar(im, ax=ax, label=f"{a.metric}: algorithm {alg} / algorithm {a.ratio_to}")
@@ -61,12 +49,40 @@ def ratio_figures(df, a, xc, yc, mc, out, plt) -> int:
         f = out / f"ratio_{a.metric}_{a.x}_{a.y}_alg{alg}_to_{a.ratio_to}.png"
         fig.savefig(f, dpi=110)
         plt.close(fig)
-        print(f"| {a.y} \\ {a.x} | " + " | ".join(f"{x:g}" for x in xs) + " |")
-        print("| --- |" + " --- |" * len(xs))
-        for i, y in enumerate(ys):
-            print(f"| {y:g} | " + " | ".join(f"{Z[i, j]:.2f}" for j in range(len(xs))) + " |")
+        print(T.ratio_md(df, a.x, a.y, mc, alg, a.ratio_to), end="")
         print(f"written: {f}")
     return 0
+
+
+def heatmap(fig, ax, d, a, xc: str, yc: str, mc: str, xs, logx: bool, fixed: dict, out: pathlib.Path,
+            alg) -> pathlib.Path:
+    """One algorithm's metric over the (x, y) grid, its unstable cells crossed out, the measured stable
+    boundary along y at each x (written as JSON beside the figures, and printed as a table) and, with --bound
+    alpha, Eq. (66). Returns the boundary's JSON."""
+    xs, ys, Z, U = T.grid(d, xc, yc, mc)
+    logy = ys.min() > 0 and ys.max() / ys.min() > 20
+    if a.table:   # the metric on the grid, as the figure shows it (* = unstable)
+        print(f"algorithm {alg}: {a.metric}")
+        print(T.grid_md(d, a.x, a.y, mc), end="")
+    im = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="viridis")
+    fig.colorbar(im, ax=ax, label=a.metric)
+    iy, ix = np.nonzero(U)
+    ax.plot(xs[ix], ys[iy], "x", color="red", ms=8, mew=2, label="unstable (batch verdict)")
+    if U.any() and (~U).any():
+        ax.contour(xs, ys, U.astype(float), levels=[0.5], colors="white", linewidths=1.5)
+    if a.bound == "alpha":
+        kk = np.geomspace(xs.min(), xs.max(), 60) if logx else np.linspace(xs.min(), xs.max(), 60)
+        ax.plot(kk, T.alpha_bound(kk, fixed), "w--", lw=2, label="Eq. (66)")
+    bnd = T.boundary(d, a.x, a.y, T.alpha_bound(xs, fixed) if a.bound == "alpha" else None)
+    ax.plot([b["x"] for b in bnd if b["stable_up_to"]], [b["stable_up_to"] for b in bnd if b["stable_up_to"]],
+            "s", color="white", mfc="none", ms=9, label="largest stable (all below stable)")
+    bf = out / f"boundary_{a.x}_{a.y}_alg{alg}.json"
+    bf.write_text(json.dumps({"x": a.x, "y": a.y, "algorithm": int(alg), "rows": bnd}, indent=1) + "\n")
+    print(T.boundary_md(bnd, a.x, a.y), end="")
+    ax.set_ylabel(a.y)
+    if logy:
+        ax.set_yscale("log")
+    return bf
 
 
 def main(argv=None) -> int:
@@ -114,54 +130,7 @@ def main(argv=None) -> int:
         xs = np.sort(d[xc].unique())
         logx = xs.min() > 0 and xs.max() / xs.min() > 20
         if yc:
-            ys = np.sort(d[yc].unique())
-            logy = ys.min() > 0 and ys.max() / ys.min() > 20
-            Z = np.full((len(ys), len(xs)), np.nan)
-            U = np.zeros_like(Z, dtype=bool)
-            for _, r in d.iterrows():
-                i, j = np.searchsorted(ys, r[yc]), np.searchsorted(xs, r[xc])
-                Z[i, j] = r[mc] if r[mc] is not None else np.nan
-                U[i, j] = not bool(r["stable"])
-            if a.table:   # the metric on the grid, as the figure shows it (* = unstable)
-                print(f"algorithm {alg}: {a.metric}")
-                print(f"| {a.y} \\ {a.x} | " + " | ".join(f"{x:,.0f}" if x >= 100 else f"{x:g}" for x in xs) + " |")
-                print("| --- |" + " --- |" * len(xs))
-                for i, y in enumerate(ys):
-                    print(f"| {y:g} | " + " | ".join(("-" if np.isnan(Z[i, j]) else f"{Z[i, j]:.3g}") + ("*" if U[i, j] else "")
-                                                    for j in range(len(xs))) + " |")
-            im = ax.pcolormesh(xs, ys, Z, shading="nearest", cmap="viridis")
-            fig.colorbar(im, ax=ax, label=a.metric)
-            iy, ix = np.nonzero(U)
-            ax.plot(xs[ix], ys[iy], "x", color="red", ms=8, mew=2, label="unstable (batch verdict)")
-            if U.any() and (~U).any():
-                ax.contour(xs, ys, U.astype(float), levels=[0.5], colors="white", linewidths=1.5)
-            if a.bound == "alpha":
-                kk = np.geomspace(xs.min(), xs.max(), 60) if logx else np.linspace(xs.min(), xs.max(), 60)
-                ax.plot(kk, alpha_bound(kk, fixed), "w--", lw=2, label="Eq. (66)")
-            # the measured boundary along y at each x: the largest y stable with every y below it stable
-            bnd = []
-            bx = alpha_bound(xs, fixed) if a.bound == "alpha" else [None] * len(xs)
-            for j, x in enumerate(xs):
-                col = U[:, j]
-                first = int(np.argmax(col)) if col.any() else None
-                bnd.append({"x": float(x), "stable_up_to": float(ys[first - 1]) if first else (None if first == 0 else float(ys[-1])),
-                            "first_unstable": float(ys[first]) if first is not None else None,
-                            "bound": float(bx[j]) if bx[j] is not None else None,
-                            "unstable_below_bound": bool(bx[j] is not None and U[:, j][ys < bx[j]].any())})
-            ax.plot([b["x"] for b in bnd if b["stable_up_to"]], [b["stable_up_to"] for b in bnd if b["stable_up_to"]],
-                    "s", color="white", mfc="none", ms=9, label="largest stable (all below stable)")
-            bf = out / f"boundary_{a.x}_{a.y}_alg{alg}.json"
-            bf.write_text(json.dumps({"x": a.x, "y": a.y, "algorithm": int(alg), "rows": bnd}, indent=1) + "\n")
-            print(f"| {a.x} | {a.y} stable up to | first unstable |" + (" Eq. (66) | unstable below (66) |" if a.bound else ""))
-            print("| --- | --- | --- |" + (" --- | --- |" if a.bound else ""))
-            for b in bnd:
-                f = lambda v: "-" if v is None else f"{v:.4g}"  # noqa: E731
-                print(f"| {b['x']:,.0f} | {f(b['stable_up_to'])} | {f(b['first_unstable'])} |" +
-                      (f" {f(b['bound'])} | {'yes' if b['unstable_below_bound'] else 'no'} |" if a.bound else ""))
-            written.append(bf)
-            ax.set_ylabel(a.y)
-            if logy:
-                ax.set_yscale("log")
+            written.append(heatmap(fig, ax, d, a, xc, yc, mc, xs, logx, fixed, out, alg))
         else:
             d = d.sort_values(xc)
             ax.plot(d[xc], d[mc], "o-", label=a.metric)

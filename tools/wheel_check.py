@@ -60,7 +60,7 @@ def main(argv=None) -> int:
         out = subprocess.run([venv / "bin/dualarm-vdc", "--help"], cwd=work, env=env, capture_output=True, text=True)
         if out.returncode != 0 or "sweep" not in out.stdout or "dual-panda-hil" not in out.stdout:
             raise SystemExit(f"wheel-check: FAILED: the wheel's dualarm-vdc --help:\n{out.stdout}{out.stderr}")
-        where = subprocess.run([venv / "bin/python", "-c", "import dualarm_vdc, dualarm_vdc.paths as p; "
+        where = subprocess.run([venv / "bin/python", "-c", "import dualarm_vdc, dualarm_vdc.core.paths as p; "
                                 "print(dualarm_vdc.__file__); print(p.INSTALLED, p.CHECKOUT)"],
                                cwd=work, env=env, capture_output=True, text=True, check=True).stdout.split("\n")
         if not where[0].startswith(str(venv)) or where[1] != "True None":

@@ -5,26 +5,31 @@ from __future__ import annotations
 import importlib
 import sys
 
-# subcommand -> (module, one line); the order is the order of `dualarm-vdc --help`
+# subcommand -> (module under dualarm_vdc, one line); the order is the order of `dualarm-vdc --help`
 COMMANDS = {
-    "run": ("run", "a scenario (the paper's by default, or the dual-Panda one), in-process lockstep: logs, "
-                   "metrics, figures"),
-    "batch": ("batch", "one run without a log: its metrics and its stability verdict as JSON"),
-    "sweep": ("sweep", "a sweep of batch runs on Dask (a local cluster, or --scheduler)"),
-    "hil": ("hil", "host-in-the-loop: the controller process and the plant host over LCM or CAN"),
-    "dual-panda-hil": ("spatial_hil", "the dual-Panda scenario over LCM against the controller process"),
-    "dual-panda-can": ("spatial_can", "the dual-Panda scenario over CAN FD (in-process or the controller process)"),
-    "dual-panda-check": ("spatial_check", "the dual-Panda plant against Pinocchio (and MuJoCo)"),
-    "pil": ("pil", "processor-in-the-loop: a Cortex-M image in QEMU closes the loop over CAN"),
-    "timing": ("timing", "the Cortex-M images: agreement with the host and the cost of a cycle"),
-    "bench": ("bench", "timings on this machine (runs/bench/bench.json)"),
-    "hil-bench": ("hil_bench", "the plant host measured: lockstep rates, the transport floor, real-time runs"),
-    "robustness": ("robustness", "faults, stalls, fuzzing, sanitizers, analysers, the soak, the board"),
-    "safety": ("safety_cases", "the safety cases, one host-in-the-loop run each"),
-    "board": ("board", "the board's parameter path: device keys, provisioning, signed sets, store images"),
-    "board-store": ("board_store", "the record store on the image in PIL: resets and power cuts"),
-    "persist-kill": ("persist_kill", "the A/B state store killed in mid-write"),
-    "params": ("params", "the controller's parameter table (list, or write docs/parameters.md)"),
+    "run": ("jobs.run", "a scenario (the paper's by default, or the dual-Panda one), in-process lockstep: "
+                        "logs, metrics, figures"),
+    "batch": ("sweeps.batch", "one run without a log: its metrics and its stability verdict as JSON"),
+    "sweep": ("sweeps.sweep", "a sweep of batch runs on Dask (a local cluster, or --scheduler)"),
+    "hil": ("jobs.hil", "host-in-the-loop: the controller process and the plant host over LCM or CAN"),
+    "dual-panda-hil": ("jobs.spatial_hil", "the dual-Panda scenario over LCM against the controller process"),
+    "dual-panda-can": ("jobs.spatial_can", "the dual-Panda scenario over CAN FD (in-process or the controller "
+                                           "process)"),
+    "dual-panda-check": ("verify.spatial_check", "the dual-Panda plant against Pinocchio (and MuJoCo)"),
+    "pil": ("target.pil", "processor-in-the-loop: a Cortex-M image in QEMU closes the loop over CAN"),
+    "timing": ("target.timing", "the Cortex-M images: agreement with the host and the cost of a cycle"),
+    "bench": ("perf.bench", "timings on this machine (runs/bench/bench.json)"),
+    "hil-bench": ("perf.hil_bench", "the plant host measured: lockstep rates, the transport floor, real-time runs"),
+    "robustness": ("suites.robustness", "faults, stalls, fuzzing, sanitizers, analysers, the soak, the board"),
+    "safety": ("suites.safety_cases", "the safety cases, one host-in-the-loop run each"),
+    "board": ("target.board", "the board's parameter path: device keys, provisioning, signed sets, store images"),
+    "board-store": ("target.board_store", "the record store on the image in PIL: resets and power cuts"),
+    "persist-kill": ("suites.persist_kill", "the A/B state store killed in mid-write"),
+    "franka-cell": ("franka.cell", "the robot cell: two FR3s on franky-sim, in lockstep with their libfranka clients"),
+    "franka-reflex": ("franka.reflex_case", "a stalled controller process against franka-sim's communication "
+                                            "constraints: the robot's reflex, reported"),
+    "franka": ("franka.session", "two FR3s through libfranka against the cell (or real arms): runs/dual_fr3"),
+    "params": ("core.params", "the controller's parameter table (list, or write docs/parameters.md)"),
 }
 
 # these build firmware images, compile a benchmark or write the docs: they need a checkout's sources
@@ -58,7 +63,7 @@ def main(argv=None) -> int:
         print(f"dualarm-vdc: unknown subcommand {name!r}\n\n{usage()}", file=sys.stderr)
         return 2
     if name in NEEDS_CHECKOUT and not {"-h", "--help"} & set(rest):
-        from . import paths
+        from .core import paths
         try:
             paths.root()
         except paths.NoCheckout as e:

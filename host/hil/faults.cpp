@@ -64,7 +64,7 @@ std::string kind_refused(Fault f, const std::string &transport, bool owns_contro
     return "";
 }
 
-// the kinds whose KIND@CYCLE:ARG sets a duration, a count or a force (dualarm_vdc/faults.py: KINDS)
+// the kinds whose KIND@CYCLE:ARG sets a duration, a count or a force (dualarm_vdc/links/faults.py: KINDS)
 bool takes_arg(Fault f) {
     switch (f) {
     case Fault::Pause: case Fault::Restart: case Fault::Spike: case Fault::Freeze: case Fault::Bias:

@@ -1,6 +1,6 @@
 import pytest
 
-from dualarm_vdc import lib
+from dualarm_vdc.core import lib
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""The batch runner without a log (dualarm_vdc/batch.py, dp_sim_sample_t): a run's metrics
+"""The batch runner without a log (dualarm_vdc/sweeps/batch.py, dp_sim_sample_t): a run's metrics
 computed from its in-memory records equal, value for value, those computed from the LCM log of the same
 run; the stability verdict comes from every cycle and fails when a cycle's status or the contact force
 says so."""
@@ -7,8 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from dualarm_vdc import batch, logs, metrics, scenario as S
-from dualarm_vdc.sim import Sim
+from dualarm_vdc.sweeps import batch
+from dualarm_vdc.core import logs, metrics
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.model.sim import Sim
 
 
 def same(a, b):
@@ -103,7 +105,7 @@ def test_plateaus_match_a_sample_by_sample_scan():
     changes or the samples inside [lo, hi] stop being consecutive, and a stretch shorter than min_len (a
     ramped schedule's blend) is not a plateau; random piecewise-constant demands with zeros and NaN,
     regular and irregular times."""
-    from dualarm_vdc import metrics
+    from dualarm_vdc.core import metrics
 
     def scan(t, f_d, lo, hi, min_len):
         out, idx = [], np.nonzero(metrics._mask(t, lo, hi))[0]

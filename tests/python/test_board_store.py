@@ -6,8 +6,8 @@ import os
 import subprocess
 import sys
 
-from dualarm_vdc import board, board_store, pil
-from dualarm_vdc.paths import ROOT
+from dualarm_vdc.target import board, board_store, pil
+from dualarm_vdc.core.paths import ROOT
 
 SIZE = 0x10000
 
@@ -53,7 +53,7 @@ def test_the_firmware_loads_what_the_host_writes(tmp_path):
     key = os.urandom(32)
     (tmp_path / "k").write_bytes(key)
     pil.params_file(tmp_path / "p.bin")
-    run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.board", *a], capture_output=True, text=True,
+    run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.target.board", *a], capture_output=True, text=True,
                                     cwd=ROOT, env={"PATH": "/usr/bin:/bin"})
     assert run("sign", str(tmp_path / "p.bin"), str(tmp_path / "k"), "--version", "5", "-o", str(tmp_path / "s")).returncode == 0
     r = run("store-image", str(tmp_path / "s"), "--target", "stm32f405", "-o", str(tmp_path / "store.bin"))

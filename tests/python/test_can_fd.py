@@ -7,8 +7,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from dualarm_vdc import can_codec as C
-from dualarm_vdc.paths import ROOT
+from dualarm_vdc.links import can_codec as C
+from dualarm_vdc.core.paths import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def test_two_arms_of_7_joints_fit_one_fd_bus_at_1_khz_and_not_classic_can():
 
 
 def test_the_closed_loop_over_the_fd_bus_is_the_in_process_run_through_the_codec(tmp_path):
-    from dualarm_vdc import spatial_can
+    from dualarm_vdc.jobs import spatial_can
     assert spatial_can.main(["--cycles", "2500", "--out", str(tmp_path)]) == 0
     r = json.loads((tmp_path / "transport.json").read_text())
     assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["frames"] == 4 * 2500
@@ -88,7 +88,7 @@ def test_the_closed_loop_over_can_fd_to_the_controller_process_is_bit_identical(
     """The controller process (vdc_ctrl_app --transport canfd) plays the FD adapter on a pseudo-terminal and
     python-can's slcan interface speaks FD lines to it: 2,500 cycles (free motion, then the contact at 2 s),
     every applied torque equal to the in-process run's through the process's single-precision codec."""
-    from dualarm_vdc import spatial_can
+    from dualarm_vdc.jobs import spatial_can
     assert spatial_can.main(["--process", "--cycles", "2500", "--out", str(tmp_path)]) == 0
     r = json.loads((tmp_path / "transport.json").read_text())
     assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["controller_faults"] == 0
@@ -108,7 +108,7 @@ def test_can_fd_faults_are_rejected_counted_and_recovered(tmp_path):
     controller process rejects the broken ones and counts them (a lost frame's resent partner is a second copy
     in the incomplete set: counted too; a stale frame is the copy of a set already answered: ignored), the plant
     sends the cycle again where no answer came, and every torque stays the run's without faults."""
-    from dualarm_vdc import spatial_can
+    from dualarm_vdc.jobs import spatial_can
     faults = ["lose@100", "corrupt@200", "stale@300", "duplicate@400", "corrupt@450"]
     argv = ["--process", "--cycles", "500", "--out", str(tmp_path)]
     for f in faults:

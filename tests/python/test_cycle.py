@@ -3,7 +3,7 @@ sequences, bad input, safe output, and the algorithm switches."""
 import numpy as np
 import pytest
 
-from dualarm_vdc.blocks import Ctrl, paper_q0
+from dualarm_vdc.core.blocks import Ctrl, paper_q0
 
 N = 10000  # 10 s at 1 kHz, across every edge of the schedules (76)-(77)
 

@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from dualarm_vdc import run
-from dualarm_vdc import spatial_run as sr
-from dualarm_vdc import spatial_plant as sp
-from dualarm_vdc import metrics as M
-from dualarm_vdc.scenario import ScenarioError
+from dualarm_vdc.jobs import run
+from dualarm_vdc.model import spatial_run as sr
+from dualarm_vdc.model import spatial_plant as sp
+from dualarm_vdc.core import metrics as M
+from dualarm_vdc.model.scenario import ScenarioError
 
 PAPER_KEYS = ("contact_force_rmse_N", "contact_force_ripple_N", "contact_force_steady_error_N",
               "contact_force_plateaus", "contact_force_steady_bias_N", "contact_force_plateau_std_N",
@@ -209,7 +209,7 @@ def test_the_internal_part_of_a_pure_squeeze_is_the_squeeze():
 
 
 def test_the_make_run_entry_point_takes_the_spatial_scenario(tmp_path):
-    from dualarm_vdc import run
+    from dualarm_vdc.jobs import run
     assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "run.duration=0.5",
                      "--set", "run.algorithms=[1]", "--no-robustness", "--no-crosscheck", "--no-figures"]) == 0
     d = json.loads((tmp_path / "metrics.json").read_text())
@@ -217,7 +217,7 @@ def test_the_make_run_entry_point_takes_the_spatial_scenario(tmp_path):
 
 
 def test_a_bad_spatial_scenario_is_refused_by_name(tmp_path):
-    from dualarm_vdc import run
+    from dualarm_vdc.jobs import run
     assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "object.mass=-1.0"]) == 2
     assert run.main(["--scenario", str(sr.DUAL_PANDA), "--out", str(tmp_path), "--set", "robot.nonsense=1"]) == 2
 
@@ -227,7 +227,7 @@ def test_the_lcm_lockstep_run_is_the_in_process_run_bit_for_bit(tmp_path):
     # namespace that spatial_hil makes): the torques of every cycle, free motion and the first contact at
     # 2 s, are the in-process run's, bit for bit; the log holds every message, readable by lcm.EventLog
     import lcm
-    from dualarm_vdc import spatial_hil
+    from dualarm_vdc.jobs import spatial_hil
     assert spatial_hil.main(["--cycles", "2500", "--out", str(tmp_path)]) == 0
     r = json.loads((tmp_path / "transport.json").read_text())
     assert r["bit_identical_cycles_vs_in_process"] == 2500 and r["controller_faults"] == 0
@@ -243,7 +243,7 @@ def test_lcm_faults_are_counted_and_the_torques_stay_the_in_process_runs(tmp_pat
     # wrist force over LCM to the controller process: each counted in its LINK status, the lost state resent,
     # the NaN refused (VDC_ERR_INPUT_NONFINITE) with the safe output, which the in-process reference, given the
     # same NaN, puts out too: every torque of the 400 cycles the same bits
-    from dualarm_vdc import spatial_hil
+    from dualarm_vdc.jobs import spatial_hil
     argv = ["--cycles", "400", "--out", str(tmp_path)]
     for f in ("lose@50", "duplicate@100", "garbage@150", "stale@200", "nan@250"):
         argv += ["--fault", f]

@@ -1,12 +1,12 @@
-"""The one fault grammar: the Python parser (dualarm_vdc.faults) and the C++ plant host's (host/hil/faults.cpp)
+"""The one fault grammar: the Python parser (dualarm_vdc.links.faults) and the C++ plant host's (host/hil/faults.cpp)
 know the same kinds and accept and refuse the same specs."""
 import re
 import subprocess
 
 import pytest
 
-from dualarm_vdc import faults as F
-from dualarm_vdc.paths import native
+from dualarm_vdc.links import faults as F
+from dualarm_vdc.core.paths import native
 
 GOOD = ["drop@100", "pause@400:300", "restart@600:200", "bias@5:-2.5", "spike@1:300", "drift@9:-10",
         "sigstop@2500:200", "hold@7:20", "stall_burst@3:50", "plant_restart@600", "freeze@0:200"]

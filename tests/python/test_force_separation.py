@@ -5,9 +5,9 @@ pseudo-inverse result. Tolerances: 1e-10 relative to |F| in double;
 import numpy as np
 import pytest
 
-from dualarm_vdc import reference as ref
-from dualarm_vdc.arm import random_rotation, rotz
-from dualarm_vdc.blocks import fsep, object_jacobian
+from dualarm_vdc.verify import reference as ref
+from dualarm_vdc.core.arm import random_rotation, rotz
+from dualarm_vdc.core.blocks import fsep, object_jacobian
 
 
 @pytest.mark.parametrize("variant", ["d", "f"])

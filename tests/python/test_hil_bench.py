@@ -1,6 +1,6 @@
 """make hil-bench's goals and its results document: each goal's bound from the run's own floor, and every
 figure of the document taken from bench.json."""
-from dualarm_vdc import hil_bench as H
+from dualarm_vdc.perf import hil_bench as H
 
 
 def bench(misses100k, floor100k, p999, floor_p999, lockstep, pingpong):

@@ -10,12 +10,12 @@ import sys
 import numpy as np
 import pytest
 
-from dualarm_vdc import logs
-from dualarm_vdc import scenario as S
-from dualarm_vdc.can_codec import Codec, crc8, database
-from dualarm_vdc.paths import native as build_dir
-from dualarm_vdc.metrics import _align
-from dualarm_vdc.sim import Sim
+from dualarm_vdc.core import logs
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.links.can_codec import Codec, crc8, database
+from dualarm_vdc.core.paths import native as build_dir
+from dualarm_vdc.core.metrics import _align
+from dualarm_vdc.model.sim import Sim
 
 TOOL = build_dir() / "can_codec_tool"
 ENV = dict(os.environ)
@@ -27,7 +27,7 @@ def tool(*args):
 
 
 def hil(out, *args):
-    r = subprocess.run([sys.executable, "-m", "dualarm_vdc.hil", "--transport", "can", "--out", str(out),
+    r = subprocess.run([sys.executable, "-m", "dualarm_vdc.jobs.hil", "--transport", "can", "--out", str(out),
                         "--no-figures", *args], env=ENV, capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     return logs.read(pathlib.Path(out) / "algorithm_1.lcmlog", channels=list(logs.CHANNELS)), \

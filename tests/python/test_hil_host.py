@@ -13,15 +13,15 @@ import time
 import numpy as np
 import pytest
 
-from dualarm_vdc import logs
-from dualarm_vdc.paths import ROOT
+from dualarm_vdc.core import logs
+from dualarm_vdc.core.paths import ROOT
 
 PY = sys.executable
 ENV = dict(os.environ)
 
 
 def hil(out, transport, *args, ok=True):
-    r = subprocess.run([PY, "-m", "dualarm_vdc.hil", "--transport", transport, "--out", str(out), "--no-figures",
+    r = subprocess.run([PY, "-m", "dualarm_vdc.jobs.hil", "--transport", transport, "--out", str(out), "--no-figures",
                         "--quiet", *args], env=ENV, capture_output=True, text=True, timeout=600)
     if ok:
         assert r.returncode == 0, r.stderr[-3000:]
@@ -137,7 +137,7 @@ def test_both_lcm_receive_paths_give_the_same_run(tmp_path):
 def test_sigkill_of_the_host_leaves_a_readable_log(tmp_path, transport_):
     """dp_hil killed with SIGKILL mid-run: the log reads, its cycles are a contiguous prefix, and the
     controller it started does not outlive it."""
-    p = subprocess.Popen([PY, "-m", "dualarm_vdc.hil", "--transport", transport_, "--out", str(tmp_path),
+    p = subprocess.Popen([PY, "-m", "dualarm_vdc.jobs.hil", "--transport", transport_, "--out", str(tmp_path),
                           "--no-figures", "--quiet", "--cycles", "200000"], env=ENV,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     log = tmp_path / "algorithm_1.lcmlog"
@@ -200,6 +200,6 @@ def test_stall_and_stall_burst(tmp_path, transport_):
 def test_the_safe_state_status_is_the_controller_process_one():
     """hil_setup.APP_ERR_TIMEOUT, by which the Python side names the safe state's commands, is app.h's."""
     import re
-    from dualarm_vdc.hil_setup import APP_ERR_TIMEOUT
+    from dualarm_vdc.jobs.hil_setup import APP_ERR_TIMEOUT
     app_h = (ROOT / "firmware" / "platform" / "posix" / "app.h").read_text()
     assert int(re.search(r"#define APP_ERR_TIMEOUT \((-?\d+)\)", app_h).group(1)) == APP_ERR_TIMEOUT

@@ -1,5 +1,5 @@
 """Host-in-the-loop over LCM: the controller as its own process
-(build/host/vdc_ctrl_app), the plant host (dualarm_vdc.hil), multicast inside
+(build/host/vdc_ctrl_app), the plant host (dualarm_vdc.jobs.hil), multicast inside
 a private network namespace. Agreement with the in-process loop, faults, the
 parameter file, and the log's readability by LCM's own tools."""
 import os
@@ -10,12 +10,12 @@ import sys
 import numpy as np
 import pytest
 
-from dualarm_vdc import logs
-from dualarm_vdc import scenario as S
-from dualarm_vdc.hil_setup import write_params
-from dualarm_vdc.lib import load
-from dualarm_vdc.paths import ROOT, native as build_dir
-from dualarm_vdc.sim import Sim
+from dualarm_vdc.core import logs
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.jobs.hil_setup import write_params
+from dualarm_vdc.core.lib import load
+from dualarm_vdc.core.paths import ROOT, native as build_dir
+from dualarm_vdc.model.sim import Sim
 
 PY = sys.executable
 APP = build_dir() / "vdc_ctrl_app"
@@ -25,7 +25,7 @@ URL = "'udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304'"
 
 
 def hil(out, *args):
-    r = subprocess.run([PY, "-m", "dualarm_vdc.hil", "--transport", "lcm", "--out", str(out), "--no-figures", *args],
+    r = subprocess.run([PY, "-m", "dualarm_vdc.jobs.hil", "--transport", "lcm", "--out", str(out), "--no-figures", *args],
                        env=ENV, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     return logs.read(pathlib.Path(out) / "algorithm_1.lcmlog")
@@ -124,7 +124,7 @@ def test_lcm_faults(tmp_path):
 
 def test_controller_refuses_a_bad_parameter_file(tmp_path):
     vdc = load("f")
-    from dualarm_vdc.scenario import ctrl_params
+    from dualarm_vdc.model.scenario import ctrl_params
     good = tmp_path / "p.bin"
     write_params(good, vdc, ctrl_params(vdc, S.load(), 1))
     data = good.read_bytes()

@@ -77,8 +77,8 @@ def cycles(g: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_graph_sees_imports_inside_functions():
     g = graph()
-    assert "dualarm_vdc.spatial_run" in g["dualarm_vdc.spatial_check"]   # imported inside compare_mujoco
-    assert "dualarm_vdc.paths" in g["dualarm_vdc.lib"]
+    assert "dualarm_vdc.model.spatial_run" in g["dualarm_vdc.verify.spatial_check"]   # imported inside compare_mujoco
+    assert "dualarm_vdc.core.paths" in g["dualarm_vdc.core.lib"]
 
 
 def test_the_detector_finds_a_cycle():
@@ -89,3 +89,26 @@ def test_the_detector_finds_a_cycle():
 def test_no_import_cycles():
     found = cycles(graph())
     assert not found, "import cycles: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+# the subpackages from the bottom up: each imports only from itself and those before it (docs/guide.md)
+LAYERS = ["core", "links", "model", "verify", "jobs", "franka", "sweeps", "target", "perf", "suites"]
+
+
+def layer(module: str) -> int:
+    parts = module.split(".")
+    return LAYERS.index(parts[1]) if len(parts) > 2 else len(LAYERS)   # the top level (cli) sits above all
+
+
+def test_every_module_is_in_a_subpackage_of_the_layers():
+    loose = [m for m in graph() if m.count(".") == 1 and m.split(".")[1] not in LAYERS + ["cli"]]
+    assert not loose, f"modules outside the subpackages: {loose}"
+
+
+def test_the_subpackages_are_layered():
+    up = [f"{m} -> {t}" for m, ts in graph().items() for t in ts if layer(t) > layer(m)]
+    assert not up, "imports upward through the layers: " + "; ".join(sorted(up))
+
+
+def test_the_layer_check_sees_an_upward_import():
+    assert layer("dualarm_vdc.core.paths") < layer("dualarm_vdc.jobs.run") < layer("dualarm_vdc.cli")

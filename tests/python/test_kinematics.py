@@ -2,8 +2,8 @@
 near singularities (reported), finite-difference checks of J and J-dot."""
 import numpy as np
 
-from dualarm_vdc.arm import planar_arm
-from dualarm_vdc.blocks import Kin
+from dualarm_vdc.core.arm import planar_arm
+from dualarm_vdc.core.blocks import Kin
 
 
 def arm_a():

@@ -1,8 +1,8 @@
-"""The late-cycle attribution of `dualarm_vdc.ktrace` on a hand-written scheduler trace: each cycle's cause is
+"""The late-cycle attribution of `dualarm_vdc.perf.ktrace` on a hand-written scheduler trace: each cycle's cause is
 the process that held the CPU while a thread on the cycle's path waited for it."""
 from __future__ import annotations
 
-from dualarm_vdc import ktrace
+from dualarm_vdc.perf import ktrace
 
 
 def _sw(t, cpu, prev, prev_pid, prev_prio, nxt, nxt_pid, nxt_prio, state="S"):

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from dualarm_vdc import paths
+from dualarm_vdc.core import paths
 
 ROOT = paths.root()
 GEN = ROOT / "build" / "lcm"

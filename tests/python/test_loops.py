@@ -12,7 +12,7 @@ mantissa, errors of the integrators add up over the steps), and d(t) to
 import numpy as np
 import pytest
 
-from dualarm_vdc import reference as ref
+from dualarm_vdc.verify import reference as ref
 
 DT = 1e-3
 

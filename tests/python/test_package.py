@@ -8,7 +8,8 @@ import tomllib
 
 import pytest
 
-from dualarm_vdc import cli, paths
+from dualarm_vdc import cli
+from dualarm_vdc.core import paths
 
 ROOT = paths.root()
 EXE = pathlib.Path(sys.executable).parent / "dualarm-vdc"

@@ -1,4 +1,4 @@
-"""The dual-Panda scenario's robot: the Franka Emika Panda of the example-robot-data wheel (dualarm_vdc.panda).
+"""The dual-Panda scenario's robot: the Franka Emika Panda of the example-robot-data wheel (dualarm_vdc.model.panda).
 Its URDF, loaded by Pinocchio with the fingers locked, is the oracle; our arm table is built from the
 same model, and three independent computations must agree with its RNEA / CRBA on random states:
 - the table itself, rebuilt by ArmModel.pinocchio (joint by joint, RZ joints): 1e-9;
@@ -10,9 +10,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dualarm_vdc import panda
-from dualarm_vdc.blocks import Link
-from dualarm_vdc.plant import ArmDyn
+from dualarm_vdc.model import panda
+from dualarm_vdc.core.blocks import Link
+from dualarm_vdc.model.plant import ArmDyn
 
 G = (0.0, 0.0, -9.81)
 

@@ -10,8 +10,8 @@ import sys
 
 import pytest
 
-from dualarm_vdc import board, board_cases
-from dualarm_vdc.paths import ROOT
+from dualarm_vdc.target import board, board_cases
+from dualarm_vdc.core.paths import ROOT
 
 PRX_TAG = ROOT / "build" / "host" / "prx_tag"
 
@@ -41,8 +41,8 @@ def test_a_signed_set_is_header_file_and_tag():
 
 
 def test_the_tool_makes_keys_signs_and_provisions(tmp_path):
-    from dualarm_vdc import pil
-    run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.board", *a], capture_output=True, text=True,
+    from dualarm_vdc.target import pil
+    run = lambda *a: subprocess.run([sys.executable, "-m", "dualarm_vdc.target.board", *a], capture_output=True, text=True,
                                     cwd=ROOT, env={"PATH": "/usr/bin:/bin"})
     assert run("--help").returncode == 0
     kf = tmp_path / "dev.key"

@@ -9,8 +9,9 @@ import re
 import numpy as np
 import pytest
 
-from dualarm_vdc import params, scenario as S
-from dualarm_vdc.lib import load
+from dualarm_vdc.core import params
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.core.lib import load
 
 V = load("d")
 SC = S.load()
@@ -140,7 +141,7 @@ def test_the_docs_are_the_tables():
 
 
 def test_a_refusal_names_unit_range_and_equation():
-    from dualarm_vdc.sim import Sim, SimError
+    from dualarm_vdc.model.sim import Sim, SimError
     with pytest.raises(SimError, match=r"outer\.H must lie in \[0, 1e\+09\] \(\[kg\] in \(0, 1e\+09\], \(30\)"):
         Sim(S.load(sets=["controller.H_o=0.0"]), 1)
 

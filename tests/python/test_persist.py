@@ -8,9 +8,11 @@ import subprocess
 
 import pytest
 
-from dualarm_vdc import logs, persist_kill, truth
-from dualarm_vdc.blocks import Ctrl
-from dualarm_vdc.paths import ROOT, native as build_dir
+from dualarm_vdc.core import logs
+from dualarm_vdc.suites import persist_kill
+from dualarm_vdc.verify import truth
+from dualarm_vdc.core.blocks import Ctrl
+from dualarm_vdc.core.paths import ROOT, native as build_dir
 
 EXE = build_dir() / "persist_stress"
 
@@ -79,7 +81,7 @@ KILL = 5500
 
 
 def _restart_run(out: pathlib.Path, persist):
-    cmd = [str(ROOT / ".venv/bin/python"), "-m", "dualarm_vdc.hil", "--transport", "lcm", "--cycles", str(KILL + 100),
+    cmd = [str(ROOT / ".venv/bin/python"), "-m", "dualarm_vdc.jobs.hil", "--transport", "lcm", "--cycles", str(KILL + 100),
            "--out", str(out), "--no-figures", "--quiet", "--no-metrics", "--fault", f"restart@{KILL}:300"]
     if persist:
         cmd += ["--ctrl-persist", str(persist)]

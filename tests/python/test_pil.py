@@ -1,5 +1,5 @@
 """The processor-in-the-loop image in QEMU (firmware/targets/common/main_pil.c,
-dualarm_vdc/pil.py): a short closed loop on the Cortex-M4F and on the STM32F405 port against the
+dualarm_vdc/target/pil.py): a short closed loop on the Cortex-M4F and on the STM32F405 port against the
 CAN plant host, every command and the metrics equal to the host float build's, the in-loop cost
 inside its budget; the STM32F405 in real-time mode (TIM2 tick); the parameters over the link
 refused with the reason when they are corrupt or of another build; the STM32F405 images' memory
@@ -11,9 +11,10 @@ import sys
 
 import pytest
 
-from dualarm_vdc import pil, scenario as S
-from dualarm_vdc.hil_setup import write_params
-from dualarm_vdc.lib import load
+from dualarm_vdc.target import pil
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.jobs.hil_setup import write_params
+from dualarm_vdc.core.lib import load
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -123,7 +124,7 @@ def test_a_configuration_refused_by_the_image_is_named_by_the_host(tmp_path):
     """The images carry no parameter names (VDC_NO_PARAM_NAMES, 1.3 kB of flash): a well-formed file
     whose outer.H is 0 (the range is (0, 1e9]) is refused with code 3 and "parameter #N", N the entry's
     index in the table; the host's copy of the same table turns it into the name, unit and range."""
-    from dualarm_vdc import params
+    from dualarm_vdc.core import params
     sc = S.load()
     v = load("f")
     cp = S.ctrl_params(v, sc, 1)

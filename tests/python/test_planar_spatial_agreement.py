@@ -3,11 +3,11 @@ cycle (the generic kinematics with its 3 x 3 rotations, the generic reference an
 generic force separation, the spatial VDC form) gives the planar path's torques."""
 import numpy as np
 
-from dualarm_vdc import logs
-from dualarm_vdc import scenario as S
-from dualarm_vdc import timing as T
-from dualarm_vdc.lib import load
-from dualarm_vdc.sim import Sim
+from dualarm_vdc.core import logs
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.target import timing as T
+from dualarm_vdc.core.lib import load
+from dualarm_vdc.model.sim import Sim
 
 
 def _inputs(tmp_path, n):

@@ -5,11 +5,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dualarm_vdc import mujoco_model as MJ
-from dualarm_vdc import scenario as S
-from dualarm_vdc.arm import planar_arm, random_spatial_arm
-from dualarm_vdc.blocks import Ctrl
-from dualarm_vdc.plant import ArmDyn, Plant
+from dualarm_vdc.model import mujoco_model as MJ
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.core.arm import planar_arm, random_spatial_arm
+from dualarm_vdc.core.blocks import Ctrl
+from dualarm_vdc.model.plant import ArmDyn, Plant
 
 QUIET = list(S.QUIET)
 NO_DIST = ["disturbance.coulomb=0", "disturbance.viscous=0", "disturbance.torque_amp=[0,0]",
@@ -50,7 +50,7 @@ def test_plant_rejects_bad_parameters():
         with pytest.raises(ValueError, match=code):
             Plant(S.load(sets=[s]))
     # arm b's q0 no longer on its grasp point (the grasp was built from the original q0)
-    from dualarm_vdc.plant import load
+    from dualarm_vdc.model.plant import load
     pl = load()
     P = S.plant_params(pl, S.load())
     P.q0[1][0] += 0.01
@@ -204,7 +204,7 @@ def test_plant_accuracy_against_16_substeps():
     sub-steps against 16. Bounds: 1 um on the object's centre, 10 mN on the
     contact force, 1e-10 m constraint violation, orders of magnitude apart
     from what one sub-step gives (docs/plant.md's table, generated)."""
-    from dualarm_vdc.bench import plant_accuracy
+    from dualarm_vdc.perf.bench import plant_accuracy
     a = plant_accuracy([])
     assert a["substeps"] == 2 and a["reference_substeps"] == 16 and a["cycles"] == 10000
     assert a["object_centre_max_error_m"] < 1e-6, a

@@ -3,10 +3,11 @@
 out with its own status, and runs the paper's scenario bit for bit as the default build does."""
 import numpy as np
 
-from dualarm_vdc import scenario as S, timing
-from dualarm_vdc.lib import load
-from dualarm_vdc.sim import Sim
-from dualarm_vdc import logs
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.target import timing
+from dualarm_vdc.core.lib import load
+from dualarm_vdc.model.sim import Sim
+from dualarm_vdc.core import logs
 
 
 def test_the_presets_dimensions_come_from_the_struct_layouts():

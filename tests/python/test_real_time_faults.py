@@ -5,7 +5,9 @@ innovation gate. Each check is paired with the case it must tell apart, so that 
 import numpy as np
 import pytest
 
-from dualarm_vdc import logs, safety_cases as SC, truth
+from dualarm_vdc.core import logs
+from dualarm_vdc.suites import safety_cases as SC
+from dualarm_vdc.verify import truth
 from test_hil_host import hil, read, transport
 
 CONTROLLED = truth.FLAG_CONTROLLED_STOP

@@ -4,9 +4,9 @@ latching, the automatic and the explicit way back, named parameter errors."""
 import numpy as np
 import pytest
 
-from dualarm_vdc import scenario as S
-from dualarm_vdc.blocks import Ctrl, paper_q0
-from dualarm_vdc.sim import Sim, SimError
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.core.blocks import Ctrl, paper_q0
+from dualarm_vdc.model.sim import Sim, SimError
 
 
 def rest(vd):

@@ -6,7 +6,7 @@ and, where the arithmetic matters, the float build too."""
 import numpy as np
 import pytest
 
-from dualarm_vdc.blocks import Ctrl
+from dualarm_vdc.core.blocks import Ctrl
 from test_safety import rest
 
 

@@ -7,11 +7,11 @@ import subprocess
 import numpy as np
 import pytest
 
-from dualarm_vdc import logs, metrics
-from dualarm_vdc import run as runner
-from dualarm_vdc import scenario as S
-from dualarm_vdc.paths import ROOT
-from dualarm_vdc.sim import Sim, SimError
+from dualarm_vdc.core import logs, metrics
+from dualarm_vdc.jobs import run as runner
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.core.paths import ROOT
+from dualarm_vdc.model.sim import Sim, SimError
 
 METRIC_KEYS = ["contact_force_rmse_N", "contact_force_ripple_N", "contact_force_steady_error_N",
                "internal_force_max_error_N", "object_position_rmse_m_free", "object_y_deviation_contact_m",

@@ -1,7 +1,7 @@
 """The scenario parser with hostile input (a mutation fuzzer in Python: the
 parser is Python's tomllib plus our checks). Property: every input either
 loads or raises ScenarioError with a message; nothing else escapes."""
-from dualarm_vdc.scenario_fuzz import hostile_overrides, mutated_files
+from dualarm_vdc.suites.scenario_fuzz import hostile_overrides, mutated_files
 
 N = 3000
 

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from dualarm_vdc import spatial_check
-from dualarm_vdc import spatial_plant as sp
+from dualarm_vdc.verify import spatial_check
+from dualarm_vdc.model import spatial_plant as sp
 
 
 @pytest.fixture(scope="module")
@@ -173,7 +173,7 @@ def test_the_whole_scenario_agrees_with_mujoco():
     # (solref 2 ms), the table's spring as xfrc_applied; ours: RK4, 2 sub-steps. The issue's bounds: box
     # within 100 um, contact force RMS within 0.1 N; measured 61 um (the welds' compliance in the start-up
     # transient) and 0.012 N
-    from dualarm_vdc import spatial_run as sr
+    from dualarm_vdc.model import spatial_run as sr
     r = spatial_check.compare_mujoco(sr.load(sets=spatial_check.QUIET))
     assert r["cycles"] == 10000 and r["controller_faults"] == 0
     assert r["mujoco_object_position_max_diff_m"] <= 100e-6, r

@@ -1,4 +1,4 @@
-"""Sweeps on Dask (dualarm_vdc.sweep). The spec's runs and their ids; a row equals the batch
+"""Sweeps on Dask (dualarm_vdc.sweeps.sweep). The spec's runs and their ids; a row equals the batch
 run it stands for; a rerun resumes (runs nothing twice); a killed worker and a killed client lose no
 finished row and duplicate none."""
 import json
@@ -13,8 +13,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from dualarm_vdc import batch, scenario as S, sweep
-from dualarm_vdc.paths import ROOT
+from dualarm_vdc.sweeps import batch, sweep
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.core.paths import ROOT
 
 
 def load_tool(name: str):
@@ -120,7 +121,7 @@ def test_a_killed_client_loses_and_duplicates_nothing(tmp_path):
     out = tmp_path / "out"
     sp = spec(tmp_path, n=8, cycles=6000)
     env = dict(os.environ)
-    p = subprocess.Popen([sys.executable, "-m", "dualarm_vdc.sweep", "--spec", str(sp), "--out", str(out),
+    p = subprocess.Popen([sys.executable, "-m", "dualarm_vdc.sweeps.sweep", "--spec", str(sp), "--out", str(out),
                           "--workers", "2", "--no-progress"], env=env, start_new_session=True,
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     t0 = time.time()
@@ -180,8 +181,8 @@ cycles = 1200
 
 
 def test_model_errors_change_the_plant_not_the_controllers_model():
-    from dualarm_vdc.lib import load
-    from dualarm_vdc.plant import load as load_plant
+    from dualarm_vdc.core.lib import load
+    from dualarm_vdc.model.plant import load as load_plant
     pl, v = load_plant(), load("d")
     nominal = S.load()
     sc = S.load(sets=["model_error.arm_mass=1.3", "model_error.arm_inertia=0.8", "model_error.object_mass=0.7",

@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from dualarm_vdc import timing
-from dualarm_vdc.paths import ROOT
+from dualarm_vdc.target import timing
+from dualarm_vdc.core.paths import ROOT
 
 OUT = ROOT / "build" / "timing"
 

@@ -14,8 +14,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from dualarm_vdc.arm import planar_arm, random_spatial_arm
-from dualarm_vdc.blocks import Kin, Link
+from dualarm_vdc.core.arm import planar_arm, random_spatial_arm
+from dualarm_vdc.core.blocks import Kin, Link
 
 G = (0.0, -9.8, 0.0)
 

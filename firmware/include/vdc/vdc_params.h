@@ -58,9 +58,9 @@ typedef enum {
 } vdc_param_cond_t;
 
 /** One entry of the table. */
-/* VDC_NO_PARAM_NAMES (a build option, the target images' default): the table carries no names, 1,348 bytes
- * less flash for the 79 entries; a refusal then names its entry by index (vdc_ctrl_t.param_index), which
- * the host turns into the name with its own copy of the same table (host/dualarm_vdc/params.py). */
+/* VDC_NO_PARAM_NAMES (a build option, the target images' default): the table carries no names, which saves
+ * the flash of their strings; a refusal then names its entry by index (vdc_ctrl_t.param_index), which
+ * the host turns into the name with its own copy of the same table (host/dualarm_vdc/core/params.py). */
 #ifndef VDC_NO_PARAM_NAMES
 #define VDC_PARAM_NAMES 1
 #else

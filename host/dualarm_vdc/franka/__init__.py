@@ -1,0 +1,1 @@
+"""Real robots: the Franka cell (franky-sim) and, next, the Franka link."""

@@ -1,0 +1,1 @@
+"""The plants, the robots and the scenarios, and the in-process closed loops."""

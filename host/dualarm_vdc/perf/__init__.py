@@ -1,0 +1,1 @@
+"""Timings of this machine and of the plant host."""

@@ -1,0 +1,1 @@
+"""The robustness suite: faults, safety cases, kills, fuzzing."""

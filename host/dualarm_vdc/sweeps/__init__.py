@@ -1,0 +1,1 @@
+"""Batch runs and their sweeps on Dask."""

@@ -1,0 +1,1 @@
+"""Independent references and the verdicts from the plant's ground truth."""
