@@ -141,6 +141,7 @@ class Scene:
             ET.SubElement(eq, "weld", name=f"grasp{k}", body1=f"robot{k}_hand", body2="box", active="false",
                           solref="0.002 1", solimp="0.95 0.99 0.001")   # stiff: a rigid grasp, stable at 1 ms
         self.steps = 0
+        self.jumps = []                  # (step, t, (2, 6) passive_jump, (3, 3) box_R) at each edge of (81)
         self.log = {key: [] for key in ("step", "t", "q", "qd", "box_p", "box_R", "box_v", "box_w", "wrench",
                                         "f_contact", "penetration", "weld_err", "tau_robot", "contacts", "limits", "wall")}
 
@@ -210,9 +211,9 @@ class Scene:
         mag = self.K * delta + self.D * float(vc @ self.n_env)
         return (-max(mag, 0.0)) * self.n_env, delta
 
-    def apply(self) -> None:
+    def apply(self, flip_disturbance: bool = False) -> None:
         """The forces of the present state: (79) and (80) on the joints, over the torques the robots apply;
-        the table and (81) on the box."""
+        the table and (81) on the box (with flip_disturbance, (81) as it is not at this time)."""
         d = self.sim.data
         t = float(d.time)
         _, qd = self._joint_state()
@@ -223,7 +224,8 @@ class Scene:
                 d.qfrc_applied[a] = rob._applied_torques[i] + fr[i] + tau_dis
         p, R, v, w = self._box()
         Fc, _ = self.contact(p, R, v, w)
-        F = Fc + (self.f_dis if self.f_dis_t[0] <= t < self.f_dis_t[1] else 0.0)
+        on = (self.f_dis_t[0] <= t < self.f_dis_t[1]) != flip_disturbance
+        F = Fc + (self.f_dis if on else 0.0)
         pc = p + R @ self.contact_point
         d.xfrc_applied[self.box, :3] = F
         d.xfrc_applied[self.box, 3:] = np.cross(pc - d.xipos[self.box], Fc)
@@ -235,6 +237,24 @@ class Scene:
         self.apply()
         mujoco.mj_forward(self.sim.model, self.sim.data)
         self.record()
+        t = float(self.sim.data.time)
+        if len(self.jumps) < len(self.f_dis_t) and t >= self.f_dis_t[len(self.jumps)] - 1e-9:
+            self.jumps.append((self.steps, t, self.passive_jump(), self._box()[1]))
+
+    def passive_jump(self) -> np.ndarray:
+        """(2, 6): what (81)'s edge alone does to the wrenches the hands exert on the box (weld_wrenches), at
+        the first step at or after the edge: the wrenches at this state and these torques less those with
+        (81) as it was before the edge. The simulation is left as it was (the forces re-applied, mj_forward
+        again, which depends only on the state and the forces)."""
+        import mujoco
+        m, d = self.sim.model, self.sim.data
+        W = self.weld_wrenches()
+        self.apply(flip_disturbance=True)
+        mujoco.mj_forward(m, d)
+        W_before = self.weld_wrenches()
+        self.apply()
+        mujoco.mj_forward(m, d)
+        return W - W_before
 
     def weld_wrenches(self) -> np.ndarray:
         """(2, 6): the wrench each hand exerts on the box through its weld, world axes, at the TCP
@@ -304,4 +324,9 @@ class Scene:
         return out, fc + sc * self.rng.standard_normal()
 
     def truth_arrays(self) -> dict:
-        return {k: np.asarray(v) for k, v in self.log.items()}
+        out = {k: np.asarray(v) for k, v in self.log.items()}
+        out["jump_step"] = np.array([j[0] for j in self.jumps], np.int64)
+        out["jump_t"] = np.array([j[1] for j in self.jumps], float)
+        out["jump"] = np.array([j[2] for j in self.jumps], float).reshape(-1, 2, 6)
+        out["jump_R"] = np.array([j[3] for j in self.jumps], float).reshape(-1, 3, 3)
+        return out

@@ -97,8 +97,20 @@ def metrics(rec: dict, truth, steps: np.ndarray, dt: float) -> dict:
     q = truth["q"][s]
     out["max_joint_limit_fraction"] = float((np.abs(q - 0.5 * (lo + hi)) / (0.5 * (hi - lo))).max()) if n else None
     mi = M._mask(t, *M.INTERNAL)
+    ei = np.abs(fi - rec["f_int_d"])[:, :, :3].max(axis=(1, 2))
     out["internal_force_rms_error_N"] = (float(np.sqrt(np.mean((fi - rec["f_int_d"])[mi][:, :, :3] ** 2)))
                                          if mi.any() else None)
+    # when the largest error after the first second is, and what (81) alone does at its edges (the cell's
+    # passive jump: the weld wrenches at the edge's step less those with (81) as before it, same state and
+    # torques), its internal part by the same grasp matrix
+    out["internal_force_max_error_t_s"] = float(t[mi][np.argmax(ei[mi])]) if mi.any() else None
+    jw = np.asarray(truth["jump"], float) if "jump" in truth else np.zeros((0, 2, 6))
+    if len(jw):
+        ji = M.internal_part(jw, np.asarray(truth["jump_R"], float), np.asarray(rec["grasp_p"], float))
+        out["internal_force_passive_jump_N"] = float(np.abs(ji[:, :, :3]).max())
+        out["internal_force_passive_jump_t_s"] = [float(v) for v in truth["jump_t"]]
+    else:
+        out["internal_force_passive_jump_N"] = None
     out["cycles"] = int(n)
     bad = np.nonzero(rec["status"])[0]
     out["first_fault"] = ({"cycle": int(bad[0]), "t": float(t[bad[0]]), "status": int(rec["status"][bad[0]]),
