@@ -13,6 +13,8 @@ endif()
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 enable_testing()
+# the firmware's cmocka tests are part of the host build's ctest (the wheel's build turns them off)
+option(VDC_BUILD_TESTS "Build the firmware's cmocka unit tests" ON)
 add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../firmware firmware)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

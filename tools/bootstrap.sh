@@ -33,7 +33,8 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
 fi
 # this checkout's package, editable (its compiled parts come from build/host: make build); the command
 # dualarm-vdc, and `import dualarm_vdc` from any directory
-if [ ! -x .venv/bin/dualarm-vdc ] || [ pyproject.toml -nt .venv/.package.stamp ]; then
+if [ ! -x .venv/bin/dualarm-vdc ] || [ pyproject.toml -nt .venv/.package.stamp ] || \
+   [ firmware/include/vdc/vdc_version.h -nt .venv/.package.stamp ]; then
   echo "bootstrap: installing this checkout's package into .venv (pip install -e .)"
   .venv/bin/pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
   touch .venv/.package.stamp

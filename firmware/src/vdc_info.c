@@ -9,3 +9,8 @@ const char *vdc_preset_name(void)
 {
     return VDC_PRESET_NAME;
 }
+
+const char *vdc_version(void)
+{
+    return VDC_VERSION_STRING;
+}

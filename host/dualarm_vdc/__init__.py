@@ -14,3 +14,5 @@ and those before it:
 
 `cli` (the `dualarm-vdc` command) sits on top.
 """
+
+from .core.version import __version__  # noqa: E402,F401  (one version: firmware/include/vdc/vdc_version.h)

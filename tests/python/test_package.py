@@ -119,3 +119,23 @@ def test_the_readme_is_short_and_the_code_says_what_it_does_not_which_issue():
                     if issue.search(line):
                         hits.append(f"{p.relative_to(ROOT)}:{i}: {line.strip()}")
     assert not hits, "\n".join(hits)
+
+
+def test_one_version_everywhere():
+    """The header's VDC_VERSION_STRING is the package's metadata, dualarm_vdc.__version__, what every build
+    of the controller library reports, what `dualarm-vdc --version` prints (the CMake package's: make cmake-package); the changelog and the licence exist."""
+    from importlib.metadata import version
+    import dualarm_vdc
+    from dualarm_vdc.core.lib import load
+    h = (ROOT / "firmware" / "include" / "vdc" / "vdc_version.h").read_text()
+    v = re.search(r'#define VDC_VERSION_STRING "([^"]+)"', h).group(1)
+    parts = [int(re.search(rf"#define VDC_VERSION_{k} (\d+)", h).group(1)) for k in ("MAJOR", "MINOR", "PATCH")]
+    assert v == ".".join(map(str, parts))
+    assert version("dualarm-vdc") == dualarm_vdc.__version__ == v
+    for variant in ("f", "d", "f3"):
+        assert load(variant).version == v
+    r = subprocess.run([EXE, "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == v
+    assert (ROOT / "LICENSE").read_text().lstrip().startswith("Apache License")
+    assert "Version 2.0, January 2004" in (ROOT / "LICENSE").read_text()
+    assert (ROOT / "CHANGELOG.md").is_file() and (ROOT / "NOTICE").is_file()

@@ -5,6 +5,7 @@
 #ifndef VDC_H
 #define VDC_H
 
+#include "vdc_version.h"
 #include "vdc_config.h"
 #include "vdc_status.h"
 #include "vdc_params.h"
@@ -26,5 +27,7 @@
 int vdc_real_size(void);
 /** The build's preset of maximum dimensions (vdc_config.h): "spatial7" or "planar3". */
 const char *vdc_preset_name(void);
+/** The library's version, VDC_VERSION_STRING of the headers it was built with ("MAJOR.MINOR.PATCH"). */
+const char *vdc_version(void);
 
 #endif

@@ -13,7 +13,7 @@ import functools
 import cffi
 import numpy as np
 
-from . import paths
+from . import paths, version
 
 
 class Vdc:
@@ -37,6 +37,10 @@ class Vdc:
         self.LINK_NP_MAX = link["P"].type.item.length
         self.KF_MAX_CH = dict(self.ffi.typeof("vdc_kf_params_t").fields)["q"].type.length
         self.preset = self.ffi.string(self.lib.vdc_preset_name()).decode()
+        self.version = self.ffi.string(self.lib.vdc_version()).decode()
+        if self.version != version.__version__:
+            raise RuntimeError(f"the controller library {paths.compiled(f'libvdc_{variant}.so')} is version "
+                               f"{self.version}, this package {version.__version__}: rebuild it (make build)")
 
     # --- helpers -------------------------------------------------------
     def new(self, ctype: str):

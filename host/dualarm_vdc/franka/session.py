@@ -29,7 +29,7 @@ import numpy as np
 
 from . import cell as C, link as L
 from ..core import metrics as M
-from ..core import paths
+from ..core import paths, version
 from ..model import scenario, spatial_run
 
 
@@ -276,8 +276,8 @@ def main(argv=None) -> int:
             f"{k} {mets[tag].get(k)}" for k in ("object_position_rmse_m_free", "contact_force_steady_error_N",
                                                 "internal_force_max_error_N", "max_joint_limit_fraction",
                                                 "after_controller_fault") if k in mets[tag]), flush=True)
-    (out / "metrics.json").write_text(json.dumps(mets, indent=1, default=float) + "\n")
-    (out / "link.json").write_text(json.dumps(link_doc(recs, cells, dt), indent=1, default=float) + "\n")
+    (out / "metrics.json").write_text(json.dumps(version.stamp(mets), indent=1, default=float) + "\n")
+    (out / "link.json").write_text(json.dumps(version.stamp(link_doc(recs, cells, dt)), indent=1, default=float) + "\n")
     files = []
     if figrecs and not a.no_figures:
         from ..jobs import figures

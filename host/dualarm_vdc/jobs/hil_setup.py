@@ -12,7 +12,7 @@ import zlib
 import numpy as np
 
 from . import figures
-from ..core import logs, metrics
+from ..core import logs, metrics, version
 
 # the status of the commands the controller process sends in its safe state (firmware/platform/posix/app.h:
 # APP_ERR_TIMEOUT; tests/python/test_hil_host.py checks the two agree)
@@ -113,12 +113,12 @@ def finish(out: pathlib.Path, alg: int, sc: dict, args) -> None:
     fill = bool(getattr(args, "realtime", False)) or any(f.startswith(("stall", "restart")) for f in getattr(args, "fault", []))
     if any(f.startswith("plant_restart") for f in getattr(args, "fault", [])):
         # two runs in one log (the wire's cycle counter started over): no scenario metrics
-        (out / "metrics.json").write_text(json.dumps({"note": "plant restarted mid-run: two runs in one log"}) + "\n")
+        (out / "metrics.json").write_text(json.dumps(version.stamp({"note": "plant restarted mid-run: two runs in one log"})) + "\n")
         return
     from ..model import scenario as S
     s = metrics.series(L, fill, grasp_r=S.grasp(sc)[2])
     m = metrics.compute_series(s, sc["run"]["dt"])
-    (out / "metrics.json").write_text(json.dumps({f"algorithm_{alg}": m}, indent=2) + "\n")
+    (out / "metrics.json").write_text(json.dumps(version.stamp({f"algorithm_{alg}": m}), indent=2) + "\n")
     if not args.no_figures:
         figures.paper_figures(out, {alg: s})
 

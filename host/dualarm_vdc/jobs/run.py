@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from . import figures
-from ..core import logs, metrics
+from ..core import logs, metrics, version
 from ..verify import spatial_check
 from ..model import spatial_run as sr
 from ..model import scenario as S
@@ -152,7 +152,7 @@ def main(argv=None) -> int:
         "seed": sc["run"]["seed"], "source": "computed from the LCM logs in this directory (ground truth channel)",
         "sim_wall_time_s": round(t_sim, 2),
     }
-    (out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+    (out / "metrics.json").write_text(json.dumps(version.stamp(doc), indent=2) + "\n")
     (out / "run.json").write_text(json.dumps({"scenario": {k: v for k, v in sc.items() if not k.startswith("_")},
                                               "stats": stats}, indent=2, default=str) + "\n")
     files = []
@@ -205,7 +205,7 @@ def run_dual_panda(args) -> int:
                      "controller_scalar": sc["run"]["controller_scalar"], "seed": sc["run"]["seed"],
                      "source": "computed from the per-cycle ground truth of each run (algorithm_<n>.npz here)",
                      "sim_wall_time_s": round(t_sim, 2)}
-    (out / "metrics.json").write_text(json.dumps(doc, indent=2) + "\n")
+    (out / "metrics.json").write_text(json.dumps(version.stamp(doc), indent=2) + "\n")
     if not args.no_crosscheck:
         cc = spatial_check.compare(s)
         # MuJoCo over the whole scenario, each plant under its own controller (noise and friction off)

@@ -42,7 +42,7 @@ import types
 import numpy as np
 
 from . import board
-from ..core import logs
+from ..core import logs, version
 from ..model import scenario as S
 from ..jobs.hil_setup import finish, merge_logs, write_params
 from ..core.lib import load
@@ -503,7 +503,7 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
     }
     doc["budget"] = json.loads(BUDGET.read_text())[target + ("-tick" if tick else "")]
     doc["over_budget"] = over_budget(doc, doc["budget"])
-    (out / "timing.json").write_text(json.dumps(doc, indent=2) + "\n")
+    (out / "timing.json").write_text(json.dumps(version.stamp(doc), indent=2) + "\n")
     return doc
 
 

@@ -23,7 +23,7 @@ import sys
 
 import numpy as np
 
-from ..core import logs
+from ..core import logs, version
 from ..model import scenario as S
 from ..core.lib import load as load_vdc
 from ..core.paths import ROOT
@@ -368,7 +368,7 @@ def timing(ref=None) -> dict:
         doc["host_preset_builds_agree"] = bool(np.array_equal(ref_np["planar3_tau"], ref_np["planar_tau"]) and
                                                np.array_equal(ref_np["planar3_status"], ref_np["planar_status"]))
         doc["dual_panda"] = dual_panda_doc(name, t, per_tick, ref_np)
-        (OUT / f"{name}.json").write_text(json.dumps(doc, indent=2) + "\n")
+        (OUT / f"{name}.json").write_text(json.dumps(version.stamp(doc), indent=2) + "\n")
         results[name] = doc
     return results
 
