@@ -5,7 +5,7 @@ HOST := $(BUILD)/host
 PY := .venv/bin/python
 DV := .venv/bin/dualarm-vdc
 
-.PHONY: franka-sim franka-reflex help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil franka
+.PHONY: lcm-java lcm-spy lcm-logplayer-gui export cmake-package franka-sim franka-reflex help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil franka
 
 all: build ## the same as build
 
@@ -35,6 +35,22 @@ $(LCM_OUT)/.stamp: $(LCM_TYPES) | deps
 	@touch $@
 
 lcm-types: $(LCM_OUT)/.stamp ## lcm-gen's C, C++ and Python types into build/lcm
+
+# Java LCM types for lcm-spy and lcm-logplayer-gui (needs a JDK: javac, jar); lcm.jar comes with the lcm wheel
+LCM_JAR = $(shell .venv/bin/python -c "import lcm, pathlib; print(pathlib.Path(lcm.__file__).parents[1] / 'share' / 'java' / 'lcm.jar')" 2>/dev/null)
+LCM_JAVA_JAR := $(LCM_OUT)/java/dualarm_lcm_types.jar
+$(LCM_JAVA_JAR): $(LCM_OUT)/.stamp
+	@command -v javac >/dev/null && command -v jar >/dev/null || \
+	  { echo "lcm-java: needs a JDK (javac, jar), e.g. apt-get install default-jdk-headless" >&2; exit 1; }
+	@rm -rf $(LCM_OUT)/java && mkdir -p $(LCM_OUT)/java/src $(LCM_OUT)/java/classes
+	@.venv/bin/lcm-gen --java --jpath $(LCM_OUT)/java/src $(LCM_TYPES)
+	@javac -nowarn -encoding UTF-8 -cp $(LCM_JAR) -d $(LCM_OUT)/java/classes $$(find $(LCM_OUT)/java/src -name '*.java')
+	@jar cf $@ -C $(LCM_OUT)/java/classes .
+lcm-java: $(LCM_JAVA_JAR) ## Java LCM types for lcm-spy and lcm-logplayer-gui (needs a JDK): build/lcm/java
+lcm-spy: $(LCM_JAVA_JAR) ## lcm-spy with our types on its class path (ARGS passed on, e.g. --lcm-url=...)
+	@CLASSPATH=$(LCM_JAVA_JAR) .venv/bin/lcm-spy $(ARGS)
+lcm-logplayer-gui: $(LCM_JAVA_JAR) ## lcm-logplayer-gui with our types: make lcm-logplayer-gui ARGS=runs/paper/algorithm_1.lcmlog
+	@CLASSPATH=$(LCM_JAVA_JAR) .venv/bin/lcm-logplayer-gui $(ARGS)
 
 # The CAN codec: cantools generates C (single-precision scaling, as on the
 # target) from the DBC into build/can; nothing is committed.
@@ -88,11 +104,20 @@ franka-reflex: build franka-sim ## a controller process stalled against franka-s
 test-py: build franka-sim ## the Python tests (pytest)
 	@$(PY) -m pytest -q tests/python
 
+# a run as MCAP for Foxglove and PlotJuggler: make export ARGS="runs/paper" (every .lcmlog and .npz there)
+export: build ## a run's LCM logs and records as MCAP with JSON schemas (ARGS: files or directories)
+	@$(DV) export $(ARGS)
+
+# the firmware library as a CMake package: installed, consumed by find_package and add_subdirectory, pkg-config,
+# cross-built for the M4F and M7 with the toolchain file (tests/cmake_consumer/check.sh; build/cmake-package)
+cmake-package: deps ## the library installed and consumed as a CMake package, both ways, and cross-built
+	@tests/cmake_consumer/check.sh
+
 firmware-check: deps ## the firmware's sources use no double-precision code
 	@tools/check_firmware_float.sh
 
 # timing-check before test-py: test_timing.py reads the JSON timing-check writes (and remakes a stale one)
-test: build firmware-check test-c timing-check test-py test-sanitizers fuzz-smoke analyze ## every test: C, Python, timing check, sanitizers, fuzz smoke, static analysis
+test: build firmware-check cmake-package test-c timing-check test-py test-sanitizers fuzz-smoke analyze ## every test: C, CMake package, Python, timing check, sanitizers, fuzz smoke, static analysis
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"

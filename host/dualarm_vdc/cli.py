@@ -29,6 +29,7 @@ COMMANDS = {
     "franka-reflex": ("franka.reflex_case", "a stalled controller process against franka-sim's communication "
                                             "constraints: the robot's reflex, reported"),
     "franka": ("franka.session", "two FR3s through libfranka against the cell (or real arms): runs/dual_fr3"),
+    "export": ("jobs.export", "a run's LCM log or record (.npz) as MCAP with JSON schemas (Foxglove, PlotJuggler)"),
     "params": ("core.params", "the controller's parameter table (list, or write docs/parameters.md)"),
 }
 
@@ -52,11 +53,8 @@ def main(argv=None) -> int:
         print(usage())
         return 0 if argv else 2
     if argv[0] == "--version":
-        from importlib.metadata import PackageNotFoundError, version
-        try:
-            print(version("dualarm-vdc"))
-        except PackageNotFoundError:
-            print("dualarm-vdc (not installed)")
+        from .core.version import __version__
+        print(__version__)
         return 0
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:
