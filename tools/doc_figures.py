@@ -236,6 +236,8 @@ FRANKA_ROWS = (
     ("contact_force_ripple_N", "contact force ripple [N]", 1.0, ".3f"),
     ("internal_force_max_error_N", "true internal force, max error, 1-10 s [N]", 1.0, ".2f"),
     ("internal_force_rms_error_N", "true internal force, RMS error, 1-10 s [N]", 1.0, ".3f"),
+    ("internal_force_max_error_t_s", "time of the largest internal-force error [s]", 1.0, ".2f"),
+    ("internal_force_passive_jump_N", "(81)'s edges alone on the true internal force [N]", 1.0, ".2f"),
     ("max_joint_limit_fraction", "largest joint range fraction", 1.0, ".3f"),
     ("max_abs_joint_torque_Nm", "largest joint torque [N m]", 1.0, ".1f"),
 )

@@ -101,3 +101,31 @@ def test_two_pandas_run_on_both_targets_bit_for_bit_within_issue_14s_budget(resu
         assert dp["cycles"] == timing.PANDA_N
         assert dp["bit_identical_cycles_vs_host"] == dp["cycles"] and dp["status_matches_host"], t
     assert results["cortex-m7"]["dual_panda"]["instructions_per_cycle_mean"] <= 60000
+
+
+def test_the_per_stage_figure_has_a_bar_per_stage_and_target(results, tmp_path):
+    """make timing draws build/timing/per_stage.png from its JSON; drawn here from the same results, it is a
+    PNG whose panels hold one bar per (stage, target) of each form."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+    real_close = plt.close
+    kept = []
+    plt.close = lambda fig=None: kept.append(fig)       # keep the figure to count its bars
+    try:
+        path = timing.stage_figure(results, tmp_path / "per_stage.png")
+    finally:
+        plt.close = real_close
+    img = Image.open(path)
+    assert img.format == "PNG" and img.size[0] > 600
+    fig = kept[0]
+    for ax, form in zip(fig.axes, ("planar", "spatial")):
+        stages = results["cortex-m4"]["forms"][form]["per_block_instructions_mean"]
+        bars = [p for p in ax.patches]
+        assert len(bars) == len(stages) * len(results)
+        widths = sorted(round(b.get_width(), 1) for b in bars)
+        want = sorted(round(r["forms"][form]["per_block_instructions_mean"][s], 1) for r in results.values()
+                      for s in stages)
+        assert widths == want
+    real_close(fig)

@@ -114,3 +114,13 @@ if __name__ == "__main__":
     for k in HEADERS:
         (out / f"{k}.h").write_text(subprocess.run(preprocess_command(k, root()), check=True, capture_output=True,
                                                    text=True).stdout)
+
+
+def relative(path) -> str:
+    """path as a run's JSON records it: relative to the checkout when inside it (so that a kept result names
+    no machine's directories), else as given."""
+    p = pathlib.Path(path).resolve()
+    try:
+        return str(p.relative_to(ROOT.resolve()))
+    except ValueError:
+        return str(path)

@@ -112,7 +112,9 @@ def _scenario(run: pathlib.Path, scenario, sets) -> dict:
     from . import cell
     doc = json.loads((run / "link.json").read_text()) if (run / "link.json").is_file() else {}
     if scenario is None and isinstance(doc.get("scenario"), dict):
-        return spatial_run.load(doc["scenario"]["path"], list(doc["scenario"].get("sets", [])) + list(sets))
+        path = pathlib.Path(doc["scenario"]["path"])
+        return spatial_run.load(path if path.is_absolute() else paths.ROOT / path,
+                                list(doc["scenario"].get("sets", [])) + list(sets))
     return spatial_run.load(scenario or cell.DUAL_FR3, sets)
 
 

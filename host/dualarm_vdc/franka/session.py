@@ -277,7 +277,7 @@ def main(argv=None) -> int:
                                                 "internal_force_max_error_N", "max_joint_limit_fraction",
                                                 "after_controller_fault") if k in mets[tag]), flush=True)
     (out / "metrics.json").write_text(json.dumps(version.stamp(mets), indent=1, default=float) + "\n")
-    (out / "link.json").write_text(json.dumps(version.stamp({"scenario": {"path": str(a.scenario), "sets": list(a.sets)}, **link_doc(recs, cells, dt)}), indent=1, default=float) + "\n")
+    (out / "link.json").write_text(json.dumps(version.stamp({"scenario": {"path": paths.relative(a.scenario), "sets": list(a.sets)}, **link_doc(recs, cells, dt)}), indent=1, default=float) + "\n")
     files = []
     if figrecs and not a.no_figures:
         from ..jobs import figures

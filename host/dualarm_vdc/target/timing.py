@@ -478,6 +478,38 @@ def _no_higher(new, old):
     return new
 
 
+def stage_figure(results: dict, path: pathlib.Path) -> pathlib.Path:
+    """The cost of each stage of the cycle (instructions per cycle, the VDC_PROFILE image's mean), per form
+    (planar: the paper's board, whose preset planar3 runs this form; spatial) and target: a bar per target
+    in each stage's row. Written by every `make timing` (build/timing/per_stage.png)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    forms = [f for f in ("planar", "spatial") if any(f in r.get("forms", {}) for r in results.values())]
+    fig, axes = plt.subplots(1, len(forms), figsize=(6 * len(forms), 5), squeeze=False)
+    for ax, form in zip(axes[0], forms):
+        targets = [t for t, r in results.items() if form in r.get("forms", {})]
+        stages = list(results[targets[0]]["forms"][form]["per_block_instructions_mean"])
+        y = np.arange(len(stages))
+        h = 0.8 / len(targets)
+        for j, t in enumerate(targets):
+            per = results[t]["forms"][form]["per_block_instructions_mean"]
+            ax.barh(y + (j - (len(targets) - 1) / 2) * h, [per.get(st, 0.0) for st in stages], height=h,
+                    label=f"{t}: {results[t]['forms'][form]['instructions_per_cycle_mean']:,.0f} per cycle")
+        ax.set_yticks(y, stages)
+        ax.invert_yaxis()
+        ax.set_xlabel("instructions per cycle (mean)")
+        ax.set_title(f"{form} form")
+        ax.grid(axis="x", alpha=0.3)
+        ax.legend(loc="lower right", fontsize=8)
+    fig.suptitle("The cycle's cost per stage (QEMU, the profiling images)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("what", choices=("firmware", "timing", "check", "budget"),
@@ -488,6 +520,7 @@ def main(argv=None) -> int:
         print(f"images: {ROOT / 'build' / 'fw'}/cortex-m{{4,7}}/replay.elf, replay_prof.elf")
         return 0
     res = timing()
+    print(f"per-stage cost: {stage_figure(res, OUT / 'per_stage.png')}")
     if a.what == "budget":
         write_budget(res)
     rc = check(res)
