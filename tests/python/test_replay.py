@@ -35,6 +35,12 @@ def test_a_frame_shows_the_box_and_the_force_arrow_only_with_a_force(world):
     assert arrow.sum() > 30 and (red0 & ~red).sum() < 0.5 * red0.sum()
     # the arrow rises from the box's bottom: its lowest pixel is below the box's middle in the image
     assert np.nonzero(arrow)[0].max() > np.nonzero(box)[0].mean()
+    # the arrow's length goes with the force: its pixels' height at 20 N is about twice that at 10 N
+    def arrow_rows(f):
+        add = masks(R.frame(s.q0, s.box_p, s.box_R, f))[1] & ~red0
+        rows = np.nonzero(add)[0]
+        return rows.max() - rows.min() + 1
+    assert 1.6 < arrow_rows(20.0) / arrow_rows(10.0) < 2.4
     # the frame follows the truth: the box moved 10 cm to the side moves its pixels
     moved = R.frame(s.q0, s.box_p + np.array([0.0, 0.1, 0.0]), s.box_R, 0.0)
     assert abs(np.nonzero(masks(moved)[0])[1].mean() - np.nonzero(box0)[1].mean()) > 5

@@ -7,7 +7,7 @@ RUN (default runs/dual_fr3) is a `make franka` output directory; its `truth_algo
 ground truth of every physics step (joints, the box's pose, the contact force). The replay rebuilds the cell's
 MJCF (the FR3s of franky-sim with their meshes, the box, the table) from the run's scenario, sets each frame's
 joints and box pose from the truth and renders it: the box, the table, both arms, the contact force as a red
-arrow up from the front edge of the box's bottom face (1 cm per N) and an inset with the time and the contact force. Frames
+arrow up from the front edge of the box's bottom face (2 cm per N) and an inset with the time and the contact force. Frames
 are taken every 1/fps seconds of the run's time (the nearest physics step); the clip
 is an animated GIF (Pillow), the still a PNG. Without a display MuJoCo renders through EGL (unless MUJOCO_GL names
 another backend), so no display is needed.
@@ -25,7 +25,7 @@ import numpy as np
 from ..core import paths
 from ..model import scenario
 
-ARROW_M_PER_N = 0.01         # the contact force's arrow: 1 cm per N
+ARROW_M_PER_N = 0.02         # the contact force's arrow: 2 cm per N
 BOX_RGB = (0.8, 0.6, 0.3)     # the box's colour in the cell's MJCF (scene.Scene)
 
 
@@ -94,7 +94,11 @@ class Renderer:
             g = r.scene.geoms[r.scene.ngeom]
             mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9),
                                 np.array([0.9, 0.1, 0.1, 1.0], np.float32))
-            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.015, a, a + np.array([0.0, 0.0, f_contact * ARROW_M_PER_N]))
+            # MuJoCo draws an arrow geom about half as long as the connector's two points are apart (measured:
+            # 0.47 m for points 1 m apart), so the points are twice the arrow's length apart
+            L = f_contact * ARROW_M_PER_N
+            mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, 0.015, a, a + np.array([0.0, 0.0, 2.0 * L]))
+            g.emission = 0.7                              # bright whatever the light
             r.scene.ngeom += 1
         img = r.render().copy()
         if text:
@@ -178,7 +182,7 @@ def main(argv=None) -> int:
     else:
         out = a.out or a.run / f"replay_algorithm_{a.algorithm}.gif"
         out.parent.mkdir(parents=True, exist_ok=True)
-        pil = [Image.fromarray(i).quantize(colors=128, method=Image.Quantize.MEDIANCUT) for i in imgs]
+        pil = [Image.fromarray(i).quantize(colors=255, method=Image.Quantize.FASTOCTREE) for i in imgs]
         pil[0].save(out, save_all=True, append_images=pil[1:], duration=int(round(1000 / (a.fps * a.speed))),
                     loop=0, optimize=True)
     print(f"wrote {out}: {len(imgs)} frame(s) of {w}x{h} from {truth_path}")
