@@ -54,8 +54,9 @@ step bench runs/bench/bench.json make bench
 # and be reported
 step robustness runs/robustness/report.json sh -c 'make robustness FUZZ_SECONDS=2 SOAK_SECONDS=3 \
     ROBUSTNESS_SKIP=sanitizers,analysers,stall_cases,real_stall_cases,board ROBUSTNESS_CELLS=lcm-lockstep; .venv/bin/python tools/smoke_robustness_check.py runs/robustness/report.json'
-step hil-bench runs/hil-bench/bench.json make hil-bench SOAK_SECONDS=2 \
-    HIL_BENCH_ARGS="--cycles 1000 --repeats 1 --floor-seconds 1"
+step hil-bench runs/hil-bench/bench.json sh -c 'make hil-bench SOAK_SECONDS=2 \
+    HIL_BENCH_ARGS="--cycles 1000 --repeats 1 --floor-seconds 1" && \
+    test -s runs/hil-bench/lcm-realtime/latency.png && test -s runs/hil-bench/can-realtime/latency.png'
 step sweep runs/sweeps/smoke.parquet sh -c 'rm -rf runs/sweeps/smoke runs/sweeps/smoke.parquet && make sweep ARGS="--spec host/sweeps/smoke.toml --no-progress"'
 step canlog "$S/hil-can.asc" .venv/bin/python tools/canlog.py convert runs/hil-can/algorithm_1.lcmlog "$S/hil-can.asc"
 step wheel-check runs/wheel-check.json make wheel-check

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """make smoke's check of a short `make robustness`: every case passed (the fault cases, the safety
 safety cases with their fields, the A/B store's kill test), and the soak ran on both
-transports and has a verdict (printed; over 3 s it depends on the machine's timing)."""
+transports and has a verdict, and each safety case drew its timeline (printed; over 3 s it depends on the machine's timing)."""
 import json
+import pathlib
 import sys
 
 r = json.load(open(sys.argv[1]))
@@ -18,6 +19,11 @@ for n in ("bias", "drift", "freeze", "spike", "restart_persisted", "limit_q", "l
           "limit_f_contact"):
     if n not in r["safety_cases"]:
         bad.append(f"safety case {n}: not run")
+# every case run by safety_cases.run_case draws its timeline beside its log
+out = pathlib.Path(sys.argv[1]).parent
+for n in r["safety_cases"]:
+    if n != "restart_persisted" and not (out / f"safety-{n}" / "timeline.png").is_file():
+        bad.append(f"safety case {n}: no timeline.png")
 if r["persistence"]["kills"] < 1 or r["persistence"]["corrupt_loads"] != 0:
     bad.append("persistence")
 for tr in ("lcm", "can"):

@@ -31,3 +31,37 @@ def test_the_document_shows_the_runs_figures():
     for figure in ("4,321", "7,654", "1,234", "987", "57.5", "12.2", "12.5", "0.10 %"):
         assert figure in doc, figure
     assert doc.count("**no**") == 5 - sum(g["met"] for g in H.goals(res))
+
+
+def test_the_latency_histogram_holds_every_cycle_of_the_trace(tmp_path):
+    """latency_figure draws the cycle trace's latency and wake-up lateness (every cycle but the start) with
+    the floor's percentiles beside them; no trace, no figure."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    from PIL import Image
+    rng = np.random.default_rng(3)
+    n = 2000
+    lat = rng.gamma(4.0, 10.0, n)
+    wake = rng.gamma(3.0, 8.0, n)
+    rows = np.c_[np.arange(n), wake, lat * 0.4, lat, np.zeros(n), lat * 0.5, np.arange(n), np.zeros(n),
+                 np.arange(n) * 10 ** 6, np.zeros(n)]
+    trace = tmp_path / "cycles.txt"
+    np.savetxt(trace, rows, fmt="%.1f")
+    r = {"latency_us_p999": float(np.percentile(lat, 99.9)), "floor_cycles": 1000,
+         "floor_lateness_us": {"n": 1000, "p50": 20.0, "p99": 50.0, "p999": 90.0, "max": 400.0}}
+    real_close, kept = plt.close, []
+    plt.close = lambda fig=None: kept.append(fig)
+    try:
+        path = H.latency_figure("lcm", trace, r, tmp_path / "latency.png")
+    finally:
+        plt.close = real_close
+    assert Image.open(path).format == "PNG"
+    ax_lat, ax_wake = kept[0].axes
+    assert sum(p.get_height() for p in ax_lat.patches) == n - 1          # every cycle but the first
+    assert sum(p.get_height() for p in ax_wake.patches) == n - 1
+    floor_x = sorted(round(line.get_xdata()[0], 1) for line in ax_lat.lines)
+    assert floor_x == [20.0, 50.0, 90.0, 400.0]
+    real_close(kept[0])
+    assert H.latency_figure("lcm", tmp_path / "none.txt", r, tmp_path / "x.png") is None

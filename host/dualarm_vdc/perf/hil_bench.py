@@ -37,6 +37,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from . import ktrace
 from ..jobs.hil_setup import LCM_URL, netns_argv
 from ..core.paths import ROOT, native as build_dir
@@ -88,6 +90,43 @@ def steal_between(a: dict, b: dict, seconds: float) -> dict:
             "steal_share": round(d["steal"] / total, 5)}
 
 
+def latency_figure(transport: str, cycle_trace: pathlib.Path, r: dict, path: pathlib.Path) -> pathlib.Path | None:
+    """The real-time run's latency histogram (state sent -> command in, every cycle of the plant host's cycle
+    trace, DP_HIL_TRACE) and its wake-up lateness, with the machine's floor beside them: the empty loop's
+    wake-up lateness, measured just before (its p50, p99, p99.9 and max: the floor keeps no samples). None
+    when the run wrote no trace."""
+    if not cycle_trace.is_file():
+        return None
+    a = np.loadtxt(cycle_trace, ndmin=2)
+    if a.size == 0:
+        return None
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    lat, wake = a[1:, 3], a[1:, 1]          # the first cycle (the start) is not a real-time one
+    fl = r.get("floor_lateness_us") or {}
+    top = max(float(lat.max()), float(wake.max()), float(fl.get("max") or 0.0))
+    bins = np.linspace(0.0, top * 1.02 + 1.0, 120)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    ax[0].hist(lat, bins=bins, color="C0", label=f"latency, {len(lat):,} cycles")
+    ax[1].hist(wake, bins=bins, color="C2", label="the run's wake-up lateness")
+    for a_ in ax:
+        for q, ls in (("p50", "-"), ("p99", "--"), ("p999", "-."), ("max", ":")):
+            if fl.get(q) is not None:
+                a_.axvline(fl[q], color="k", ls=ls, lw=1.0, label=f"floor {q}: {fl[q]:.0f} us")
+        a_.set_yscale("log")
+        a_.set_xlabel("[us]")
+        a_.grid(alpha=0.3)
+        a_.legend(fontsize=8)
+    ax[0].set_ylabel("cycles")
+    ax[0].set_title(f"{transport}: state sent -> command in (p99.9 {r['latency_us_p999']:.0f} us)")
+    ax[1].set_title(f"wake-up lateness (the floor: {fl.get('n', r.get('floor_cycles'))} cycles of an empty loop)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
 def realtime(transport: str, seconds: float, floor_seconds: float, trace: bool = False, keep_trace: bool = False) -> dict:
     cycles, floor_cycles = int(seconds * 1000), int(floor_seconds * 1000)
     out = OUT / f"{transport}-realtime"
@@ -96,11 +135,12 @@ def realtime(transport: str, seconds: float, floor_seconds: float, trace: bool =
     argv = (transport, out, "--realtime", "--cycles", str(cycles), "--floor-cycles", str(floor_cycles), "--floor-load",
             "--set", f"run.duration={max(seconds, 10.0)}")
     c0, w0 = cpu_times(), time.time()
+    env = dict(ENV, DP_HIL_TRACE=str(cycle_trace))     # the cycle trace: the latency histogram, the kernel trace's key
     if trace:
         with ktrace.KernelTrace(kernel_trace) as kt:
-            t = hil(*argv, env=dict(ENV, DP_HIL_TRACE=str(cycle_trace)))
+            t = hil(*argv, env=env)
     else:
-        t = hil(*argv)
+        t = hil(*argv, env=env)
     r_steal = steal_between(c0, cpu_times(), time.time() - w0)
     fl = t.get("floor", {})
     r = {k: t[k] for k in ("cycles", "deadline_misses", "latency_us_p50", "latency_us_p99", "latency_us_p999",
@@ -125,6 +165,8 @@ def realtime(transport: str, seconds: float, floor_seconds: float, trace: bool =
         "latency_us_p999_above_floor": round(t["latency_us_p999"] - t["floor_latency_us_p999"], 1),
     }
     r["hypervisor_steal"] = r_steal
+    fig = latency_figure(transport, cycle_trace, r, out / "latency.png")
+    r["latency_figure"] = str(fig) if fig else None
     if trace:
         r["kernel_trace"] = ktrace.late_cycles(kernel_trace, cycle_trace, 1.5 * t["floor_latency_us_p999"],
                                                overrun=kt.overrun, excerpt=out / "kernel_trace_late.txt")

@@ -102,6 +102,54 @@ def judge(name: str, s: dict, k_fault: int, exp: dict) -> dict:
     return r
 
 
+def timeline(name: str, s: dict, k_event: int, r: dict, fault: str | None, path: pathlib.Path) -> dict:
+    """A case's timeline from its per-cycle truth (truth.series) and verdict: the true internal force (arm a,
+    along the grasp axis) with its setpoint, the box's position towards the surface (y), the contact force,
+    and the command's status, with the fault's window (or the limit's trip), the detection and the onset of
+    the stop marked. Returns the marked times [s] (None: not in the run)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    t, cyc = s["t"], s["cycle"]
+
+    def t_of(c):
+        return None if c is None else float(t[min(np.searchsorted(cyc, c), len(t) - 1)])
+    n = int(fault.split("@")[1].split(":")[1]) if fault and ":" in fault.split("@")[1] else 0
+    det = None if r.get("detection_cycles") is None else k_event + int(r["detection_cycles"])
+    stopping = (cyc >= k_event) & (s["status"] != 0) & ((s["flags"] & (truth.FLAG_CONTROLLED_STOP | truth.FLAG_SAFE_STATE)) != 0)
+    marks = {"event_s": t_of(k_event), "event_end_s": t_of(k_event + n) if n else None, "detected_s": t_of(det),
+             "stop_s": t_of(truth.first(stopping, cyc))}
+    fig, ax = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    ax[0].plot(t, s["f_int"][:, 0, 0], lw=0.8, label="true internal force, arm a, x")
+    ax[0].plot(t, s["f_int_d"][:, 0, 0], lw=0.8, ls="--", label="setpoint")
+    ax[0].set_ylabel("[N]")
+    ax[1].plot(t, 1e3 * s["obj_p"][:, 1], lw=0.8, color="C2", label="box y (towards the surface)")
+    ax[1].set_ylabel("[mm]")
+    ax[2].plot(t, s["f_contact"], lw=0.8, color="C3", label="true contact force")
+    ax[2].plot(t, s["f_contact_d"], lw=0.8, ls="--", color="C7", label="desired")
+    ax[2].set_ylabel("[N]")
+    ax[3].step(t, s["status"], where="post", lw=0.8, color="k", label="command status")
+    ax[3].set_ylabel("status")
+    ax[3].set_xlabel("t [s]")
+    for a in ax:
+        if marks["event_s"] is not None:
+            a.axvspan(marks["event_s"], marks["event_end_s"] or marks["event_s"], color="C1", alpha=0.25,
+                      label="fault" if fault else "limit tripped")
+            a.axvline(marks["event_s"], color="C1", lw=1.0)
+        if marks["detected_s"] is not None:
+            a.axvline(marks["detected_s"], color="C4", lw=1.0, ls=":", label="detected")
+        if marks["stop_s"] is not None:
+            a.axvline(marks["stop_s"], color="C5", lw=1.0, ls="-.", label="stop")
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=7)
+    fig.suptitle(f"{name}: {fault or 'a limit'}; {'pass' if r.get('pass') else 'FAIL'}, stop {r.get('stop')}, "
+                 f"object held {r.get('object_held')}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return marks
+
+
 def run_case(name: str, out_root: pathlib.Path = OUT, transport: str = "lcm", realtime: bool = False) -> dict:
     fault, cycles, sets, exp = cases()[name]
     out = out_root / f"safety-{name}{cell_suffix(transport, realtime)}"
@@ -127,6 +175,7 @@ def run_case(name: str, out_root: pathlib.Path = OUT, transport: str = "lcm", re
     if not fault:
         r["tripped_at_cycle"] = k
         r["detection_cycles"] = 0   # a limit is its own detection: the cycle it is crossed
+    r["timeline"] = timeline(name, s, k, r, fault, out / "timeline.png")
     return r
 
 
