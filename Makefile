@@ -5,7 +5,7 @@ HOST := $(BUILD)/host
 PY := .venv/bin/python
 DV := .venv/bin/dualarm-vdc
 
-.PHONY: lcm-java lcm-spy lcm-logplayer-gui export cmake-package franka-sim franka-reflex help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil franka
+.PHONY: flash flash-check lcm-java lcm-spy lcm-logplayer-gui export cmake-package franka-sim franka-reflex help wheel-check dual-panda-hil dual-panda-can sweep svd-header smoke hil-bench robustness analyze test-sanitizers fuzz fuzz-smoke firmware timing timing-check all deps lcm-types can-codec build test test-c test-py firmware-check clean run bench hil-lcm hil-can pil franka
 
 all: build ## the same as build
 
@@ -117,7 +117,7 @@ firmware-check: deps ## the firmware's sources use no double-precision code
 	@tools/check_firmware_float.sh
 
 # timing-check before test-py: test_timing.py reads the JSON timing-check writes (and remakes a stale one)
-test: build firmware-check cmake-package test-c timing-check test-py test-sanitizers fuzz-smoke analyze ## every test: C, CMake package, Python, timing check, sanitizers, fuzz smoke, static analysis
+test: build firmware-check cmake-package flash-check test-c timing-check test-py test-sanitizers fuzz-smoke analyze ## every test: C, CMake package, Python, timing check, sanitizers, fuzz smoke, static analysis
 
 # The paper's scenario, four algorithms, in-process lockstep: logs, metrics, figures in runs/paper/.
 # Extra arguments: make run ARGS="--set environment.stiffness=20000"
@@ -215,6 +215,27 @@ pil: build ## processor-in-the-loop on M4F, M7 and STM32F405 in QEMU (runs/pil)
 	@$(DV) pil --target stm32f405 --cycles $(or $(PIL_CYCLES),10000)
 	@$(MAKE) -s -C firmware/targets/stm32f405 OUT=$(CURDIR)/$(BUILD)/fw/stm32f405 board && \
 	  cat $(BUILD)/fw/stm32f405/board.memory
+
+# Flash the STM32F405 board image through an ST-LINK: OpenOCD with the config checked in (FLASH_TOOL=pyocd or
+# st-flash instead); KEY=FILE provisions the device key into the image first (dualarm-vdc board provision)
+FLASH_TOOL ?= openocd
+STM32_OUT := $(BUILD)/fw/stm32f405
+flash: build ## flash the STM32F405 board (KEY=device key file; FLASH_TOOL=openocd|pyocd|st-flash)
+	@$(MAKE) -s -C firmware/targets/stm32f405 OUT=$(CURDIR)/$(STM32_OUT) board
+	@img=$(STM32_OUT)/board.elf; \
+	if [ -n "$(KEY)" ]; then $(DV) board provision $$img $(KEY) -o $(STM32_OUT)/board_provisioned.elf || exit 1; \
+	  img=$(STM32_OUT)/board_provisioned.elf; \
+	else echo "flash: no KEY given: the board will have no device key and take no parameter set" >&2; fi; \
+	case "$(FLASH_TOOL)" in \
+	  openocd) openocd -f firmware/targets/stm32f405/openocd.cfg -c "program $$img verify reset exit" ;; \
+	  pyocd) $(PY) -m pyocd flash -t stm32f405rgtx $$img ;; \
+	  st-flash) arm-none-eabi-objcopy -O binary $$img $${img%.elf}.bin && st-flash --reset write $${img%.elf}.bin 0x08000000 ;; \
+	  *) echo "flash: FLASH_TOOL is openocd, pyocd or st-flash" >&2; exit 2 ;; \
+	esac
+flash-check: deps ## OpenOCD reads the board's flash config (firmware/targets/stm32f405/openocd.cfg); no probe needed
+	@openocd -f firmware/targets/stm32f405/openocd.cfg -c shutdown >$(BUILD)/openocd-check.log 2>&1 || \
+	  { cat $(BUILD)/openocd-check.log; echo "flash-check: openocd refused the config"; exit 1; }
+	@echo "flash-check: openocd reads firmware/targets/stm32f405/openocd.cfg"
 
 # Every command the README documents, in a short form, on this checkout (.ci/run runs it
 # after make test, so a command that is broken on a fresh clone cannot land).

@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 
 DEBS=(build-essential cmake ninja-build pkg-config libcmocka-dev libeigen3-dev
       gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi qemu-system-arm
-      clang libclang-rt-14-dev cppcheck clang-tidy)
+      clang libclang-rt-14-dev cppcheck clang-tidy openocd)
 
 missing=()
 for p in "${DEBS[@]}"; do
