@@ -26,6 +26,8 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
 }
 step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
 step export "$S/paper/algorithm_1.mcap" make export ARGS="$S/paper"
+step lcm-java build/lcm/java/dualarm_lcm_types.jar make lcm-java
+step flash-check build/openocd-check.log make flash-check
 step run-dual-panda "$S/dual_panda/metrics.json" make run ARGS="--scenario host/scenarios/dual_panda.toml \
     --set run.duration=1.0 --set run.algorithms=[1] --no-robustness --out $S/dual_panda --progress never"
 step franka "$S/dual_fr3/link.json" make franka ARGS="--algorithms 1 --seconds 1 --out $S/dual_fr3"
