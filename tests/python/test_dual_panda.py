@@ -214,6 +214,21 @@ def test_the_make_run_entry_point_takes_the_spatial_scenario(tmp_path):
                      "--set", "run.algorithms=[1]", "--no-robustness", "--no-crosscheck", "--no-figures"]) == 0
     d = json.loads((tmp_path / "metrics.json").read_text())
     assert d["algorithm_1"]["cycles"] == 500
+    # the LCM log, as the planar runs write: every cycle on every channel, the record's values
+    from dualarm_vdc.core import logs
+    L = logs.read(tmp_path / "algorithm_1.lcmlog", strict=True)
+    rec = np.load(tmp_path / "algorithm_1.npz")
+    for ch in ("STATE", "COMMAND", "DIAG", "SETPOINT", "TRUTH"):
+        assert np.array_equal(L[ch]["cycle"], np.arange(500)), ch
+        assert np.array_equal(L[ch]["utime"], np.arange(500) * 1000), ch         # simulated time [us]
+    assert np.array_equal(L["TRUTH"]["q"], rec["q"]) and np.array_equal(L["TRUTH"]["f_contact"], rec["f_contact"])
+    assert np.array_equal(L["TRUTH"]["obj_p"], rec["box_p"])
+    assert np.array_equal(L["TRUTH"]["tau_applied"], rec["tau_applied"])
+    assert np.array_equal(L["COMMAND"]["tau"], rec["tau"].astype(np.float32))
+    assert np.array_equal(L["COMMAND"]["status"], rec["status"])
+    assert np.array_equal(L["DIAG"]["psi"], rec["psi"].astype(np.float32))
+    assert np.array_equal(L["DIAG"]["f_int"], rec["f_int_est"].astype(np.float32))
+    assert np.array_equal(L["SETPOINT"]["f_env_d"], rec["f_contact_d"].astype(np.float32))
 
 
 def test_a_bad_spatial_scenario_is_refused_by_name(tmp_path):

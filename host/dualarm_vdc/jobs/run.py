@@ -181,7 +181,7 @@ def run_dual_panda(args) -> int:
     t0 = time.time()
     doc, recs = {}, {}
     for a in sc["run"]["algorithms"]:
-        rec = sr.run(sc, a)
+        rec = sr.run(sc, a, log=out / f"algorithm_{a}.lcmlog")      # the LCM log, as the planar runs write
         np.savez_compressed(out / f"algorithm_{a}.npz", **rec)
         recs[a] = rec
         res = sr.metrics_of(rec, s, dt)

@@ -38,7 +38,7 @@ class Messages:
     def truth(self, k, utime, g, tau) -> bytes:
         msg = self.T["TRUTH"]()
         msg.utime, msg.cycle, msg.t = utime, k, g["t"]
-        pad = lambda a: np.pad(a, ((0, 0), (0, 7 - a.shape[1]))).tolist()  # noqa: E731
+        pad = lambda a: (a if a.shape[1] == 7 else np.pad(a, ((0, 0), (0, 7 - a.shape[1])))).tolist()  # noqa: E731
         msg.q, msg.qd = pad(g["q"]), pad(g["qd"])
         msg.obj_p, msg.obj_R = g["obj_p"].tolist(), g["obj_R"].ravel().tolist()
         msg.obj_v, msg.obj_w = g["obj_v"].tolist(), g["obj_w"].tolist()

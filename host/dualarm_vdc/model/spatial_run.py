@@ -272,13 +272,69 @@ def disturbance_edges(sc: dict, duration: float) -> list:
     return [float(t) for t in d["object_force_t"] if 0.0 < float(t) < duration]
 
 
+class RunLog:
+    """A dual-Panda run's LCM log, as the planar runs write theirs: per cycle the plant's STATE, the
+    controller's COMMAND, its DIAG, the SETPOINT and the plant's TRUTH, stamped with simulated time
+    (utime = k dt), so a lockstep run's log is the same on every machine."""
+
+    def __init__(self, path, vdc, cp, dt: float, prefix: str = "DUALARM_"):
+        import lcm
+        from ..core import logs
+        from ..links.lcm_link import Messages
+        self.log = lcm.EventLog(str(path), "w", overwrite=True)
+        self.msgs, self.T, self.vdc, self.dt, self.prefix = Messages(vdc, cp, 7), logs.types(), vdc, dt, prefix
+        c_fields = dict(vdc.ffi.typeof("vdc_diag_t").fields)
+        self.diag_fields = {f: self._shape(c_fields[f].type) for f in self.T["DIAG"].__slots__ if f in c_fields}
+        self.prev_tau = None
+
+    def _write(self, utime: int, suffix: str, data: bytes) -> None:
+        self.log.write_event(utime, self.prefix + suffix, data)
+
+    def cycle(self, k: int, g: dict, m: dict, ctl, applied: np.ndarray) -> None:
+        ut = int(round(k * self.dt * 1e6))
+        self._write(ut, "STATE", self.msgs.state(k, ut, m, self.prev_tau))
+        c = self.T["COMMAND"]()
+        c.utime, c.cycle = ut, k
+        c.tau = np.asarray(ctl.tau, float).tolist()
+        c.status, c.flags, c.bad_index = int(ctl.out.status), int(ctl.out.flags), int(ctl.out.bad_index)
+        self._write(ut, "COMMAND", c.encode())
+        d = self.T["DIAG"]()
+        d.utime, d.cycle = ut, k
+        for name, dims in zip(d.__slots__, d.__dimensions__):
+            if name not in self.diag_fields:
+                continue
+            v = self.vdc.arr(getattr(ctl.diag, name)) if dims else float(getattr(ctl.diag, name))
+            if dims:     # the C arrays are at the preset's maximum sizes: the LCM type's leading part of each axis
+                full = v.reshape(self.diag_fields[name])
+                v = full[tuple(slice(0, n) for n in dims)].astype(float).tolist()
+            setattr(d, name, v)
+        d.cycle_ns, d.fresh = int(ctl.step_ns), 1
+        self._write(ut, "DIAG", d.encode())
+        self._write(ut, "SETPOINT", self.msgs.setpoint(k, ut, float(ctl.diag.t)))
+        self._write(ut, "TRUTH", self.msgs.truth(k, ut, g, applied))
+        self.prev_tau = applied
+
+    @staticmethod
+    def _shape(t) -> tuple:
+        """The shape of a cffi array type (() for a scalar)."""
+        shape = []
+        while t.kind == "array":
+            shape.append(t.length)
+            t = t.item
+        return tuple(shape)
+
+    def close(self) -> None:
+        self.log.close()
+
+
 def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | None = None,
-        meas_filter=None, tau_filter=None) -> dict:
+        meas_filter=None, tau_filter=None, log=None) -> dict:
     """The closed loop for `cycles` periods (default the scenario's duration): per-cycle arrays of the
     ground truth (contact force, box pose, the internal wrench of each arm from the true wrist
     wrenches), the controller's reference and torques. meas_filter(k, m) and tau_filter(k, tau), if given,
     stand for a transport between the plant and the controller (what the other side decodes: the CAN FD
-    run's reference, spatial_can); the plant gets tau_filter's torques (rec["tau_applied"])."""
+    run's reference, spatial_can); the plant gets tau_filter's torques (rec["tau_applied"]). log: a path for
+    the run's LCM log (RunLog)."""
     variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
     vdc = vdclib.load(variant)
     s = setup(sc)
@@ -330,8 +386,15 @@ def run(sc: dict, algorithm: int = 1, cycles: int | None = None, variant: str | 
         rec["psi"][i] = diag.psi
         rec["f_int_est"][i] = vdc.arr(diag.f_int, (2, vdc.TASK_MAX))[:, :6]
         rec["tau_applied"][i] = applied
+        if run_log is not None:
+            run_log.cycle(i, gt, mm, ctl, applied)
 
-    loop.lockstep(pl, loop.InProcess(ctl, dt, meas_filter, tau_filter), n, dt, truth=at_truth, answer=at_answer)
+    run_log = RunLog(log, vdc, p, dt) if log is not None else None
+    try:
+        loop.lockstep(pl, loop.InProcess(ctl, dt, meas_filter, tau_filter), n, dt, truth=at_truth, answer=at_answer)
+    finally:
+        if run_log is not None:
+            run_log.close()
     rec["disturbance_jump_t"] = np.asarray(jt, float)
     rec["disturbance_jump"] = np.asarray(jw, float).reshape(len(jw), 2, 6)
     return rec
