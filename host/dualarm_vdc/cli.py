@@ -29,7 +29,7 @@ COMMANDS = {
     "franka-reflex": ("franka.reflex_case", "a stalled controller process against franka-sim's communication "
                                             "constraints: the robot's reflex, reported"),
     "franka": ("franka.session", "two FR3s through libfranka against the cell (or real arms): runs/dual_fr3"),
-    "replay": ("franka.replay", "a dual-FR3 run in 3-D (MuJoCo offscreen): an animated GIF or one frame"),
+    "replay": ("franka.replay", "a dual-FR3 or dual-Panda run in 3-D (MuJoCo offscreen): an animated GIF or one frame"),
     "export": ("jobs.export", "a run's LCM log or record (.npz) as MCAP with JSON schemas (Foxglove, PlotJuggler)"),
     "params": ("core.params", "the controller's parameter table (list, or write docs/parameters.md)"),
 }

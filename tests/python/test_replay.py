@@ -65,3 +65,28 @@ def test_the_command_writes_a_clip_and_a_still(world, tmp_path):
     assert masks(stills[1])[1].sum() > masks(stills[0])[1].sum() + 30     # the arrow
     assert replay.main([str(tmp_path / "nothing")]) == 2
     assert replay.main([str(tmp_path), "--size", "big"]) == 2
+
+
+def test_the_dual_panda_run_replays_with_the_pandas_meshes(tmp_path):
+    """A dual-Panda record (algorithm_N.npz) renders with the Pandas' collision meshes placed by Pinocchio:
+    the box and the arrow as above, and an arm that moves in the record moves in the frame."""
+    from dualarm_vdc.model import spatial_run as sr
+    sc = sr.load(sr.DUAL_PANDA, [])
+    s = sr.setup(sc)
+    R = replay.PandaRenderer(sc, 320, 240)
+    q = np.array([s.q_a, s.q_b])
+    base = R.frame(q, s.box_p, s.box_R, 0.0)
+    box, red0 = masks(base)
+    assert base.std() > 10 and box.sum() > 300
+    assert (masks(R.frame(q, s.box_p, s.box_R, 20.0))[1] & ~red0).sum() > 30
+    q2 = q.copy()
+    q2[0, 0] += 0.4                                                  # arm a's first joint
+    moved = R.frame(q2, s.box_p, s.box_R, 0.0)
+    changed = np.abs(moved.astype(int) - base.astype(int)).sum(axis=2) > 60
+    assert changed.sum() > 500
+    n = 200
+    np.savez(tmp_path / "algorithm_1.npz", t=np.arange(n) * 1e-3, q=np.repeat(q[None], n, axis=0),
+             box_p=np.repeat(s.box_p[None], n, axis=0), box_R=np.repeat(s.box_R[None], n, axis=0),
+             f_contact=np.full(n, 5.0))
+    assert replay.main([str(tmp_path), "--fps", "20", "--size", "160x120"]) == 0
+    assert Image.open(tmp_path / "replay_algorithm_1.gif").n_frames == 4
