@@ -23,6 +23,7 @@ COMMANDS = {
     "robustness": ("suites.robustness", "faults, stalls, fuzzing, sanitizers, analysers, the soak, the board"),
     "safety": ("suites.safety_cases", "the safety cases, one host-in-the-loop run each"),
     "board": ("target.board", "the board's parameter path: device keys, provisioning, signed sets, store images"),
+    "board-send": ("target.can_params", "a signed parameter set to a board over any python-can interface"),
     "board-store": ("target.board_store", "the record store on the image in PIL: resets and power cuts"),
     "persist-kill": ("suites.persist_kill", "the A/B state store killed in mid-write"),
     "franka-cell": ("franka.cell", "the robot cell: two FR3s on franky-sim, in lockstep with their libfranka clients"),

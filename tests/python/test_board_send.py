@@ -1,4 +1,4 @@
-"""`dualarm-vdc board send` (target.can_params): a signed set to a board over a python-can interface, in the
+"""`dualarm-vdc board-send` (target.can_params): a signed set to a board over a python-can interface, in the
 DBC's frames. On python-can's virtual bus the frames are the board's format (the same bytes as the slcan
 lines of the PIL cases); against the Cortex-M4F image in QEMU, through python-can's own slcan interface on
 the image's UART, the board refuses a set under another key and one with a parameter out of its range

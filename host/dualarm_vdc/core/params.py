@@ -194,5 +194,21 @@ def main(argv=None) -> int:
     return 0
 
 
+
+def name_parameter(message: str) -> str:
+    """An image without the parameter names (VDC_NO_PARAM_NAMES) says "parameter #N": add the name,
+    unit and range from the host's copy of the same table (the image and the host build one .def)."""
+    import re
+    m = re.search(r"parameter #(\d+)", message)
+    if not m:
+        return message
+    t = table()
+    k = int(m.group(1))
+    if k >= len(t):
+        return message
+    extra = describe(t[k]["name"])
+    return message.replace(m.group(0), f"{m.group(0)} ({t[k]['name']}" + (f", {extra}" if extra else "") + ")")
+
+
 if __name__ == "__main__":
     sys.exit(main())

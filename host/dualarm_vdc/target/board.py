@@ -10,7 +10,7 @@ makes what it takes:
     dualarm-vdc board sign PARAMS KEYFILE --version N -o OUT   a signed set
     dualarm-vdc board store-image SIGNED --target T -o OUT   the record store's two sectors with
                                                             that set, to flash at the store's address
-    dualarm-vdc board send SIGNED --interface I --channel C  the set to a board over python-can (can_params)
+and `dualarm-vdc board-send` sends a set to a board over python-can (target/can_params.py).
 
 The record store (firmware/targets/common/flash_store.h, board_store.h) keeps the accepted set and the
 learnt state in two flash sectors; the board boots from its newest valid record. store_record, store_read
@@ -203,11 +203,7 @@ def main(argv=None) -> int:
     p.add_argument("--target", choices=sorted(STORE), required=True,
                    help="the image the store is for (its flash address and sector size)")
     p.add_argument("-o", "--out", required=True, help="the file to write")
-    from . import can_params
-    can_params.add_parser(sub)
     a = ap.parse_args(argv)
-    if a.cmd == "send":
-        return can_params.run(a)
     try:
         if a.cmd == "new-key":
             if pathlib.Path(a.key).exists():

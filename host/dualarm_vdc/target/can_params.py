@@ -1,7 +1,7 @@
 """A signed parameter set to a board over any python-can interface, in the DBC's frames.
 
-    dualarm-vdc board send SIGNED --interface slcan --channel /dev/ttyACM0 [--bitrate 1000000] [--timeout 10]
-    dualarm-vdc board send PARAMS --key KEYFILE --version N --interface socketcan --channel can0
+    dualarm-vdc board-send SIGNED --interface slcan --channel /dev/ttyACM0 [--bitrate 1000000] [--timeout 10]
+    dualarm-vdc board-send PARAMS --key KEYFILE --version N --interface socketcan --channel can0
 
 SIGNED is a set made by `dualarm-vdc board sign`; with --key and --version, PARAMS is a parameter file that is
 signed first. The board's parameter path on bus a (firmware/can/dualarm_vdc.dbc, docs/targets.md):
@@ -75,7 +75,7 @@ def answer(bus, db, timeout: float) -> dict:
     if got is None:
         return {"code": None, "meaning": "no answer", "detail": None,
                 "message": f"no PARAM_ACK within {timeout:g} s", "seconds": seconds}
-    from .pil import name_parameter
+    from ..core.params import name_parameter
     msg = text.split(b"\0")[0].decode(errors="replace")
     meaning = board.CODES.get(got["code"], "?")
     return {**got, "meaning": meaning, "message": name_parameter(msg) if msg else meaning, "seconds": seconds}
@@ -99,17 +99,16 @@ def send(bus, signed: bytes, timeout: float = 10.0, maintenance: bool = True, db
 
 
 def run(a) -> int:
-    """`dualarm-vdc board send` (board.main's subcommand)."""
     import can
     data = pathlib.Path(a.file).read_bytes()
     if a.key:
         if a.version is None:
-            print("board send: --key signs the file and needs --version", file=sys.stderr)
+            print("board-send: --key signs the file and needs --version", file=sys.stderr)
             return 2
         signed = board.sign(data, board.read_key(a.key), a.version)
     else:
         if len(data) < board.HEAD + board.TAG or int.from_bytes(data[:4], "little") != board.MAGIC:
-            print(f"board send: {a.file} is not a signed set (board sign); give --key and --version to sign "
+            print(f"board-send: {a.file} is not a signed set (board sign); give --key and --version to sign "
                   "a parameter file", file=sys.stderr)
             return 2
         signed = data
@@ -117,7 +116,7 @@ def run(a) -> int:
     try:
         bus = can.Bus(interface=a.interface, channel=a.channel, **kw)
     except (can.CanError, OSError, ValueError, ImportError) as e:
-        print(f"board send: cannot open {a.interface} {a.channel}: {e}", file=sys.stderr)
+        print(f"board-send: cannot open {a.interface} {a.channel}: {e}", file=sys.stderr)
         return 2
     try:
         res = send(bus, signed, a.timeout, maintenance=not a.no_maintenance)
@@ -133,8 +132,10 @@ def run(a) -> int:
     return 0 if res["set"] is not None and res["set"]["code"] == 0 else 1
 
 
-def add_parser(sub) -> None:
-    p = sub.add_parser("send", help="send a signed set to a board over a python-can interface, wait for its answer")
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="dualarm-vdc board-send", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="\n\n".join(__doc__.split("\n\n")[2:]))
     p.add_argument("file", help="a signed set (board sign), or a parameter file with --key and --version")
     p.add_argument("--key", help="sign the file with this device key first")
     p.add_argument("--version", type=int, help="the version to sign it with (above the one the board runs)")
@@ -144,3 +145,8 @@ def add_parser(sub) -> None:
                    "interface sets it")
     p.add_argument("--timeout", type=float, default=10.0, help="how long to wait for each answer [s]")
     p.add_argument("--no-maintenance", action="store_true", help="send no maintenance request (the board is in it)")
+    return run(p.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

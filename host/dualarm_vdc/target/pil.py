@@ -43,6 +43,7 @@ import numpy as np
 
 from . import board
 from ..core import logs, version
+from ..core.params import name_parameter
 from ..model import scenario as S
 from ..jobs.hil_setup import finish, merge_logs, write_params
 from ..core.lib import load
@@ -60,22 +61,6 @@ BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "pil_budget.json"
 
 class PilError(RuntimeError):
     pass
-
-
-def name_parameter(message: str) -> str:
-    """An image without the parameter names (VDC_NO_PARAM_NAMES) says "parameter #N": add the name,
-    unit and range from the host's copy of the same table (the image and the host build one .def)."""
-    import re
-    m = re.search(r"parameter #(\d+)", message)
-    if not m:
-        return message
-    from ..core import params
-    t = params.table()
-    k = int(m.group(1))
-    if k >= len(t):
-        return message
-    extra = params.describe(t[k]["name"])
-    return message.replace(m.group(0), f"{m.group(0)} ({t[k]['name']}" + (f", {extra}" if extra else "") + ")")
 
 
 def build(target: str, tick: bool = False) -> pathlib.Path:
