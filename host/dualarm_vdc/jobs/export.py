@@ -121,22 +121,19 @@ class _Out:
         self.w.start(profile="", library=f"dualarm-vdc {version.__version__}")
         self.w.add_metadata("dualarm-vdc", {"version": version.__version__, "source": str(source), "kind": kind})
         self.channels: dict[str, int] = {}
-        self.seq: dict[str, int] = {}
-        self.counts: dict[str, int] = {}
+        self.counts: dict[str, int] = {}          # messages per topic so far: the next one's sequence number
 
     def channel(self, topic: str, schema: dict, metadata: dict | None = None) -> None:
         sid = self.w.register_schema(name=schema["title"], encoding="jsonschema",
                                      data=json.dumps(schema).encode())
         self.channels[topic] = self.w.register_channel(topic=topic, message_encoding="json", schema_id=sid,
                                                        metadata=metadata or {})
-        self.seq[topic] = 0
         self.counts[topic] = 0
 
     def message(self, topic: str, t_ns: int, doc: dict) -> None:
         self.w.add_message(channel_id=self.channels[topic], log_time=t_ns, publish_time=t_ns,
                            data=json.dumps(doc, allow_nan=False, separators=(",", ":")).encode(),
-                           sequence=self.seq[topic])
-        self.seq[topic] += 1
+                           sequence=self.counts[topic])
         self.counts[topic] += 1
 
     def close(self) -> dict:
@@ -208,9 +205,8 @@ def export_npz(src: pathlib.Path, dst: pathlib.Path) -> dict:
                 {"cycles": str(n)})
     t_ns = np.round(np.nan_to_num(t) * 1e9).astype(np.int64)
     t_ns = np.maximum(t_ns, 0)
-    cols = {k: v for k, v in per.items()}
     for i in range(n):
-        out.message("/record", int(t_ns[i]), {k: _json_value(v[i]) for k, v in cols.items()})
+        out.message("/record", int(t_ns[i]), {k: _json_value(v[i]) for k, v in per.items()})
     if rest:
         out.channel("/record_static", {"title": f"dualarm.record_static.{src.stem}", "type": "object",
                                        "description": f"what {src.name} holds that is not per cycle",
