@@ -20,17 +20,23 @@ def series(n=1000, stop_at=530):
 
 
 def test_the_marks_are_where_the_case_happened(tmp_path):
-    r = {"detection_cycles": 20, "pass": True, "stop": "controlled", "object_held": True}
+    s = series()
+    # the verdict's fields as safety_cases.judge takes them from the truth of every cycle
+    r = {"detection_cycles": truth.detection(s, 500, [-30])[1], "stop": truth.stop_taken(s, 500), "pass": True,
+         "object_held": True}
+    assert r["detection_cycles"] == 30 and r["stop"] == "controlled"
     path = tmp_path / "timeline.png"
-    marks = SC.timeline("freeze", series(), 500, r, "freeze@500:200", path)
+    marks = SC.timeline("freeze", s, 500, r, "freeze@500:200", path)
     assert marks.keys() == {"event_s", "event_end_s", "detected_s", "stop_s"}
     assert np.allclose([marks[k] for k in ("event_s", "event_end_s", "detected_s", "stop_s")],
-                       [0.5, 0.7, 0.52, 0.53], rtol=0, atol=1e-12)
+                       [0.5, 0.7, 0.53, 0.53], rtol=0, atol=1e-12)
     img = Image.open(path)
     assert img.format == "PNG" and np.asarray(img.convert("L")).std() > 5
 
 
 def test_a_limit_has_its_trip_and_no_window(tmp_path):
-    r = {"detection_cycles": 0, "pass": False, "stop": "none", "object_held": False}
-    marks = SC.timeline("limit_q", series(stop_at=2000), 400, r, None, tmp_path / "t.png")
+    s = series(stop_at=2000)                     # the trip at cycle 400, no stop within the run
+    r = {"detection_cycles": 0, "stop": truth.stop_taken(s, 400), "pass": False, "object_held": False}
+    assert r["stop"] == "none"
+    marks = SC.timeline("limit_q", s, 400, r, None, tmp_path / "t.png")
     assert marks == {"event_s": 0.4, "event_end_s": None, "detected_s": 0.4, "stop_s": None}
