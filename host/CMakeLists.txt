@@ -76,7 +76,7 @@ set(POSIX_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../firmware/platform/posix)
 set(CAN_GEN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../build/can CACHE PATH "cantools output (make can-codec)")
 find_package(Threads REQUIRED)
 add_executable(vdc_ctrl_app ${POSIX_DIR}/main.c ${POSIX_DIR}/app.c ${POSIX_DIR}/app_posix.c ${POSIX_DIR}/app_msgs.c ${POSIX_DIR}/params_file.c
-               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_crc.c ${POSIX_DIR}/persist_file.c
+               ${POSIX_DIR}/link_lcm.c ${POSIX_DIR}/link_can.c ${POSIX_DIR}/param_rx.c ${POSIX_DIR}/param_app.c ${POSIX_DIR}/sha256.c ${POSIX_DIR}/can_rx.c ${POSIX_DIR}/can_fd.c ${POSIX_DIR}/can_crc.c ${POSIX_DIR}/persist_file.c
                ${CAN_GEN_DIR}/dualarm_vdc.c ${CAN_GEN_DIR}/dualarm_vdc_fd.c ${LCM_GEN_C})
 target_include_directories(vdc_ctrl_app PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c ${CAN_GEN_DIR})
 target_include_directories(vdc_ctrl_app SYSTEM PRIVATE ${LCM_INCLUDE_DIR})

@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "dualarm/run_info_t.hpp"
 #include "dualarm/ground_truth_t.hpp"
 #include "dualarm/hil_event_t.hpp"
 #include "dualarm/setpoint_t.hpp"
@@ -507,7 +508,13 @@ bool Run::open_parts(std::string &err) {
         return false;
     }
     if (a.transport == "can" && a.link.can_channels.empty()) a.link.can_channels = "can0,can1";
-    return log.open(a.log, err);
+    if (!log.open(a.log, err)) return false;
+    dualarm::run_info_t info;   // the log's first event: who wrote it, in which version
+    info.utime = 0;
+    info.version = vdc_version();
+    info.writer = "dp_hil";
+    log.write_msg(0, a.link.prefix + "RUN", info);
+    return true;
 }
 
 void Run::drop_links() {   // a started controller makes its slcan links anew

@@ -13,6 +13,7 @@
 #include "dualarm/diagnostics_t.hpp"
 #include "dualarm/ground_truth_t.hpp"
 #include "dualarm/plant_state_t.hpp"
+#include "dualarm/run_info_t.hpp"
 #include "dualarm/setpoint_t.hpp"
 #include "lcm_log.hpp"
 #include "log_msgs.hpp"
@@ -84,6 +85,13 @@ int32_t dp_sim_create(const dp_plant_params_t *plant, const void *ctrl_params, u
         dp_plant_destroy(s->plant);
         delete s;
         return DP_ERR_NULL;
+    }
+    if (s->log.is_open()) {  // the log's first event: who wrote it, in which version
+        dualarm::run_info_t info;
+        info.utime = 0;
+        info.version = vdc_version();
+        info.writer = "dp_sim";
+        s->log.write(s->prefix + "RUN", 0, info);
     }
     *out = s;
     return DP_OK;

@@ -79,3 +79,81 @@ def test_the_image_over_python_cans_slcan(tmp_path):
     assert "safety.qd_limit" in out_of_range["set"]["message"], out_of_range              # named by the host
     assert ok["set"]["code"] == 0, ok
     assert replay["set"]["code"] == 6                                                      # not newer
+
+
+def _controller(tmp_path, *args):
+    """The POSIX controller taking its parameter set over CAN (--device-key), its stderr in a file; it runs
+    until killed."""
+    import subprocess
+    from dualarm_vdc.core.paths import ROOT
+    err = open(tmp_path / "ctrl.err", "a")
+    p = subprocess.Popen([str(ROOT / "build" / "host" / "vdc_ctrl_app"), "--transport", "can", "--can-link",
+                          str(tmp_path / "can"), *args], stderr=err, stdout=err)
+    err.close()
+    return p
+
+
+def _wait_for(path, text=None, timeout=10.0):
+    import time
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if path.exists() and (text is None or text in path.read_text()):
+            return
+        time.sleep(0.02)
+    raise AssertionError(f"{path}: no {text!r} within {timeout} s: {path.read_text() if path.exists() else ''}")
+
+
+def test_the_posix_controller_takes_its_set_over_can_and_keeps_it(tmp_path):
+    """vdc_ctrl_app --device-key: the sender, over python-can's slcan interface on the controller's bus a,
+    gets the board's answers (another key, a parameter out of range named, the set, its replay). The accepted
+    set is kept (--param-store); the process is then killed, and started again without any parameters it runs
+    the kept set: a lockstep run over CAN against it gives, cycle for cycle, the commands of a run of the same
+    set given by file."""
+    import numpy as np
+    import signal
+    from dualarm_vdc.core import logs
+    key = bytes(range(7, 39))
+    kf = tmp_path / "device.key"
+    kf.write_bytes(key)
+    good = pil.params_file(tmp_path / "good.bin")
+    bad = pil.params_file(tmp_path / "bad.bin", ["safety.qd_limit=-1.0"])
+    (tmp_path / "can").mkdir()
+    store = tmp_path / "params.store"
+    err = tmp_path / "ctrl.err"
+    ctrl = _controller(tmp_path, "--device-key", str(kf), "--param-store", str(store))
+    try:
+        _wait_for(err, "waiting for a parameter set")
+        _wait_for(tmp_path / "can" / "can0")
+        bus = can.Bus(interface="slcan", channel=str(tmp_path / "can" / "can0"), tty_baudrate=115200)
+        try:
+            wrong = can_params.send(bus, board.sign(good, bytes(32), 5), timeout=10)
+            out_of_range = can_params.send(bus, board.sign(bad, key, 5), timeout=10)
+            ok = can_params.send(bus, board.sign(good, key, 5), timeout=10)
+            replay = can_params.send(bus, board.sign(good, key, 5), timeout=10)
+        finally:
+            bus.shutdown()
+    finally:
+        ctrl.send_signal(signal.SIGKILL)   # a reset: no clean exit
+        ctrl.wait()
+    assert wrong["maintenance"]["code"] == 7 and wrong["set"]["code"] == 5, wrong
+    assert out_of_range["set"]["code"] == 3 and "safety.qd_limit" in out_of_range["set"]["message"], out_of_range
+    assert ok["set"]["code"] == 0, ok
+    assert replay["set"]["code"] == 6, replay
+    assert store.read_bytes() == board.sign(good, key, 5)          # the accepted set, whole
+
+    ctrl = _controller(tmp_path, "--device-key", str(kf), "--param-store", str(store))
+    try:
+        _wait_for(err, f"{store}: parameter set version 5 runs")
+        _wait_for(tmp_path / "can" / "can1")
+        pil.hil_can(tmp_path / "kept", 1500, [], f"{tmp_path / 'can' / 'can0'},{tmp_path / 'can' / 'can1'}")
+    finally:
+        ctrl.send_signal(signal.SIGTERM)
+        ctrl.wait(timeout=10)
+    pil.hil_can(tmp_path / "file", 1500, [], None)
+    A = logs.read(tmp_path / "kept" / "algorithm_1.lcmlog", channels=["COMMAND"])["COMMAND"]
+    B = logs.read(tmp_path / "file" / "algorithm_1.lcmlog", channels=["COMMAND"])["COMMAND"]
+    _, ia = np.unique(A["cycle"], return_index=True)
+    _, ib = np.unique(B["cycle"], return_index=True)
+    assert len(ia) == len(ib) == 1500
+    assert np.array_equal(A["tau"][ia], B["tau"][ib]) and np.all(A["status"][ia] == 0)
+    assert np.abs(A["tau"][ia]).max() > 1.0                        # the law ran: the arms carry the box

@@ -7,6 +7,8 @@ import json
 import numpy as np
 import pytest
 
+from dualarm_vdc import __version__
+
 from dualarm_vdc.jobs import run
 from dualarm_vdc.model import spatial_run as sr
 from dualarm_vdc.model import spatial_plant as sp
@@ -229,6 +231,7 @@ def test_the_make_run_entry_point_takes_the_spatial_scenario(tmp_path):
     assert np.array_equal(L["DIAG"]["psi"], rec["psi"].astype(np.float32))
     assert np.array_equal(L["DIAG"]["f_int"], rec["f_int_est"].astype(np.float32))
     assert np.array_equal(L["SETPOINT"]["f_env_d"], rec["f_contact_d"].astype(np.float32))
+    assert logs.run_info(tmp_path / "algorithm_1.lcmlog") == [{"writer": "dualarm-vdc", "version": __version__}]
 
 
 def test_a_bad_spatial_scenario_is_refused_by_name(tmp_path):
@@ -249,7 +252,7 @@ def test_the_lcm_lockstep_run_is_the_in_process_run_bit_for_bit(tmp_path):
     counts = {}
     for ev in lcm.EventLog(str(tmp_path / "algorithm_1.lcmlog"), "r"):
         counts[ev.channel] = counts.get(ev.channel, 0) + 1
-    assert counts["DUALARM_COMMAND"] == 2500 and counts["DUALARM_TRUTH"] == 2500
+    assert counts["DUALARM_COMMAND"] == 2500 and counts["DUALARM_TRUTH"] == 2500 and counts["DUALARM_RUN"] == 1
     assert counts["DUALARM_STATE"] == 2500 + r["state_resends"]
 
 

@@ -93,11 +93,14 @@ def test_an_lcm_log_reads_back_channel_by_channel(paper_log, tmp_path):
                 want = getattr(m, f)
                 if tn == "byte":
                     assert base64.b64decode(doc[f]) == bytes(want), (topic, f)
+                elif tn == "string":
+                    assert doc[f] == want, (topic, f)
                 else:
                     got = np.array(doc[f], dtype=float)
                     assert np.array_equal(got, np.array(want, dtype=float), equal_nan=True), (topic, f)
     assert meta["dualarm-vdc"]["version"] == __version__
     assert meta["dualarm-vdc"]["source"] == str(paper_log)
+    assert meta["run_info"] == {"writer": "dp_sim", "version": __version__}  # the log's RUN event
 
 
 def test_a_record_with_nan_and_static_arrays(tmp_path):

@@ -123,9 +123,21 @@ def test_bus_load_below_70_percent():
 
 
 @pytest.fixture(scope="module")
-def can_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("can")
-    return hil(out, "--cycles", "1000")
+def can_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("can")
+
+
+@pytest.fixture(scope="module")
+def can_run(can_dir):
+    return hil(can_dir, "--cycles", "1000")
+
+
+def test_the_log_says_who_wrote_it_in_which_version(can_run, can_dir):
+    """The plant host's log, with the controller process's own log merged into it: a RUN event from each."""
+    from dualarm_vdc import __version__
+    info = logs.run_info(can_dir / "algorithm_1.lcmlog")
+    assert sorted(i["writer"] for i in info) == ["dp_hil", "vdc_ctrl_app"]
+    assert all(i["version"] == __version__ for i in info)
 
 
 def test_can_lockstep_agrees_with_the_in_process_run_within_quantisation(can_run, tmp_path):

@@ -4,6 +4,14 @@
 #include <signal.h>
 
 #include "app.h"
+#include "param_app.h"
+#include "param_rx.h"
+
+/** The parameter path of a controller that takes its set over CAN (--device-key; param_rx.h, param_app.h). */
+typedef struct {
+    param_rx_t rx;
+    param_app_t app;
+} link_params_t;
 
 typedef struct {
     const char *lcm_url;     /**< the states come in here */
@@ -16,6 +24,8 @@ typedef struct {
     int timeout_ms;
     int expect_spin_us;      /**< LCM direct: spin this long either side of the next state's expected arrival (0: never) */
     double idle_exit_s;      /**< 0: run until a signal */
+    link_params_t *params;   /**< CAN: the parameter sets come on bus a, and the law runs only while one does (NULL:
+                                  the set of --params runs from the start) */
 } link_opts_t;
 
 int link_lcm_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop);

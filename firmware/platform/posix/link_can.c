@@ -17,6 +17,12 @@
  * another cycle while a set is incomplete, is rejected (rx_bad_frame) and
  * the incomplete set is dropped.
  *
+ * With --device-key (link_opts_t.params) the set comes over bus a as on a
+ * board (param_rx.h): PARAM_MAINT, PARAM_DATA and PARAM_END in, PARAM_ACK and
+ * PARAM_MSG out. The law answers states only while a set runs and no
+ * maintenance is granted; before that, state frames are ignored and no
+ * watchdog command goes out (there is no law whose output it would hold).
+ *
  * --transport canfd: one CAN FD bus (DIR/can0) with the frames of
  * firmware/can/dualarm_vdc_fd.dbc (can_fd.h): STATE_FD_A and STATE_FD_B a
  * cycle, 7 joints and the 6-D wrench of an arm each, answered by CMD_FD_A,
@@ -39,6 +45,7 @@
 #include "app_msgs.h"
 #include "can_fd.h"
 #include "can_rx.h"
+#include "dualarm_run_info_t.h"
 
 #define NBUS 2
 
@@ -61,6 +68,7 @@ typedef struct {
     int64_t last_valid_us;
     int64_t last_set_ns; /* when the last complete frame set came in (CLOCK_MONOTONIC) */
     int64_t diag_writes, diag_write_ns_max, diag_writes_over_1ms; /* the cycle thread's time in write_diag */
+    link_params_t *params; /* NULL: the set of --params runs */
 } can_ctx_t;
 
 static int64_t mono_ns(void)
@@ -169,6 +177,30 @@ static void write_diag_now(can_ctx_t *x, int64_t cycle, int with_diag)
     fflush(x->diag_log->f);
 }
 
+/* the diag log's first event from this process (a restarted one appends its own): who, which version */
+static void write_run_info(can_ctx_t *x, const char *prefix)
+{
+    static uint8_t buf[256];
+    char ch[64];
+    dualarm_run_info_t info;
+    lcm_eventlog_event_t ev;
+    int n;
+    info.utime = 0;
+    info.version = (char *)vdc_version();
+    info.writer = (char *)"vdc_ctrl_app";
+    n = dualarm_run_info_t_encode(buf, 0, (int)sizeof buf, &info);
+    if (n <= 0) return;
+    snprintf(ch, sizeof ch, "%sRUN", prefix);
+    memset(&ev, 0, sizeof ev);
+    ev.timestamp = app_now_us();
+    ev.channel = ch;
+    ev.channellen = (int32_t)strlen(ch);
+    ev.data = buf;
+    ev.datalen = n;
+    lcm_eventlog_write_event(x->diag_log, &ev);
+    fflush(x->diag_log->f);
+}
+
 static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
 {
     uint32_t id[3];
@@ -191,10 +223,46 @@ static void send_cmd(can_ctx_t *x, const app_cmd_t *c)
     }
 }
 
+/* a PARAM_* frame of bus a: the parameter path's answer on bus a; a new set starts a new run's link */
+static void on_param_frame(can_ctx_t *x, uint32_t id, const uint8_t *d, int dlc)
+{
+    link_params_t *pp = x->params;
+    prx_reply_t r;
+    uint32_t ids[PAPP_REPLY_FRAMES];
+    uint8_t fr[PAPP_REPLY_FRAMES][8];
+    int i, n;
+    if (!param_rx_frame(&pp->rx, id, d, dlc, &r)) return;
+    n = param_app_reply(&r, ids, fr, PAPP_REPLY_FRAMES);
+    for (i = 0; i < n; ++i) {
+        slcan_send(&x->bus[0], ids[i], fr[i]);
+    }
+    if (r.code == PRX_ACCEPTED) {
+        can_rx_reset(&x->rx);
+        x->last_valid_us = app_now_us();
+        x->last_set_ns = 0;
+        fprintf(stderr, "vdc_ctrl_app: parameter set version %u accepted\n", (unsigned)pp->rx.version);
+    } else if (r.code == PRX_MAINT_GRANTED || r.code == PRX_MAINT_LEFT) {
+        fprintf(stderr, "vdc_ctrl_app: %s\n", r.code == PRX_MAINT_GRANTED ? "maintenance" : "maintenance left");
+    } else if (r.msg != NULL) {
+        fprintf(stderr, "vdc_ctrl_app: parameter path: code %u: %s\n", (unsigned)r.code, r.msg);
+    }
+}
+
+/* 1 when the law takes states: always, or with a parameter path while a set runs outside maintenance */
+static int law_runs(const can_ctx_t *x)
+{
+    return x->params == NULL || (x->params->app.running && !x->params->rx.maintenance);
+}
+
 static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t *d, int dlc)
 {
     app_state_t s;
     int done;
+    if (x->params != NULL && b == 0 && param_rx_owns(id)) {
+        on_param_frame(x, id, d, dlc);
+        return;
+    }
+    if (!law_runs(x)) return;
     if (b == 0 && id == (x->can_fd ? 0x140u : 0x100u)) {
         app_arrived(x->a); /* one cycle's first frame on bus a (FD: STATE_A, classic: SYNC_A) */
     }
@@ -202,6 +270,7 @@ static void on_frame(can_ctx_t *x, int b, uint32_t id, const uint8_t *d, int dlc
                                : can_rx_frame(&x->rx, &x->a->link, b, id, d, dlc, &s);
     if (!done) return;
     s.utime = s.cycle * x->a->dt_us;
+    if (x->params != NULL) param_app_note_rest(&x->params->app, &s);
     app_offer(x->a, &s); /* the newest complete set of this wake-up runs in run_pending */
 }
 
@@ -296,6 +365,7 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
     x.a = a;
     x.can_fd = o->can_fd;
     x.nbus = o->can_fd ? 1 : NBUS;
+    x.params = o->params;
     can_rx_reset(&x.rx);
     can_fd_rx_reset(&x.rx_fd);
     for (b = 0; b < x.nbus; ++b) {
@@ -308,6 +378,7 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
             fprintf(stderr, "vdc_ctrl_app: cannot write %s\n", o->diag_log);
             return 1;
         }
+        write_run_info(&x, o->prefix);
     }
     snprintf(x.ch_diag, sizeof x.ch_diag, "%sDIAG", o->prefix);
     snprintf(x.ch_link, sizeof x.ch_link, "%sLINK", o->prefix);
@@ -328,7 +399,9 @@ int link_can_run(app_t *a, const link_opts_t *o, volatile sig_atomic_t *stop)
         now = app_now_us();
         {
             app_cmd_t c;
-            if (app_check_timeout(a, now, x.last_valid_us, &last_timeout_us, o->timeout_ms, &c)) {
+            if (!law_runs(&x)) {
+                x.last_valid_us = now; /* no law: no watchdog (and the wait for a set is not idle) */
+            } else if (app_check_timeout(a, now, x.last_valid_us, &last_timeout_us, o->timeout_ms, &c)) {
                 send_cmd(&x, &c);
                 write_diag(&x, c.cycle, 0);
             }

@@ -47,6 +47,7 @@
 #include "board_store.h"
 #include "can_rx.h"
 #include "le32.h"
+#include "param_app.h"
 #include "param_rx.h"
 #include "params_file.h"
 #include "pil_link.h"
@@ -68,19 +69,12 @@ typedef struct {
 __attribute__((section(".device_key"), used)) const volatile device_key_t DEVICE_KEY = {
     0xFFFFFFFFu, 0xFFFFFFFFu, {FF8, FF8, FF8, FF8, FF8, FF8, FF8, FF8}};
 
-/* maintenance is granted with the law's outputs in a stop and the arms at rest: every joint velocity
- * within QD_REST for the last REST_CYCLES states */
-#define STOP_FLAGS (VDC_FLAG_CONTROLLED_STOP | VDC_FLAG_SAFE_STATE | VDC_FLAG_SAFETY)
-#define QD_REST ((vdc_real)0.01) /* [rad/s] */
-#define REST_CYCLES 200u
-
 static app_t APP;
 static app_t APP_CHECK; /* a set is initialised here first, so that a refused one leaves the running set as it was */
 static can_rx_t RX;
 static vdc_ctrl_params_t PARAMS;
 static param_rx_t PRX;
-static uint32_t rest_cycles;
-static int running;
+static param_app_t PA; /* when the law may stop for a set (param_app.h), and whether a set runs */
 static uint32_t link_ticks;   /* this cycle's link work, since the last answer */
 /* The link's work on the copies a retrying host sends (the lockstep host re-sends a state while it waits:
  * how often depends on the host's timing, not on the image): frames of the set completed last and second
@@ -120,37 +114,20 @@ static void send_frame(int bus, uint32_t id, const uint8_t d[8])
 #endif
 }
 
-static void param_reply(int code, int32_t detail, const char *msg)
+static void param_reply(const prx_reply_t *r)
 {
-    uint8_t d[8] = {0};
-    d[0] = (uint8_t)code;
-    d[1] = (uint8_t)(detail & 0xFF);
-    d[2] = (uint8_t)((detail >> 8) & 0xFF);
-    send_frame(0, PRX_ID_ACK, d);
-    if (msg != NULL) {
-        size_t n = strlen(msg), off;
-        for (off = 0; off <= n; off += 8u) {
-            uint8_t t[8] = {0};
-            size_t k = n + 1u - off < 8u ? n + 1u - off : 8u;
-            memcpy(t, msg + off, k);
-            send_frame(0, PRX_ID_MSG, t);
-        }
+    uint32_t id[PAPP_REPLY_FRAMES];
+    uint8_t d[PAPP_REPLY_FRAMES][8];
+    const int n = param_app_reply(r, id, d, PAPP_REPLY_FRAMES);
+    int i;
+    for (i = 0; i < n; ++i) {
+        send_frame(0, id[i], d[i]);
+    }
+    if (r->msg != NULL) {
         plat_puts("PARAMS refused: ");
-        plat_puts(msg);
+        plat_puts(r->msg);
         plat_puts("\n");
     }
-}
-
-/* the arms at rest: every joint velocity of the state within QD_REST, counted over consecutive states */
-static void note_rest(const app_state_t *s)
-{
-    int k, i, still = 1;
-    for (k = 0; k < VDC_NARMS; ++k) {
-        for (i = 0; i < (int)APP.p.arm[k].n_dof; ++i) {
-            still &= (s->m.qd[k][i] <= QD_REST && s->m.qd[k][i] >= -QD_REST) ? 1 : 0;
-        }
-    }
-    rest_cycles = still ? (rest_cycles < REST_CYCLES ? rest_cycles + 1u : rest_cycles) : 0u;
 }
 
 /* the record as it stands (the kept set, and the learnt state when with_state) into the store */
@@ -205,12 +182,12 @@ static void keep_set(void *ctx, const uint8_t *set, uint32_t len, uint32_t versi
 /* the learnt state kept once in each stop with the arms at rest (the outputs hold: a save's stall is safe) */
 static void keep_state_at_rest(void)
 {
-    const int in_stop = running && (APP.last_cmd.flags & (int32_t)STOP_FLAGS) != 0;
+    const int in_stop = PA.running && (APP.last_cmd.flags & (int32_t)PAPP_STOP_FLAGS) != 0;
     if (!in_stop) {
         state_kept_in_this_stop = 0;
         return;
     }
-    if (state_kept_in_this_stop || rest_cycles < REST_CYCLES || rec_set_len == 0u) {
+    if (state_kept_in_this_stop || !param_app_stopped_at_rest(&PA) || rec_set_len == 0u) {
         return;
     }
     state_kept_in_this_stop = 1;
@@ -219,52 +196,16 @@ static void keep_state_at_rest(void)
     (void)save_record("state", 1);
 }
 
-/* prx_safe_fn: nothing runs yet (no set, or a set that has answered no state: no output sent), or the outputs
- * in a stop with the arms at rest */
-static int safe_to_configure(void *ctx)
-{
-    (void)ctx;
-    if (!running || APP.link.mode == APP_WAITING) {
-        return 1;
-    }
-    return (APP.last_cmd.flags & (int32_t)STOP_FLAGS) != 0 && rest_cycles >= REST_CYCLES;
-}
-
-/* prx_apply_fn: a set whose tag and version were checked; checked again by initialising it apart, then run */
+/* prx_apply_fn: a set whose tag and version were checked, run by param_app_apply; then a new run's link */
 static int apply_set(void *ctx, const uint8_t *file, uint32_t len, int32_t *detail, char *err, size_t err_len)
 {
-    static vdc_ctrl_params_t p;
-    (void)ctx;
-    if (params_parse(file, len, &p, sizeof p, (uint32_t)sizeof(vdc_real), err, err_len) != 0) {
-        return PRX_FILE_REFUSED;
+    const int r = param_app_apply(ctx, file, len, detail, err, err_len);
+    if (r == 0) {
+        can_rx_reset(&RX);
+        link_ticks = 0u; /* the parameter transfer is not a cycle's link cost */
+        resent_ticks = 0u;
     }
-    if (app_init_params(&APP_CHECK, &p, 0.001) != 0) {
-        char *o = err;
-        char idx[24] = "parameter #";
-        const char *what = APP_CHECK.c.param_error != NULL ? APP_CHECK.c.param_error
-                                                           : vdc_status_str((vdc_status_t)APP_CHECK.init_status);
-        if (APP_CHECK.c.param_error == NULL && APP_CHECK.c.param_index >= 0) {
-            /* an image without the names (VDC_NO_PARAM_NAMES): the table's index, which the host names */
-            *plat_fmt_dec(&idx[11], (uint32_t)APP_CHECK.c.param_index) = '\0';
-            what = idx;
-        }
-        memcpy(o, "the configuration is refused: ", 30);
-        o += 30;
-        while (*what != '\0' && o < err + err_len - 1) {
-            *o++ = *what++;
-        }
-        *o = '\0';
-        *detail = APP_CHECK.init_status;
-        return PRX_CONFIG_REFUSED;
-    }
-    PARAMS = p;
-    (void)app_init_params(&APP, &PARAMS, 0.001); /* as APP_CHECK: it succeeds */
-    can_rx_reset(&RX);
-    link_ticks = 0u; /* the parameter transfer is not a cycle's link cost */
-    resent_ticks = 0u;
-    rest_cycles = 0u;
-    running = 1;
-    return 0;
+    return r;
 }
 
 /* the newest valid record's set run (its tag checked again), and its learnt state restored when it belongs */
@@ -410,18 +351,18 @@ static void on_frame(int b, uint32_t id, const uint8_t d[8], int dlc, uint32_t t
     if (b == 0 && param_rx_owns(id)) {
         prx_reply_t r;
         if (param_rx_frame(&PRX, id, d, dlc, &r)) {
-            param_reply(r.code, r.detail, r.msg);
+            param_reply(&r);
             plat_puts(r.code == PRX_ACCEPTED ? "PARAMS accepted\n" : (r.code == PRX_MAINT_GRANTED ? "MAINTENANCE\n" : ""));
         }
         return; /* the parameter path is no cycle's link cost */
     }
-    if (running && !PRX.maintenance) {
+    if (PA.running && !PRX.maintenance) {
         app_state_t s;
         uint32_t *const acc = can_rx_repeat(&RX, b, id, d, dlc) ? &resent_ticks : &link_ticks;
         if (can_rx_frame(&RX, &APP.link, b, id, d, dlc, &s)) {
             s.utime = s.cycle * APP.dt_us;
             *acc += plat_ticks() - t0;
-            note_rest(&s); /* the board's supervision, a compare per joint: neither the link's work nor the law's */
+            param_app_note_rest(&PA, &s); /* the board's supervision, a compare per joint: neither the link's work nor the law's */
             app_offer(&APP, &s);
 #ifndef PIL_TICK
             run_pending();
@@ -518,7 +459,8 @@ int main(void)
         for (i = 0; i < PRX_KEY_MAX; ++i) {
             key[i] = DEVICE_KEY.key[i];
         }
-        param_rx_init(&PRX, key, n <= PRX_KEY_MAX ? n : 0u, 0u, safe_to_configure, apply_set, NULL);
+        param_app_init(&PA, &APP, &APP_CHECK, &PARAMS, 0.001);
+        param_rx_init(&PRX, key, n <= PRX_KEY_MAX ? n : 0u, 0u, param_app_safe, apply_set, &PA);
         param_rx_set_store(&PRX, keep_set);
         memset(key, 0, sizeof key);
         plat_puts(PRX.key_len != 0u ? "KEY provisioned\n" : "KEY none: no parameter set will be taken\n");

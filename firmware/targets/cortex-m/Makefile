@@ -51,7 +51,7 @@ include $(COMMON)/lcm_core.mk
 # the processor-in-the-loop image: the POSIX controller's portable core and CAN code, and the
 # DIAG/LINK encoders of lcm-gen (PIL_DIAG: written to the host over semihosting, outside the counted work)
 PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c $(COMMON)/semihost.c $(POSIX)/app.c $(POSIX)/app_msgs.c \
-          $(POSIX)/can_rx.c $(POSIX)/can_crc.c $(POSIX)/params_file.c $(POSIX)/param_rx.c $(POSIX)/sha256.c $(CANGEN)/dualarm_vdc.c \
+          $(POSIX)/can_rx.c $(POSIX)/can_crc.c $(POSIX)/params_file.c $(POSIX)/param_rx.c $(POSIX)/param_app.c $(POSIX)/sha256.c $(CANGEN)/dualarm_vdc.c \
           $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
 PILFLAGS := -DPIL_DIAG -I$(POSIX) -I$(CANGEN) -I$(LCMGEN) -I$(OUT)/lcm_include
 PILSRC := startup.c platform_mps2.c uart_cmsdk.c pil_link_mps2.c flash_nor_ram.c $(COMMON)/flash_store.c $(PILCOMMON)

@@ -43,7 +43,7 @@ $(LIBOBJ): Makefile $(COMMON)/opt.mk
 
 DRIVERS := startup.c $(COMMON)/crt0.c platform_stm32.c clock.c gpio.c usart.c timers.c flash_f4.c flash_store_f4.c $(COMMON)/flash_store.c
 CORE := $(COMMON)/main_pil.c $(COMMON)/plat_common.c $(POSIX)/app.c $(POSIX)/can_rx.c $(POSIX)/can_crc.c \
-        $(POSIX)/params_file.c $(POSIX)/param_rx.c $(POSIX)/sha256.c $(CANGEN)/dualarm_vdc.c
+        $(POSIX)/params_file.c $(POSIX)/param_rx.c $(POSIX)/param_app.c $(POSIX)/sha256.c $(CANGEN)/dualarm_vdc.c
 QEMU_SRC := $(DRIVERS) pil_link_usart.c $(COMMON)/plat_semihost.c $(COMMON)/semihost.c $(CORE) $(POSIX)/app_msgs.c \
             $(LCMGEN)/dualarm_diagnostics_t.c $(LCMGEN)/dualarm_link_status_t.c
 QEMU_FLAGS := -DPIL_DIAG -I$(LCMGEN) -I$(OUT)/lcm_include

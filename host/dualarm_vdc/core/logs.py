@@ -19,7 +19,32 @@ CHANNELS = {  # suffix -> type
 }
 
 
-EXTRA = {"CAN": "can_frame_t", "HIL": "hil_event_t"}   # read when asked for by name
+EXTRA = {"CAN": "can_frame_t", "HIL": "hil_event_t", "RUN": "run_info_t"}   # read when asked for by name
+VARIABLE = {"RUN"}      # types with strings: no one encoded size
+
+
+def run_info_event(writer: str) -> bytes:
+    """The encoded RUN event a log starts with: this package's version, and who writes the log."""
+    from .version import __version__
+    m = types()["RUN"]()
+    m.utime, m.version, m.writer = 0, __version__, writer
+    return m.encode()
+
+
+def run_info(path, prefix: str = "DUALARM_") -> list[dict]:
+    """Every RUN event of a log, in order: [{"writer", "version"}] (one per program that wrote to it)."""
+    import lcm
+    T = types()["RUN"]
+    out = []
+    log = lcm.EventLog(str(path), "r")
+    try:
+        for ev in log:
+            if ev.channel == prefix + "RUN":
+                m = T.decode(ev.data)
+                out.append({"writer": m.writer, "version": m.version})
+    finally:
+        log.close()
+    return out
 
 
 def types():
@@ -60,7 +85,7 @@ def read(path, prefix: str = "DUALARM_", channels=None, strict: bool = False) ->
                 msg = ty[suffix].decode(ev.data)
                 if suffix not in size:   # fixed-size types: one encoded size per type
                     size[suffix] = len(msg.encode())
-                if len(ev.data) != size[suffix]:
+                if suffix not in VARIABLE and len(ev.data) != size[suffix]:
                     raise ValueError(f"{len(ev.data)} bytes, the type has {size[suffix]}")
             except (ValueError, struct.error) as e:
                 if strict:

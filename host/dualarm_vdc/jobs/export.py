@@ -174,6 +174,8 @@ def export_lcm(src: pathlib.Path, dst: pathlib.Path) -> dict:
                 continue
             if ev.channel not in out.channels:
                 out.channel(ev.channel, lcm_schema(cls), {"lcm_type": f"dualarm.{cls.__name__}"})
+            if suffix == "RUN":    # who wrote the log, in which version: also the file's metadata
+                out.w.add_metadata("run_info", {"writer": msg.writer, "version": msg.version})
             out.message(ev.channel, t_ns, lcm_message(msg))
     finally:
         log.close()

@@ -76,7 +76,7 @@ class LcmProcessLink(loop.Link):
     def __init__(self, out: pathlib.Path, vdc, cp, params: pathlib.Path, dt: float, faults: dict, prefix: str):
         import lcm
         self.prefix, self.nan = prefix, nan_fault(faults)
-        self.log = LogWriter(out / f"algorithm_{cp.algorithm}.lcmlog")
+        self.log = LogWriter(out / f"algorithm_{cp.algorithm}.lcmlog", prefix)
         self.msgs = Messages(vdc, cp, 7)
         self.rx = LcmLink(LCM_URL_IN, prefix, self.log)
         self.tx = lcm.LCM(LCM_URL)

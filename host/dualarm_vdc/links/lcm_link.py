@@ -65,9 +65,11 @@ class Messages:
 class LogWriter:
     """Every message, as it is sent or received, into an LCM log."""
 
-    def __init__(self, path):
+    def __init__(self, path, prefix: str = "DUALARM_"):
         import lcm
+        from ..core import logs
         self.log = lcm.EventLog(str(path), "w", overwrite=True)
+        self.log.write_event(0, prefix + "RUN", logs.run_info_event("dualarm-vdc"))   # who, which version
         self.events = 0
 
     @staticmethod

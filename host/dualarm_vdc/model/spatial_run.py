@@ -282,6 +282,7 @@ class RunLog:
         from ..core import logs
         from ..links.lcm_link import Messages
         self.log = lcm.EventLog(str(path), "w", overwrite=True)
+        self.log.write_event(0, prefix + "RUN", logs.run_info_event("dualarm-vdc"))   # who, which version
         self.msgs, self.T, self.vdc, self.dt, self.prefix = Messages(vdc, cp, 7), logs.types(), vdc, dt, prefix
         c_fields = dict(vdc.ffi.typeof("vdc_diag_t").fields)
         self.diag_fields = {f: self._shape(c_fields[f].type) for f in self.T["DIAG"].__slots__ if f in c_fields}
