@@ -508,13 +508,7 @@ bool Run::open_parts(std::string &err) {
         return false;
     }
     if (a.transport == "can" && a.link.can_channels.empty()) a.link.can_channels = "can0,can1";
-    if (!log.open(a.log, err)) return false;
-    dualarm::run_info_t info;   // the log's first event: who wrote it, in which version
-    info.utime = 0;
-    info.version = vdc_version();
-    info.writer = "dp_hil";
-    log.write_msg(0, a.link.prefix + "RUN", info);
-    return true;
+    return log.open(a.log, err);
 }
 
 void Run::drop_links() {   // a started controller makes its slcan links anew
@@ -565,6 +559,13 @@ int Run::setup() {
         sample_data[i] = samples[i]->data();
     }
     wall_start = dp::mono_ns();
+    {
+        dualarm::run_info_t info;   // the log's first event, as the first cycle starts: who wrote it, which version
+        info.utime = dp::now_us();  // the log's clock (CLOCK_MONOTONIC), as every event after it
+        info.version = vdc_version();
+        info.writer = "dp_hil";
+        log.write_msg(info.utime, P + "RUN", info);
+    }
     trace = std::getenv("DP_HIL_TRACE") ? std::fopen(std::getenv("DP_HIL_TRACE"), "w") : nullptr;
     return 0;
 }

@@ -185,14 +185,14 @@ static void write_run_info(can_ctx_t *x, const char *prefix)
     dualarm_run_info_t info;
     lcm_eventlog_event_t ev;
     int n;
-    info.utime = 0;
+    info.utime = app_now_us(); /* the log's clock, as every event after it */
     info.version = (char *)vdc_version();
     info.writer = (char *)"vdc_ctrl_app";
     n = dualarm_run_info_t_encode(buf, 0, (int)sizeof buf, &info);
     if (n <= 0) return;
     snprintf(ch, sizeof ch, "%sRUN", prefix);
     memset(&ev, 0, sizeof ev);
-    ev.timestamp = app_now_us();
+    ev.timestamp = info.utime;
     ev.channel = ch;
     ev.channellen = (int32_t)strlen(ch);
     ev.data = buf;

@@ -23,11 +23,12 @@ EXTRA = {"CAN": "can_frame_t", "HIL": "hil_event_t", "RUN": "run_info_t"}   # re
 VARIABLE = {"RUN"}      # types with strings: no one encoded size
 
 
-def run_info_event(writer: str) -> bytes:
-    """The encoded RUN event a log starts with: this package's version, and who writes the log."""
+def run_info_event(writer: str, utime: int = 0) -> bytes:
+    """The encoded RUN event a log starts with: this package's version, and who writes the log; utime: the
+    log's clock at its start (0 in a log of simulated time)."""
     from .version import __version__
     m = types()["RUN"]()
-    m.utime, m.version, m.writer = 0, __version__, writer
+    m.utime, m.version, m.writer = utime, __version__, writer
     return m.encode()
 
 

@@ -69,7 +69,8 @@ class LogWriter:
         import lcm
         from ..core import logs
         self.log = lcm.EventLog(str(path), "w", overwrite=True)
-        self.log.write_event(0, prefix + "RUN", logs.run_info_event("dualarm-vdc"))   # who, which version
+        t = self.now_us()          # the log's clock, as every event after it
+        self.log.write_event(t, prefix + "RUN", logs.run_info_event("dualarm-vdc", t))   # who, which version
         self.events = 0
 
     @staticmethod
