@@ -58,11 +58,11 @@ class _View:
     """An offscreen renderer of a model holding the two arms, the box and the table, a camera on the box, and
     the contact force's arrow and the inset drawn on each frame. A subclass poses the model (pose)."""
 
-    def _start(self, model, box_p, box_size, width: int, height: int):
+    def _start(self, model, box_p, box_size, width: int, height: int, render: bool = True):
         import mujoco
         self.model, self.data = model, mujoco.MjData(model)
         self.half_w, self.half_h = float(box_size[1]) / 2, float(box_size[2]) / 2
-        self.renderer = mujoco.Renderer(model, height, width)
+        self.renderer = mujoco.Renderer(model, height, width) if render else None   # None: posed, not drawn
         self.cam = mujoco.MjvCamera()
         self.cam.lookat[:] = np.asarray(box_p) - np.array([0.0, 0.0, 0.15])
         self.cam.distance, self.cam.azimuth, self.cam.elevation = 2.1, -65.0, -18.0
@@ -99,9 +99,10 @@ class _View:
 class Renderer(_View):
     """The dual-FR3 cell: its MJCF (franky-sim's FR3s with their meshes, the box, the table)."""
 
-    def __init__(self, sc: dict, width: int = 480, height: int = 360):
+    def __init__(self, sc: dict, width: int = 480, height: int = 360, render: bool = True):
         import mujoco
-        _use_gl_backend()
+        if render:
+            _use_gl_backend()
         import xml.etree.ElementTree as ET
         from franky_sim.mujoco_simulator import MujocoSimulator
         from . import scene as S
@@ -115,7 +116,7 @@ class Renderer(_View):
                         for j in range(1, 8)] for k in range(2)]
         box = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "box")
         self.box_qpos = m.jnt_qposadr[m.body_jntadr[box]]
-        self._start(m, setup.box_p, setup.box_size, width, height)
+        self._start(m, setup.box_p, setup.box_size, width, height, render)
 
     def pose(self, q, box_p, box_R) -> None:
         import mujoco
@@ -135,10 +136,11 @@ class PandaRenderer(_View):
     from the arm's base; the box and the table (environment.table_z) as in the plant. The arm model of the
     scenario ends at the flange (docs/spatial.md), so the hand is not drawn."""
 
-    def __init__(self, sc: dict, width: int = 480, height: int = 360):
+    def __init__(self, sc: dict, width: int = 480, height: int = 360, render: bool = True):
         import mujoco
         import pinocchio as pin
-        _use_gl_backend()
+        if render:
+            _use_gl_backend()
         from ..model import panda, spatial_run
         s = spatial_run.setup(sc)
         urdf = panda.urdf_path()
@@ -176,7 +178,7 @@ class PandaRenderer(_View):
         m = mujoco.MjModel.from_xml_string(xml)
         self.mocap = {name: m.body_mocapid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)]
                       for name in ["box"] + [f"{k}_{g.name}" for k in ("a", "b") for g in self.geoms]}
-        self._start(m, s.box_p, s.box_size, width, height)
+        self._start(m, s.box_p, s.box_size, width, height, render)
 
     def _place(self, name: str, R, p) -> None:
         import mujoco
@@ -223,6 +225,34 @@ def _scenario(run: pathlib.Path, scenario, sets, panda: bool) -> dict:
     return spatial_run.load(spatial_run.DUAL_PANDA if panda else cell.DUAL_FR3, sets)
 
 
+class RunError(ValueError):
+    pass
+
+
+TRUTH_KEYS = ("t", "q", "box_p", "box_R", "f_contact")
+
+
+def load_run(run: pathlib.Path, algorithm: int, scenario=None, sets=()) -> tuple[dict, dict, bool, pathlib.Path]:
+    """(the truth {t, q, box_p, box_R, f_contact}, the scenario, whether it is a dual-Panda run, the file) of a
+    dual-FR3 run (truth_algorithm_N.npz) or a dual-Panda run (algorithm_N.npz); RunError says what is wrong."""
+    truth_path = run / f"truth_algorithm_{algorithm}.npz"        # a dual-FR3 run: the cell's truth
+    panda = not truth_path.is_file() and (run / f"algorithm_{algorithm}.npz").is_file()
+    if panda:
+        truth_path = run / f"algorithm_{algorithm}.npz"           # a dual-Panda run: its record
+    elif not truth_path.is_file():
+        raise RunError(f"{run}: neither truth_algorithm_{algorithm}.npz (make franka) nor "
+                       f"algorithm_{algorithm}.npz (the dual-Panda run) is there")
+    with np.load(truth_path) as z:
+        if not set(TRUTH_KEYS) <= set(z.files):
+            raise RunError(f"{truth_path}: not a run's truth or record ({', '.join(TRUTH_KEYS)})")
+        truth = {k: z[k] for k in TRUTH_KEYS}
+    try:
+        sc = _scenario(run, scenario, sets, panda)
+    except Exception as e:                    # a scenario that does not load: say why
+        raise RunError(f"the scenario: {e}") from e
+    return truth, sc, panda, truth_path
+
+
 def frames(truth: dict, times):
     """(index of the nearest physics step, inset text) for each time [s] of the truth's clock."""
     t = np.asarray(truth["t"], float)
@@ -250,28 +280,15 @@ def main(argv=None) -> int:
     scenario.add_set_option(ap)
     ap.add_argument("--still", type=float, default=None, help="render the one frame at this time [s] as a PNG")
     a = ap.parse_args(argv)
-    truth_path = a.run / f"truth_algorithm_{a.algorithm}.npz"        # a dual-FR3 run: the cell's truth
-    panda = not truth_path.is_file() and (a.run / f"algorithm_{a.algorithm}.npz").is_file()
-    if panda:
-        truth_path = a.run / f"algorithm_{a.algorithm}.npz"           # a dual-Panda run: its record
-    elif not truth_path.is_file():
-        print(f"error: {a.run}: neither truth_algorithm_{a.algorithm}.npz (make franka) nor "
-              f"algorithm_{a.algorithm}.npz (the dual-Panda run) is there", file=sys.stderr)
-        return 2
     try:
         w, h = (int(v) for v in a.size.lower().split("x"))
     except ValueError:
         print(f"error: --size {a.size}: want WxH, e.g. 480x360", file=sys.stderr)
         return 2
-    with np.load(truth_path) as z:
-        if not {"t", "q", "box_p", "box_R", "f_contact"} <= set(z.files):
-            print(f"error: {truth_path}: not a run's truth or record (t, q, box_p, box_R, f_contact)", file=sys.stderr)
-            return 2
-        truth = {k: z[k] for k in ("t", "q", "box_p", "box_R", "f_contact")}
     try:
-        sc = _scenario(a.run, a.scenario, a.sets, panda)
-    except Exception as e:                    # a scenario that does not load: say why, render nothing
-        print(f"error: the scenario: {e}", file=sys.stderr)
+        truth, sc, panda, truth_path = load_run(a.run, a.algorithm, a.scenario, a.sets)
+    except RunError as e:
+        print(f"error: {e}", file=sys.stderr)
         return 2
     R = PandaRenderer(sc, w, h) if panda else Renderer(sc, w, h)
     t_end = float(truth["t"][-1]) if a.t1 is None else a.t1
