@@ -15,7 +15,7 @@ scenario and checks the README this way).
 
 Blocks, and the artefact each is rendered from:
 - paper-metrics (README) and findings-paper (docs/findings.md): a `make run`'s metrics.json (--metrics);
-- cycle-cost, cycle-stages, presets (docs/targets.md, docs/guide.md): `make timing`'s JSON (--timing);
+- cycle-cost, cycle-stages, presets, cortex-m3 (docs/targets.md, docs/guide.md): `make timing`'s JSON (--timing);
 - plant-accuracy (docs/plant.md): bench.json's plant_accuracy_by_substeps (--bench; deterministic);
 - bench (docs/guide.md): a kept bench.json (--bench-kept, docs/results/bench.json);
 - dual-panda, dual-panda-tables (docs/guide.md, docs/spatial.md): a `make run` of the dual-Panda scenario
@@ -125,6 +125,21 @@ def cycle_stages(t: dict) -> str:
         lines.append(f"| {label} | " + " | ".join(_n(t[tg]["forms"][fo]["per_block_instructions_mean"][key])
                                                for tg, fo in cols) + " |")
     lines.append("| the cycle | " + " | ".join(_n(t[tg]["forms"][fo]["instructions_per_cycle_mean"]) for tg, fo in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def cortex_m3(t: dict) -> str:
+    """The Cortex-M3 (no FPU) images of the paper's board (build/timing/cortex-m3.json: make timing)."""
+    d = t["cortex-m3"]
+    lines = ["| build | instructions per cycle, mean / max | time per cycle (mean) | bit-identical cycles | "
+             "flash (library) | RAM | stack | soft-float call sites | VFP instructions |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for form, f in d["forms"].items():
+        fl, us = f["float_in_image"], f["us_per_cycle_at_mhz"]
+        lines.append(f"| {form} | {_n(f['instructions_per_cycle_mean'])} / {_n(f['instructions_per_cycle_max'])} | "
+                     f"{us['mean_us'][0]:.0f}-{us['mean_us'][1]:.0f} us at {us['mhz']} MHz | "
+                     f"{f['bit_identical_cycles']} of {f['cycles']} | {_n(f['flash_bytes'])} B | {_n(f['ram_bytes'])} B | "
+                     f"{_n(f['stack_bytes'])} B | {_n(fl['soft_float_call_sites'])} | {_n(fl['vfp_instructions'])} |")
     return "\n".join(lines) + "\n"
 
 
@@ -499,7 +514,7 @@ def bench(b: dict) -> str:
 
 
 RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", cycle_cost),
-          "cycle-stages": ("timing", cycle_stages), "presets": ("timing", presets),
+          "cycle-stages": ("timing", cycle_stages), "presets": ("timing", presets), "cortex-m3": ("timing", cortex_m3),
           "plant-accuracy": ("bench", plant_accuracy), "dual-panda": ("dual_panda", dual_panda),
           "dual-panda-tables": ("dual_panda", dual_panda_tables), "can-fd-load": ("none", can_fd_load),
           "sweep-scale": ("sweeps", sweep_scale), "pil": ("pil", pil),
@@ -546,7 +561,7 @@ def main(argv=None) -> int:
     ap.add_argument("--metrics", default=str(ROOT / "runs" / "paper" / "metrics.json"),
                     help="the metrics.json of a `make run` of the paper's scenario")
     ap.add_argument("--timing", default=str(ROOT / "build" / "timing"),
-                    help="the directory of make timing's cortex-m4.json and cortex-m7.json")
+                    help="the directory of make timing's cortex-m4.json, cortex-m7.json and cortex-m3.json")
     ap.add_argument("--bench", default=str(ROOT / "runs" / "bench" / "bench.json"),
                     help="the bench.json of a `make bench`")
     ap.add_argument("--dual-panda", default=str(ROOT / "runs" / "dual_panda"),
@@ -566,7 +581,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     art = _Lazy(metrics=lambda: json.loads(pathlib.Path(a.metrics).read_text()),
                 timing=lambda: {t: json.loads((pathlib.Path(a.timing) / f"{t}.json").read_text())
-                                for t in ("cortex-m4", "cortex-m7")},
+                                for t in ("cortex-m4", "cortex-m7", "cortex-m3")},
                 bench=lambda: json.loads(pathlib.Path(a.bench).read_text()),
                 none=lambda: {},
                 bench_kept=lambda: json.loads(pathlib.Path(a.bench_kept).read_text()),

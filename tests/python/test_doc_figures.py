@@ -24,7 +24,7 @@ def fresh_timing():
     """build/timing of the current sources (make timing's JSON), remade when an input is newer."""
     from dualarm_vdc.target import timing
     out = ROOT / "build" / "timing"
-    if any(timing.stale(out / f"{t}.json") for t in timing.TARGETS):
+    if any(timing.stale(out / f"{t}.json") for t in [*timing.TARGETS, "cortex-m3"]):
         timing.timing()          # remade from the current sources, not an earlier run's
     return out
 
@@ -82,7 +82,7 @@ def test_the_cycle_cost_in_the_targets_doc_is_this_commits(tmp_path):
     out = fresh_timing()
     df = load_tool("doc_figures")
     doc = (ROOT / "docs" / "targets.md").read_text()
-    for block in ("cycle-cost", "cycle-stages", "presets"):
+    for block in ("cycle-cost", "cycle-stages", "presets", "cortex-m3"):
         assert f"<!-- generated: {block}" in doc
     assert df.main(["--check", "--timing", str(out), str(ROOT / "docs" / "targets.md")]) == 0
 

@@ -129,3 +129,26 @@ def test_the_per_stage_figure_has_a_bar_per_stage_and_target(results, tmp_path):
                       for s in stages)
         assert widths == want
     real_close(fig)
+
+
+def test_the_cortex_m3_runs_the_papers_board_in_software_float_bit_for_bit(results):
+    """mps2-an385 (no FPU): the planar3 source in software floating point gives the host's float torques on
+    every replayed cycle, its image holds no VFP instruction and calls libgcc's float routines instead, and it
+    costs many times the M4F's hardware float."""
+    path = OUT / "cortex-m3.json"
+    assert not timing.stale(path)             # written by the same timing run as the others
+    m3 = json.loads(path.read_text())
+    sf = m3["forms"]["softfloat"]
+    assert m3["preset"] == "planar3" and sf["preset_reported_by_image"] == "planar3"
+    assert sf["cycles"] == m3["cycles_replayed"] == timing.REPLAY_N
+    assert sf["bit_identical_cycles"] == sf["cycles"] and sf["status_matches_host"]
+    fl = sf["float_in_image"]
+    assert fl["vfp_instructions"] == 0
+    assert fl["soft_float_call_sites"] > 100 and {"__aeabi_fmul", "__aeabi_fdiv"} <= set(fl["soft_float_routines"])
+    m4 = results["cortex-m4"]["presets"]["planar3"]["instructions_per_cycle_mean"]
+    assert sf["instructions_per_cycle_mean"] > 5 * m4
+    assert timing.check_m3(m3) == []
+    bad = json.loads(json.dumps(m3))
+    bad["forms"]["softfloat"]["float_in_image"]["vfp_instructions"] = 1
+    bad["forms"]["softfloat"]["bit_identical_cycles"] -= 1
+    assert len(timing.check_m3(bad)) == 2     # the guard fails on either

@@ -1,5 +1,5 @@
 /* What every target's reset does before main (its startup.c calls crt_init):
- * .data copied from flash, .bss zeroed, the FPU enabled; and what the fault
+ * .data copied from flash, .bss zeroed, the FPU enabled (where there is one); and what the fault
  * handlers do: say what happened on the console, and stop. */
 #include <stdint.h>
 
@@ -17,9 +17,11 @@ void crt_init(void)
     for (dst = &_sbss; dst < &_ebss; ++dst) {
         *dst = 0u;
     }
-    /* CPACR: full access to CP10 and CP11 (the FPU) */
+#if defined(__ARM_FP)
+    /* CPACR: full access to CP10 and CP11 (the FPU); a core without one (Cortex-M3) has no CPACR */
     *(volatile uint32_t *)0xE000ED88u |= (0xFu << 20);
     __asm__ volatile("dsb\n\tisb" ::: "memory");
+#endif
 }
 
 void crt_fault(const char *what, int code)

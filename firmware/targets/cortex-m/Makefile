@@ -1,6 +1,7 @@
 # Cortex-M images of the controller (make firmware / make timing call this).
 #   make -C firmware/targets/cortex-m BOARD=mps2-an386 OUT=../../../build/fw/cortex-m4 DATA=.../replay_data.c
-# BOARD mps2-an386: Cortex-M4F, -mfpu=fpv4-sp-d16; mps2-an500: Cortex-M7, -mfpu=fpv5-d16.
+# BOARD mps2-an386: Cortex-M4F, -mfpu=fpv4-sp-d16; mps2-an500: Cortex-M7, -mfpu=fpv5-d16; mps2-an385:
+# Cortex-M3, no FPU (the float code in software: libgcc's __aeabi_f*).
 # Two images each: replay.elf (outputs and whole-cycle ticks) and replay_prof.elf
 # (VDC_PROFILE: ticks per block). CONTRACT=off (default) builds with
 # -ffp-contract=off, as the host build, for the agreement check.
@@ -21,8 +22,10 @@ ifeq ($(BOARD),mps2-an386)
   CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 else ifeq ($(BOARD),mps2-an500)
   CPU := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
+else ifeq ($(BOARD),mps2-an385)
+  CPU := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
 else
-  $(error unknown BOARD $(BOARD): mps2-an386 or mps2-an500)
+  $(error unknown BOARD $(BOARD): mps2-an386, mps2-an500 or mps2-an385)
 endif
 
 CFLAGS := $(CPU) $(OPT) -std=c99 -ffp-contract=$(CONTRACT) -fno-math-errno -ffunction-sections -fdata-sections \

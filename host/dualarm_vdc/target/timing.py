@@ -2,7 +2,7 @@
 target's float code with the host's, and the cost of one control cycle.
 
   dualarm-vdc timing firmware   generate the replay data, build the images
-  dualarm-vdc timing timing     ... run them in QEMU, write build/timing/cortex-m{4,7}.json
+  dualarm-vdc timing timing     ... run them in QEMU, write build/timing/cortex-m{4,7,3}.json
   dualarm-vdc timing check      ... and fail on disagreement or over budget (make test)
   dualarm-vdc timing budget     ... and write timing_budget.json from this run (5 % margins)
 
@@ -40,6 +40,10 @@ BLOCKS = ["check", "kinematics", "filter", "force_separation", "outer_loop", "in
 # the presets of vdc_config.h, each a library build ("f": the default, "f3": the paper's board) and
 # the images' PRESET= value; the preset images replay the planar form (the planar3 preset has no other)
 PRESETS = {"spatial7": {"variant": "f", "make": ""}, "planar3": {"variant": "f3", "make": "planar3"}}
+# The Cortex-M3 with no FPU (mps2-an385), the paper's board (planar3) on the planar3 replay data: the same
+# source in software floating point (libgcc's __aeabi_f* routines); each form an image of its own
+M3 = {"board": "mps2-an385", "cpu": "cortex-m3", "mhz": 72, "cpi": (1.0, 1.5)}
+M3_FORMS = {"softfloat": "cortex-m3-softfloat"}
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "timing_budget.json"
 OUT = ROOT / "build" / "timing"
 
@@ -162,11 +166,17 @@ def firmware(n=REPLAY_N) -> dict:
                            capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"building the {name}-planar3 image failed:\n{r.stdout}{r.stderr}")
+    for form, img in M3_FORMS.items():
+        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"), f"BOARD={M3['board']}",
+                            f"OUT={ROOT / 'build' / 'fw' / img}", f"DATA={OUT / 'planar3' / 'replay_data.c'}",
+                            f"PRESET={PRESETS['planar3']['make']}", "all"], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"building the {img} image failed:\n{r.stdout}{r.stderr}")
     return ref
 
 
 def qemu(name: str, image: str) -> str:
-    t = TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "")]
+    t = M3 if name in M3_FORMS.values() else TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "")]
     cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
            "-serial", "none", "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off",
            "-kernel", str(ROOT / "build" / "fw" / name / image)]
@@ -247,21 +257,23 @@ def stale(path: pathlib.Path) -> list[pathlib.Path]:
     return [p for p in inputs() if p.stat().st_mtime > t]
 
 
-def form_doc(t: dict, main: dict, prof: dict, fma: dict, form: str, ref_np, per_tick: int) -> dict:
+def form_doc(t: dict, main: dict, prof: dict, fma: dict | None, form: str, ref_np, per_tick: int,
+             ref: str | None = None) -> dict:
     """One VDC form replayed on one target: its cost per cycle and per block, its time at the part's clock,
-    its agreement with the host's float build, and the same code built with -ffp-contract=fast."""
+    its agreement with the host's float build (ref: the host reference's name, default the form's), and the
+    same code built with -ffp-contract=fast (fma; None: not built)."""
     d = main["forms"][form]
+    ref = ref or form
     ins = np.array(d["ticks"]) * per_tick
     tau = np.array(d["tau"], dtype=np.uint32).reshape(-1, 2, 3)
-    host_tau = ref_np[f"{form}_tau"]
+    host_tau = ref_np[f"{ref}_tau"]
     err = np.abs(tau.view(np.float32).astype(float) - host_tau.view(np.float32).astype(float))
     n = len(prof["forms"][form]["prof"])
     blocks = {BLOCKS[i - 1]: round(prof["forms"][form]["prof"][i] * per_tick / main["CYCLES"], 1)
               for i in range(1, n + 1)}
     lo, hi = t["cpi"]
     mean = float(ins.mean())
-    tf = np.array(fma["forms"][form]["tau"], dtype=np.uint32).reshape(-1, 2, 3).view(np.float32).astype(float)
-    return {
+    doc = {
         "instructions_per_cycle_mean": round(mean, 1),
         "instructions_per_cycle_max": int(ins.max()),
         "instructions_per_cycle_min": int(ins.min()),
@@ -272,13 +284,77 @@ def form_doc(t: dict, main: dict, prof: dict, fma: dict, form: str, ref_np, per_
                                 "max_us": [round(ins.max() * lo / t["mhz"], 2), round(ins.max() * hi / t["mhz"], 2)]},
         "max_abs_error_vs_host": float(err.max()),
         "bit_identical_cycles": int(np.all(tau == host_tau, axis=(1, 2)).sum()),
-        "status_matches_host": bool(np.array_equal(np.array(d["status"]), ref_np[f"{form}_status"])),
-        "fp_contract_fast": {
+        "status_matches_host": bool(np.array_equal(np.array(d["status"]), ref_np[f"{ref}_status"])),
+    }
+    if fma is not None:
+        tf = np.array(fma["forms"][form]["tau"], dtype=np.uint32).reshape(-1, 2, 3).view(np.float32).astype(float)
+        doc["fp_contract_fast"] = {
             "max_abs_error_vs_host": float(np.abs(tf - host_tau.view(np.float32).astype(float)).max()),
             "instructions_per_cycle_mean": round(float(np.array(fma["forms"][form]["ticks"]).mean() * per_tick), 1),
             "note": "the same code with -ffp-contract=fast (VFMA): not bit-identical; the difference is "
-                    "rounding carried by the adaptation and the integrators"},
-    }
+                    "rounding carried by the adaptation and the integrators"}
+    return doc
+
+
+FLOAT_CALL = re.compile(r"\bbl\s+[0-9a-f]+\s+<(__aeabi_[fd]\w*|__(?:add|sub|mul|div|neg|cmp|eq|ne|lt|le|gt|ge|un)[sd]f\d\w*|"
+                        r"__(?:fix|float)\w*[sd]f\w*|__extendsfdf2|__truncdfsf2)>")
+VFP_OP = re.compile(r"^\s*[0-9a-f]+:\s+(?:[0-9a-f]{4}\s?){1,2}\s+(v[a-z]+|fmrx|fmxr|fldmia\w*|fstmia\w*)(?:\.\S+)?\s")
+
+
+def float_in_image(img: str) -> dict:
+    """What of floating point the linked image holds, from its disassembly (arm-none-eabi-objdump -d): the call
+    sites of libgcc's software floating point (__aeabi_f*, __aeabi_d*, __addsf3, ...) and the VFP instructions.
+    A core with no FPU runs no VFP instruction; a fixed-point image has neither."""
+    elf = ROOT / "build" / "fw" / img / "replay.elf"
+    dis = subprocess.run(["arm-none-eabi-objdump", "-d", str(elf)], capture_output=True, text=True, check=True).stdout
+    calls: dict[str, int] = {}
+    vfp = 0
+    for ln in dis.splitlines():
+        m = FLOAT_CALL.search(ln)
+        if m:
+            calls[m.group(1)] = calls.get(m.group(1), 0) + 1
+        elif VFP_OP.match(ln):
+            vfp += 1
+    return {"soft_float_call_sites": sum(calls.values()), "soft_float_routines": dict(sorted(calls.items())),
+            "vfp_instructions": vfp}
+
+
+def m3_doc(ref_np) -> dict:
+    """The Cortex-M3 (no FPU) images of the paper's board (planar3), one per form, each replaying the planar3
+    data: cost per cycle and per stage, agreement with the host's float build, size, and the floating point the
+    image holds."""
+    forms = {}
+    for form, img in M3_FORMS.items():
+        main = parse(qemu(img, "replay.elf"))
+        prof = parse(qemu(img, "replay_prof.elf"))
+        per_tick = main["INSNS_PER_TICK"]
+        d = form_doc(M3, main, prof, None, "planar", ref_np, per_tick, ref="planar3")
+        lk = linked_library(img)
+        d.update({"preset_reported_by_image": main.get("PRESET"), "cycles": int(len(main["forms"]["planar"]["tau"])),
+                  "flash_bytes": lk["flash"], "ram_bytes": lk["bss"] + main["RAM_CTRL"], "stack_bytes": main["STACK"],
+                  "image_memory_usage": (ROOT / "build" / "fw" / img / "replay.memory").read_text().strip(),
+                  "float_in_image": float_in_image(img)})
+        forms[form] = d
+    return {"target": "cortex-m3", "board": M3["board"], "preset": "planar3",
+            "qemu": "-icount shift=0,align=off (1 instruction = 1 ns)", "cycles_replayed": REPLAY_N,
+            "forms": forms,
+            "note": ("softfloat: the float source compiled for a core with no FPU (-mcpu=cortex-m3 -mfloat-abi=soft), "
+                     "every float operation a call into libgcc; flash and RAM count the library's sections only (the "
+                     "image's total, libgcc's routines with it, is image_memory_usage)")}
+
+
+def check_m3(doc: dict) -> list[str]:
+    """The M3 images: each form bit for bit the host's float build, the preset it says, no VFP instruction."""
+    bad = []
+    for form, d in doc["forms"].items():
+        if d["bit_identical_cycles"] != d["cycles"] or not d["status_matches_host"]:
+            bad.append(f"cortex-m3 {form}: {d['cycles'] - d['bit_identical_cycles']} cycles differ from the host")
+        if d["preset_reported_by_image"] != doc["preset"]:
+            bad.append(f"cortex-m3 {form}: the image says it is {d['preset_reported_by_image']}")
+        if d["float_in_image"]["vfp_instructions"]:
+            bad.append(f"cortex-m3 {form}: {d['float_in_image']['vfp_instructions']} VFP instructions in an image for "
+                       "a core with no FPU")
+    return bad
 
 
 def preset_doc(res: dict, img: str, per_tick: int, ref_np) -> dict:
@@ -370,12 +446,17 @@ def timing(ref=None) -> dict:
         doc["dual_panda"] = dual_panda_doc(name, t, per_tick, ref_np)
         (OUT / f"{name}.json").write_text(json.dumps(version.stamp(doc), indent=2) + "\n")
         results[name] = doc
+    m3 = m3_doc(ref_np)
+    (OUT / "cortex-m3.json").write_text(json.dumps(version.stamp(m3), indent=2) + "\n")
+    results["cortex-m3"] = m3
     return results
 
 
 def check(results) -> int:
     budget = json.loads(BUDGET.read_text())
-    bad = []
+    bad = check_m3(results["cortex-m3"]) if "cortex-m3" in results else []
+    m3 = results.get("cortex-m3")
+    results = {k: v for k, v in results.items() if k in TARGETS}
     for name, doc in results.items():
         for form, d in doc["forms"].items():
             lim = budget[name][form]
@@ -429,6 +510,13 @@ def check(results) -> int:
             print(f"{name:9s} preset {pname:8s}: flash {d['flash_bytes']} B (linked), RAM {d['ram_bytes']} B, stack "
                   f"{d['stack_bytes']} B, {d['instructions_per_cycle_mean']} instructions/cycle (planar form), "
                   f"{d['bit_identical_cycles_vs_host']}/{d['cycles']} cycles bit-identical with the host")
+    if m3 is not None:
+        for form, d in m3["forms"].items():
+            fl = d["float_in_image"]
+            print(f"cortex-m3 {form:9s}: {d['instructions_per_cycle_mean']:9.1f} instructions/cycle mean, max "
+                  f"{d['instructions_per_cycle_max']}; {d['bit_identical_cycles']}/{d['cycles']} cycles bit-identical "
+                  f"with the host; library flash {d['flash_bytes']} B, RAM {d['ram_bytes']} B; "
+                  f"{fl['soft_float_call_sites']} soft-float call sites, {fl['vfp_instructions']} VFP instructions")
     # the M4F objects must contain no double-precision code
     objs = sorted(str(p) for p in (ROOT / "build" / "fw" / "cortex-m4" / "lib").glob("*.o"))
     r = subprocess.run([str(ROOT / "tools" / "check_firmware_float.sh"), "--scan", *objs], capture_output=True, text=True)
@@ -446,7 +534,7 @@ def write_budget(results, margin: float = 0.05, stage_floor: int = 40) -> dict:
     at least `stage_floor` instructions over its cost (one SysTick tick of resolution); the stack with 15 %."""
     old = json.loads(BUDGET.read_text())
     out = {"_about": old["_about"]}
-    for name, doc in results.items():
+    for name, doc in ((k, v) for k, v in results.items() if k in TARGETS):
         t = {}
         for form, d in doc["forms"].items():
             t[form] = {"instructions_per_cycle_mean": int(round(d["instructions_per_cycle_mean"] * (1 + margin), -1)),
