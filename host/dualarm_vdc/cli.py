@@ -32,6 +32,7 @@ COMMANDS = {
     "franka": ("franka.session", "two FR3s through libfranka against the cell (or real arms): runs/dual_fr3"),
     "replay": ("franka.replay", "a dual-FR3 or dual-Panda run in 3-D (MuJoCo offscreen): an animated GIF or one frame"),
     "live": ("franka.live", "a dual-FR3 or dual-Panda run in Foxglove's 3-D panel: over its WebSocket (127.0.0.1), or into MCAP"),
+    "ranges": ("target.ranges", "the measured range of every scalar of the controller (double build, scenario and Monte Carlo) and the Q formats it calls for"),
     "export": ("jobs.export", "a run's LCM log or record (.npz) as MCAP with JSON schemas (Foxglove, PlotJuggler)"),
     "params": ("core.params", "the controller's parameter table (list, or write docs/parameters.md)"),
 }

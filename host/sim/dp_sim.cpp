@@ -50,7 +50,29 @@ struct dp_sim {
     int64_t samples_cap = 0;
     dp_sim_stats_t st{};
     double tau[DP_NARMS][DP_MAX_DOF] = {};
+    dp_sim_opts_t watch{};   // the range watch's arrays (opts), when watch.watch_min is set
 };
+
+namespace {
+// the range watch: every watched scalar of the three regions into the caller's extremes
+void watch_ranges(dp_sim_opts_t &w, const vdc_ctrl_t &c, const vdc_output_t &out, const vdc_diag_t &dg) {
+    const vdc_real *region[3] = {reinterpret_cast<const vdc_real *>(&c), reinterpret_cast<const vdc_real *>(&out),
+                                 reinterpret_cast<const vdc_real *>(&dg)};
+    int64_t j = 0;
+    for (int r = 0; r < 3; ++r)
+        for (int32_t i = 0; i < w.watch_n[r]; ++i, ++j) {
+            const double v = static_cast<double>(region[r][w.watch_idx[r][i]]);
+            if (!std::isfinite(v)) {
+                ++*w.watch_nonfinite;
+                continue;
+            }
+            if (v < w.watch_min[j]) w.watch_min[j] = v;
+            if (v > w.watch_max[j]) w.watch_max[j] = v;
+            const int b = v == 0.0 ? 0 : std::clamp(std::ilogb(v) + 64, 1, DP_SIM_WATCH_BINS - 1);
+            ++w.watch_hist[j * DP_SIM_WATCH_BINS + b];
+        }
+}
+}  // namespace
 
 extern "C" {
 
@@ -70,11 +92,26 @@ int32_t dp_sim_create(const dp_plant_params_t *plant, const void *ctrl_params, u
     if (opts->channel_prefix) s->prefix = opts->channel_prefix;
     s->samples = opts->samples;
     s->samples_cap = opts->samples ? opts->samples_cap : 0;
+    if (opts->watch_min) {   // every index inside its region, every array given: else refused
+        const size_t size[3] = {sizeof(vdc_ctrl_t), sizeof(vdc_output_t), sizeof(vdc_diag_t)};
+        bool ok = opts->watch_max && opts->watch_hist && opts->watch_nonfinite;
+        for (int r = 0; ok && r < 3; ++r) {
+            ok = opts->watch_n[r] >= 0 && (opts->watch_n[r] == 0 || opts->watch_idx[r]);
+            for (int32_t i = 0; ok && i < opts->watch_n[r]; ++i)
+                ok = opts->watch_idx[r][i] >= 0 && size_t(opts->watch_idx[r][i]) < size[r] / sizeof(vdc_real);
+        }
+        if (!ok) {
+            delete s;
+            return DP_ERR_NULL;
+        }
+        s->watch = *opts;
+    }
     int32_t st = dp_plant_create(plant, &s->plant);
     if (st != DP_OK) {
         delete s;
         return st;
     }
+    std::memset(&s->c, 0, sizeof s->c);   // no field the init leaves alone holds what the heap held
     const vdc_status_t cs = vdc_ctrl_init(&s->p, &s->c, nullptr);
     if (cs != VDC_OK) {
         dp_plant_destroy(s->plant);
@@ -122,6 +159,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
         const int64_t t0 = now_ns();
         const vdc_status_t cst = vdc_ctrl_step(&s->p, &s->c, &m, nullptr, static_cast<vdc_real>(s->dt), &out, &dg);
         const int64_t t1 = now_ns();
+        if (s->watch.watch_min) watch_ranges(s->watch, s->c, out, dg);
         s->cycle_ns.push_back(t1 - t0);
         if (cst != VDC_OK) ++s->st.faults;
         s->st.last_status = cst;

@@ -43,12 +43,25 @@ typedef struct {
     int32_t status;            /**< COMMAND.status */
 } dp_sim_sample_t;
 
+#define DP_SIM_WATCH_BINS 128   /**< the range watch's magnitude bins per scalar (dp_sim_opts_t.watch_hist) */
+
 typedef struct {
     double dt;                 /**< control period [s] */
     const char *log_path;      /**< LCM log file to write, NULL = none */
     const char *channel_prefix;/**< e.g. "DUALARM_" -> DUALARM_STATE, DUALARM_COMMAND, ... (NULL = "DUALARM_") */
     dp_sim_sample_t *samples;  /**< caller-owned: cycle k's values go to samples[k] while k < samples_cap (NULL = none) */
     int64_t samples_cap;
+    /** The range watch (NULL = none): after every cycle, the scalars at watch_idx[r][0 .. watch_n[r] - 1] of
+     *  region r, viewed as an array of the controller's scalar (0: its state vdc_ctrl_t, the learnt state and
+     *  the cycle's intermediates in its work area; 1: the cycle's vdc_output_t; 2: its vdc_diag_t), in that
+     *  order, update the caller's watch_min and watch_max and count the value's binary magnitude in
+     *  watch_hist[j * DP_SIM_WATCH_BINS + b]: b = floor(log2 |v|) + 64, clamped to 1 .. 127, and 0 for v = 0;
+     *  watch_nonfinite counts the NaN and infinite values seen. */
+    const int32_t *watch_idx[3];
+    int32_t watch_n[3];
+    double *watch_min, *watch_max;
+    int64_t *watch_hist;
+    int64_t *watch_nonfinite;
 } dp_sim_opts_t;
 
 typedef struct {

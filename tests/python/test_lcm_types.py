@@ -28,6 +28,9 @@ def fill(msg, rng):
         if typ == "byte":
             setattr(msg, name, bytes(rng.integers(0, 256, dims).astype(np.uint8).tolist()))
             continue
+        if typ == "string":                        # printable ASCII of a random length
+            setattr(msg, name, "".join(chr(int(c)) for c in rng.integers(32, 127, int(rng.integers(0, 40)))))
+            continue
         if typ in ("float", "double"):
             gen = (lambda: float(np.float32(rng.normal()))) if typ == "float" else (lambda: float(rng.normal()))
         else:

@@ -51,8 +51,9 @@ def sample_dtype(ffi) -> np.dtype:
 class Sim:
     """One closed-loop run of a scenario for one algorithm."""
 
-    def __init__(self, sc: dict, algorithm: int, log_path=None, variant=None, samples: int = 0):
-        """samples: record that many cycles' metric values in memory (dp_sim_sample_t; read by samples())."""
+    def __init__(self, sc: dict, algorithm: int, log_path=None, variant=None, samples: int = 0, watch=None):
+        """samples: record that many cycles' metric values in memory (dp_sim_sample_t; read by samples());
+        watch: a range watch (target.ranges.Watch) whose extremes every cycle updates."""
         self.s = None
         variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
         self.vdc = load_vdc(variant)
@@ -79,6 +80,8 @@ class Sim:
         self._samples = self.sl.ffi.new("dp_sim_sample_t[]", samples) if samples > 0 else self.sl.ffi.NULL
         self.opts.samples = self._samples
         self.opts.samples_cap = samples
+        if watch is not None:
+            watch.attach(self.sl.ffi, self.opts)
         out = self.sl.ffi.new("dp_sim_t **")
         size = self.vdc.ffi.sizeof("vdc_ctrl_params_t")
         # the structs live in other cffi instances: pass them by address
