@@ -18,6 +18,7 @@ Blocks, and the artefact each is rendered from:
 - cycle-cost, cycle-stages, presets, cortex-m3 (docs/targets.md, docs/guide.md): `make timing`'s JSON (--timing);
 - plant-accuracy (docs/plant.md): bench.json's plant_accuracy_by_substeps (--bench; deterministic);
 - bench (docs/guide.md): a kept bench.json (--bench-kept, docs/results/bench.json);
+- q-formats (docs/fixed-point.md): the kept report of `dualarm-vdc ranges` (--ranges, docs/results/ranges.json);
 - dual-panda, dual-panda-tables (docs/guide.md, docs/spatial.md): a `make run` of the dual-Panda scenario
   (--dual-panda: its metrics.json and crosscheck.json);
 - can-fd-load (docs/spatial.md): computed by links.can_codec;
@@ -496,6 +497,34 @@ BENCH_ROWS = (("controller_cycle_ns_median", "controller cycle, both arms (float
               ("mujoco_step_ns_median", "MuJoCo `mj_step` of the same closed chain (1 ms, RK4)"))
 
 
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def q_formats(r: dict) -> str:
+    """The measured range of every field of the controller and its proposed Q format (docs/results/ranges.json:
+    dualarm-vdc ranges)."""
+    lines = [f"{r['runs_in_ranges']} runs ({_n(r['cycles'])} cycles: the paper's scenario and "
+             f"{r['samples']} Monte Carlo samples, algorithms {', '.join(map(str, r['algorithms']))}; "
+             f"{len(r['excluded'])} unstable samples left out), {_n(r['scalars'])} scalars in {r['fields']} fields, "
+             f"headroom {r['headroom']:g}x, {r['word_bits']}-bit words; {len(r['fields_not_one_q31'])} fields not "
+             f"served by one format; {r['nonfinite_values']} non-finite values.", "",
+             "| field | elements | min | max | Q format | resolution | coarse | become 0 |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    bits = [f["integer_bits"] for f in r["table"].values() if not f.get("always_zero")]
+    lines[0] += f" The fields need from {min(bits)} to {max(bits)} integer bits."
+    zero = []
+    for name, f in r["table"].items():
+        if f.get("always_zero"):
+            zero.append(name)
+            continue
+        lines.append(f"| `{name}` | {f['elements']} | {_g(f['min'])} | {_g(f['max'])} | {f['q']} | "
+                     f"{f['resolution']:.2g} | {100 * f['coarse']:.2f} % | {100 * f['below_resolution']:.2f} % |")
+    lines += ["", f"Always zero in these runs ({len(zero)} fields: the spatial form's, the stop's, the unused "
+              "joints'): " + ", ".join(f"`{z}`" for z in zero) + "."]
+    return "\n".join(lines) + "\n"
+
+
 def bench(b: dict) -> str:
     """`make bench`'s timings (a bench.json kept as docs/results/bench.json): medians on its machine."""
     lines = ["| quantity | median |", "| --- | --- |"]
@@ -521,7 +550,7 @@ RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", 
           "findings-paper": ("metrics", findings_paper), "alpha-boundary": ("studies", alpha_boundary),
           "alpha-gains": ("studies", alpha_gains), "alg4-ratios": ("studies", alg4_ratios),
           "env-map": ("studies", env_map), "monte-carlo": ("studies", monte_carlo),
-          "bench": ("bench_kept", bench), "franka": ("franka", franka)}
+          "bench": ("bench_kept", bench), "franka": ("franka", franka), "q-formats": ("ranges", q_formats)}
 
 
 def _studies(d: pathlib.Path) -> dict:
@@ -576,6 +605,8 @@ def main(argv=None) -> int:
                     help="the kept bench.json of the guide's timing table")
     ap.add_argument("--franka", default=str(ROOT / "docs" / "results" / "franka"),
                     help="a kept `make franka` (metrics.json, link.json) and its fault runs (kill/, stop/, stall/)")
+    ap.add_argument("--ranges", default=str(ROOT / "docs" / "results" / "ranges.json"),
+                    help="the kept report of `dualarm-vdc ranges` (the Q-format table)")
     ap.add_argument("--blocks", default=None, help="comma-separated: render only these blocks (default: all)")
     ap.add_argument("--check", action="store_true", help="fail when a block differs; write nothing")
     a = ap.parse_args(argv)
@@ -583,6 +614,7 @@ def main(argv=None) -> int:
                 timing=lambda: {t: json.loads((pathlib.Path(a.timing) / f"{t}.json").read_text())
                                 for t in ("cortex-m4", "cortex-m7", "cortex-m3")},
                 bench=lambda: json.loads(pathlib.Path(a.bench).read_text()),
+                ranges=lambda: json.loads(pathlib.Path(a.ranges).read_text()),
                 none=lambda: {},
                 bench_kept=lambda: json.loads(pathlib.Path(a.bench_kept).read_text()),
                 studies=lambda: _studies(pathlib.Path(a.sweeps)),

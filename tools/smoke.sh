@@ -33,6 +33,7 @@ step run-dual-panda "$S/dual_panda/metrics.json" make run ARGS="--scenario host/
 step franka "$S/dual_fr3/link.json" make franka ARGS="--algorithms 1 --seconds 1 --out $S/dual_fr3"
 step replay "$S/dual_fr3/replay_algorithm_1.gif" .venv/bin/dualarm-vdc replay "$S/dual_fr3" --fps 5 --size 160x120
 step live "$S/dual_fr3/live.mcap" .venv/bin/dualarm-vdc live "$S/dual_fr3" --mcap "$S/dual_fr3/live.mcap" --fps 5
+step ranges "$S/ranges.json" .venv/bin/dualarm-vdc ranges --samples 2 --algorithms 1 --out "$S/ranges.json"
 step franka-reflex "$S/franka-reflex.json" make franka-reflex ARGS="--calm 300 --after 300 --report $S/franka-reflex.json"
 step help "$S/help.txt" sh -c "make -s help > $S/help.txt && grep -q '^  run ' $S/help.txt"
 step cli-help "$S/cli-help.txt" sh -c ".venv/bin/dualarm-vdc --help > $S/cli-help.txt && \

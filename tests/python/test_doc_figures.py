@@ -153,3 +153,17 @@ def test_the_franka_page_is_the_kept_runs():
         for k in ("metrics", "link"):
             assert (kept / sub / f"{k}.json").is_file(), (sub, k)
     assert load_tool("doc_figures").main(["--check", "--blocks", "franka", str(ROOT / "docs" / "franka.md")]) == 0
+
+
+def test_the_q_format_table_is_the_kept_ranges():
+    """docs/fixed-point.md's table is the kept report of `dualarm-vdc ranges` (docs/results/ranges.json), which
+    this version wrote, and every format in it is the one its range calls for."""
+    import json
+    from dualarm_vdc import __version__
+    from dualarm_vdc.target import ranges
+    r = json.loads((ROOT / "docs" / "results" / "ranges.json").read_text())
+    assert r["version"] == __version__ and r["samples"] == 250 and r["algorithms"] == [1, 2, 3, 4]
+    for name, f in r["table"].items():
+        if not f.get("always_zero"):
+            assert f["q"] == ranges.q_format(f["max_abs"], r["headroom"])["q"], name
+    assert load_tool("doc_figures").main(["--check", "--blocks", "q-formats", str(ROOT / "docs" / "fixed-point.md")]) == 0
