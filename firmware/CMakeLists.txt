@@ -37,7 +37,7 @@ endif()
 set(VDC_SOURCES
   src/vdc_linalg.c src/vdc_status.c src/vdc_kin.c src/vdc_fsep.c src/vdc_link.c src/vdc_link_spatial.c
   src/vdc_joint.c src/vdc_inner.c src/vdc_ifc.c src/vdc_outer.c src/vdc_kf.c
-  src/vdc_ref.c src/vdc_ctrl.c src/vdc_safety.c src/vdc_persist.c src/vdc_paper.c src/vdc_info.c src/vdc_fastmath.c src/vdc_params.c)
+  src/vdc_ref.c src/vdc_ctrl.c src/vdc_safety.c src/vdc_persist.c src/vdc_paper.c src/vdc_info.c src/vdc_fastmath.c src/vdc_params.c src/vdc_q.c)
 
 set(VDC_WARN -Wall -Wextra -Werror -Wshadow -Wconversion -Wno-sign-conversion -Wdouble-promotion -Wvla -pedantic)
 

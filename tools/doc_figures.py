@@ -509,8 +509,8 @@ def q_formats(r: dict) -> str:
              f"{len(r['excluded'])} unstable samples left out), {_n(r['scalars'])} scalars in {r['fields']} fields, "
              f"headroom {r['headroom']:g}x, {r['word_bits']}-bit words; {len(r['fields_not_one_q31'])} fields not "
              f"served by one format; {r['nonfinite_values']} non-finite values.", "",
-             "| field | elements | min | max | Q format | resolution | coarse | become 0 |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| field | elements | min | max | Q format | resolution | coarse | become 0 | changes below resolution |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     bits = [f["integer_bits"] for f in r["table"].values() if not f.get("always_zero")]
     lines[0] += f" The fields need from {min(bits)} to {max(bits)} integer bits."
     zero = []
@@ -519,7 +519,8 @@ def q_formats(r: dict) -> str:
             zero.append(name)
             continue
         lines.append(f"| `{name}` | {f['elements']} | {_g(f['min'])} | {_g(f['max'])} | {f['q']} | "
-                     f"{f['resolution']:.2g} | {100 * f['coarse']:.2f} % | {100 * f['below_resolution']:.2f} % |")
+                     f"{f['resolution']:.2g} | {100 * f['coarse']:.2f} % | {100 * f['below_resolution']:.2f} % | "
+                     + (f"{100 * f['changes_below_resolution']:.2f} % |" if "changes" in f else "|"))
     lines += ["", f"Always zero in these runs ({len(zero)} fields: the spatial form's, the stop's, the unused "
               "joints'): " + ", ".join(f"`{z}`" for z in zero) + "."]
     return "\n".join(lines) + "\n"

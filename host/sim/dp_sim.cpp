@@ -51,11 +51,17 @@ struct dp_sim {
     dp_sim_stats_t st{};
     double tau[DP_NARMS][DP_MAX_DOF] = {};
     dp_sim_opts_t watch{};   // the range watch's arrays (opts), when watch.watch_min is set
+    std::vector<double> watch_prev;   // region 0's watched scalars of the cycle before (watch_dhist)
 };
 
 namespace {
 // the range watch: every watched scalar of the three regions into the caller's extremes
-void watch_ranges(dp_sim_opts_t &w, const vdc_ctrl_t &c, const vdc_output_t &out, const vdc_diag_t &dg) {
+int magnitude_bin(double v) {
+    return v == 0.0 ? 0 : std::clamp(std::ilogb(v) + 64, 1, DP_SIM_WATCH_BINS - 1);
+}
+
+void watch_ranges(dp_sim_opts_t &w, std::vector<double> &prev, const vdc_ctrl_t &c, const vdc_output_t &out,
+                  const vdc_diag_t &dg) {
     const vdc_real *region[3] = {reinterpret_cast<const vdc_real *>(&c), reinterpret_cast<const vdc_real *>(&out),
                                  reinterpret_cast<const vdc_real *>(&dg)};
     int64_t j = 0;
@@ -68,9 +74,14 @@ void watch_ranges(dp_sim_opts_t &w, const vdc_ctrl_t &c, const vdc_output_t &out
             }
             if (v < w.watch_min[j]) w.watch_min[j] = v;
             if (v > w.watch_max[j]) w.watch_max[j] = v;
-            const int b = v == 0.0 ? 0 : std::clamp(std::ilogb(v) + 64, 1, DP_SIM_WATCH_BINS - 1);
-            ++w.watch_hist[j * DP_SIM_WATCH_BINS + b];
+            ++w.watch_hist[j * DP_SIM_WATCH_BINS + magnitude_bin(v)];
+            if (r == 0 && w.watch_dhist && !prev.empty())   // the change from the cycle before (region 0: j == i)
+                ++w.watch_dhist[j * DP_SIM_WATCH_BINS + magnitude_bin(v - prev[size_t(i)])];
         }
+    if (w.watch_dhist) {   // this cycle's region 0, for the next one's changes
+        prev.resize(size_t(w.watch_n[0]));
+        for (int32_t i = 0; i < w.watch_n[0]; ++i) prev[size_t(i)] = static_cast<double>(region[0][w.watch_idx[0][i]]);
+    }
 }
 }  // namespace
 
@@ -159,7 +170,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
         const int64_t t0 = now_ns();
         const vdc_status_t cst = vdc_ctrl_step(&s->p, &s->c, &m, nullptr, static_cast<vdc_real>(s->dt), &out, &dg);
         const int64_t t1 = now_ns();
-        if (s->watch.watch_min) watch_ranges(s->watch, s->c, out, dg);
+        if (s->watch.watch_min) watch_ranges(s->watch, s->watch_prev, s->c, out, dg);
         s->cycle_ns.push_back(t1 - t0);
         if (cst != VDC_OK) ++s->st.faults;
         s->st.last_status = cst;

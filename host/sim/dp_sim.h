@@ -56,11 +56,13 @@ typedef struct {
      *  the cycle's intermediates in its work area; 1: the cycle's vdc_output_t; 2: its vdc_diag_t), in that
      *  order, update the caller's watch_min and watch_max and count the value's binary magnitude in
      *  watch_hist[j * DP_SIM_WATCH_BINS + b]: b = floor(log2 |v|) + 64, clamped to 1 .. 127, and 0 for v = 0;
-     *  watch_nonfinite counts the NaN and infinite values seen. */
+     *  watch_nonfinite counts the NaN and infinite values seen. watch_dhist (NULL = none) counts, the same way,
+     *  the magnitude of each region-0 scalar's change from the cycle before (from the second cycle on). */
     const int32_t *watch_idx[3];
     int32_t watch_n[3];
     double *watch_min, *watch_max;
     int64_t *watch_hist;
+    int64_t *watch_dhist;
     int64_t *watch_nonfinite;
 } dp_sim_opts_t;
 

@@ -22,6 +22,7 @@
 #include "vdc_persist.h"
 #include "vdc_paper.h"
 #include "vdc_fastmath.h"
+#include "vdc_q.h"
 
 /** sizeof(vdc_real): 4 in the float build, 8 in the double build. */
 int vdc_real_size(void);

@@ -18,7 +18,9 @@ below the format's resolution 2^-F (they become 0) and the share kept with fewer
 significant bits (coarse); values below 2^-ROUNDOFF_BITS of the field's largest are the double build's
 round-off of an exact zero (a rotation's off-plane entries of a planar arm) and counted apart. A field whose coarse share is above COARSE_LIMIT, or that needs more integer bits
 than the word has, is not served by one Q format of 32 bits and is marked: it needs a wider word, a scale of
-its own per element, or a change of variable.
+its own per element, or a change of variable. For the controller's state the watch also counts the
+magnitude of each scalar's change from one cycle to the next: the share of those changes below the format's
+resolution is what a state updated by increments (an integrator, an adaptation law) would lose per cycle.
 """
 from __future__ import annotations
 
@@ -41,6 +43,7 @@ BINS = 128               # dp_sim's magnitude bins: bin b holds 2^(b - 64) <= |v
 SIGNIFICANT_BITS = 8     # a value kept with fewer significant bits than this is coarse
 COARSE_LIMIT = 0.01      # one Q format fits a field when at most this fraction of its non-zero values is coarse
 ROUNDOFF_BITS = 40       # |v| below 2^-40 of the field's largest: the double build's round-off of an exact zero
+STATE = "vdc_ctrl_t."    # the region whose per-cycle changes the watch counts
 OUT = ROOT / "docs" / "results" / "ranges.json"
 
 
@@ -81,6 +84,7 @@ class Watch:
         self.min = np.full(n, np.inf)
         self.max = np.full(n, -np.inf)
         self.hist = np.zeros((n, BINS), np.int64)
+        self.dhist = np.zeros((len(self.fields[REGIONS[0]]), BINS), np.int64)   # the state's per-cycle changes
         self.nonfinite = np.zeros(1, np.int64)
         self.idx = [np.array([i for _, i in self.fields[r]], np.int32) for r in REGIONS]
         self._keep = []
@@ -94,6 +98,7 @@ class Watch:
             opts.watch_n[r] = len(ix)
         opts.watch_min, opts.watch_max = ptr(self.min, "double *"), ptr(self.max, "double *")
         opts.watch_hist = ptr(self.hist, "int64_t *")
+        opts.watch_dhist = ptr(self.dhist, "int64_t *")
         opts.watch_nonfinite = ptr(self.nonfinite, "int64_t *")
         self._keep.append(opts)
 
@@ -113,7 +118,7 @@ def run_one(sets: list[str], algorithm: int) -> dict:
     r = sim.samples(done).copy()
     sim.close()
     stable, why = batch.stability(r, int(st["plant_status"]), sc["run"]["dt"])
-    return {"min": w.min, "max": w.max, "hist": w.hist, "nonfinite": int(w.nonfinite[0]),
+    return {"min": w.min, "max": w.max, "hist": w.hist, "dhist": w.dhist, "nonfinite": int(w.nonfinite[0]),
             "stable": bool(stable and done == n), "why": why, "cycles": int(done), "names": w.names}
 
 
@@ -148,6 +153,7 @@ def report(results: list[tuple[str, dict]]) -> dict:
     names = results[0][1]["names"]
     mn, mx = np.full(len(names), np.inf), np.full(len(names), -np.inf)
     hist = np.zeros((len(names), BINS), np.int64)
+    dhist = np.zeros((len(names), BINS), np.int64)      # zero beyond the state's rows
     excluded, nonfinite = [], 0
     for label, r in results:
         if not r["stable"] and not label.startswith("paper/"):
@@ -155,6 +161,8 @@ def report(results: list[tuple[str, dict]]) -> dict:
             continue
         mn, mx = np.minimum(mn, r["min"]), np.maximum(mx, r["max"])
         hist += r["hist"]
+        if "dhist" in r:
+            dhist[:len(r["dhist"])] += r["dhist"]
         nonfinite += r["nonfinite"]
     groups: dict[str, list[int]] = {}
     for k, name in enumerate(names):
@@ -182,6 +190,12 @@ def report(results: list[tuple[str, dict]]) -> dict:
                        "magnitude_p1": 2.0 ** (p1 - 64), "below_resolution": round(lost, 6),
                        "coarse": round(coarse, 6),
                        "fits_one_q31": bool(F >= 0 and coarse <= COARSE_LIMIT)}
+        if name.startswith(STATE):
+            # the state's per-cycle changes, their round-off as the values' (below 2^-ROUNDOFF_BITS of the largest)
+            dh = dhist[ks].sum(axis=0)
+            moves = int(dh[r0:].sum())
+            table[name]["changes"] = moves
+            table[name]["changes_below_resolution"] = round(float(dh[r0:max(r0, 64 - F)].sum() / moves), 6) if moves else 0.0
     return {"headroom": HEADROOM, "word_bits": WORD_BITS, "significant_bits": SIGNIFICANT_BITS,
             "coarse_limit": COARSE_LIMIT, "roundoff_bits": ROUNDOFF_BITS,
             "runs": len(results), "runs_in_ranges": len(results) - len(excluded), "excluded": excluded,
