@@ -154,13 +154,17 @@ def test_lcm_logplayer_replays_the_log(lockstep, tmp_path):
     host writes every message it sends or receives.)"""
     _, out = lockstep
     bindir = ROOT / ".venv" / "bin"
+    import lcm
+    native = pathlib.Path(lcm.__file__).parents[1] / "bin"   # the logger itself (.venv/bin's is a wrapper that a
+    # SIGINT does not stop with its child)
     src = tmp_path / "first.lcmlog"   # the first 0.1 s of the run, replayed at a fiftieth of the speed
     subprocess.run([str(bindir / "lcm-logfilter"), "-c", ".*", "-e", "0.1", str(out / "algorithm_1.lcmlog"), str(src)],
                    check=True, capture_output=True)
     dst = tmp_path / "replayed.lcmlog"
     script = (f"ip link set lo up && ip link set lo multicast on && ip route add 239.0.0.0/8 dev lo && "
-              f"({bindir}/lcm-logger -q -l {URL} -f {dst} & echo $! > {tmp_path}/pid) && sleep 0.5 && "
-              f"{bindir}/lcm-logplayer -s 0.02 -l {URL} {src} && sleep 0.5 && kill -INT $(cat {tmp_path}/pid) && sleep 0.3")
+              f"({native}/lcm-logger -q -l {URL} -f {dst} & echo $! > {tmp_path}/pid) && sleep 0.5 && "
+              f"{bindir}/lcm-logplayer -s 0.02 -l {URL} {src}; rc=$?; sleep 0.5; kill -INT $(cat {tmp_path}/pid); "
+              f"sleep 0.3; exit $rc")       # the logger stopped whatever the player did
     base = ["unshare", "--net"] if os.geteuid() == 0 else ["unshare", "--net", "--map-root-user"]
     subprocess.run(base + ["sh", "-c", script], check=True, timeout=120)
     A, B = logs.read(src), logs.read(dst)
