@@ -141,6 +141,17 @@ def cortex_m3(t: dict) -> str:
                      f"{us['mean_us'][0]:.0f}-{us['mean_us'][1]:.0f} us at {us['mhz']} MHz | "
                      f"{f['bit_identical_cycles']} of {f['cycles']} | {_n(f['flash_bytes'])} B | {_n(f['ram_bytes'])} B | "
                      f"{_n(f['stack_bytes'])} B | {_n(fl['soft_float_call_sites'])} | {_n(fl['vfp_instructions'])} |")
+    sf = d["forms"]["softfloat"]
+    q = d["q_operations_instructions_per_call"]
+    calls = sf["float_calls_per_cycle"]
+    lines += ["", "The Q-format operations (`vdc_q.h`) on the M3, instructions per call:", "",
+              "| " + " | ".join(q) + " |", "|" + " --- |" * len(q), "| " + " | ".join(_n(v) for v in q.values()) + " |",
+              "", "The soft-float calls of one cycle (planar3), and the Q-format operation each would be:", "",
+              "| routine | calls per cycle | as |", "| --- | --- | --- |"]
+    for k, v in sorted(calls.items(), key=lambda kv: -kv[1]):
+        lines.append(f"| `{k}` | {v:,.1f} | {d['q_operation_for_float_routine'].get(k, '?')} |")
+    lines += ["", f"Those calls as calls of the Q-format operations: {_n(d['float_calls_as_q_calls_instructions_per_cycle'])} "
+              "instructions per cycle, the operations alone."]
     return "\n".join(lines) + "\n"
 
 

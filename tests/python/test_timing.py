@@ -152,3 +152,19 @@ def test_the_cortex_m3_runs_the_papers_board_in_software_float_bit_for_bit(resul
     bad["forms"]["softfloat"]["float_in_image"]["vfp_instructions"] = 1
     bad["forms"]["softfloat"]["bit_identical_cycles"] -= 1
     assert len(timing.check_m3(bad)) == 2     # the guard fails on either
+
+
+def test_the_m3_counts_the_cycles_float_calls_and_the_q_operations_cost(results):
+    """The M3's soft-float calls per cycle (QEMU's trace of the planar3 replay) and the measured cost of each
+    Q-format operation; the cycle's calls as Q-format calls is their product, computed."""
+    m3 = json.loads((OUT / "cortex-m3.json").read_text())
+    calls = m3["forms"]["softfloat"]["float_calls_per_cycle"]
+    costs = m3["q_operations_instructions_per_call"]
+    assert calls["__aeabi_fmul"] > 100 and calls["__aeabi_fadd"] > 100 and calls["__aeabi_fdiv"] > 0
+    assert "__cmpsf2" not in calls and m3["float_calls_unmapped"] == []
+    assert set(costs) == {"add", "mul", "shift", "recip", "div", "rsqrt", "sqrt", "sincos"}
+    assert all(v > 0 for v in costs.values()) and costs["add"] < costs["mul"] < costs["div"]
+    est = sum(n * costs[m3["q_operation_for_float_routine"][k]] for k, n in calls.items())
+    assert abs(est - m3["float_calls_as_q_calls_instructions_per_cycle"]) < 1.0
+    # the float calls of a cycle cost most of the soft-float cycle: each is tens of instructions
+    assert sum(calls.values()) * 20 < m3["forms"]["softfloat"]["instructions_per_cycle_mean"]

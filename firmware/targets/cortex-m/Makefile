@@ -59,9 +59,13 @@ PILCOMMON := $(COMMON)/main_pil.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COM
 PILFLAGS := -DPIL_DIAG -I$(POSIX) -I$(CANGEN) -I$(LCMGEN) -I$(OUT)/lcm_include
 PILSRC := startup.c platform_mps2.c uart_cmsdk.c pil_link_mps2.c flash_nor_ram.c $(COMMON)/flash_store.c $(PILCOMMON)
 
-.PHONY: all pil
+.PHONY: all pil qbench
 all: $(OUT)/replay.elf $(OUT)/replay_prof.elf
 pil: $(OUT)/pil.elf
+# the cost of the Q-format operations (vdc_q.h) on the target
+qbench: $(OUT)/qbench.elf
+QBSRC := startup.c platform_mps2.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c \
+         $(COMMON)/semihost.c main_qbench.c
 
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
 	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
@@ -87,5 +91,7 @@ $(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h 
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
 $(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
+$(OUT)/qbench.elf: $(OUT)/lib/vdc_q.o $(QBSRC) $(BOARD).ld $(COMMON)/platform.h Makefile
+	$(CC) $(CFLAGS) $(QBSRC) $(OUT)/lib/vdc_q.o $(LDFLAGS) -o $@
 $(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h $(COMMON)/flash_store.h flash_nor_ram.h uart_cmsdk.h Makefile
 	$(CC) $(CFLAGS) $(PILFLAGS) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory

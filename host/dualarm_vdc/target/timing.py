@@ -44,6 +44,15 @@ PRESETS = {"spatial7": {"variant": "f", "make": ""}, "planar3": {"variant": "f3"
 # source in software floating point (libgcc's __aeabi_f* routines); each form an image of its own
 M3 = {"board": "mps2-an385", "cpu": "cortex-m3", "mhz": 72, "cpi": (1.0, 1.5)}
 M3_FORMS = {"softfloat": "cortex-m3-softfloat"}
+M3_QBENCH = "cortex-m3-qbench"          # the cost of each Q-format operation (main_qbench.c)
+OPS_CYCLES = (20, 120)                  # the soft-float image built on the first 20 and 120 cycles: the calls of
+#                                         the cycles between, from QEMU's execution trace, are the law's
+# each soft-float routine of libgcc, and the Q-format operation that would stand for it
+Q_FOR_FLOAT = {"__aeabi_fmul": "mul", "__aeabi_fadd": "add", "__aeabi_fsub": "add", "__aeabi_fdiv": "div",
+               "__aeabi_fcmpeq": "add", "__aeabi_fcmplt": "add", "__aeabi_fcmple": "add", "__aeabi_fcmpgt": "add",
+               "__aeabi_fcmpge": "add", "__aeabi_fcmpun": "add", "__aeabi_f2iz": "shift",
+               "__aeabi_f2uiz": "shift", "__floatsisf": "shift", "__floatunsisf": "shift"}
+FLOAT_INTERNAL = {"__cmpsf2"}           # called by the __aeabi_fcmp* routines themselves: no call of the law's
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "timing_budget.json"
 OUT = ROOT / "build" / "timing"
 
@@ -166,20 +175,29 @@ def firmware(n=REPLAY_N) -> dict:
                            capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"building the {name}-planar3 image failed:\n{r.stdout}{r.stderr}")
-    for form, img in M3_FORMS.items():
+    m3 = [(img, OUT / "planar3" / "replay_data.c", "all") for img in M3_FORMS.values()]
+    for n in OPS_CYCLES:   # the planar3 data's first n cycles, for the count of the law's float calls
+        write_replay_c(meas[:n], [bytes(v3.ffi.buffer(p3))], sc["run"]["dt"], OUT / f"planar3-{n}" / "replay_data.c",
+                       v3.ffi.sizeof("vdc_ctrl_params_t"))
+        m3.append((f"cortex-m3-ops{n}", OUT / f"planar3-{n}" / "replay_data.c", "all"))
+    m3.append((M3_QBENCH, OUT / "planar3" / "replay_data.c", "qbench"))
+    for img, data, goal in m3:
         r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"), f"BOARD={M3['board']}",
-                            f"OUT={ROOT / 'build' / 'fw' / img}", f"DATA={OUT / 'planar3' / 'replay_data.c'}",
-                            f"PRESET={PRESETS['planar3']['make']}", "all"], capture_output=True, text=True)
+                            f"OUT={ROOT / 'build' / 'fw' / img}", f"DATA={data}",
+                            f"PRESET={PRESETS['planar3']['make']}", goal], capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"building the {img} image failed:\n{r.stdout}{r.stderr}")
     return ref
 
 
-def qemu(name: str, image: str) -> str:
-    t = M3 if name in M3_FORMS.values() else TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "")]
+def qemu(name: str, image: str, trace: pathlib.Path | None = None) -> str:
+    """The image's console; trace: QEMU's execution trace (-d exec,nochain: one line per block run) into it."""
+    t = M3 if name.startswith("cortex-m3") else TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "")]
     cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
            "-serial", "none", "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off",
            "-kernel", str(ROOT / "build" / "fw" / name / image)]
+    if trace is not None:
+        cmd += ["-d", "exec,nochain", "-D", str(trace)]
     # the semihosting console goes to QEMU's stdout or stderr depending on the version: read both
     r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, timeout=600)
     if r.returncode != 0 or "\nEND" not in r.stdout:
@@ -319,6 +337,42 @@ def float_in_image(img: str) -> dict:
             "vfp_instructions": vfp}
 
 
+def float_calls(img: str) -> dict:
+    """The calls of libgcc's soft-float routines in one run of an image: the entries of each routine's first
+    block in QEMU's execution trace (one name per address: __aeabi_fadd for __addsf3, ...)."""
+    elf = ROOT / "build" / "fw" / img / "replay.elf"
+    names: dict[int, str] = {}
+    for ln in subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True).stdout.splitlines():
+        f = ln.split()
+        if len(f) == 3 and f[1] in "Tt" and FLOAT_CALL.search(f"bl 0 <{f[2]}>"):
+            a = int(f[0], 16) & ~1
+            if a not in names or f[2].startswith("__aeabi"):
+                names[a] = f[2]
+    trace = ROOT / "build" / "fw" / img / "exec.trace"
+    qemu(img, "replay.elf", trace)
+    calls: dict[str, int] = {}
+    pat = re.compile(r"^Trace \d+: \S+ \[[0-9a-f]+/([0-9a-f]+)/")
+    with open(trace) as f:
+        for ln in f:
+            m = pat.match(ln)
+            if m:
+                name = names.get(int(m.group(1), 16))
+                if name is not None:
+                    calls[name] = calls.get(name, 0) + 1
+    trace.unlink()
+    return calls
+
+
+def q_costs() -> dict:
+    """Instructions per call of each Q-format operation on the M3 (main_qbench.c), from the image's console."""
+    out = {}
+    for ln in qemu(M3_QBENCH, "qbench.elf").splitlines():
+        f = ln.split()
+        if len(f) == 3 and f[0] == "QOP":
+            out[f[1]] = int(f[2])
+    return out
+
+
 def m3_doc(ref_np) -> dict:
     """The Cortex-M3 (no FPU) images of the paper's board (planar3), one per form, each replaying the planar3
     data: cost per cycle and per stage, agreement with the host's float build, size, and the floating point the
@@ -335,9 +389,25 @@ def m3_doc(ref_np) -> dict:
                   "image_memory_usage": (ROOT / "build" / "fw" / img / "replay.memory").read_text().strip(),
                   "float_in_image": float_in_image(img)})
         forms[form] = d
+    lo, hi = (float_calls(f"cortex-m3-ops{n}") for n in OPS_CYCLES)
+    per = {k: round((hi.get(k, 0) - lo.get(k, 0)) / (OPS_CYCLES[1] - OPS_CYCLES[0]), 1) for k in sorted(set(lo) | set(hi))}
+    per = {k: v for k, v in per.items() if v > 0 and k not in FLOAT_INTERNAL}
+    costs = q_costs()
+    as_calls = sum(n * costs[Q_FOR_FLOAT[k]] for k, n in per.items() if k in Q_FOR_FLOAT)
+    forms["softfloat"]["float_calls_per_cycle"] = per
+    forms["softfloat"]["float_calls_note"] = (f"calls of each soft-float routine per cycle, from QEMU's execution trace "
+                                              f"of the planar3 replay's cycles {OPS_CYCLES[0]} to {OPS_CYCLES[1]}")
     return {"target": "cortex-m3", "board": M3["board"], "preset": "planar3",
             "qemu": "-icount shift=0,align=off (1 instruction = 1 ns)", "cycles_replayed": REPLAY_N,
             "forms": forms,
+            "q_operations_instructions_per_call": costs,
+            "q_operation_for_float_routine": {k: Q_FOR_FLOAT[k] for k in per if k in Q_FOR_FLOAT},
+            "float_calls_unmapped": sorted(k for k in per if k not in Q_FOR_FLOAT),
+            "float_calls_as_q_calls_instructions_per_cycle": round(as_calls, 1),
+            "float_calls_as_q_calls_note": ("the cycle's soft-float calls, each replaced by a call of its Q-format "
+                                            "operation at the cost measured for it (a comparison as an add, a "
+                                            "conversion as a shift): the operations' cost alone, without the law's "
+                                            "loads, stores and control"),
             "note": ("softfloat: the float source compiled for a core with no FPU (-mcpu=cortex-m3 -mfloat-abi=soft), "
                      "every float operation a call into libgcc; flash and RAM count the library's sections only (the "
                      "image's total, libgcc's routines with it, is image_memory_usage)")}
