@@ -151,7 +151,8 @@ def cortex_m3(t: dict) -> str:
     for k, v in sorted(calls.items(), key=lambda kv: -kv[1]):
         lines.append(f"| `{k}` | {v:,.1f} | {d['q_operation_for_float_routine'].get(k, '?')} |")
     lines += ["", f"Those calls as calls of the Q-format operations: {_n(d['float_calls_as_q_calls_instructions_per_cycle'])} "
-              "instructions per cycle, the operations alone."]
+              "instructions per cycle, the operations alone; with the multiplies and adds inline "
+              f"(`vdc_q_inline.h`, the shift a constant): {_n(d['float_calls_as_inline_q_instructions_per_cycle'])}."]
     return "\n".join(lines) + "\n"
 
 

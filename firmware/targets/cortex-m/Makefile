@@ -91,7 +91,7 @@ $(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h 
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
 $(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
-$(OUT)/qbench.elf: $(OUT)/lib/vdc_q.o $(QBSRC) $(BOARD).ld $(COMMON)/platform.h Makefile
+$(OUT)/qbench.elf: $(OUT)/lib/vdc_q.o $(QBSRC) $(ROOT)/firmware/include/vdc/vdc_q_inline.h $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) $(QBSRC) $(OUT)/lib/vdc_q.o $(LDFLAGS) -o $@
 $(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h $(COMMON)/flash_store.h flash_nor_ram.h uart_cmsdk.h Makefile
 	$(CC) $(CFLAGS) $(PILFLAGS) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory

@@ -2,12 +2,14 @@
  * The cost of the Q-format operations (vdc_q.h) on the target: each one called
  * QB_N times on operands that vary (a table of QB_N values of every
  * magnitude), timed with the cycle counter, less the same loop with no call.
- * Prints "QOP name instructions_per_call" (from INSNS_PER_TICK) and END.
+ * Prints "QOP name instructions_per_call" (from INSNS_PER_TICK) and END. The _inline
+ * ones are vdc_q_inline.h's, their shift a constant.
  */
 #include <stdint.h>
 
 #include "platform.h"
 #include "vdc/vdc_q.h"
+#include "vdc/vdc_q_inline.h"
 
 #define QB_N 1024
 
@@ -79,6 +81,8 @@ int main(void)
     plat_put_kv("QB_N", QB_N);
     TIME("add", vdc_q_add(A[i], B[i], &sat));
     TIME("mul", vdc_q_mul(A[i], 20, B[i], 24, 22, &sat));
+    TIME("mul_inline", vdc_q_mul_n(A[i], B[i], 20 + 24 - 22, &sat));
+    TIME("add_inline", vdc_q_add_n(A[i], B[i], &sat));
     TIME("shift", vdc_q_shift(A[i], 20, 24, &sat));
     TIME("recip", vdc_q_recip(B[i], 20, 24, &sat));
     TIME("div", vdc_q_div(A[i], 20, B[i], 24, 22, &sat));

@@ -52,6 +52,7 @@ Q_FOR_FLOAT = {"__aeabi_fmul": "mul", "__aeabi_fadd": "add", "__aeabi_fsub": "ad
                "__aeabi_fcmpeq": "add", "__aeabi_fcmplt": "add", "__aeabi_fcmple": "add", "__aeabi_fcmpgt": "add",
                "__aeabi_fcmpge": "add", "__aeabi_fcmpun": "add", "__aeabi_f2iz": "shift",
                "__aeabi_f2uiz": "shift", "__floatsisf": "shift", "__floatunsisf": "shift"}
+Q_INLINE = {"mul": "mul_inline", "add": "add_inline"}   # vdc_q_inline.h's forms, where there is one
 FLOAT_INTERNAL = {"__cmpsf2"}           # called by the __aeabi_fcmp* routines themselves: no call of the law's
 BUDGET = ROOT / "firmware" / "targets" / "cortex-m" / "timing_budget.json"
 OUT = ROOT / "build" / "timing"
@@ -394,6 +395,7 @@ def m3_doc(ref_np) -> dict:
     per = {k: v for k, v in per.items() if v > 0 and k not in FLOAT_INTERNAL}
     costs = q_costs()
     as_calls = sum(n * costs[Q_FOR_FLOAT[k]] for k, n in per.items() if k in Q_FOR_FLOAT)
+    as_inline = sum(n * costs[Q_INLINE.get(Q_FOR_FLOAT[k], Q_FOR_FLOAT[k])] for k, n in per.items() if k in Q_FOR_FLOAT)
     forms["softfloat"]["float_calls_per_cycle"] = per
     forms["softfloat"]["float_calls_note"] = (f"calls of each soft-float routine per cycle, from QEMU's execution trace "
                                               f"of the planar3 replay's cycles {OPS_CYCLES[0]} to {OPS_CYCLES[1]}")
@@ -404,10 +406,12 @@ def m3_doc(ref_np) -> dict:
             "q_operation_for_float_routine": {k: Q_FOR_FLOAT[k] for k in per if k in Q_FOR_FLOAT},
             "float_calls_unmapped": sorted(k for k in per if k not in Q_FOR_FLOAT),
             "float_calls_as_q_calls_instructions_per_cycle": round(as_calls, 1),
+            "float_calls_as_inline_q_instructions_per_cycle": round(as_inline, 1),
             "float_calls_as_q_calls_note": ("the cycle's soft-float calls, each replaced by a call of its Q-format "
                                             "operation at the cost measured for it (a comparison as an add, a "
                                             "conversion as a shift): the operations' cost alone, without the law's "
-                                            "loads, stores and control"),
+                                            "loads, stores and control; _inline: the multiplies and adds "
+                                            "in vdc_q_inline.h's form, the rest as calls"),
             "note": ("softfloat: the float source compiled for a core with no FPU (-mcpu=cortex-m3 -mfloat-abi=soft), "
                      "every float operation a call into libgcc; flash and RAM count the library's sections only (the "
                      "image's total, libgcc's routines with it, is image_memory_usage)")}
