@@ -162,9 +162,15 @@ def test_the_m3_counts_the_cycles_float_calls_and_the_q_operations_cost(results)
     costs = m3["q_operations_instructions_per_call"]
     assert calls["__aeabi_fmul"] > 100 and calls["__aeabi_fadd"] > 100 and calls["__aeabi_fdiv"] > 0
     assert "__cmpsf2" not in calls and m3["float_calls_unmapped"] == []
-    assert set(costs) == {"add", "mul", "shift", "recip", "div", "rsqrt", "sqrt", "sincos"}
+    assert set(costs) == {"add", "mul", "shift", "recip", "div", "rsqrt", "sqrt", "sincos", "mul_inline",
+                          "add_inline"}
     assert all(v > 0 for v in costs.values()) and costs["add"] < costs["mul"] < costs["div"]
+    assert costs["mul_inline"] < costs["mul"] and costs["add_inline"] < costs["add"]   # the constant shift folds
     est = sum(n * costs[m3["q_operation_for_float_routine"][k]] for k, n in calls.items())
     assert abs(est - m3["float_calls_as_q_calls_instructions_per_cycle"]) < 1.0
+    inline = {"mul": "mul_inline", "add": "add_inline"}
+    est = sum(n * costs[inline.get(m3["q_operation_for_float_routine"][k], m3["q_operation_for_float_routine"][k])]
+              for k, n in calls.items())
+    assert abs(est - m3["float_calls_as_inline_q_instructions_per_cycle"]) < 1.0
     # the float calls of a cycle cost most of the soft-float cycle: each is tens of instructions
     assert sum(calls.values()) * 20 < m3["forms"]["softfloat"]["instructions_per_cycle_mean"]
