@@ -144,3 +144,10 @@ def test_a_client_of_the_websocket_receives_the_frames(run):
     for g in got:                               # each a frame of the truth: its time, its force
         i = idx[int(np.argmin(np.abs(ts - g["t"])))]
         assert g == {"t": float(truth["t"][i]), "f_contact": float(truth["f_contact"][i])}
+
+
+def test_no_frame_in_the_window_is_an_error(run, tmp_path, capsys):
+    d, _ = run
+    assert live.main([str(d), "--mcap", str(tmp_path / "x.mcap"), "--from", "5", "--to", "6"]) == 2
+    assert "no frame" in capsys.readouterr().err and not (tmp_path / "x.mcap").exists()
+    assert live.main([str(tmp_path / "nothing")]) == 2                  # no run there: said, nothing served

@@ -158,9 +158,10 @@ class Publisher:
 
 
 def frame_indices(truth: dict, fps: float, t0: float = 0.0, t1: float | None = None) -> list[int]:
-    """The truth's step nearest to each 1/fps of its time from t0 to t1."""
-    t_end = float(truth["t"][-1]) if t1 is None else t1
-    return [i for i, _ in replay.frames(truth, np.arange(t0, t_end + 1e-9, 1.0 / fps))]
+    """The truth's step nearest to each 1/fps of its time from t0 to t1 (none when t0 lies beyond the truth)."""
+    last = float(truth["t"][-1])
+    t_end = min(last, t1) if t1 is not None else last
+    return [i for i, _ in replay.frames(truth, np.arange(t0, t_end + 1e-9, 1.0 / fps))] if t0 <= last else []
 
 
 def write_mcap(path: pathlib.Path, s: Scene, truth: dict, idx: list[int]) -> int:
@@ -185,6 +186,8 @@ def serve(s: Scene, truth: dict, idx: list[int], port: int, speed: float, loop: 
     """The scene to Foxglove over its WebSocket on 127.0.0.1:port, every frame at its time / speed; the bodies
     again every second. ready(server) is called once it listens; stop() ends it when true. Frames sent."""
     import foxglove
+    if not idx:
+        raise ValueError("no frame to serve")
     ctx = foxglove.Context()
     server = foxglove.start_server(name="dualarm-vdc", host="127.0.0.1", port=port, context=ctx)
     sent = 0
@@ -242,6 +245,10 @@ def main(argv=None) -> int:
     view = replay.PandaRenderer(sc, render=False) if panda else replay.Renderer(sc, render=False)
     s = Scene(view)
     idx = frame_indices(truth, a.fps, a.t0, a.t1)
+    if not idx:
+        print(f"error: no frame from {a.t0:g} s to {a.t1 if a.t1 is not None else float(truth['t'][-1]):g} s",
+              file=sys.stderr)
+        return 2
     if a.mcap is not None:
         a.mcap.parent.mkdir(parents=True, exist_ok=True)
         n = write_mcap(a.mcap, s, truth, idx)
