@@ -16,14 +16,14 @@ def series(n=1000, stop_at=530):
     f_int[:, 0, 0] = 25.0 + np.where(c >= 500, 3.0, 0.0)
     return {"cycle": c, "t": t, "f_int": f_int, "f_int_d": np.full((n, 2, 3), 25.0),
             "obj_p": np.c_[np.full(n, 0.5), 1.0 + 1e-3 * np.sin(t), np.zeros(n)],
+            "obj_speed": 1e-3 * np.abs(np.cos(t)),          # |d obj_p / dt| of the line above
             "f_contact": np.full(n, 10.0), "f_contact_d": np.full(n, 10.0), "status": status, "flags": flags}
 
 
 def test_the_marks_are_where_the_case_happened(tmp_path):
     s = series()
-    # the verdict's fields as safety_cases.judge takes them from the truth of every cycle
-    r = {"detection_cycles": truth.detection(s, 500, [-30])[1], "stop": truth.stop_taken(s, 500), "pass": True,
-         "object_held": True}
+    # the verdict, from the truth of every cycle, by the cases' own judge
+    r = SC.judge("freeze", s, 500, {"statuses": [-30], "stop": "controlled"})
     assert r["detection_cycles"] == 30 and r["stop"] == "controlled"
     path = tmp_path / "timeline.png"
     marks = SC.timeline("freeze", s, 500, r, "freeze@500:200", path)
@@ -36,7 +36,8 @@ def test_the_marks_are_where_the_case_happened(tmp_path):
 
 def test_a_limit_has_its_trip_and_no_window(tmp_path):
     s = series(stop_at=2000)                     # the trip at cycle 400, no stop within the run
-    r = {"detection_cycles": 0, "stop": truth.stop_taken(s, 400), "pass": False, "object_held": False}
-    assert r["stop"] == "none"
+    r = SC.judge("limit_q", s, 400, {"stop": "controlled"})
+    r["detection_cycles"] = 0                    # a limit is its own detection, as run_case reports it
+    assert r["stop"] == "none" and not r["pass"]
     marks = SC.timeline("limit_q", s, 400, r, None, tmp_path / "t.png")
     assert marks == {"event_s": 0.4, "event_end_s": None, "detected_s": 0.4, "stop_s": None}
