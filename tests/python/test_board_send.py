@@ -8,6 +8,17 @@ import can
 from dualarm_vdc.target import board, can_params, pil
 
 
+def _four_answers(channel, good: bytes, bad: bytes, key: bytes, timeout: float) -> tuple:
+    """Over python-can's slcan interface on channel: the good set under another key, the bad set, the good set,
+    and the good set again (a replay); the four answers."""
+    bus = can.Bus(interface="slcan", channel=str(channel), tty_baudrate=115200)
+    try:
+        return tuple(can_params.send(bus, board.sign(data, k, 5), timeout=timeout)
+                     for data, k in ((good, bytes(32)), (bad, key), (good, key), (good, key)))
+    finally:
+        bus.shutdown()
+
+
 def test_the_frames_are_the_boards_format():
     key = bytes(range(32))
     signed = board.sign(b"\x11" * 50, key, 4)
@@ -64,14 +75,7 @@ def test_the_image_over_python_cans_slcan(tmp_path):
     q = pil.Qemu("cortex-m4", image, tmp_path)
     try:
         q.wait_for("PIL ready")
-        bus = can.Bus(interface="slcan", channel=q.ptys["a"], tty_baudrate=115200)
-        try:
-            wrong = can_params.send(bus, board.sign(good, bytes(32), 5), timeout=30)
-            out_of_range = can_params.send(bus, board.sign(bad, key, 5), timeout=30)
-            ok = can_params.send(bus, board.sign(good, key, 5), timeout=30)
-            replay = can_params.send(bus, board.sign(good, key, 5), timeout=30)
-        finally:
-            bus.shutdown()
+        wrong, out_of_range, ok, replay = _four_answers(q.ptys["a"], good, bad, key, 30)
     finally:
         q.stop()
     assert wrong["maintenance"]["code"] == 7 and wrong["set"]["code"] == 5                # bad tag
@@ -124,14 +128,7 @@ def test_the_posix_controller_takes_its_set_over_can_and_keeps_it(tmp_path):
     try:
         _wait_for(err, "waiting for a parameter set")
         _wait_for(tmp_path / "can" / "can0")
-        bus = can.Bus(interface="slcan", channel=str(tmp_path / "can" / "can0"), tty_baudrate=115200)
-        try:
-            wrong = can_params.send(bus, board.sign(good, bytes(32), 5), timeout=10)
-            out_of_range = can_params.send(bus, board.sign(bad, key, 5), timeout=10)
-            ok = can_params.send(bus, board.sign(good, key, 5), timeout=10)
-            replay = can_params.send(bus, board.sign(good, key, 5), timeout=10)
-        finally:
-            bus.shutdown()
+        wrong, out_of_range, ok, replay = _four_answers(tmp_path / "can" / "can0", good, bad, key, 10)
     finally:
         ctrl.send_signal(signal.SIGKILL)   # a reset: no clean exit
         ctrl.wait()
