@@ -11,7 +11,15 @@
 
 #include "vdc/vdc_config.h"
 
-#ifdef VDC_REAL_DOUBLE
+#if defined(VDC_REAL_Q)
+/* the fixed-point build: a value is its two's-complement integer, finite always, ordered as it reads */
+typedef uint64_t vdc_bits_t;
+static inline vdc_bits_t vdc_bits(vdc_real x) { return (vdc_bits_t)x.raw; }
+static inline vdc_bits_t vdc_nonfinite_bits(vdc_real x) { (void)x; return 0u; }
+static inline vdc_bits_t vdc_ordered(vdc_real x) { return (vdc_bits_t)x.raw; }
+static inline vdc_bits_t vdc_abs_bits(vdc_real x) { return (x.raw < 0) ? ((vdc_bits_t)0u - (vdc_bits_t)x.raw) : (vdc_bits_t)x.raw; }
+#define VDC_BITS_SIGN_SHIFT 63
+#elif defined(VDC_REAL_DOUBLE)
 typedef uint64_t vdc_bits_t;                  /* the size of vdc_real, by the same switch */
 #define VDC_BITS_EXP 0x7FF0000000000000ull    /* the exponent field */
 #define VDC_BITS_EXP_ONE 0x0010000000000000ull /* one in it */
@@ -23,6 +31,7 @@ typedef uint32_t vdc_bits_t;
 #define VDC_BITS_SIGN_SHIFT 31
 #endif
 
+#if !defined(VDC_REAL_Q)
 /** x's bit pattern */
 static inline vdc_bits_t vdc_bits(vdc_real x)
 {
@@ -53,5 +62,6 @@ static inline vdc_bits_t vdc_abs_bits(vdc_real x)
 {
     return vdc_bits(x) & ((~((vdc_bits_t)0u)) >> 1);
 }
+#endif
 
 #endif

@@ -224,7 +224,11 @@ void vdc_q_sincos(vdc_q_t a, int fa, vdc_q_t *s, vdc_q_t *c)
 {
     /* the phase in turns, Q0.32, taken modulo one turn by the wrap of uint32: a 2^-fa / (2 pi) 2^32 */
     const int64_t k_turn = 2734261102;                     /* round(2^34 / (2 pi)) */
-    const uint32_t ph = (uint32_t)(uint64_t)round_shift((int64_t)a * k_turn, fa + 2);
+    vdc_q_sincos_turn((uint32_t)(uint64_t)round_shift((int64_t)a * k_turn, fa + 2), s, c);
+}
+
+void vdc_q_sincos_turn(uint32_t ph, vdc_q_t *s, vdc_q_t *c)
+{
     const uint32_t i = ph / 16777216u;                    /* the segment, 256 per turn */
     const uint32_t pos = (ph % 16777216u) * 64u;          /* the position in it, Q0.30 */
     const int64_t t = (int64_t)pos;

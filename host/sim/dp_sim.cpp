@@ -23,6 +23,12 @@ extern "C" {
 
 using dp::copy_n;
 
+// the controller build's dimensions (its preset, vdc_config.h) against the messages' (7 joints, 6 rows, 10
+// link parameters): a planar3 build fills the first of them, the rest stays 0
+constexpr int ND = VDC_MAX_DOF < 7 ? VDC_MAX_DOF : 7;
+constexpr int NT = VDC_TASK_MAX < 6 ? VDC_TASK_MAX : 6;
+constexpr int NP = VDC_LINK_NP_MAX < 10 ? VDC_LINK_NP_MAX : 10;
+
 namespace {
 int64_t now_ns() {
     timespec ts;
@@ -194,8 +200,8 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             copy_n(r.obj_p, gt.obj_p, 2);
             for (int a = 0; a < 2; ++a) {
                 copy_n(r.tau_dis[a], gt.tau_disturbance[a], 3);
-                copy_n(r.f_int[a], dg.f_int[a], 6);
-                copy_n(r.f_int_d[a], dg.f_int_d[a], 6);
+                copy_n(r.f_int[a], dg.f_int[a], NT);
+                copy_n(r.f_int_d[a], dg.f_int_d[a], NT);
                 copy_n(r.tau[a], out.tau[a], 3);
             }
             r.violation = gt.violation_pos;
@@ -224,7 +230,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             dualarm::command_t cm{};
             cm.utime = utime;
             cm.cycle = k;
-            for (int a = 0; a < 2; ++a) copy_n(cm.tau[a], out.tau[a], DP_MAX_DOF);
+            for (int a = 0; a < 2; ++a) copy_n(cm.tau[a], out.tau[a], ND);
             cm.status = out.status;
             cm.flags = static_cast<int32_t>(out.flags);
             cm.bad_index = out.bad_index;
@@ -237,18 +243,18 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             copy_n(d.x_obj_d, dg.x_obj_d, 3);
             copy_n(d.x_obj_r, dg.x_obj_r, 3);
             for (int a = 0; a < 2; ++a) {
-                copy_n(d.f_int[a], dg.f_int[a], 6);
-                copy_n(d.f_ext[a], dg.f_ext[a], 6);
-                copy_n(d.f_int_d[a], dg.f_int_d[a], 6);
-                copy_n(d.inner_e[a], dg.inner_e[a], 6);
-                copy_n(d.x_err[a], dg.x_err[a], 6);
-                copy_n(d.qd_r[a], dg.qd_r[a], 7);
-                copy_n(d.qdd_r[a], dg.qdd_r[a], 7);
-                copy_n(d.tau_link[a], dg.tau_link[a], 7);
-                copy_n(d.tau_joint[a], dg.tau_joint[a], 7);
-                copy_n(d.tau_f[a], dg.tau_f[a], 7);
-                for (int i = 0; i < 7; ++i) {
-                    copy_n(d.theta_link[a][i], dg.theta_link[a][i], 10);
+                copy_n(d.f_int[a], dg.f_int[a], NT);
+                copy_n(d.f_ext[a], dg.f_ext[a], NT);
+                copy_n(d.f_int_d[a], dg.f_int_d[a], NT);
+                copy_n(d.inner_e[a], dg.inner_e[a], NT);
+                copy_n(d.x_err[a], dg.x_err[a], NT);
+                copy_n(d.qd_r[a], dg.qd_r[a], ND);
+                copy_n(d.qdd_r[a], dg.qdd_r[a], ND);
+                copy_n(d.tau_link[a], dg.tau_link[a], ND);
+                copy_n(d.tau_joint[a], dg.tau_joint[a], ND);
+                copy_n(d.tau_f[a], dg.tau_f[a], ND);
+                for (int i = 0; i < ND; ++i) {
+                    copy_n(d.theta_link[a][i], dg.theta_link[a][i], NP);
                     copy_n(d.theta_joint[a][i], dg.theta_joint[a][i], 4);
                 }
                 d.manipulability[a] = static_cast<float>(dg.manipulability[a]);

@@ -5,8 +5,10 @@
  * The scalar type is chosen at build time:
  *   - default:            vdc_real = float   (the firmware build, Cortex-M4F)
  *   - -DVDC_REAL_DOUBLE:  vdc_real = double  (the reference build on the host)
- * A fixed-point build would add a third branch here; every block takes and
- * returns vdc_real only, documents the range and unit of each signal, and
+ *   - -DVDC_REAL_Q:       vdc_real = vdc_qreal, Q31.32 fixed point in an int64_t (vdc_qreal.h: a core with
+ *                         no FPU). The law's C sources are then compiled as C++, where vdc_qreal has the
+ *                         arithmetic operators; C code sees a struct of the raw integer (docs/fixed-point.md).
+ * Every block takes and returns vdc_real only, documents the range and unit of each signal, and
  * calls transcendental functions only through vdc_math.h.
  *
  * All arrays are fixed-size (no heap); loops are bounded by these maxima.
@@ -19,14 +21,25 @@
 #include <stddef.h>
 #endif
 
-#ifdef VDC_REAL_DOUBLE
+#if defined(VDC_REAL_Q)
+#include "vdc_qreal.h"
+#ifdef __cplusplus
+typedef vdc_qreal vdc_real;
+/** A literal as vdc_real, evaluated by the compiler (consteval): no run-time floating point. */
+#define VDC_R(x) (vdc_qreal::from_raw(vdc_qreal_lit(x)))
+#else
+typedef vdc_qreal_c vdc_real;
+#endif
+#elif defined(VDC_REAL_DOUBLE)
 typedef double vdc_real;
 #else
 typedef float vdc_real;
 #endif
 
+#ifndef VDC_R
 /** Convert a literal to vdc_real. Constant-folded: no run-time double code. */
 #define VDC_R(x) ((vdc_real)(x))
+#endif
 
 /*
  * Presets: the maximum dimensions, chosen at build time. They size every array of the

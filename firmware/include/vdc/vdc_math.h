@@ -16,9 +16,20 @@
 #include "vdc_config.h"
 
 #ifndef VDC_CFFI
+#if defined(VDC_REAL_Q)
+/* the fixed-point build: vdc_qreal.h's integer functions */
+#define vdc_sin(x) vdc_qreal_sin_q(x)
+#define vdc_cos(x) vdc_qreal_cos_q(x)
+#define vdc_sincos(x, s, c) vdc_qreal_sincos_q((x), (s), (c))
+#define vdc_sqrt(x) vdc_qreal_sqrt_q(x)
+#define vdc_exp(x) vdc_qreal_exp_q(x)
+#define vdc_fabs(x) vdc_qreal_fabs(x)
+#else
 #include <math.h>
+#endif
 
-#if defined(VDC_MATH_CUSTOM)
+#if defined(VDC_REAL_Q)
+#elif defined(VDC_MATH_CUSTOM)
 #include "vdc_math_custom.h"
 #elif defined(VDC_REAL_DOUBLE)
 #define vdc_sin(x) sin(x)

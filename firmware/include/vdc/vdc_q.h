@@ -51,5 +51,7 @@ vdc_q_t vdc_q_rsqrt(vdc_q_t x, int fx, int fr, uint32_t *sat);
 vdc_q_t vdc_q_sqrt(vdc_q_t x, int fx, int fr, uint32_t *sat);
 /** *s = sin(a), *c = cos(a) in Q1.30, a [rad] of fa fractional bits. */
 void vdc_q_sincos(vdc_q_t a, int fa, vdc_q_t *s, vdc_q_t *c);
+/** *s = sin(2 pi ph 2^-32), *c = cos(.) in Q1.30: the phase ph in turns (Q0.32); |err| <= 3 LSB. */
+void vdc_q_sincos_turn(uint32_t ph, vdc_q_t *s, vdc_q_t *c);
 
 #endif

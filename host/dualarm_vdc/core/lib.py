@@ -2,9 +2,10 @@
 
 The C declarations come from the library's own public headers, run through
 the C preprocessor with -DVDC_CFFI (so the struct layouts can never drift
-from the C code). Three builds exist: 'f' (float, the firmware's scalar),
-'d' (double, the reference build) and 'f3' (float, the planar3 preset of
-vdc_config.h: the paper's board).
+from the C code). The builds: 'f' (float, the firmware's scalar), 'd' (double,
+the reference build), and of the planar3 preset of vdc_config.h (the paper's
+board) 'f3' (float), 'd3' (double) and 'q3' (fixed point, Q31.32: its vdc_real
+is a struct of the raw integer here; core/qreal.py converts).
 """
 from __future__ import annotations
 
@@ -16,14 +17,18 @@ import numpy as np
 from . import paths, version
 
 
+VARIANTS = {"f": "float", "d": "double", "f3": "float, planar3", "d3": "double, planar3",
+            "q3": "fixed point Q31.32, planar3"}
+
+
 class Vdc:
     """One loaded build: `ffi`, `lib`, the numpy dtype of vdc_real, and helpers."""
 
     def __init__(self, variant: str):
-        if variant not in ("f", "d", "f3"):
-            raise ValueError("variant must be 'f' (float), 'd' (double) or 'f3' (float, the planar3 preset)")
+        if variant not in VARIANTS:
+            raise ValueError(f"variant must be one of {', '.join(f'{k!r} ({v})' for k, v in VARIANTS.items())}")
         self.variant = variant
-        self.dtype = np.float64 if variant == "d" else np.float32
+        self.dtype = {"d": np.float64, "d3": np.float64, "q3": np.int64}.get(variant, np.float32)
         self.ffi = cffi.FFI()
         self.ffi.cdef(paths.cdef(f"vdc_{variant}"))
         self.lib = self.ffi.dlopen(str(paths.compiled(f"libvdc_{variant}.so")))
@@ -48,13 +53,18 @@ class Vdc:
         return self.ffi.new(ctype + " *")
 
     def arr(self, field, shape=None) -> np.ndarray:
-        """A numpy *view* on a fixed-size vdc_real array field (writes go to C)."""
+        """A numpy *view* on a fixed-size vdc_real array field (writes go to C); in the fixed-point build the
+        raw integers (core/qreal.py converts)."""
         a = np.frombuffer(self.ffi.buffer(field), dtype=self.dtype)
         return a.reshape(shape) if shape is not None else a
 
     def carr(self, values, n: int | None = None):
         """A new vdc_real[] holding values (flattened)."""
-        v = np.ascontiguousarray(np.asarray(values, dtype=self.dtype).ravel())
+        if self.variant == "q3":
+            from .qreal import to_raw
+            v = np.ascontiguousarray(to_raw(values).ravel())
+        else:
+            v = np.ascontiguousarray(np.asarray(values, dtype=self.dtype).ravel())
         buf = self.ffi.new(f"vdc_real[{max(n or v.size, 1)}]")
         self.arr(buf)[: v.size] = v
         return buf

@@ -56,7 +56,8 @@ class Sim:
         watch: a range watch (target.ranges.Watch) whose extremes every cycle updates."""
         self.s = None
         variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
-        self.vdc = load_vdc(variant)
+        # the fixed-point build's parameters: written and checked by the double build of its preset, converted
+        self.vdc = load_vdc("d3" if variant == "q3" else variant)
         self.pl = load_plant()
         self.sl = load(variant)
         self.pp = S.plant_params(self.pl, sc)
@@ -86,8 +87,17 @@ class Sim:
         size = self.vdc.ffi.sizeof("vdc_ctrl_params_t")
         # the structs live in other cffi instances: pass them by address
         addr = lambda ffi, ptr: int(ffi.cast("uintptr_t", ptr))  # noqa: E731
+        if variant == "q3":
+            from ..core import qreal
+            try:
+                self._cp_q = self.sl.ffi.from_buffer(qreal.to_q(self.vdc, self.cp, "vdc_ctrl_params_t"))
+            except qreal.QRealError as e:
+                raise SimError(f"controller configuration rejected: {e}") from None
+            cp = self.sl.ffi.cast("void *", self._cp_q)
+        else:
+            cp = self.sl.ffi.cast("void *", addr(self.vdc.ffi, self.cp))
         st = self.sl.lib.dp_sim_create(self.sl.ffi.cast("dp_plant_params_t *", addr(self.pl.ffi, self.pp)),
-                                       self.sl.ffi.cast("void *", addr(self.vdc.ffi, self.cp)), size, self.opts, out)
+                                       cp, size, self.opts, out)
         if st != 0:
             if st <= -1000:
                 raise SimError(f"controller init failed: {self.vdc.status_str(st + 1000)}")

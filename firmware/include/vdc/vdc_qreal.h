@@ -1,0 +1,197 @@
+/**
+ * @file vdc_qreal.h
+ * @brief The fixed-point scalar of the law (-DVDC_REAL_Q): a signed Q31.32 value in an int64_t.
+ *
+ * A value x is the integer r = round(x 2^32): from -2^31 to 2^31 - 2^-32 in steps of 2^-32 (2.3e-10). The
+ * measured ranges (docs/fixed-point.md) need at most 15 integer bits and the parameters' ranges and the law's
+ * sentinels up to 1e9 (30 bits); the smallest steps that matter (the filter's covariance, the adaptation's
+ * increments) are above 2^-32. One format thus serves every field, as IQmath's GLOBAL_Q does, and the law's
+ * one source needs no format written at each operation.
+ *
+ * In C++ (the fixed-point build compiles the law's C sources as C++) vdc_real is the class below, with the
+ * arithmetic operators of the law: the source reads as in the float and double builds. In C it is a struct
+ * holding the raw integer, so that C code cannot do arithmetic on it unawares; both have one int64_t's layout.
+ *
+ * The operations (vdc_qreal.cpp; tests/python/test_qreal.py checks each against exact rational arithmetic):
+ *   +, -, unary -:  exact, saturated;
+ *   *:              rounded to nearest (ties away from zero), saturated: error <= 1/2 LSB;
+ *   /:              rounded to nearest, saturated, from a Newton reciprocal and an exact correction (no
+ *                   division instruction): error <= 1/2 LSB; x / 0 saturates with x's sign;
+ *   vdc_sqrt:       error <= 1 LSB; x < 0 gives 0 (counted);
+ *   vdc_exp:        relative error <= 2^-30 plus 1 LSB; beyond the format saturates;
+ *   vdc_sin/cos:    error <= 4 LSB of Q1.30 (4e-9): the quarter-wave table of vdc_q.c on the phase in turns;
+ *   comparisons:    exact.
+ * A result beyond the format saturates to its limit and adds one to the saturation counter
+ * (vdc_qreal_saturations(); the controller reports it in vdc_diag_t.q_sat). Literals come through VDC_R, which
+ * the compiler evaluates (consteval): the image holds no floating-point code. The host side (and only it)
+ * converts from and to double explicitly, rounding to nearest and saturating.
+ */
+#ifndef VDC_QREAL_H
+#define VDC_QREAL_H
+
+#ifndef VDC_CFFI
+#include <stdint.h>
+#endif
+
+#define VDC_QREAL_FRAC 32 /**< fractional bits of vdc_real in the fixed-point build */
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+/** Saturations of the fixed-point operations since the start (wraps at 2^32). */
+uint32_t vdc_qreal_saturations(void);
+/** a b 2^-32, rounded to nearest and saturated (the raw integers of two values). */
+int64_t vdc_qreal_mul(int64_t a, int64_t b);
+/** a 2^32 / b, rounded to nearest and saturated. */
+int64_t vdc_qreal_div(int64_t a, int64_t b);
+/** sqrt(x) of a raw value, rounded; 0 for x <= 0 (x < 0 counted). */
+int64_t vdc_qreal_sqrt(int64_t x);
+/** exp(x) of a raw value, saturated. */
+int64_t vdc_qreal_exp(int64_t x);
+/** sin and cos of a raw angle [rad]. */
+void vdc_qreal_sincos(int64_t a, int64_t *s, int64_t *c);
+/** The saturation counter (read it with vdc_qreal_saturations()). */
+extern uint32_t vdc_qreal_sat;
+#ifdef __cplusplus
+}
+#endif
+
+#ifndef __cplusplus
+typedef struct {
+    int64_t raw; /**< round(x 2^32) */
+} vdc_qreal_c;
+#else
+extern "C++" {
+#include <type_traits>
+
+/** a + b, saturated */
+inline int64_t vdc_qreal_add(int64_t a, int64_t b)
+{
+    int64_t r;
+    if (__builtin_add_overflow(a, b, &r)) {
+        ++vdc_qreal_sat;
+        r = (a < 0) ? -INT64_MAX : INT64_MAX;
+    }
+    return r;
+}
+/** a - b, saturated */
+inline int64_t vdc_qreal_sub(int64_t a, int64_t b)
+{
+    int64_t r;
+    if (__builtin_sub_overflow(a, b, &r)) {
+        ++vdc_qreal_sat;
+        r = (a < 0) ? -INT64_MAX : INT64_MAX;
+    }
+    return r;
+}
+
+/** not constexpr: a literal beyond Q31.32 calls it, which the compiler refuses in a consteval function */
+void vdc_qreal_literal_beyond_q31_32(void);
+
+/** The literal x as a raw Q31.32 integer, rounded to nearest; the compiler evaluates it. */
+consteval int64_t vdc_qreal_lit(double x)
+{
+    const double s = x * 4294967296.0;
+    const double h = (s < 0.0) ? (s - 0.5) : (s + 0.5);
+    if (!(h < 9223372036854775807.0 && h > -9223372036854775807.0)) {
+        vdc_qreal_literal_beyond_q31_32();
+    }
+    return (int64_t)h;
+}
+
+class vdc_qreal {
+public:
+    int64_t raw; /**< round(x 2^32) */
+
+    vdc_qreal() = default;
+    /** an integer: exact (|n| < 2^31), saturated beyond */
+    constexpr vdc_qreal(int n) : raw(from_int((int64_t)n)) {}
+    constexpr vdc_qreal(unsigned n) : raw(from_int((int64_t)n)) {}
+    constexpr vdc_qreal(long n) : raw(from_int((int64_t)n)) {}
+    constexpr vdc_qreal(unsigned long n) : raw(from_int((int64_t)n)) {}
+    constexpr vdc_qreal(long long n) : raw(from_int((int64_t)n)) {}
+    constexpr vdc_qreal(unsigned long long n) : raw(from_int((n > 0x7FFFFFFFull) ? (int64_t)0x80000000 : (int64_t)n)) {}
+
+    static constexpr vdc_qreal from_raw(int64_t r)
+    {
+        vdc_qreal q{};
+        q.raw = r;
+        return q;
+    }
+#if VDC_QREAL_HOST
+    /** host only (the plant's side of the interface): round to nearest, saturate, NaN to 0 */
+    explicit vdc_qreal(double x) : raw(from_double(x)) {}
+    explicit vdc_qreal(float x) : raw(from_double((double)x)) {}
+    explicit operator double() const { return (double)raw * (1.0 / 4294967296.0); }
+    explicit operator float() const { return (float)((double)raw * (1.0 / 4294967296.0)); }
+    static int64_t from_double(double x)
+    {
+        const double s = x * 4294967296.0;
+        if (!(s == s)) {
+            return 0;
+        }
+        if (s >= 9223372036854775807.0) {
+            return INT64_MAX;
+        }
+        if (s <= -9223372036854775807.0) {
+            return -INT64_MAX;
+        }
+        return (int64_t)((s < 0.0) ? (s - 0.5) : (s + 0.5));
+    }
+#endif
+    /** to an integer type: truncated toward zero, as C converts a float */
+    template <typename T, typename std::enable_if<std::is_integral<T>::value && !std::is_same<T, bool>::value,
+                                                  int>::type = 0>
+    explicit constexpr operator T() const
+    {
+        const uint64_t m = (raw < 0) ? ((uint64_t)0u - (uint64_t)raw) : (uint64_t)raw;
+        return (T)((raw < 0) ? -(int64_t)(m >> 32) : (int64_t)(m >> 32));
+    }
+    explicit constexpr operator bool() const { return raw != 0; }
+
+    vdc_qreal &operator+=(vdc_qreal b) { raw = vdc_qreal_add(raw, b.raw); return *this; }
+    vdc_qreal &operator-=(vdc_qreal b) { raw = vdc_qreal_sub(raw, b.raw); return *this; }
+    vdc_qreal &operator*=(vdc_qreal b) { raw = vdc_qreal_mul(raw, b.raw); return *this; }
+    vdc_qreal &operator/=(vdc_qreal b) { raw = vdc_qreal_div(raw, b.raw); return *this; }
+
+private:
+    static constexpr int64_t from_int(int64_t n)
+    {
+        return (n > 0x7FFFFFFF) ? INT64_MAX : ((n < -0x7FFFFFFF) ? -INT64_MAX : (int64_t)((uint64_t)n << 32));
+    }
+};
+
+inline vdc_qreal operator+(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_add(a.raw, b.raw)); }
+inline vdc_qreal operator-(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_sub(a.raw, b.raw)); }
+inline vdc_qreal operator*(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_mul(a.raw, b.raw)); }
+inline vdc_qreal operator/(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_div(a.raw, b.raw)); }
+inline constexpr vdc_qreal operator-(vdc_qreal a) { return vdc_qreal::from_raw((a.raw == INT64_MIN) ? INT64_MAX : -a.raw); }
+inline constexpr vdc_qreal operator+(vdc_qreal a) { return a; }
+inline constexpr bool operator<(vdc_qreal a, vdc_qreal b) { return a.raw < b.raw; }
+inline constexpr bool operator>(vdc_qreal a, vdc_qreal b) { return a.raw > b.raw; }
+inline constexpr bool operator<=(vdc_qreal a, vdc_qreal b) { return a.raw <= b.raw; }
+inline constexpr bool operator>=(vdc_qreal a, vdc_qreal b) { return a.raw >= b.raw; }
+inline constexpr bool operator==(vdc_qreal a, vdc_qreal b) { return a.raw == b.raw; }
+inline constexpr bool operator!=(vdc_qreal a, vdc_qreal b) { return a.raw != b.raw; }
+
+inline vdc_qreal vdc_qreal_fabs(vdc_qreal x) { return (x.raw < 0) ? -x : x; }
+inline vdc_qreal vdc_qreal_sqrt_q(vdc_qreal x) { return vdc_qreal::from_raw(vdc_qreal_sqrt(x.raw)); }
+inline vdc_qreal vdc_qreal_exp_q(vdc_qreal x) { return vdc_qreal::from_raw(vdc_qreal_exp(x.raw)); }
+inline void vdc_qreal_sincos_q(vdc_qreal a, vdc_qreal *s, vdc_qreal *c) { vdc_qreal_sincos(a.raw, &s->raw, &c->raw); }
+inline vdc_qreal vdc_qreal_sin_q(vdc_qreal a)
+{
+    vdc_qreal s, c;
+    vdc_qreal_sincos(a.raw, &s.raw, &c.raw);
+    return s;
+}
+inline vdc_qreal vdc_qreal_cos_q(vdc_qreal a)
+{
+    vdc_qreal s, c;
+    vdc_qreal_sincos(a.raw, &s.raw, &c.raw);
+    return c;
+}
+
+} /* extern "C++" */
+#endif /* __cplusplus */
+
+#endif /* VDC_QREAL_H */
