@@ -249,6 +249,7 @@ vdc_status_t vdc_ctrl_init(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_real *
     c->param_error = NULL; /* stays NULL for a structural error (rotation, rows, schedule): the status names it */
     c->param_index = -1;
     c->initialised = 0u;
+    c->q_sat0 = vdc_saturations();
     st = check_ranges(p, c);
     if (st == VDC_ERR_ALPHA_BOUND && alpha_bound != NULL) {
         *alpha_bound = c->param_hi; /* Eq. (66), as vdc_outer_init gives it */
@@ -637,6 +638,7 @@ static void diag_estimates(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_
     const int mm = (int)p->arm[0].m;
     int k, i, j;
     diag->t = c->t;
+    diag->q_sat = vdc_saturations() - c->q_sat0;
     for (k = 0; k < VDC_NARMS; ++k) {
         const int n = (int)p->arm[k].n_dof, np = vdc_link_nparam(p->link[k].form);
         for (j = 0; j < mm; ++j) {

@@ -211,6 +211,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             r.d = static_cast<float>(dg.d);
             r.cycle_ns = t1 - t0;
             r.status = out.status;
+            r.q_sat = dg.q_sat;
         }
 
         if (s->log.is_open()) {
@@ -267,6 +268,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
             d.dx_o = static_cast<float>(dg.dx_o);
             d.cycle_ns = t1 - t0;
             d.fresh = static_cast<int8_t>(dg.fresh);
+            d.q_sat = static_cast<int32_t>(dg.q_sat);
             const dualarm::ground_truth_t g = dp::truth_msg(k, utime, gt, s->tau, DP_MAX_DOF);
             s->log.write(s->prefix + "STATE", utime, ps);
             s->log.write(s->prefix + "COMMAND", utime, cm);

@@ -41,6 +41,7 @@ typedef struct {
     int64_t cycle_ns;          /**< DIAG.cycle_ns */
     float tau[2][3];           /**< COMMAND.tau, the first 3 joints [N m] */
     int32_t status;            /**< COMMAND.status */
+    uint32_t q_sat;            /**< DIAG.q_sat: the fixed-point build's saturated operations since init */
 } dp_sim_sample_t;
 
 #define DP_SIM_WATCH_BINS 128   /**< the range watch's magnitude bins per scalar (dp_sim_opts_t.watch_hist) */

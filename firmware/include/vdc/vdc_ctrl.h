@@ -102,6 +102,7 @@ typedef struct {
     vdc_real theta_link[VDC_NARMS][VDC_MAX_DOF][VDC_LINK_NP_MAX];
     vdc_real theta_joint[VDC_NARMS][VDC_MAX_DOF][VDC_JOINT_NP];
     vdc_real manipulability[VDC_NARMS];
+    uint32_t q_sat;                              /**< the fixed-point build's saturated operations since init (vdc_qreal.h); 0 in float and double */
     uint8_t fresh;                               /**< 1: the law ran this cycle and every field is of it; 0: a failed cycle
                                                       (the safe output): only t, fresh and the estimates (theta_*, psi, d,
                                                       D_o, dx_o, inner_e) are written, the rest is the caller's as it was */
@@ -295,6 +296,7 @@ typedef struct {
     int32_t monitor_status;                      /**< first plausibility finding since init (VDC_ERR_SENSOR_*), 0 if none */
     int32_t monitor_bad_index;
     uint32_t monitor_cycle;                      /**< the cycle (cycles) it was found in */
+    uint32_t q_sat0;                             /**< the fixed-point operations' saturation count at init (0 in float and double) */
     const char *param_error;                     /**< after a failed init: the first parameter outside its allowed range (e.g. "inner.K", "outer.alpha (Eq. (66))"), NULL for a structural error */
     vdc_real param_lo, param_hi;                 /**< its allowed range */
     int16_t param_index;                         /**< its index in vdc_param_table() (-1: none); a build without names (VDC_NO_PARAM_NAMES) gives this only */

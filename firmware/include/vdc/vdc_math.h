@@ -57,6 +57,11 @@
 #define vdc_fabs(x) fabsf(x)
 #define vdc_atan2(y, x) vdc_atan2f((y), (x))
 #endif
+#if defined(VDC_REAL_Q)
+#define vdc_saturations() vdc_qreal_saturations()
+#else
+#define vdc_saturations() 0u /**< the saturated fixed-point operations so far: none in float and double */
+#endif
 #ifndef vdc_sincos /* a custom math header without its own */
 #define vdc_sincos(x, s, c) (*(s) = vdc_sin(x), *(c) = vdc_cos(x))
 #endif

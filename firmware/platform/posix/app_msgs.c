@@ -60,6 +60,7 @@ void app_diag_to_msg(const app_t *a, int64_t cycle, dualarm_diagnostics_t *msg)
     msg->utime = cycle * a->dt_us;
     msg->cycle = cycle;
     msg->t = (float)d->t;
+    msg->q_sat = (int32_t)d->q_sat;
     CP(msg->x_obj, d->x_obj, 3);
     CP(msg->x_obj_d, d->x_obj_d, 3);
     CP(msg->x_obj_r, d->x_obj_r, 3);

@@ -98,6 +98,7 @@ def series(L: dict, fill: bool = False, grasp_r=None) -> dict:
         "violation": g["constraint_violation"],
         "psi": d["psi"].astype(float),
         "d": d["d"].astype(float),
+        **({"q_sat": d["q_sat"]} if "q_sat" in d else {}),
     }
 
 
@@ -184,5 +185,7 @@ def compute_series(s: dict, dt: float = 1e-3, force_rows: int = 2, normal_axis: 
         "controller_cycle_ns_median": int(np.median(s["cycle_ns"])),
         "constraint_violation_max_m": float(s["violation"].max()),
         "controller_faults": int(np.count_nonzero(s["status"])),
+        # the fixed-point build's saturated operations since init, the most any cycle reported (0 in float)
+        "fixed_point_saturations": int(np.max(s["q_sat"])) if "q_sat" in s and np.size(s["q_sat"]) else None,
         "cycles": int(len(t)),
     }

@@ -23,6 +23,10 @@ class ScenarioError(ValueError):
     pass
 
 
+# run.controller_scalar: the controller build of the in-process loop (core/lib.py's variants)
+SCALARS = {"float": "f", "double": "d", "fixed": "q3"}
+
+
 def parse_value(text: str):
     """A TOML value ('20000', '[1, 2]', 'true', '"double"'); a bare word is a string."""
     try:
@@ -149,8 +153,9 @@ def check(sc: dict) -> None:
             raise ScenarioError(f"model_error.{k} must be a factor in [0.1, 10], got {v!r}")
     if not r["algorithms"] or any(a not in (1, 2, 3, 4) for a in r["algorithms"]):
         raise ScenarioError(f"run.algorithms must be a list of 1..4, got {r['algorithms']}")
-    if r["controller_scalar"] not in ("float", "double"):
-        raise ScenarioError("run.controller_scalar must be 'float' or 'double'")
+    if r["controller_scalar"] not in SCALARS:
+        raise ScenarioError("run.controller_scalar must be 'float', 'double' or 'fixed' (Q31.32, the planar3 "
+                            "preset: docs/fixed-point.md)")
     n = len(sc["arms"]["lengths"])
     if len(sc["arms"]["masses"]) != n or n < 1 or n > 7:
         raise ScenarioError("arms.lengths and arms.masses must have the same length (1..7)")

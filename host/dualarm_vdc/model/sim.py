@@ -34,7 +34,7 @@ class SimError(RuntimeError):
 
 def sample_dtype(ffi) -> np.dtype:
     """dp_sim_sample_t as a numpy dtype, from cffi's layout of the struct (names, offsets, C types)."""
-    base = {"int64_t": np.int64, "int32_t": np.int32, "double": np.float64, "float": np.float32}
+    base = {"int64_t": np.int64, "int32_t": np.int32, "uint32_t": np.uint32, "double": np.float64, "float": np.float32}
     names, formats, offsets = [], [], []
     for name, f in ffi.typeof("dp_sim_sample_t").fields:
         ty, shape = f.type, []
@@ -55,7 +55,7 @@ class Sim:
         """samples: record that many cycles' metric values in memory (dp_sim_sample_t; read by samples());
         watch: a range watch (target.ranges.Watch) whose extremes every cycle updates."""
         self.s = None
-        variant = variant or ("f" if sc["run"]["controller_scalar"] == "float" else "d")
+        variant = variant or S.SCALARS[sc["run"]["controller_scalar"]]
         # the fixed-point build's parameters: written and checked by the double build of its preset, converted
         self.vdc = load_vdc("d3" if variant == "q3" else variant)
         self.pl = load_plant()
