@@ -192,15 +192,23 @@ int64_t vdc_qreal_exp(int64_t x)
     static const uint64_t T[16] = {   // round(2^(i/16) 2^32)
         4294967296u, 4485121744u, 4683695048u, 4891059943u, 5107605667u, 5333738689u, 5569883475u, 5816483285u,
         6074001000u, 6342919999u, 6623745059u, 6917003306u, 7223245206u, 7543045592u, 7877004752u, 8225749546u};
-    const int64_t LOG2E = 6196328019;   // round(log2(e) 2^32)
-    const uint64_t LN2 = 2977044472u;   // round(ln(2) 2^32)
-    const int64_t y = vdc_qreal_mul(x, LOG2E);
-    const int64_t n = y >> 32;   // floor(y)
+    const uint64_t LOG2E = 6653256548922161246u;   // round(log2(e) 2^62): y's error stays 1/2 LSB at every x
+    const uint64_t LN2 = 2977044472u;               // round(ln(2) 2^32)
+    if (x >= (int64_t)22 << 32) {   // e^22 > 2^31
+        return saturated(false);
+    }
+    if (x < -((int64_t)24 << 32)) {   // e^-24 < 2^-33: below half an LSB
+        return 0;
+    }
+    const u128 yp = umul64(magnitude(x), LOG2E);   // |x| < 2^37: the product below 2^100
+    const uint64_t ym = ((yp.hi << 2) | (yp.lo >> 62)) + ((yp.lo >> 61) & 1u);
+    const int64_t y = (x < 0) ? -(int64_t)ym : (int64_t)ym;
+    const int64_t n = y >> 32;   // floor(y): -35 ... 31
     if (n >= 31) {
         return saturated(false);
     }
     if (n < -34) {
-        return 0;   // below half an LSB
+        return 0;
     }
     const uint64_t f = (uint64_t)y & 0xFFFFFFFFu;
     const uint64_t z = (((f & 0x0FFFFFFFu) * LN2) + 0x80000000u) >> 32;   // Q0.32, < ln(2) / 16

@@ -18,11 +18,16 @@ METRIC_KEYS = ["contact_force_rmse_N", "contact_force_ripple_N", "contact_force_
                "max_abs_joint_torque_Nm", "controller_cycle_ns_median"]
 
 
-@pytest.fixture(scope="module")
-def paper(tmp_path_factory):
-    out = tmp_path_factory.mktemp("paper")
-    assert runner.main(["--out", str(out), "--progress", "never"]) == 0
-    return out, json.loads((out / "metrics.json").read_text())
+@pytest.fixture(scope="module", params=["float", "fixed"])
+def paper(request, tmp_path_factory):
+    """`make run` with the firmware's float build, and with the fixed-point build (Q31.32, the planar3 preset:
+    docs/fixed-point.md): the paper's findings below hold on both."""
+    out = tmp_path_factory.mktemp(f"paper-{request.param}")
+    assert runner.main(["--out", str(out), "--progress", "never",
+                        "--set", f'run.controller_scalar="{request.param}"']) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["_about"]["controller_scalar"] == request.param
+    return out, m
 
 
 def test_metrics_json_has_every_algorithm_and_metric(paper):
@@ -120,6 +125,12 @@ def test_the_true_internal_force_is_the_encoders_and_a_velocity_low_pass_takes_m
     a1 = m["algorithm_1"]
     assert a1["internal_force_max_error_truth_N"] > 10 * a1["internal_force_max_error_N"]
     assert a1["internal_force_rms_error_truth_N"] > 1.0
+    if m["_about"]["controller_scalar"] == "fixed":
+        # the planar3 preset has no low-pass on the law's velocities: the fixed-point build refuses qd_tau
+        sc = S.load(sets=["controller.qd_tau=0.0053", 'run.controller_scalar="fixed"'])
+        with pytest.raises(SimError, match="preset"):
+            Sim(sc, 1)
+        return
     sc = S.load()
     S.apply_set(sc, "controller.qd_tau=0.0053")
     sim = Sim(sc, 1, tmp_path / "qd_tau.lcmlog")

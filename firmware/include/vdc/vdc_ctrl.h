@@ -240,7 +240,7 @@ typedef struct {
  * rejects is looked at again against the parameters themselves, which name it.
  */
 typedef struct {
-#ifdef VDC_REAL_DOUBLE
+#if defined(VDC_REAL_DOUBLE) || defined(VDC_REAL_Q)
     uint64_t q_lo[VDC_NARMS][VDC_MAX_DOF], q_span[VDC_NARMS][VDC_MAX_DOF];   /**< arm.q_min, arm.q_max */
     uint64_t qs_lo[VDC_NARMS][VDC_MAX_DOF], qs_span[VDC_NARMS][VDC_MAX_DOF]; /**< safety.q_min, safety.q_max */
     uint64_t qd_max[VDC_NARMS][VDC_MAX_DOF], qd_lim[VDC_NARMS][VDC_MAX_DOF]; /**< qd_max, safety.qd_limit */

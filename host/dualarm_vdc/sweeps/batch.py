@@ -33,7 +33,7 @@ def channels(r: np.ndarray) -> dict:
                   "tau_disturbance": r["tau_dis"], "constraint_violation": r["violation"]},
         "SETPOINT": {"cycle": cyc, "f_env_d": r["f_env_d"], "p": r["p_d"]},
         "DIAG": {"cycle": cyc, "f_int": r["f_int"], "f_int_d": r["f_int_d"], "cycle_ns": r["cycle_ns"],
-                 "psi": r["psi"], "d": r["d"]},
+                 "psi": r["psi"], "d": r["d"], "q_sat": r["q_sat"]},
         "COMMAND": {"cycle": cyc, "tau": r["tau"], "status": r["status"]},
     }
 

@@ -1,0 +1,171 @@
+"""The fixed-point build (vdc_real = Q31.32, firmware/include/vdc/vdc_qreal.h; docs/fixed-point.md): its
+operations against exact integer arithmetic, its parameters' conversion, and its closed loop against the float
+build on the paper's scenario."""
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from dualarm_vdc.core import metrics, qreal
+from dualarm_vdc.core.lib import load
+from dualarm_vdc.model import scenario as S
+from dualarm_vdc.model.sim import Sim, SimError
+from dualarm_vdc.sweeps import batch
+
+ONE = 1 << 32
+MAX = (1 << 63) - 1
+rng = np.random.default_rng(20261225)
+
+
+@pytest.fixture(scope="module")
+def q3():
+    return load("q3")
+
+
+def round_away(fr: Fraction) -> int:
+    """round to nearest, ties away from zero"""
+    n = abs(fr.numerator) * 2 + fr.denominator
+    m = n // (2 * fr.denominator)
+    return m if fr >= 0 else -m
+
+
+def operands(n: int, lo_bits: int = 0, hi_bits: int = 62) -> list[int]:
+    """raw values of every magnitude, both signs"""
+    bits = rng.integers(lo_bits, hi_bits + 1, n)
+    vals = [int(rng.integers(0, 1 << int(b))) if b > 0 else int(rng.integers(0, 2)) for b in bits]
+    return [v if rng.random() < 0.5 else -v for v in vals]
+
+
+def sat(x: int) -> int:
+    return max(-MAX, min(MAX, x))
+
+
+def test_multiply_and_divide_are_the_exactly_rounded_result(q3):
+    lib = q3.lib
+    a_s, b_s = operands(4000), operands(4000)
+    before = lib.vdc_qreal_saturations()
+    expect_sat = 0
+    for a, b in zip(a_s, b_s):
+        exact = round_away(Fraction(a * b, ONE))
+        expect_sat += abs(exact) > MAX
+        assert lib.vdc_qreal_mul(a, b) == sat(exact), (a, b)
+        if b != 0:
+            exact = round_away(Fraction(a * ONE, b))
+            expect_sat += abs(exact) > MAX
+            assert lib.vdc_qreal_div(a, b) == sat(exact), (a, b)
+    assert lib.vdc_qreal_div(5 * ONE, 0) == MAX and lib.vdc_qreal_div(-5 * ONE, 0) == -MAX
+    # every result beyond the format was counted, and nothing else (the two divisions by 0 with them)
+    assert lib.vdc_qreal_saturations() - before == expect_sat + 2
+    assert expect_sat > 100   # operands up to 2^62 do overflow: the saturating path was taken
+
+
+def test_add_subtract_saturate_and_count(q3):
+    lib = q3.lib
+    before = lib.vdc_qreal_saturations()
+    half = MAX // 2 + 1
+    assert lib.vdc_qreal_mul(half, 2 * ONE) == MAX   # 2^62 * 2 = 2^63: beyond
+    assert lib.vdc_qreal_mul(-half, 2 * ONE) == -MAX
+    assert lib.vdc_qreal_mul(half - 1, 2 * ONE) == 2 * (half - 1)   # the largest that fits
+    assert lib.vdc_qreal_saturations() - before == 2
+
+
+def test_square_root_is_exactly_rounded_and_exp_within_its_bound(q3):
+    lib = q3.lib
+    for x in [abs(v) for v in operands(3000)] + [1, 2, 3, ONE, MAX]:
+        m = x * ONE
+        r = math.isqrt(m)
+        r += (m - r * r) > r   # to nearest: M >= (r + 1/2)^2
+        assert lib.vdc_qreal_sqrt(x) == r, x
+    before = lib.vdc_qreal_saturations()
+    assert lib.vdc_qreal_sqrt(0) == 0 and lib.vdc_qreal_sqrt(-ONE) == 0
+    assert lib.vdc_qreal_saturations() - before == 1   # the negative argument, counted
+    worst = 0.0
+    for v in list(np.linspace(-30.0, 21.0, 3001)) + list(rng.uniform(-23.0, 0.0, 2000)):
+        x = int(round(v * ONE))
+        exact = math.exp(x / ONE)
+        got = lib.vdc_qreal_exp(x)
+        err = abs(got - exact * ONE)
+        assert err <= exact * ONE * 2.0 ** -30 + 1.0, v   # vdc_qreal.h: 2^-30 relative plus 1 LSB
+        worst = max(worst, err / (exact * ONE))
+    assert lib.vdc_qreal_exp(int(22 * ONE)) == MAX   # e^22 > 2^31
+    assert worst > 0.0
+
+
+def test_sine_and_cosine_within_their_bound(q3):
+    lib, s, c = q3.lib, q3.ffi.new("int64_t *"), q3.ffi.new("int64_t *")
+    worst = 0
+    for v in list(np.linspace(-20.0, 20.0, 4001)) + list(rng.uniform(-4.0, 4.0, 2000)):
+        x = int(round(v * ONE))
+        lib.vdc_qreal_sincos(x, s, c)
+        for got, exact in ((s[0], math.sin(x / ONE)), (c[0], math.cos(x / ONE))):
+            err = abs(got - exact * ONE) / 4.0   # in LSB of Q1.30
+            assert err <= 4.0, v
+            worst = max(worst, err)
+    assert worst > 1.0   # the table's interpolation error is there, and within its bound
+
+
+def test_layouts_agree_and_parameters_convert_with_their_names():
+    d3, q3 = load("d3"), load("q3")
+    for ctype in ("vdc_ctrl_params_t", "vdc_meas_t", "vdc_output_t", "vdc_diag_t", "vdc_ctrl_t"):
+        qreal.check_layouts(d3, q3, ctype)
+    sc = S.load(sets=['run.controller_scalar="fixed"'])
+    p = S.ctrl_params(d3, sc, 1)
+    b = qreal.to_q(d3, p, "vdc_ctrl_params_t")
+    back = qreal.from_q(q3, q3.ffi.from_buffer("vdc_ctrl_params_t *", bytearray(b)), "vdc_ctrl_params_t")
+    assert back["outer.K"] == sc["controller"]["K_o"] and back["outer.alpha"] == pytest.approx(0.01, abs=2 ** -33)
+    # a value beyond the format is refused with its field's name: by the conversion ...
+    p.outer.env_stiffness_max = 3.0e9
+    with pytest.raises(qreal.QRealError, match=r"outer\.env_stiffness_max = 3e\+09 is beyond Q31\.32"):
+        qreal.to_q(d3, p, "vdc_ctrl_params_t")
+    # ... and in the loop, before anything runs
+    with pytest.raises(SimError, match="outer.env_stiffness_max"):
+        Sim(S.load(sets=['run.controller_scalar="fixed"', "controller.env_stiffness_max=3e9"]), 1)
+    # a value out of the table's range is refused by the double build's check of the same table
+    with pytest.raises(SimError, match="outer.K"):
+        Sim(S.load(sets=['run.controller_scalar="fixed"', "controller.K_o=-1.0"]), 1)
+
+
+def closed_loop(sets, algorithm):
+    sc = S.load(sets=sets)
+    n = int(round(sc["run"]["duration"] / sc["run"]["dt"]))
+    sim = Sim(sc, algorithm, None, samples=n)
+    assert sim.run(n) == n
+    r = sim.samples(n).copy()
+    sim.close()
+    return r, metrics.compute(batch.channels(r), sc["run"]["dt"])
+
+
+QUIET = ['sensors.velocity="true"', "sensors.force_noise=0.0", "sensors.moment_noise=0.0",
+         "sensors.contact_noise=0.0"]
+
+
+@pytest.mark.parametrize("algorithm", [1, 2, 3, 4])
+def test_closed_loop_agrees_with_the_float_build(algorithm):
+    """The issue's goals on the paper's scenario: the contact force's steady error within 0.1 N of float's on
+    every plateau, the filtered internal force's largest error within 0.1 N, no saturation, and the torques'
+    RMS difference within 0.5 % of the torque limit. That last one is a property of the arithmetic only without
+    the sensors' noise and quantisation: with them, any two builds drift apart by one encoder count now and then
+    and the law's velocity feedback turns the count into a torque step (the float and the double build differ
+    by 0.38 % on algorithm 1). So with the paper's sensors it is held to the float build's own difference from
+    the double build, within a factor of 1.5, and to 0.5 % where the contact holds (algorithm 2 bounces)."""
+    limit = S.load()["controller"]["tau_max"]
+    tau_rms = {}
+    for name, sensors in (("paper", []), ("quiet", QUIET)):
+        runs = {v: closed_loop(sensors + [f'run.controller_scalar="{v}"'], algorithm)
+                for v in ("float", "double", "fixed")}
+        (rf, mf), (rd, _), (rq, mq) = runs["float"], runs["double"], runs["fixed"]
+        assert mq["controller_faults"] == 0 and mq["fixed_point_saturations"] == 0
+        assert mf["fixed_point_saturations"] == 0
+        assert len(mq["contact_force_plateaus"]) == len(mf["contact_force_plateaus"]) == 4
+        for a, b in zip(mq["contact_force_plateaus"], mf["contact_force_plateaus"]):
+            assert abs(a["mean_abs_error_N"] - b["mean_abs_error_N"]) <= 0.1, (name, a, b)
+        assert abs(mq["internal_force_max_error_N"] - mf["internal_force_max_error_N"]) <= 0.1
+        tau_rms[name] = (np.sqrt(np.mean((rq["tau"] - rf["tau"]) ** 2)) / limit,
+                         np.sqrt(np.mean((rd["tau"] - rf["tau"]) ** 2)) / limit)
+    q_quiet, _ = tau_rms["quiet"]
+    assert q_quiet <= 0.005 / 10   # measured 0.005 %: ten times inside the goal
+    q_paper, d_paper = tau_rms["paper"]
+    assert q_paper <= 1.5 * d_paper
+    if algorithm != 2:
+        assert q_paper <= 0.005
