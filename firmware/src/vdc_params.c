@@ -39,7 +39,7 @@
      VDC_PSTRIDE_##rows(VDC_PT_##block, field), (uint16_t)offsetof(VDC_PT_##block, lo_field),                     \
      (uint16_t)offsetof(VDC_PT_##block, hi_field), (uint8_t)VDC_PB_##block, (uint8_t)VDC_PTY_##type,              \
      (uint8_t)VDC_PD_##rows, (uint8_t)VDC_PD_##cols, bounds, (uint8_t)VDC_PC_##cond,                   \
-     (int16_t)VDC_ERR_##status, (vdc_real)(lo), (vdc_real)(hi)},
+     (int16_t)VDC_ERR_##status, VDC_R(lo), VDC_R(hi)},
 
 static const vdc_param_t TABLE[] = {
 #include "vdc_params.def"

@@ -62,7 +62,21 @@ typedef struct {
 } vdc_qreal_c;
 #else
 extern "C++" {
-#include <type_traits>
+
+/* the integer types a vdc_qreal converts to (no <type_traits>: a bare-metal toolchain may ship no C++ library) */
+template <typename T> struct vdc_qreal_int { static constexpr bool value = false; };
+template <> struct vdc_qreal_int<signed char> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<unsigned char> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<short> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<unsigned short> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<int> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<unsigned> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<long> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<unsigned long> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<long long> { static constexpr bool value = true; };
+template <> struct vdc_qreal_int<unsigned long long> { static constexpr bool value = true; };
+template <bool B> struct vdc_qreal_enable {};
+template <> struct vdc_qreal_enable<true> { typedef int type; };
 
 /** a + b, saturated */
 inline int64_t vdc_qreal_add(int64_t a, int64_t b)
@@ -140,8 +154,7 @@ public:
     }
 #endif
     /** to an integer type: truncated toward zero, as C converts a float */
-    template <typename T, typename std::enable_if<std::is_integral<T>::value && !std::is_same<T, bool>::value,
-                                                  int>::type = 0>
+    template <typename T, typename vdc_qreal_enable<vdc_qreal_int<T>::value>::type = 0>
     explicit constexpr operator T() const
     {
         const uint64_t m = (raw < 0) ? ((uint64_t)0u - (uint64_t)raw) : (uint64_t)raw;

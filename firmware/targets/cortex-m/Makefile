@@ -41,10 +41,33 @@ ifeq ($(PRESET),planar3)
 else ifneq ($(PRESET),)
   $(error unknown PRESET $(PRESET): empty or planar3)
 endif
+# SCALAR: float (the default), or fixed: vdc_real = Q31.32 (vdc_qreal.h, -DVDC_REAL_Q; the planar3 preset). The
+# law's sources and the replay program are then compiled as C++20, each through a wrapper that keeps its
+# functions' C linkage (as the host's vdc_q3), with vdc_qreal.cpp's integer operations and without
+# vdc_fastmath.c (float only); the platform code stays C. No floating point is left (timing.float_in_image).
+SCALAR ?= float
+CXX := arm-none-eabi-g++
+ifeq ($(SCALAR),fixed)
+  ifneq ($(PRESET),planar3)
+    $(error SCALAR=fixed needs PRESET=planar3)
+  endif
+  CFLAGS += -DVDC_REAL_Q
+  CXXFLAGS = $(filter-out -std=c99,$(CFLAGS)) -std=c++20 -fno-exceptions -fno-rtti -fno-threadsafe-statics \
+             -fno-use-cxa-atexit
+  # compile $(1) as C++ with C linkage: $(call cxx_c,SOURCE,OBJECT,FLAGS)
+  cxx_c = printf '/* %s as C++ */\nextern "C" {\n\#include "%s"\n}\n' $(1) $(abspath $(1)) | \
+          $(CXX) $(CXXFLAGS) $(3) -MMD -MP -MF $(2:.o=.d) -MT $(2) -x c++ -c - -o $(2)
+else ifneq ($(SCALAR),float)
+  $(error unknown SCALAR $(SCALAR): float or fixed)
+endif
 LDFLAGS := $(CPU) -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections -T$(BOARD).ld
+ifeq ($(SCALAR),fixed)
+LIBSRC := $(filter-out %/vdc_fastmath.c,$(wildcard $(ROOT)/firmware/src/*.c)) $(ROOT)/firmware/src/vdc_qreal.cpp
+else
 LIBSRC := $(wildcard $(ROOT)/firmware/src/*.c)
+endif
 APPSRC := startup.c platform_mps2.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c \
-          $(COMMON)/semihost.c main_replay.c
+          $(COMMON)/semihost.c
 
 POSIX := $(ROOT)/firmware/platform/posix
 CANGEN := $(ROOT)/build/can
@@ -67,10 +90,30 @@ qbench: $(OUT)/qbench.elf
 QBSRC := startup.c platform_mps2.c $(COMMON)/crt0.c $(COMMON)/plat_common.c $(COMMON)/plat_semihost.c \
          $(COMMON)/semihost.c main_qbench.c
 
+ifeq ($(SCALAR),fixed)
+$(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
+	$(call cxx_c,$<,$@,$(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion)
+$(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
+	$(call cxx_c,$<,$@,$(LIB_OPT) $(FILE_OPT) -DVDC_PROFILE)
+$(OUT)/lib/%.o: $(ROOT)/firmware/src/%.cpp | $(OUT)/lib
+	$(CXX) $(CXXFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
+$(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.cpp | $(OUT)/lib_prof
+	$(CXX) $(CXXFLAGS) $(LIB_OPT) $(FILE_OPT) -DVDC_PROFILE -MMD -MP -c $< -o $@
+# the replay program, also as C++ (it builds the law's inputs)
+$(OUT)/main_replay.o: main_replay.c $(DATA) | $(OUT)/lib
+	$(call cxx_c,main_replay.c,$@,)
+$(OUT)/main_replay_prof.o: main_replay.c $(DATA) | $(OUT)/lib
+	$(call cxx_c,main_replay.c,$@,-DVDC_PROFILE)
+REPLAY_MAIN := $(OUT)/main_replay.o
+REPLAY_MAIN_PROF := $(OUT)/main_replay_prof.o
+else
 $(OUT)/lib/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib
 	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -Wconversion -Wno-sign-conversion -MMD -MP -c $< -o $@
 $(OUT)/lib_prof/%.o: $(ROOT)/firmware/src/%.c | $(OUT)/lib_prof
 	$(CC) $(CFLAGS) $(LIB_OPT) $(FILE_OPT) -DVDC_PROFILE -MMD -MP -c $< -o $@
+REPLAY_MAIN := main_replay.c
+REPLAY_MAIN_PROF := main_replay.c
+endif
 # the VDC recursions' own levels in the default build (opt.mk)
 $(eval $(call link_opt,$(OUT)/lib))
 $(eval $(call link_opt,$(OUT)/lib_prof))
@@ -79,18 +122,18 @@ $(call file_opts,$(OUT)/lib_prof)
 $(OUT)/lib $(OUT)/lib_prof:
 	mkdir -p $@
 
-LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC))
-PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC))
+LIBOBJ := $(patsubst $(ROOT)/firmware/src/%.cpp,$(OUT)/lib/%.o,$(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib/%.o,$(LIBSRC)))
+PROFOBJ := $(patsubst $(ROOT)/firmware/src/%.cpp,$(OUT)/lib_prof/%.o,$(patsubst $(ROOT)/firmware/src/%.c,$(OUT)/lib_prof/%.o,$(LIBSRC)))
 # defined above this line, so that a change of the flags rebuilds the objects
 $(LIBOBJ) $(PROFOBJ): Makefile $(COMMON)/opt.mk
 
 -include $(LIBOBJ:.o=.d) $(PROFOBJ:.o=.d)
 
-$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
-	$(CC) $(CFLAGS) $(APPSRC) $(DATA) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/replay.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/replay.memory
+$(OUT)/replay.elf: $(LIBOBJ) $(APPSRC) $(REPLAY_MAIN) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
+	$(CC) $(CFLAGS) $(APPSRC) $(REPLAY_MAIN) $(DATA) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/replay.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/replay.memory
 	$(SIZE) $(LIBOBJ) > $(OUT)/lib.size
-$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
-	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
+$(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(REPLAY_MAIN_PROF) $(DATA) $(BOARD).ld $(COMMON)/platform.h Makefile
+	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(REPLAY_MAIN_PROF) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
 $(OUT)/qbench.elf: $(OUT)/lib/vdc_q.o $(QBSRC) $(ROOT)/firmware/include/vdc/vdc_q_inline.h $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) $(QBSRC) $(OUT)/lib/vdc_q.o $(LDFLAGS) -o $@
 $(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h $(COMMON)/flash_store.h flash_nor_ram.h uart_cmsdk.h Makefile

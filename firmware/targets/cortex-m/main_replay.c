@@ -24,6 +24,20 @@
 #define REPLAY_LABELS {"planar", "spatial"}
 #endif
 
+/* the fixed-point build (SCALAR=fixed, compiled as C++): the recorded inputs and the period are raw Q31.32
+ * integers from the host, and the torques are printed as their raw 64-bit integers */
+#if defined(VDC_REAL_Q)
+typedef int64_t replay_in_t;
+#define REPLAY_IN(x) (vdc_qreal::from_raw(x))
+#define REPLAY_STEP_DT (vdc_qreal::from_raw(REPLAY_DT_RAW))
+#define REPLAY_HEX_WORDS 2
+#else
+typedef float replay_in_t;
+#define REPLAY_IN(x) (x)
+#define REPLAY_STEP_DT (REPLAY_DT)
+#define REPLAY_HEX_WORDS 1
+#endif
+
 static vdc_ctrl_params_t P;
 static vdc_ctrl_t C;
 static vdc_output_t O;
@@ -53,7 +67,7 @@ void vdc_prof_mark(int block)
 static int run_form(int form)
 {
     int k, a, j;
-    char line[16 + 9 * 2 * REPLAY_NTAU + 16];
+    char line[16 + (1 + 8 * REPLAY_HEX_WORDS) * 2 * REPLAY_NTAU + 16];
     memcpy(&P, replay_params[form], sizeof P);
     if (vdc_ctrl_init(&P, &C, NULL) != VDC_OK) {
         plat_puts("INIT FAILED\n");
@@ -70,22 +84,22 @@ static int run_form(int form)
 #endif
     for (k = 0; k < REPLAY_N; ++k) {
         vdc_meas_t m;
-        const float *r = replay_meas[k];
+        const replay_in_t *r = replay_meas[k];
         uint32_t t0, t1;
         char *p = line;
         memset(&m, 0, sizeof m);
         for (a = 0; a < 2; ++a) {
             for (j = 0; j < 7 && j < VDC_MAX_DOF; ++j) { /* the record holds 7 joints per arm */
-                m.q[a][j] = r[a * 7 + j];
-                m.qd[a][j] = r[14 + a * 7 + j];
+                m.q[a][j] = REPLAY_IN(r[a * 7 + j]);
+                m.qd[a][j] = REPLAY_IN(r[14 + a * 7 + j]);
             }
             for (j = 0; j < 6; ++j) {
-                m.wrench[a][j] = r[28 + a * 6 + j];
+                m.wrench[a][j] = REPLAY_IN(r[28 + a * 6 + j]);
             }
         }
-        m.f_contact = r[40];
+        m.f_contact = REPLAY_IN(r[40]);
         t0 = plat_ticks();
-        (void)vdc_ctrl_step(&P, &C, &m, NULL, REPLAY_DT, &O, NULL);
+        (void)vdc_ctrl_step(&P, &C, &m, NULL, REPLAY_STEP_DT, &O, NULL);
         t1 = plat_ticks();
 #ifndef VDC_PROFILE
         *p++ = 'C';
@@ -93,10 +107,13 @@ static int run_form(int form)
         p = put_hex(p, (uint32_t)O.status, 8);
         for (a = 0; a < 2; ++a) {
             for (j = 0; j < REPLAY_NTAU; ++j) {
-                uint32_t bits;
-                memcpy(&bits, &O.tau[a][j], sizeof bits);
+                uint32_t bits[REPLAY_HEX_WORDS];
+                int w;
+                memcpy(bits, &O.tau[a][j], sizeof bits);
                 *p++ = ' ';
-                p = put_hex(p, bits, 8);
+                for (w = REPLAY_HEX_WORDS - 1; w >= 0; --w) { /* the high word first (little-endian words) */
+                    p = put_hex(p, bits[w], 8);
+                }
             }
         }
         *p++ = ' ';
