@@ -101,17 +101,22 @@ extern "C" {
 
 uint32_t vdc_qreal_saturations(void) { return vdc_qreal_sat; }
 
-int64_t vdc_qreal_mul(int64_t a, int64_t b)
+int64_t vdc_qreal_mul_full(int64_t a, int64_t b)
 {
-    // |a| |b| 2^-32 rounded: the product's bits 32 ... 95, plus its bit 31
+    // floor(a b 2^-32 + 1/2) from the magnitude m = |a b|: (m + 2^31) >> 32 for a positive product,
+    // -((m + 2^31 - 1) >> 32) for a negative one (its ties go up, toward zero)
     const bool negative = (a < 0) != (b < 0);
-    const u128 p = umul64(magnitude(a), magnitude(b));
+    u128 p = umul64(magnitude(a), magnitude(b));
+    const uint64_t half = negative ? 0x7FFFFFFFu : 0x80000000u;
+    p.hi += (p.lo + half < p.lo) ? 1u : 0u;
+    p.lo += half;
     if ((p.hi >> 31) != 0u) {
         return saturated(negative);
     }
-    const uint64_t m = ((p.hi << 32) | (p.lo >> 32)) + ((p.lo >> 31) & 1u);
-    return with_sign(m, negative);
+    return with_sign((p.hi << 32) | (p.lo >> 32), negative);
 }
+
+int64_t vdc_qreal_mul_c(int64_t a, int64_t b) { return vdc_qreal_mul(a, b); }
 
 int64_t vdc_qreal_div(int64_t a, int64_t b)
 {

@@ -41,18 +41,27 @@ def sat(x: int) -> int:
     return max(-MAX, min(MAX, x))
 
 
+def round_up(fr: Fraction) -> int:
+    """round to nearest, ties up: floor(x + 1/2)"""
+    return math.floor(fr + Fraction(1, 2))
+
+
 def test_multiply_and_divide_are_the_exactly_rounded_result(q3):
     lib = q3.lib
-    a_s, b_s = operands(4000), operands(4000)
+    # every magnitude, and many below 2^14 (2^46 raw), where the inline multiply takes its short path
+    a_s, b_s = operands(3000) + operands(3000, 0, 46), operands(3000) + operands(3000, 0, 46)
+    a_s += [-(1 << 45), 1 << 45, -(1 << 46)]
+    b_s += [(1 << 31) - 1, -(1 << 31) + 1, 1 << 31]   # ties of both signs
     before = lib.vdc_qreal_saturations()
     expect_sat = 0
     for a, b in zip(a_s, b_s):
-        exact = round_away(Fraction(a * b, ONE))
-        expect_sat += abs(exact) > MAX
-        assert lib.vdc_qreal_mul(a, b) == sat(exact), (a, b)
+        exact = round_up(Fraction(a * b, ONE))
+        expect_sat += 2 * (abs(exact) > MAX)
+        assert lib.vdc_qreal_mul_full(a, b) == sat(exact), (a, b)
+        assert lib.vdc_qreal_mul_c(a, b) == sat(exact), (a, b)
         if b != 0:
             exact = round_away(Fraction(a * ONE, b))
-            expect_sat += abs(exact) > MAX
+            expect_sat += abs(exact) > MAX   # the division's ties go away from zero
             assert lib.vdc_qreal_div(a, b) == sat(exact), (a, b)
     assert lib.vdc_qreal_div(5 * ONE, 0) == MAX and lib.vdc_qreal_div(-5 * ONE, 0) == -MAX
     # every result beyond the format was counted, and nothing else (the two divisions by 0 with them)
@@ -64,9 +73,9 @@ def test_add_subtract_saturate_and_count(q3):
     lib = q3.lib
     before = lib.vdc_qreal_saturations()
     half = MAX // 2 + 1
-    assert lib.vdc_qreal_mul(half, 2 * ONE) == MAX   # 2^62 * 2 = 2^63: beyond
-    assert lib.vdc_qreal_mul(-half, 2 * ONE) == -MAX
-    assert lib.vdc_qreal_mul(half - 1, 2 * ONE) == 2 * (half - 1)   # the largest that fits
+    assert lib.vdc_qreal_mul_c(half, 2 * ONE) == MAX   # 2^62 * 2 = 2^63: beyond
+    assert lib.vdc_qreal_mul_c(-half, 2 * ONE) == -MAX
+    assert lib.vdc_qreal_mul_c(half - 1, 2 * ONE) == 2 * (half - 1)   # the largest that fits
     assert lib.vdc_qreal_saturations() - before == 2
 
 

@@ -14,7 +14,7 @@
  *
  * The operations (vdc_qreal.cpp; tests/python/test_qreal.py checks each against exact rational arithmetic):
  *   +, -, unary -:  exact, saturated;
- *   *:              rounded to nearest (ties away from zero), saturated: error <= 1/2 LSB;
+ *   *:              rounded to nearest (ties up), saturated: error <= 1/2 LSB;
  *   /:              rounded to nearest, saturated, from a Newton reciprocal and an exact correction (no
  *                   division instruction): error <= 1/2 LSB; x / 0 saturates with x's sign;
  *   vdc_sqrt:       error <= 1 LSB; x < 0 gives 0 (counted);
@@ -40,8 +40,11 @@ extern "C" {
 #endif
 /** Saturations of the fixed-point operations since the start (wraps at 2^32). */
 uint32_t vdc_qreal_saturations(void);
-/** a b 2^-32, rounded to nearest and saturated (the raw integers of two values). */
-int64_t vdc_qreal_mul(int64_t a, int64_t b);
+/** a b 2^-32, rounded to nearest (ties up: floor(a b 2^-32 + 1/2)) and saturated (the raw integers of two
+ *  values): every operand. vdc_qreal_mul (C++, inline) gives the same, faster where both are below 2^14. */
+int64_t vdc_qreal_mul_full(int64_t a, int64_t b);
+/** The operators' multiply (C++'s inline vdc_qreal_mul below), callable from C: the same result. */
+int64_t vdc_qreal_mul_c(int64_t a, int64_t b);
 /** a 2^32 / b, rounded to nearest and saturated. */
 int64_t vdc_qreal_div(int64_t a, int64_t b);
 /** sqrt(x) of a raw value, rounded; 0 for x <= 0 (x < 0 counted). */
@@ -88,6 +91,21 @@ inline int64_t vdc_qreal_add(int64_t a, int64_t b)
     }
     return r;
 }
+/** a b 2^-32 as vdc_qreal_mul_full: inline where |a|, |b| < 2^14 (the product below 2^28 cannot saturate; the
+ *  measured ranges need at most 2^12, docs/fixed-point.md), the full routine otherwise */
+inline int64_t vdc_qreal_mul(int64_t a, int64_t b)
+{
+    const int32_t ah = (int32_t)(a >> 32), bh = (int32_t)(b >> 32);
+    const uint32_t al = (uint32_t)a, bl = (uint32_t)b;
+    if ((((uint32_t)ah + 0x4000u) | ((uint32_t)bh + 0x4000u)) >= 0x8000u) {
+        return vdc_qreal_mul_full(a, b);
+    }
+    /* a b = ah bh 2^64 + (ah bl + al bh) 2^32 + al bl; + 2^31, then the bits from 32 on (arithmetic shift) */
+    const uint64_t low = (uint64_t)al * bl + 0x80000000u;
+    return (int64_t)((uint64_t)(int64_t)(ah * bh) << 32) + (int64_t)ah * (int64_t)bl + (int64_t)bh * (int64_t)al +
+           (int64_t)(low >> 32);
+}
+
 /** a - b, saturated */
 inline int64_t vdc_qreal_sub(int64_t a, int64_t b)
 {
