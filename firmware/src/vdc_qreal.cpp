@@ -84,15 +84,21 @@ u128 shr128(u128 a, uint32_t n)
 
 bool ge128(u128 a, u128 b) { return (a.hi > b.hi) || (a.hi == b.hi && a.lo >= b.lo); }
 
-uint32_t clz64(uint64_t v)
+// the leading zeros of v != 0 (CLZ where the core has it, libgcc's routine where not)
+uint32_t clz64(uint64_t v) { return (uint32_t)__builtin_clzll(v); }
+
+// x ~ 2^61 / d31 for d31 in [2^30, 2^31) (the divisor's top 31 bits): the seed 48/17 - 32/17 m of m = d31 / 2^31
+// in [0.5, 1) (relative error <= 1/17), then Newton x (2 - m x) three times, in Q2.30 (1/m in (1, 2]): relative
+// error <= 2^-29, and the dropped last bit of d31 another 2^-30
+uint32_t recip31(uint32_t d31)
 {
-    uint32_t n = 0u;
-    uint64_t w = v;
-    while ((w & 0x8000000000000000ull) == 0u && n < 64u) {   // bounded: at most 64 steps
-        w <<= 1u;
-        ++n;
+    const uint64_t m = d31 >> 1;   // Q2.30: [2^29, 2^30)
+    uint64_t x = 3031741621u - ((2021161081u * m) >> 30);
+    for (int k = 0; k < 3; ++k) {
+        const uint64_t mx = (m * x) >> 30;
+        x = (x * (2147483648u - mx)) >> 30;
     }
-    return n;
+    return (uint32_t)x;   // 1/m in Q2.30 = 2^61 / d31
 }
 
 }  // namespace
@@ -118,6 +124,8 @@ int64_t vdc_qreal_mul_full(int64_t a, int64_t b)
 
 int64_t vdc_qreal_mul_c(int64_t a, int64_t b) { return vdc_qreal_mul(a, b); }
 
+int64_t vdc_qreal_div_small_c(int64_t a, uint32_t n) { return vdc_qreal_div_small(a, n); }
+
 int64_t vdc_qreal_div(int64_t a, int64_t b)
 {
     const bool negative = (a < 0) != (b < 0);
@@ -129,24 +137,23 @@ int64_t vdc_qreal_div(int64_t a, int64_t b)
     if (ub < 0x100000000ull && ua >= (ub << 31)) {
         return saturated(negative);
     }
-    // x ~ 2^60 / d31, d31 = the top 31 bits of D normalised (D = Dn 2^-s, Dn = d31 2^33 + rest), from vdc_q.c's
-    // Newton reciprocal (relative error <= 2^-28 plus one LSB); lowered by 16 so that 1/D >= x 2^(s - 93):
-    // each step below then takes at most the remaining quotient, never more
+    // x ~ 2^61 / d31, d31 = the top 31 bits of D normalised (D = Dn 2^-s, Dn = d31 2^33 + rest), by recip31
+    // (relative error <= 2^-28.4 with the truncations, 11 units of x at most); lowered by 32 so that
+    // 1/D >= x 2^(s - 94): each step below then takes at most the remaining quotient, never more
     const uint32_t s = clz64(ub);
     const uint64_t dn = ub << s;
-    const int32_t d31 = (int32_t)(dn >> 33);
-    const uint32_t x = (uint32_t)vdc_q_recip(d31, 30, 30, nullptr) - 16u;
+    const uint32_t x = recip31((uint32_t)(dn >> 33)) - 32u;
     u128 R;
     R.hi = ua >> 32;
     R.lo = ua << 32;
     uint64_t q = 0u;
-    // each step takes all but a 2^-25 share of the remainder: 2^63 quotient units, then 2^38, then 2^13, then < 2
-    for (int k = 0; k < 3; ++k) {
-        const uint64_t dq = shr128(umul128_32(R, x), 93u - s).lo;
+    // each step takes all but a 2^-24.5 share of the remainder: 2^63 quotient units, then 2^39, then 2^15, then < 2
+    const u128 D = {0u, ub};
+    for (int k = 0; k < 3 && ge128(R, D); ++k) {   // fewer steps for a smaller quotient
+        const uint64_t dq = shr128(umul128_32(R, x), 94u - s).lo;
         q += dq;
         R = sub128(R, umul64(dq, ub));
     }
-    const u128 D = {0u, ub};
     for (int k = 0; k < 4 && ge128(R, D); ++k) {   // the last units: R < D after
         ++q;
         R = sub128(R, D);

@@ -45,6 +45,9 @@ uint32_t vdc_qreal_saturations(void);
 int64_t vdc_qreal_mul_full(int64_t a, int64_t b);
 /** The operators' multiply (C++'s inline vdc_qreal_mul below), callable from C: the same result. */
 int64_t vdc_qreal_mul_c(int64_t a, int64_t b);
+/** a / n for an integer n = 1 ... 65536 as the operators divide by such a constant (vdc_qreal_div_small below):
+ *  vdc_qreal_div(a, n 2^32)'s result. */
+int64_t vdc_qreal_div_small_c(int64_t a, uint32_t n);
 /** a 2^32 / b, rounded to nearest and saturated. */
 int64_t vdc_qreal_div(int64_t a, int64_t b);
 /** sqrt(x) of a raw value, rounded; 0 for x <= 0 (x < 0 counted). */
@@ -66,6 +69,9 @@ typedef struct {
 #else
 extern "C++" {
 
+/* the operators inline at every optimisation level (-Os would call them, a call costing as much as an add) */
+#define VDC_QREAL_INLINE inline __attribute__((always_inline))
+
 /* the integer types a vdc_qreal converts to (no <type_traits>: a bare-metal toolchain may ship no C++ library) */
 template <typename T> struct vdc_qreal_int { static constexpr bool value = false; };
 template <> struct vdc_qreal_int<signed char> { static constexpr bool value = true; };
@@ -82,7 +88,7 @@ template <bool B> struct vdc_qreal_enable {};
 template <> struct vdc_qreal_enable<true> { typedef int type; };
 
 /** a + b, saturated */
-inline int64_t vdc_qreal_add(int64_t a, int64_t b)
+VDC_QREAL_INLINE int64_t vdc_qreal_add(int64_t a, int64_t b)
 {
     int64_t r;
     if (__builtin_add_overflow(a, b, &r)) {
@@ -106,8 +112,34 @@ inline int64_t vdc_qreal_mul(int64_t a, int64_t b)
            (int64_t)(low >> 32);
 }
 
+/** a / n, n = 1 ... 65536 (a raw, n an integer): vdc_qreal_div(a, n 2^32) exactly (rounded to nearest, ties away
+ *  from zero), by a multiply with floor((2^64 - 1) / n) and at most three corrections; for a constant n the
+ *  compiler folds the reciprocal, and a power of two is a shift */
+inline int64_t vdc_qreal_div_small(int64_t a, uint32_t n)
+{
+    const uint64_t x = (a < 0) ? ((uint64_t)0u - (uint64_t)a) : (uint64_t)a;
+    uint64_t q, r;
+    if ((n & (n - 1u)) == 0u) {
+        const uint32_t k = (uint32_t)__builtin_ctz(n);
+        q = x >> k;
+        r = x & ((uint64_t)n - 1u);
+    } else {
+        const uint64_t m = UINT64_MAX / n;   /* floor((2^64 - 1) / n) <= 2^64 / n: q below starts at most 2 under */
+        const uint64_t x0 = (uint32_t)x, x1 = x >> 32, m0 = (uint32_t)m, m1 = m >> 32;
+        const uint64_t mid = ((x0 * m0) >> 32) + (uint32_t)(x0 * m1) + (uint32_t)(x1 * m0);
+        q = x1 * m1 + ((x0 * m1) >> 32) + ((x1 * m0) >> 32) + (mid >> 32);   /* floor(x m 2^-64) */
+        r = x - q * n;
+        for (int i = 0; i < 3 && r >= n; ++i) {
+            ++q;
+            r -= n;
+        }
+    }
+    q += (r >= (uint64_t)n - r) ? 1u : 0u;   /* 2 r >= n: away from zero */
+    return (a < 0) ? -(int64_t)q : (int64_t)q;
+}
+
 /** a - b, saturated */
-inline int64_t vdc_qreal_sub(int64_t a, int64_t b)
+VDC_QREAL_INLINE int64_t vdc_qreal_sub(int64_t a, int64_t b)
 {
     int64_t r;
     if (__builtin_sub_overflow(a, b, &r)) {
@@ -180,10 +212,10 @@ public:
     }
     explicit constexpr operator bool() const { return raw != 0; }
 
-    vdc_qreal &operator+=(vdc_qreal b) { raw = vdc_qreal_add(raw, b.raw); return *this; }
-    vdc_qreal &operator-=(vdc_qreal b) { raw = vdc_qreal_sub(raw, b.raw); return *this; }
+    VDC_QREAL_INLINE vdc_qreal &operator+=(vdc_qreal b) { raw = vdc_qreal_add(raw, b.raw); return *this; }
+    VDC_QREAL_INLINE vdc_qreal &operator-=(vdc_qreal b) { raw = vdc_qreal_sub(raw, b.raw); return *this; }
     vdc_qreal &operator*=(vdc_qreal b) { raw = vdc_qreal_mul(raw, b.raw); return *this; }
-    vdc_qreal &operator/=(vdc_qreal b) { raw = vdc_qreal_div(raw, b.raw); return *this; }
+    VDC_QREAL_INLINE vdc_qreal &operator/=(vdc_qreal b) { raw = vdc_qreal_div(raw, b.raw); return *this; }
 
 private:
     static constexpr int64_t from_int(int64_t n)
@@ -192,20 +224,27 @@ private:
     }
 };
 
-inline vdc_qreal operator+(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_add(a.raw, b.raw)); }
-inline vdc_qreal operator-(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_sub(a.raw, b.raw)); }
+VDC_QREAL_INLINE vdc_qreal operator+(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_add(a.raw, b.raw)); }
+VDC_QREAL_INLINE vdc_qreal operator-(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_sub(a.raw, b.raw)); }
 inline vdc_qreal operator*(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_mul(a.raw, b.raw)); }
-inline vdc_qreal operator/(vdc_qreal a, vdc_qreal b) { return vdc_qreal::from_raw(vdc_qreal_div(a.raw, b.raw)); }
-inline constexpr vdc_qreal operator-(vdc_qreal a) { return vdc_qreal::from_raw((a.raw == INT64_MIN) ? INT64_MAX : -a.raw); }
+VDC_QREAL_INLINE vdc_qreal operator/(vdc_qreal a, vdc_qreal b)
+{
+    /* a constant whole divisor (the law's / VDC_R(2.0), / VDC_R(3.0)): vdc_qreal_div_small, the same result */
+    if (__builtin_constant_p(b.raw) && b.raw > 0 && (b.raw & 0xFFFFFFFF) == 0 && b.raw <= ((int64_t)65536 << 32)) {
+        return vdc_qreal::from_raw(vdc_qreal_div_small(a.raw, (uint32_t)(b.raw >> 32)));
+    }
+    return vdc_qreal::from_raw(vdc_qreal_div(a.raw, b.raw));
+}
+VDC_QREAL_INLINE constexpr vdc_qreal operator-(vdc_qreal a) { return vdc_qreal::from_raw((a.raw == INT64_MIN) ? INT64_MAX : -a.raw); }
 inline constexpr vdc_qreal operator+(vdc_qreal a) { return a; }
-inline constexpr bool operator<(vdc_qreal a, vdc_qreal b) { return a.raw < b.raw; }
-inline constexpr bool operator>(vdc_qreal a, vdc_qreal b) { return a.raw > b.raw; }
-inline constexpr bool operator<=(vdc_qreal a, vdc_qreal b) { return a.raw <= b.raw; }
-inline constexpr bool operator>=(vdc_qreal a, vdc_qreal b) { return a.raw >= b.raw; }
-inline constexpr bool operator==(vdc_qreal a, vdc_qreal b) { return a.raw == b.raw; }
-inline constexpr bool operator!=(vdc_qreal a, vdc_qreal b) { return a.raw != b.raw; }
+VDC_QREAL_INLINE constexpr bool operator<(vdc_qreal a, vdc_qreal b) { return a.raw < b.raw; }
+VDC_QREAL_INLINE constexpr bool operator>(vdc_qreal a, vdc_qreal b) { return a.raw > b.raw; }
+VDC_QREAL_INLINE constexpr bool operator<=(vdc_qreal a, vdc_qreal b) { return a.raw <= b.raw; }
+VDC_QREAL_INLINE constexpr bool operator>=(vdc_qreal a, vdc_qreal b) { return a.raw >= b.raw; }
+VDC_QREAL_INLINE constexpr bool operator==(vdc_qreal a, vdc_qreal b) { return a.raw == b.raw; }
+VDC_QREAL_INLINE constexpr bool operator!=(vdc_qreal a, vdc_qreal b) { return a.raw != b.raw; }
 
-inline vdc_qreal vdc_qreal_fabs(vdc_qreal x) { return (x.raw < 0) ? -x : x; }
+VDC_QREAL_INLINE vdc_qreal vdc_qreal_fabs(vdc_qreal x) { return (x.raw < 0) ? -x : x; }
 inline vdc_qreal vdc_qreal_sqrt_q(vdc_qreal x) { return vdc_qreal::from_raw(vdc_qreal_sqrt(x.raw)); }
 inline vdc_qreal vdc_qreal_exp_q(vdc_qreal x) { return vdc_qreal::from_raw(vdc_qreal_exp(x.raw)); }
 inline void vdc_qreal_sincos_q(vdc_qreal a, vdc_qreal *s, vdc_qreal *c) { vdc_qreal_sincos(a.raw, &s->raw, &c->raw); }
