@@ -141,6 +141,17 @@ def cortex_m3(t: dict) -> str:
                      f"{us['mean_us'][0]:.0f}-{us['mean_us'][1]:.0f} us at {us['mhz']} MHz | "
                      f"{f['bit_identical_cycles']} of {f['cycles']} | {_n(f['flash_bytes'])} B | {_n(f['ram_bytes'])} B | "
                      f"{_n(f['stack_bytes'])} B | {_n(fl['soft_float_call_sites'])} | {_n(fl['vfp_instructions'])} |")
+    fx = d["forms"].get("fixed")
+    if fx is not None:
+        vf, g = fx["vs_float_build"], fx["goals"]
+        unmet = [k for k, ok in g["met"].items() if not ok]
+        lines += ["", f"fixed: Q31.32 (`vdc_qreal.h`), bit for bit the host's fixed-point build; against the host's float "
+                  f"build on the same recorded inputs its torques are at most {_sig2(vf['max_abs_difference_Nm'])} N m "
+                  f"apart (RMS {_sig2(vf['rms_difference_Nm'])} N m). Soft float costs {fx['softfloat_over_fixed']:g} "
+                  f"times its instructions. The goals ({_n(g['instructions_per_cycle_mean'])} instructions per cycle, "
+                  f"{_n(g['flash_bytes'])} B of flash, {_n(g['ram_bytes'])} B of RAM, {g['cheaper_than_softfloat']:g} "
+                  "times cheaper than soft float): " + ("all met." if not unmet else
+                  "not met: " + ", ".join(k.replace("_", " ") for k in unmet) + " (docs/fixed-point.md).")]
     sf = d["forms"]["softfloat"]
     q = d["q_operations_instructions_per_call"]
     calls = sf["float_calls_per_cycle"]

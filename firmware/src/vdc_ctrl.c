@@ -638,7 +638,7 @@ static void diag_estimates(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, vdc_
     const int mm = (int)p->arm[0].m;
     int k, i, j;
     diag->t = c->t;
-    diag->q_sat = vdc_saturations() - c->q_sat0;
+    diag->q_sat = vdc_saturations_since(c->q_sat0);
     for (k = 0; k < VDC_NARMS; ++k) {
         const int n = (int)p->arm[k].n_dof, np = vdc_link_nparam(p->link[k].form);
         for (j = 0; j < mm; ++j) {

@@ -7,6 +7,7 @@ import pytest
 
 from dualarm_vdc.target import timing
 from dualarm_vdc.core.paths import ROOT
+from dualarm_vdc.model import scenario as S
 
 OUT = ROOT / "build" / "timing"
 
@@ -152,6 +153,29 @@ def test_the_cortex_m3_runs_the_papers_board_in_software_float_bit_for_bit(resul
     bad["forms"]["softfloat"]["float_in_image"]["vfp_instructions"] = 1
     bad["forms"]["softfloat"]["bit_identical_cycles"] -= 1
     assert len(timing.check_m3(bad)) == 2     # the guard fails on either
+
+
+def test_the_cortex_m3_fixed_point_image_is_the_hosts_fixed_point_build_with_no_floating_point(results):
+    """mps2-an385, SCALAR=fixed (Q31.32, vdc_qreal.h): the image gives the host's fixed-point torques (libvdc_q3 on
+    the same raw inputs) on every replayed cycle, holds neither a soft-float call nor a VFP instruction, and stays
+    near the float build on the same inputs: the adaptation and the filter integrate the two builds' different
+    roundings over the 2,500 cycles, RMS well inside the closed-loop goal of 0.5 % of the torque limit."""
+    m3 = json.loads((OUT / "cortex-m3.json").read_text())
+    fx = m3["forms"]["fixed"]
+    assert fx["preset_reported_by_image"] == "planar3" and fx["cycles"] == timing.REPLAY_N
+    assert fx["bit_identical_cycles"] == fx["cycles"] and fx["status_matches_host"]
+    assert fx["float_in_image"] == {"soft_float_call_sites": 0, "soft_float_routines": {}, "vfp_instructions": 0}
+    limit = S.load()["controller"]["tau_max"]
+    assert fx["vs_float_build"]["rms_difference_Nm"] <= 0.005 * limit / 10
+    assert 0.0 < fx["vs_float_build"]["max_abs_difference_Nm"] <= 0.1
+    # the cost, computed from the run, and the goals judged from it
+    assert fx["softfloat_over_fixed"] == round(m3["forms"]["softfloat"]["instructions_per_cycle_mean"] /
+                                               fx["instructions_per_cycle_mean"], 2)
+    assert fx["goals"]["met"]["ram_bytes"] == (fx["ram_bytes"] <= 8000)
+    bad = json.loads(json.dumps(m3))
+    bad["forms"]["fixed"]["float_in_image"]["soft_float_call_sites"] = 1
+    bad["forms"]["fixed"]["float_in_image"]["soft_float_routines"] = {"__aeabi_fmul": 1}
+    assert len(timing.check_m3(bad)) == 1   # a soft-float call in the fixed-point image fails the check
 
 
 def test_the_m3_counts_the_cycles_float_calls_and_the_q_operations_cost(results):

@@ -57,10 +57,13 @@
 #define vdc_fabs(x) fabsf(x)
 #define vdc_atan2(y, x) vdc_atan2f((y), (x))
 #endif
+/* the saturated fixed-point operations so far, and since a count `base` of them: none in float and double */
 #if defined(VDC_REAL_Q)
 #define vdc_saturations() vdc_qreal_saturations()
+#define vdc_saturations_since(base) (vdc_qreal_saturations() - (base))
 #else
-#define vdc_saturations() 0u /**< the saturated fixed-point operations so far: none in float and double */
+#define vdc_saturations() 0u
+#define vdc_saturations_since(base) 0u
 #endif
 #ifndef vdc_sincos /* a custom math header without its own */
 #define vdc_sincos(x, s, c) (*(s) = vdc_sin(x), *(c) = vdc_cos(x))

@@ -457,7 +457,7 @@ def m3_doc(ref_np) -> dict:
     # the fixed-point image against the float build on the same recorded inputs (open loop: the arithmetic's
     # difference alone), and against its goals
     fx, sf = forms["fixed"], forms["softfloat"]
-    fxt = qreal.from_raw(np.array(parse_taus(img_out[M3_FORMS["fixed"]]), dtype=np.uint64).view(np.int64))
+    fxt = qreal.from_raw(np.array(parse_taus(img_out[M3_FORMS["fixed"]]), dtype=np.uint64).view(np.int64).reshape(-1, 2, 3))
     flt = ref_np["planar3_tau"].view(np.float32).astype(float)
     fx["vs_float_build"] = {"max_abs_difference_Nm": float(np.abs(fxt - flt).max()),
                             "rms_difference_Nm": float(np.sqrt(np.mean((fxt - flt) ** 2))),
