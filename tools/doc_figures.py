@@ -23,7 +23,8 @@ Blocks, and the artefact each is rendered from:
   (--dual-panda: its metrics.json and crosscheck.json);
 - can-fd-load (docs/spatial.md): computed by links.can_codec;
 - sweep-scale (docs/sweeps.md), alpha-boundary, alpha-gains, alg4-ratios, env-map, monte-carlo
-  (docs/findings.md): kept sweep summaries and results (--sweeps, docs/results/sweeps/);
+  (docs/findings.md), monte-carlo-fixed (docs/fixed-point.md): kept sweep summaries and results (--sweeps,
+  docs/results/sweeps/);
 - pil (docs/targets.md): kept `make pil` timing.json (--pil, docs/results/pil/);
 - franka (docs/franka.md): a kept `make franka` and its fault runs (--franka, docs/results/franka/).
 Every kept artefact is a run's own output, copied; tests/python/test_doc_figures.py checks every block.
@@ -514,6 +515,32 @@ def monte_carlo(st: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def monte_carlo_fixed(st: dict) -> str:
+    """The Monte Carlo of algorithm 1 on the float and the fixed-point build (host/sweeps/monte_carlo_fixed.toml):
+    stable counts, the samples whose verdicts differ, saturations, and the metrics' medians per build."""
+    d = st["monte_carlo_fixed"]
+    col = "set.run.controller_scalar"
+    keys = [c for c in d.columns if c.startswith("set.") and c != col]
+    stable = {b: (int(g["stable"].astype(bool).sum()), len(g)) for b, g in d.groupby(col)}
+    v = d.pivot_table(index=keys, columns=col, values="stable", aggfunc="first")
+    differ = v[v["float"].astype(bool) != v["fixed"].astype(bool)]
+    both_unstable = int((~v["float"].astype(bool) & ~v["fixed"].astype(bool)).sum())
+    out = [f"{len(d)} runs: {len(v)} samples, algorithm 1, each on both builds. Stable by the batch criterion: "
+           + ", ".join(f"{b} {n} of {k}" for b, (n, k) in sorted(stable.items())) + f"; unstable on both: "
+           f"{both_unstable}; verdicts that differ: {len(differ)}"
+           + (" (" + ", ".join(f"run.seed {int(i[keys.index('set.run.seed')])}" for i in differ.index) + ")"
+              if len(differ) else "") + ". Saturations in the fixed-point runs: at most "
+           f"{int(d[d[col] == 'fixed']['fixed_point_saturations'].max())}.", "",
+           "| metric (median / 95th percentile) | float | fixed |", "| --- | --- | --- |"]
+    for m, label in MC_ROWS:
+        cells = []
+        for b in ("float", "fixed"):
+            x = d[(d[col] == b) & d["stable"].astype(bool)][m].astype(float)
+            cells.append(f"{x.median():.3g} / {x.quantile(0.95):.3g}")
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(out) + "\n"
+
+
 BENCH_ROWS = (("controller_cycle_ns_median", "controller cycle, both arms (float build, `vdc_ctrl_step`)"),
               ("pinocchio_rnea_both_arms_ns_median", "Pinocchio RNEA, both arms (C++)"),
               ("plant_step_ns_median", "plant step (one 1 ms period, RK4 with 2 sub-steps)"),
@@ -574,6 +601,7 @@ RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", 
           "findings-paper": ("metrics", findings_paper), "alpha-boundary": ("studies", alpha_boundary),
           "alpha-gains": ("studies", alpha_gains), "alg4-ratios": ("studies", alg4_ratios),
           "env-map": ("studies", env_map), "monte-carlo": ("studies", monte_carlo),
+          "monte-carlo-fixed": ("studies", monte_carlo_fixed),
           "bench": ("bench_kept", bench), "franka": ("franka", franka), "q-formats": ("ranges", q_formats)}
 
 

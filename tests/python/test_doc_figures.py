@@ -167,3 +167,15 @@ def test_the_q_format_table_is_the_kept_ranges():
         if not f.get("always_zero"):
             assert f["q"] == ranges.q_format(f["max_abs"], r["headroom"])["q"], name
     assert load_tool("doc_figures").main(["--check", "--blocks", "q-formats", str(ROOT / "docs" / "fixed-point.md")]) == 0
+
+
+def test_the_fixed_point_monte_carlo_is_the_kept_sweep():
+    """docs/fixed-point.md's Monte Carlo of the float and the fixed-point build is what the kept sweep result gives
+    (docs/results/sweeps/monte_carlo_fixed.parquet, a make sweep of host/sweeps/monte_carlo_fixed.toml): every
+    sample on both builds."""
+    import pandas as pd
+    d = pd.read_parquet(ROOT / "docs" / "results" / "sweeps" / "monte_carlo_fixed.parquet")
+    counts = d.groupby("set.run.controller_scalar").size().to_dict()
+    assert counts == {"float": 250, "fixed": 250} and set(d["algorithm"]) == {1}
+    assert load_tool("doc_figures").main(["--check", "--blocks", "monte-carlo-fixed",
+                                          str(ROOT / "docs" / "fixed-point.md")]) == 0
