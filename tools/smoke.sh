@@ -25,6 +25,8 @@ step() {   # step NAME OUTPUT-FILE COMMAND...
     echo "smoke: $name ok ($((SECONDS - t0)) s)"
 }
 step run "$S/paper/metrics.json" make run ARGS="--set run.duration=1.0 --set run.algorithms=[1] --out $S/paper --progress never"
+step run-fixed "$S/paper_fixed/metrics.json" make run ARGS="--set run.controller_scalar=fixed --set run.duration=1.0 \
+    --set run.algorithms=[1] --out $S/paper_fixed --progress never"
 step export "$S/paper/algorithm_1.mcap" make export ARGS="$S/paper"
 step lcm-java build/lcm/java/dualarm_lcm_types.jar make lcm-java
 step flash-check build/openocd-check.log make flash-check
