@@ -163,7 +163,7 @@ timing-check: build ## timing, failing on disagreement or a budget exceeded
 SAN := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 SAN_TESTS := tests/python/test_plant.py tests/python/test_spatial_plant.py tests/python/test_cycle.py tests/python/test_loops.py \
   tests/python/test_vdc_pinocchio.py tests/python/test_kinematics.py tests/python/test_force_separation.py \
-  tests/python/test_fastmath.py tests/python/test_hil_lcm.py::test_lcm_faults \
+  tests/python/test_fastmath.py tests/python/test_fixed_point.py tests/python/test_hil_lcm.py::test_lcm_faults \
   tests/python/test_hil_lcm.py::test_controller_refuses_a_bad_parameter_file \
   tests/python/test_hil_can.py::test_can_faults tests/python/test_hil_can.py::test_round_trips_python_c_and_across \
   tests/python/test_hil_host.py::test_every_fault_kind_runs tests/python/test_hil_host.py::test_transport_json_is_counted_from_the_run \

@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}; shift || true
 targets=("$@")
-[ ${#targets[@]} -eq 0 ] && targets=(fuzz_lcm_state fuzz_can_frames fuzz_can_fd_frames fuzz_params fuzz_ctrl_step)
+[ ${#targets[@]} -eq 0 ] && targets=(fuzz_lcm_state fuzz_can_frames fuzz_can_fd_frames fuzz_params fuzz_ctrl_step fuzz_ctrl_step_fixed)
 out=build/fuzz
 mkdir -p "$out"
 CC=${CLANG:-clang}
@@ -18,8 +18,26 @@ LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_posix.c $POSIX/app_msgs.c $POSIX/p
      build/can/dualarm_vdc.c build/can/dualarm_vdc_fd.c build/lcm/c/*.c)
 echo "{" > "$out/report.json.tmp"
 first=1
+# the fixed-point build (docs/fixed-point.md): the law's sources and the target as C++20, each through a
+# wrapper that keeps C linkage, with vdc_qreal.cpp; the planar3 preset
+cxx_wrap() {   # cxx_wrap SOURCE: the wrapper's path
+  local w="$out/q/$(basename "$1" .c).cpp"
+  printf '/* %s as C++ */\nextern "C" {\n#include "%s"\n}\n' "$1" "$PWD/$1" > "$w"
+  echo "$w"
+}
 for t in "${targets[@]}"; do
-  "$CC" "${FLAGS[@]}" "tests/fuzz/$t.c" "${LIB[@]}" -lm -o "$out/$t"
+  if [ "$t" = fuzz_ctrl_step_fixed ]; then
+    mkdir -p "$out/q"
+    qsrc=()
+    for f in firmware/src/*.c; do
+      [ "$(basename "$f")" = vdc_fastmath.c ] || qsrc+=("$(cxx_wrap "$f")")
+    done
+    "${CLANGXX:-clang++}" -std=c++20 -DVDC_REAL_Q -DVDC_PRESET_PLANAR3 -g -O1 -fsanitize=fuzzer,address,undefined \
+      -fno-sanitize-recover=all -fno-omit-frame-pointer -Ifirmware/include -Ifirmware/src \
+      "$(cxx_wrap "tests/fuzz/$t.c")" "${qsrc[@]}" firmware/src/vdc_qreal.cpp -o "$out/$t"
+  else
+    "$CC" "${FLAGS[@]}" "tests/fuzz/$t.c" "${LIB[@]}" -lm -o "$out/$t"
+  fi
   corpus="$out/corpus/$t"
   mkdir -p "$corpus" "$out/artifacts/$t"
   cp -n tests/fuzz/corpus/$t/* "$corpus"/ 2>/dev/null || true

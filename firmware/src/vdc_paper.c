@@ -61,8 +61,8 @@ void vdc_paper_arm(vdc_arm_params_t *a, int k)
             a->joint_p[i][0] = L[i - 1];
         }
         vdc_m3_identity(a->joint_R[i]);
-        a->q_min[i] = VDC_R(-2.0) * VDC_PI;
-        a->q_max[i] = VDC_R(2.0) * VDC_PI;
+        a->q_min[i] = -VDC_TWO_PI;
+        a->q_max[i] = VDC_TWO_PI;
     }
     a->tool_p[0] = L[2];
     a->tool_p[1] = VDC_R(0.0);

@@ -73,6 +73,9 @@
 #define vdc_isfinite(x) (((x) == (x)) && (((x) - (x)) == VDC_R(0.0)))
 
 #define VDC_PI VDC_R(3.14159265358979323846)
+/** 2 pi as its own literal: in fixed point 2 VDC_PI can lie one step off round(2 pi 2^32), the parameter table's
+ *  bound (in float and double the two are the same bits) */
+#define VDC_TWO_PI VDC_R(6.28318530717958647692)
 #endif /* VDC_CFFI */
 
 #endif /* VDC_MATH_H */
