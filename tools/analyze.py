@@ -20,7 +20,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 OUT = ROOT / "build" / "analysis"
 BASELINE = ROOT / "firmware" / "analysis_baseline.json"
 SRC = sorted(str(p) for p in (ROOT / "firmware" / "src").glob("*.c"))
-INC = ["-I" + str(ROOT / "firmware" / "include"), "-I" + str(ROOT / "firmware" / "src")]
+# the C builds only: the fixed-point build (VDC_REAL_Q) compiles these sources as C++ (docs/fixed-point.md), where
+# vdc_real is a class; in C that configuration is a struct no C code does arithmetic on, so cppcheck's C view of it
+# would be false findings. It is checked by the compilers' warnings, the fuzzer and the sanitizers instead.
+INC = ["-I" + str(ROOT / "firmware" / "include"), "-I" + str(ROOT / "firmware" / "src"), "-UVDC_REAL_Q"]
 
 
 def run(cmd):

@@ -33,7 +33,6 @@
 #include <stdint.h>
 #endif
 
-#define VDC_QREAL_FRAC 32 /**< fractional bits of vdc_real in the fixed-point build */
 
 #ifdef __cplusplus
 extern "C" {
