@@ -76,6 +76,14 @@ def test_multiply_and_divide_are_the_exactly_rounded_result(q3):
 def test_add_subtract_saturate_and_count(q3):
     lib = q3.lib
     before = lib.vdc_qreal_saturations()
+    expect = 0
+    # every magnitude, and many near the format's limit, where the sums overflow
+    for a, b in zip(operands(2000, 0, 63) + operands(2000, 62, 63), operands(2000, 0, 63) + operands(2000, 62, 63)):
+        for got, exact in ((lib.vdc_qreal_add_c(a, b), a + b), (lib.vdc_qreal_sub_c(a, b), a - b)):
+            expect += abs(exact) > MAX
+            assert got == sat(exact), (a, b)
+    assert expect > 100 and lib.vdc_qreal_saturations() - before == expect
+    before = lib.vdc_qreal_saturations()
     half = MAX // 2 + 1
     assert lib.vdc_qreal_mul_c(half, 2 * ONE) == MAX   # 2^62 * 2 = 2^63: beyond
     assert lib.vdc_qreal_mul_c(-half, 2 * ONE) == -MAX

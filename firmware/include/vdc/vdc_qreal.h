@@ -44,6 +44,9 @@ uint32_t vdc_qreal_saturations(void);
 int64_t vdc_qreal_mul_full(int64_t a, int64_t b);
 /** The operators' multiply (C++'s inline vdc_qreal_mul below), callable from C: the same result. */
 int64_t vdc_qreal_mul_c(int64_t a, int64_t b);
+/** The operators' add and subtract (inline in C++), callable from C. */
+int64_t vdc_qreal_add_c(int64_t a, int64_t b);
+int64_t vdc_qreal_sub_c(int64_t a, int64_t b);
 /** a / n for an integer n = 1 ... 65536 as the operators divide by such a constant (vdc_qreal_div_small below):
  *  vdc_qreal_div(a, n 2^32)'s result. */
 int64_t vdc_qreal_div_small_c(int64_t a, uint32_t n);
@@ -148,18 +151,16 @@ VDC_QREAL_INLINE int64_t vdc_qreal_sub(int64_t a, int64_t b)
     return r;
 }
 
-/** not constexpr: a literal beyond Q31.32 calls it, which the compiler refuses in a consteval function */
-void vdc_qreal_literal_beyond_q31_32(void);
-
 /** The literal x as a raw Q31.32 integer, rounded to nearest; the compiler evaluates it. */
 consteval int64_t vdc_qreal_lit(double x)
 {
     const double s = x * 4294967296.0;
     const double h = (s < 0.0) ? (s - 0.5) : (s + 0.5);
+    int64_t beyond_q31_32 = 1;
     if (!(h < 9223372036854775807.0 && h > -9223372036854775807.0)) {
-        vdc_qreal_literal_beyond_q31_32();
+        beyond_q31_32 = 0;   /* the division below is then no constant expression: the literal does not compile */
     }
-    return (int64_t)h;
+    return (int64_t)h / beyond_q31_32;
 }
 
 class vdc_qreal {

@@ -60,11 +60,9 @@ class Vdc:
 
     def carr(self, values, n: int | None = None):
         """A new vdc_real[] holding values (flattened)."""
-        if self.variant == "q3":
-            from .qreal import to_raw
-            v = np.ascontiguousarray(to_raw(values).ravel())
-        else:
-            v = np.ascontiguousarray(np.asarray(values, dtype=self.dtype).ravel())
+        if self.variant == "q3" and np.asarray(values).dtype.kind not in "iu":
+            raise TypeError("the fixed-point build's arrays hold raw Q31.32 integers: convert with qreal.to_raw")
+        v = np.ascontiguousarray(np.asarray(values, dtype=self.dtype).ravel())
         buf = self.ffi.new(f"vdc_real[{max(n or v.size, 1)}]")
         self.arr(buf)[: v.size] = v
         return buf

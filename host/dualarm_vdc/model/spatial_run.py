@@ -301,14 +301,16 @@ class RunLog:
         self._write(ut, "COMMAND", c.encode())
         d = self.T["DIAG"]()
         d.utime, d.cycle = ut, k
-        for name, dims in zip(d.__slots__, d.__dimensions__):
+        for name, tn, dims in zip(d.__slots__, d.__typenames__, d.__dimensions__):
             if name not in self.diag_fields:
                 continue
-            v = self.vdc.arr(getattr(ctl.diag, name)) if dims else float(getattr(ctl.diag, name))
-            if dims:     # the C arrays are at the preset's maximum sizes: the LCM type's leading part of each axis
-                full = v.reshape(self.diag_fields[name])
-                v = full[tuple(slice(0, n) for n in dims)].astype(float).tolist()
-            setattr(d, name, v)
+            if not dims:   # a scalar: as the message's type has it (q_sat, an integer count)
+                x = getattr(ctl.diag, name)
+                setattr(d, name, float(x) if tn in ("float", "double") else int(x))
+                continue
+            v = self.vdc.arr(getattr(ctl.diag, name))
+            full = v.reshape(self.diag_fields[name])   # the C arrays at the preset's maximum sizes: the LCM type's
+            setattr(d, name, full[tuple(slice(0, n) for n in dims)].astype(float).tolist())   # leading part of each axis
         d.cycle_ns, d.fresh = int(ctl.step_ns), 1
         self._write(ut, "DIAG", d.encode())
         self._write(ut, "SETPOINT", self.msgs.setpoint(k, ut, float(ctl.diag.t)))
