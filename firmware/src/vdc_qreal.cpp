@@ -124,6 +124,9 @@ int64_t vdc_qreal_mul_full(int64_t a, int64_t b)
 
 int64_t vdc_qreal_mul_c(int64_t a, int64_t b) { return vdc_qreal_mul(a, b); }
 int64_t vdc_qreal_add_c(int64_t a, int64_t b) { return vdc_qreal_add(a, b); }
+#if VDC_QREAL_HOST
+int64_t vdc_qreal_from_double(double x) { return vdc_qreal(x).raw; }
+#endif
 int64_t vdc_qreal_sub_c(int64_t a, int64_t b) { return vdc_qreal_sub(a, b); }
 
 int64_t vdc_qreal_div_small_c(int64_t a, uint32_t n) { return vdc_qreal_div_small(a, n); }

@@ -126,6 +126,29 @@ def test_sine_and_cosine_within_their_bound(q3):
     assert worst > 1.0   # the table's interpolation error is there, and within its bound
 
 
+def test_a_nan_measurement_is_refused_not_lost(q3):
+    """The host's conversion into the fixed-point build (the in-process loop's, vdc_qreal's constructor): rounded to
+    nearest, saturated, and a NaN sent to the format's limit, which the controller's input check refuses and
+    names; a zero would have been taken as a reading."""
+    lib, ffi = q3.lib, q3.ffi
+    assert lib.vdc_qreal_from_double(1.5) == 3 * ONE // 2 and lib.vdc_qreal_from_double(-2.5 / ONE) == -3
+    assert lib.vdc_qreal_from_double(float("inf")) == MAX and lib.vdc_qreal_from_double(-1e30) == -MAX
+    assert lib.vdc_qreal_from_double(float("nan")) == MAX
+    d3 = load("d3")
+    sc = S.load(sets=['run.controller_scalar="fixed"'])
+    p = ffi.from_buffer("vdc_ctrl_params_t *", bytearray(qreal.to_q(d3, S.ctrl_params(d3, sc, 1), "vdc_ctrl_params_t")))
+    c, m, o = q3.new("vdc_ctrl_t"), q3.new("vdc_meas_t"), q3.new("vdc_output_t")
+    assert lib.vdc_ctrl_init(p, c, ffi.NULL) == 0
+    q = qreal.from_q(q3, p, "vdc_ctrl_params_t")
+    q3.arr(m.q, (2, 3))[:] = qreal.to_raw([[q[f"arm[{k}].q_min[{i}]"] / 2 + q[f"arm[{k}].q_max[{i}]"] / 2
+                                              for i in range(3)] for k in range(2)])
+    q3.arr(m.q, (2, 3))[1, 2] = lib.vdc_qreal_from_double(float("nan"))
+    dt = ffi.new("vdc_real *", [int(qreal.to_raw(1e-3))])[0]
+    st = lib.vdc_ctrl_step(p, c, m, ffi.NULL, dt, o, ffi.NULL)
+    assert st == lib.VDC_ERR_INPUT_RANGE and o.bad_index == lib.VDC_IDX_Q + 1 * 3 + 2
+    assert np.all(q3.arr(o.tau) != MAX)   # the safe output, not the saturated value
+
+
 def test_layouts_agree_and_parameters_convert_with_their_names():
     d3, q3 = load("d3"), load("q3")
     for ctype in ("vdc_ctrl_params_t", "vdc_meas_t", "vdc_output_t", "vdc_diag_t", "vdc_ctrl_t"):

@@ -58,6 +58,10 @@ int64_t vdc_qreal_sqrt(int64_t x);
 int64_t vdc_qreal_exp(int64_t x);
 /** sin and cos of a raw angle [rad]. */
 void vdc_qreal_sincos(int64_t a, int64_t *s, int64_t *c);
+#if VDC_QREAL_HOST
+/** The host's conversion of a double (vdc_qreal's explicit constructor), callable from C. */
+int64_t vdc_qreal_from_double(double x);
+#endif
 /** The saturation counter (read it with vdc_qreal_saturations()). */
 extern uint32_t vdc_qreal_sat;
 #ifdef __cplusplus
@@ -183,7 +187,8 @@ public:
         return q;
     }
 #if VDC_QREAL_HOST
-    /** host only (the plant's side of the interface): round to nearest, saturate, NaN to 0 */
+    /** host only (the plant's side of the interface): round to nearest (ties away from zero), saturate; NaN to
+     *  the format's limit, which every input range of the controller refuses (a NaN sensor value is not lost) */
     explicit vdc_qreal(double x) : raw(from_double(x)) {}
     explicit vdc_qreal(float x) : raw(from_double((double)x)) {}
     explicit operator double() const { return (double)raw * (1.0 / 4294967296.0); }
@@ -192,7 +197,7 @@ public:
     {
         const double s = x * 4294967296.0;
         if (!(s == s)) {
-            return 0;
+            return INT64_MAX;
         }
         if (s >= 9223372036854775807.0) {
             return INT64_MAX;
