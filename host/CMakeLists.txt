@@ -89,6 +89,24 @@ target_link_libraries(vdc_ctrl_app PRIVATE vdc_f ${LCM_LIB} Threads::Threads)
 set_target_properties(vdc_ctrl_app PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
 target_compile_options(vdc_ctrl_app PRIVATE -Wall -Wextra -Werror -Wno-unused-parameter)
 
+# The same controller process on the fixed-point build (vdc_q3: Q31.32, the planar3 preset, docs/fixed-point.md):
+# its platform sources compiled as C++ through wrappers that keep C linkage, as the library's are
+if(VDC_BUILD_Q)
+  set(_app_q_sources)
+  foreach(src main.c app.c app_posix.c app_msgs.c params_file.c link_lcm.c link_can.c param_rx.c param_app.c sha256.c
+              can_rx.c can_fd.c can_crc.c persist_file.c)
+    set(_w ${CMAKE_CURRENT_BINARY_DIR}/app_q/${src}.cpp)
+    file(CONFIGURE OUTPUT ${_w} CONTENT "/* generated: ${src} compiled as C++ for the fixed-point build */\nextern \"C\" {\n#include \"${POSIX_DIR}/${src}\"\n}\n")
+    list(APPEND _app_q_sources ${_w})
+  endforeach()
+  add_executable(vdc_ctrl_app_q3 ${_app_q_sources} ${CAN_GEN_DIR}/dualarm_vdc.c ${CAN_GEN_DIR}/dualarm_vdc_fd.c ${LCM_GEN_C})
+  target_include_directories(vdc_ctrl_app_q3 PRIVATE ${POSIX_DIR} ${LCM_GEN_DIR}/c ${CAN_GEN_DIR})
+  target_include_directories(vdc_ctrl_app_q3 SYSTEM PRIVATE ${LCM_INCLUDE_DIR})
+  target_link_libraries(vdc_ctrl_app_q3 PRIVATE vdc_q3 ${LCM_LIB} Threads::Threads)
+  set_target_properties(vdc_ctrl_app_q3 PROPERTIES BUILD_RPATH ${LCM_LIB_DIR})
+  target_compile_options(vdc_ctrl_app_q3 PRIVATE -Wall -Wextra -Werror -Wno-unused-parameter -Wno-missing-field-initializers)
+endif()
+
 # The plant host of host-in-the-loop (host/hil): the plant, one transport
 # (LCM with the lcm-gen C++ types, or CAN over slcan / SocketCAN with the
 # cantools codec), the real-time clock, fault injection and the log.

@@ -493,7 +493,7 @@ bool Run::read_injects(std::string &err) {
 // ---- plant and the controller's parameters (the setpoint channel recomputes its reference)
 bool Run::open_parts(std::string &err) {
     if (!read_plant(a.plant, pp, err)) return false;
-    if (params_file_read(a.ctrl.c_str(), &cp, sizeof cp, uint32_t(sizeof(vdc_real))) != 0) {
+    if (params_file_read(a.ctrl.c_str(), &cp, sizeof cp, VDC_SCALAR_CODE) != 0) {
         err.clear();   // params_file_read said why
         return false;
     }

@@ -213,3 +213,29 @@ def test_closed_loop_agrees_with_the_float_build(algorithm):
     assert q_paper <= 1.5 * d_paper
     if algorithm != 2:
         assert q_paper <= 0.005
+
+
+def test_the_fixed_point_controller_process_reads_its_own_parameters_only(tmp_path):
+    """vdc_ctrl_app_q3 (the POSIX controller process on the fixed-point build): it takes a parameter file of its
+    own scalar code (0x108, qreal.to_q's bytes) and refuses a double planar3 file of the very same size, which read
+    as raw integers would be other numbers; its planar3 preset has no CAN FD link, which it says."""
+    import subprocess
+    from dualarm_vdc.core.paths import native as build_dir
+    from dualarm_vdc.jobs.hil_setup import write_params
+    app = build_dir() / "vdc_ctrl_app_q3"
+    d3 = load("d3")
+    sc = S.load(sets=['run.controller_scalar="fixed"'])
+    cp = S.ctrl_params(d3, sc, 1)
+    dbl, fix = tmp_path / "d3.bin", tmp_path / "q3.bin"
+    write_params(dbl, d3, cp)
+    write_params(fix, d3, qreal.to_q(d3, cp, "vdc_ctrl_params_t"))
+    assert dbl.stat().st_size == fix.stat().st_size
+    r = subprocess.run([str(app), "--params", str(dbl)], capture_output=True, text=True, timeout=10)
+    assert r.returncode == 2 and "of scalar 8; this build needs" in r.stderr and "of scalar 264" in r.stderr
+    r = subprocess.run([str(app), "--params", str(fix), "--transport", "canfd"], capture_output=True, text=True,
+                       timeout=10)
+    assert r.returncode == 2 and "carry 7 joints per arm" in r.stderr and "planar3" in r.stderr
+    # the right file passes the check and the controller's init: the process stops only at its link, absent here
+    r = subprocess.run([str(app), "--params", str(fix), "--transport", "can", "--can-link", str(tmp_path / "none")],
+                       capture_output=True, text=True, timeout=10)
+    assert r.returncode == 1 and "cannot link" in r.stderr and "param" not in r.stderr, r.stderr

@@ -116,8 +116,8 @@ def test_a_bad_parameter_set_is_refused_over_the_link(tmp_path, case):
     finally:
         q.stop()
     assert ack["code"] == 2
-    assert ("CRC" in ack["message"]) if case == "crc" else ("8-byte scalars" in ack["message"] and
-                                                            "4-byte" in ack["message"])
+    assert ("CRC" in ack["message"]) if case == "crc" else ("of scalar 8;" in ack["message"] and
+                                                            "of scalar 4" in ack["message"])
 
 
 def test_a_configuration_refused_by_the_image_is_named_by_the_host(tmp_path):

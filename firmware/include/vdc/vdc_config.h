@@ -41,6 +41,14 @@ typedef float vdc_real;
 #define VDC_R(x) ((vdc_real)(x))
 #endif
 
+/** The scalar's code in parameter files and stores: its size for float (4) and double (8); the fixed-point
+ *  build's 8-byte words are told apart from double's by 0x100 (264). */
+#if defined(VDC_REAL_Q)
+#define VDC_SCALAR_CODE 0x108u
+#else
+#define VDC_SCALAR_CODE ((uint32_t)sizeof(vdc_real))
+#endif
+
 /*
  * Presets: the maximum dimensions, chosen at build time. They size every array of the
  * parameters, the state and the output; loops run to the configured n, m and n_ch, never to these.

@@ -52,6 +52,12 @@ void app_cmd_to_msg(const app_cmd_t *c, dualarm_command_t *msg)
         }                                     \
     } while (0)
 
+/* the build's dimensions (its preset, vdc_config.h) against the message's (7 joints, 6 rows, 10 link parameters):
+ * a planar3 build fills the leading part of each, the rest stays 0 */
+#define MSG_ND ((VDC_MAX_DOF < 7) ? VDC_MAX_DOF : 7)
+#define MSG_NT ((VDC_TASK_MAX < 6) ? VDC_TASK_MAX : 6)
+#define MSG_NP ((VDC_LINK_NP_MAX < 10) ? VDC_LINK_NP_MAX : 10)
+
 void app_diag_to_msg(const app_t *a, int64_t cycle, dualarm_diagnostics_t *msg)
 {
     const vdc_diag_t *d = &a->diag;
@@ -65,18 +71,18 @@ void app_diag_to_msg(const app_t *a, int64_t cycle, dualarm_diagnostics_t *msg)
     CP(msg->x_obj_d, d->x_obj_d, 3);
     CP(msg->x_obj_r, d->x_obj_r, 3);
     for (k = 0; k < VDC_NARMS; ++k) {
-        CP(msg->f_int[k], d->f_int[k], 6);
-        CP(msg->f_ext[k], d->f_ext[k], 6);
-        CP(msg->f_int_d[k], d->f_int_d[k], 6);
-        CP(msg->inner_e[k], d->inner_e[k], 6);
-        CP(msg->x_err[k], d->x_err[k], 6);
-        CP(msg->qd_r[k], d->qd_r[k], 7);
-        CP(msg->qdd_r[k], d->qdd_r[k], 7);
-        CP(msg->tau_link[k], d->tau_link[k], 7);
-        CP(msg->tau_joint[k], d->tau_joint[k], 7);
-        CP(msg->tau_f[k], d->tau_f[k], 7);
-        for (i = 0; i < 7; ++i) {
-            CP(msg->theta_link[k][i], d->theta_link[k][i], 10);
+        CP(msg->f_int[k], d->f_int[k], MSG_NT);
+        CP(msg->f_ext[k], d->f_ext[k], MSG_NT);
+        CP(msg->f_int_d[k], d->f_int_d[k], MSG_NT);
+        CP(msg->inner_e[k], d->inner_e[k], MSG_NT);
+        CP(msg->x_err[k], d->x_err[k], MSG_NT);
+        CP(msg->qd_r[k], d->qd_r[k], MSG_ND);
+        CP(msg->qdd_r[k], d->qdd_r[k], MSG_ND);
+        CP(msg->tau_link[k], d->tau_link[k], MSG_ND);
+        CP(msg->tau_joint[k], d->tau_joint[k], MSG_ND);
+        CP(msg->tau_f[k], d->tau_f[k], MSG_ND);
+        for (i = 0; i < MSG_ND; ++i) {
+            CP(msg->theta_link[k][i], d->theta_link[k][i], MSG_NP);
             CP(msg->theta_joint[k][i], d->theta_joint[k][i], 4);
         }
         msg->manipulability[k] = (float)d->manipulability[k];

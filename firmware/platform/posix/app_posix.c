@@ -15,7 +15,7 @@ int64_t app_clock_ns(void)
 int app_init(app_t *a, const char *params_path, double dt)
 {
     static vdc_ctrl_params_t p;
-    if (params_file_read(params_path, &p, sizeof(p), (uint32_t)sizeof(vdc_real)) != 0) {
+    if (params_file_read(params_path, &p, sizeof(p), VDC_SCALAR_CODE) != 0) {
         return -1;
     }
     if (app_init_params(a, &p, dt) == 0) {

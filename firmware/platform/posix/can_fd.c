@@ -7,9 +7,8 @@
 #include "can_rx.h"
 #include "dualarm_vdc_fd.h"
 
-#if VDC_MAX_DOF < CAN_FD_JOINTS
-#error "the CAN FD frames carry 7 joints per arm: build with a preset of 7 (the default)"
-#endif
+/* The CAN FD frames carry 7 joints per arm: a build of a smaller preset (planar3) has no CAN FD link; its
+ * controller process refuses --transport canfd (main.c), and the frame functions below refuse every frame. */
 
 #define ID_STATE_A 0x140u
 #define ID_STATE_B 0x240u
@@ -61,6 +60,7 @@ int can_fd_rx_repeat(const can_fd_rx_t *r, uint32_t id, const uint8_t *d, int le
     return (r->have & (1u << b)) != 0u && alive == r->alive;
 }
 
+#if VDC_MAX_DOF >= CAN_FD_JOINTS
 /* arm b's 64-byte state frame (STATE_FD_A and STATE_FD_B share the layout) into the set */
 static void unpack_state(can_fd_rx_t *r, int b, const uint8_t *d)
 {
@@ -181,6 +181,21 @@ int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t da
     }
     return n;
 }
+
+#else
+int can_fd_rx_frame(can_fd_rx_t *r, app_link_t *link, uint32_t id, const uint8_t *d, int len, app_state_t *st)
+{
+    (void)id, (void)d, (void)len, (void)st;
+    drop(r, link);
+    return -1;
+}
+
+int can_fd_tx_command(const app_cmd_t *c, uint32_t id[3], int len[3], uint8_t data[3][CAN_FD_MAX_LEN])
+{
+    (void)c, (void)id, (void)len, (void)data;
+    return 0;
+}
+#endif
 
 int slcan_format_fd_frame(char *buf, uint32_t id, const uint8_t *d, int len)
 {

@@ -28,7 +28,9 @@
  * cycle, 7 joints and the 6-D wrench of an arm each, answered by CMD_FD_A,
  * CMD_FD_B and STATUS_FD; slcan's FD lines ('b', 'd') carry them.
  */
+#ifndef _GNU_SOURCE /* C++ compilers define it (the fixed-point build) */
 #define _GNU_SOURCE /* cfmakeraw, ppoll */
+#endif
 #include <errno.h>
 #include <fcntl.h>
 #include <lcm/eventlog.h>

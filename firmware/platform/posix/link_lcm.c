@@ -9,7 +9,9 @@
  * this thread reads the group's UDP packets itself (LCM's short-message
  * format LC02: magic, sequence number, channel, NUL, payload), one wake-up.
  * Publishing always goes through liblcm. */
+#ifndef _GNU_SOURCE /* C++ compilers define it (the fixed-point build) */
 #define _GNU_SOURCE /* ppoll */
+#endif
 #include <arpa/inet.h>
 #include <errno.h>
 #include <lcm/lcm.h>
@@ -178,7 +180,7 @@ static int direct_handle(lcm_ctx_t *x, int timeout_ms, int expect_spin_us)
         }
         got = 1;
         x->pkt[n] = 0;
-        nul = n > 8 ? memchr(b + 8, 0, (size_t)n - 8) : NULL;
+        nul = n > 8 ? (const char *)memchr(b + 8, 0, (size_t)n - 8) : NULL;
         if (n < 8 || nul == NULL || b[0] != 'L' || b[1] != 'C' || b[2] != '0' || b[3] != '2') {
             x->a->link.rx_bad_decode++; /* not an LCM short message (or a fragment: none of ours is one) */
             continue;

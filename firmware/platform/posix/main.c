@@ -28,7 +28,9 @@
  * <prefix>LINK for every accepted state. CAN: see link_can.c. Stops on
  * SIGINT/SIGTERM or after --idle-exit-s seconds without any valid state.
  */
+#ifndef _GNU_SOURCE /* C++ compilers define it (the fixed-point build) */
 #define _GNU_SOURCE /* sched_setaffinity */
+#endif
 #include <errno.h>
 #include <sched.h>
 #include <signal.h>
@@ -269,6 +271,11 @@ int main(int argc, char **argv)
         rc = link_lcm_run(&app, &o, &g_stop);
     } else if (strcmp(transport, "can") == 0 || strcmp(transport, "canfd") == 0) {
         o.can_fd = strcmp(transport, "canfd") == 0;
+        if (o.can_fd && VDC_MAX_DOF < 7) {
+            fprintf(stderr, "vdc_ctrl_app: --transport canfd: its frames carry 7 joints per arm, this build's preset "
+                            "(%s) has %d\n", VDC_PRESET_NAME, VDC_MAX_DOF);
+            return 2;
+        }
         rc = link_can_run(&app, &o, &g_stop);
     } else {
         fprintf(stderr, "vdc_ctrl_app: unknown transport %s (lcm, can or canfd)\n", transport);

@@ -63,7 +63,7 @@ int param_app_apply(void *ctx, const uint8_t *file, uint32_t len, int32_t *detai
 {
     static vdc_ctrl_params_t p;
     param_app_t *pa = (param_app_t *)ctx;
-    if (params_parse(file, len, &p, sizeof p, (uint32_t)sizeof(vdc_real), err, err_len) != 0) {
+    if (params_parse(file, len, &p, sizeof p, VDC_SCALAR_CODE, err, err_len) != 0) {
         return PRX_FILE_REFUSED;
     }
     if (app_init_params(pa->check, &p, pa->dt) != 0) {

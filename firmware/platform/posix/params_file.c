@@ -48,7 +48,8 @@ int params_parse(const uint8_t *buf, size_t n, void *dst, size_t size, uint32_t 
     }
     if (le32_get(buf + 8) != (uint32_t)size || le32_get(buf + 12) != real_size) {
         const uint32_t v[4] = {le32_get(buf + 8), le32_get(buf + 12), (uint32_t)size, real_size};
-        msg(err, errlen, "holds %u bytes of %u-byte scalars; this build needs %u bytes of %u-byte scalars", v, 4);
+        msg(err, errlen, "holds %u bytes of scalar %u; this build needs %u bytes of scalar %u "
+                         "(4 float, 8 double, 264 Q31.32)", v, 4);
         return -1;
     }
     if (n != 24u + size) {

@@ -28,10 +28,17 @@ def _header(magic: bytes, payload: bytes, scalar: int) -> bytes:
         zlib.crc32(payload).to_bytes(4, "little") + bytes(4)
 
 
+SCALAR_FIXED = 0x108   # vdc_config.h's VDC_SCALAR_CODE of the fixed-point build (8-byte Q31.32 words)
+
+
 def write_params(path: pathlib.Path, vdc, cp) -> None:
-    """The controller's parameter file: header (magic, version, size, scalar size, CRC-32) + struct."""
-    payload = bytes(vdc.ffi.buffer(cp))
-    path.write_bytes(_header(b"VDCP", payload, np.dtype(vdc.dtype).itemsize) + payload)
+    """The controller's parameter file: header (magic, version, size, scalar code, CRC-32) + struct. The scalar
+    code is the scalar's size (4 float, 8 double); for the fixed-point build (cp: its bytes, qreal.to_q) 0x108."""
+    if isinstance(cp, (bytes, bytearray)):
+        payload, code = bytes(cp), SCALAR_FIXED
+    else:
+        payload, code = bytes(vdc.ffi.buffer(cp)), np.dtype(vdc.dtype).itemsize
+    path.write_bytes(_header(b"VDCP", payload, code) + payload)
 
 
 def stop_process(proc, timeout_s: float = 5.0) -> None:
