@@ -5,6 +5,8 @@ set(_dst dualarm_vdc/_native)
 install(TARGETS vdc_f_shared vdc_d_shared vdc_f3_shared vdc_d3_shared dp_plant dp_sim_f dp_sim_d LIBRARY DESTINATION ${_dst})
 if(VDC_BUILD_Q)   # the fixed-point build (docs/fixed-point.md)
   install(TARGETS vdc_q3_shared dp_sim_q3 LIBRARY DESTINATION ${_dst})
+  install(TARGETS vdc_ctrl_app_q3 RUNTIME DESTINATION ${_dst})
+  set_target_properties(vdc_ctrl_app_q3 PROPERTIES INSTALL_RPATH "$ORIGIN/../../lib")
 endif()
 # liblcm comes from the lcm wheel, a dependency, installed beside this package in site-packages/lib
 install(TARGETS vdc_ctrl_app dp_hil RUNTIME DESTINATION ${_dst})
