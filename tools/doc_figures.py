@@ -525,12 +525,16 @@ def monte_carlo_fixed(st: dict) -> str:
     v = d.pivot_table(index=keys, columns=col, values="stable", aggfunc="first")
     differ = v[v["float"].astype(bool) != v["fixed"].astype(bool)]
     both_unstable = int((~v["float"].astype(bool) & ~v["fixed"].astype(bool)).sum())
-    out = [f"{len(d)} runs: {len(v)} samples, algorithm 1, each on both builds. Stable by the batch criterion: "
-           + ", ".join(f"{b} {n} of {k}" for b, (n, k) in sorted(stable.items())) + f"; unstable on both: "
-           f"{both_unstable}; verdicts that differ: {len(differ)}"
-           + (" (" + ", ".join(f"run.seed {int(i[keys.index('set.run.seed')])}" for i in differ.index) + ")"
-              if len(differ) else "") + ". Saturations in the fixed-point runs: at most "
-           f"{int(d[d[col] == 'fixed']['fixed_point_saturations'].max())}.", "",
+
+    def verdict(x) -> str:
+        return "stable" if bool(x) else "unstable"
+    why = [f"run.seed {int(i[keys.index('set.run.seed')])}: float {verdict(r['float'])}, fixed {verdict(r['fixed'])}, "
+           f"double (the reference) {verdict(r['double'])}" for i, r in differ.iterrows()] if "double" in v else []
+    out = [f"{len(d)} runs: {len(v)} samples, algorithm 1, each on the float, the fixed-point and the double build. "
+           "Stable by the batch criterion: " + ", ".join(f"{b} {n} of {k}" for b, (n, k) in sorted(stable.items()))
+           + f"; unstable on float and fixed: {both_unstable}; verdicts that differ between float and fixed: "
+           f"{len(differ)}" + (" (" + "; ".join(why) + ")" if why else "") + ". Saturations in the fixed-point runs: "
+           f"at most {int(d[d[col] == 'fixed']['fixed_point_saturations'].max())}.", "",
            "| metric (median / 95th percentile) | float | fixed |", "| --- | --- | --- |"]
     for m, label in MC_ROWS:
         cells = []

@@ -29,6 +29,26 @@ constexpr int ND = VDC_MAX_DOF < 7 ? VDC_MAX_DOF : 7;
 constexpr int NT = VDC_TASK_MAX < 6 ? VDC_TASK_MAX : 6;
 constexpr int NP = VDC_LINK_NP_MAX < 10 ? VDC_LINK_NP_MAX : 10;
 
+// a measurement as the controller gets it: the float and the fixed-point build as the wire carries it (STATE's
+// floats, then the build's scalar), so that the loop in process hands them what their controller process receives
+// over LCM; the double build, the reference, the plant's double itself
+#if defined(VDC_REAL_DOUBLE)
+inline vdc_real meas_value(double x) { return x; }
+#else
+inline vdc_real meas_value(double x) { return static_cast<vdc_real>(static_cast<float>(x)); }
+#endif
+// a torque as the plant gets it: as COMMAND carries it (a float) from the float and the fixed-point build, the
+// double build's own
+#if defined(VDC_REAL_DOUBLE)
+inline double command_value(vdc_real x) { return x; }
+#else
+inline double command_value(vdc_real x) { return static_cast<double>(static_cast<float>(x)); }
+#endif
+template <typename A>
+inline void copy_meas(A *dst, const double *src, int n) {
+    for (int i = 0; i < n; ++i) dst[i] = meas_value(src[i]);
+}
+
 namespace {
 int64_t now_ns() {
     timespec ts;
@@ -165,11 +185,11 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
         vdc_meas_t m;
         std::memset(&m, 0, sizeof m);
         for (int a = 0; a < 2; ++a) {
-            copy_n(m.q[a], pm.q[a], nd[a]);
-            copy_n(m.qd[a], pm.qd[a], nd[a]);
-            copy_n(m.wrench[a], pm.wrench[a], 6);
+            copy_meas(m.q[a], pm.q[a], nd[a]);
+            copy_meas(m.qd[a], pm.qd[a], nd[a]);
+            copy_meas(m.wrench[a], pm.wrench[a], 6);
         }
-        m.f_contact = static_cast<vdc_real>(pm.f_contact);
+        m.f_contact = meas_value(pm.f_contact);
         vdc_output_t out;
         vdc_diag_t dg;
         std::memset(&dg, 0, sizeof dg);
@@ -184,7 +204,7 @@ int64_t dp_sim_run(dp_sim_t *s, int64_t n) {
         copy_n(&tau_applied[0][0], &s->tau[0][0], 2 * DP_MAX_DOF);
         for (int a = 0; a < 2; ++a)
             for (int i = 0; i < DP_MAX_DOF; ++i) {
-                s->tau[a][i] = i < nd[a] ? static_cast<double>(out.tau[a][i]) : 0.0;
+                s->tau[a][i] = i < nd[a] ? command_value(out.tau[a][i]) : 0.0;
                 s->st.max_abs_tau = std::max(s->st.max_abs_tau, std::fabs(s->tau[a][i]));
             }
         s->st.max_violation_pos = std::max(s->st.max_violation_pos, gt.violation_pos);

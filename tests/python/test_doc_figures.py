@@ -176,6 +176,6 @@ def test_the_fixed_point_monte_carlo_is_the_kept_sweep():
     import pandas as pd
     d = pd.read_parquet(ROOT / "docs" / "results" / "sweeps" / "monte_carlo_fixed.parquet")
     counts = d.groupby("set.run.controller_scalar").size().to_dict()
-    assert counts == {"float": 250, "fixed": 250} and set(d["algorithm"]) == {1}
+    assert counts == {"float": 250, "fixed": 250, "double": 250} and set(d["algorithm"]) == {1}
     assert load_tool("doc_figures").main(["--check", "--blocks", "monte-carlo-fixed",
                                           str(ROOT / "docs" / "fixed-point.md")]) == 0

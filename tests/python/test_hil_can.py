@@ -205,3 +205,37 @@ def test_a_stall_after_an_old_hold_blends_from_the_command_the_plant_holds(tmp_p
     before = C["tau"][np.nonzero(C["cycle"] == k - 1)[0][-1]]
     after = C["tau"][np.nonzero(C["cycle"] == k + n)[0][0]]
     assert np.abs(after - before).max() < 2.0, after - before
+
+
+def test_the_fixed_point_controller_process_closes_the_loop_over_can(tmp_path):
+    """The controller process on the fixed-point build (vdc_ctrl_app_q3: Q31.32, the planar3 preset,
+    docs/fixed-point.md) against the plant host over CAN, run.controller_scalar = "fixed". Against the in-process
+    loop on the same build it keeps the float process's bounds (the DBC's quantisation: joints within one q LSB,
+    the object within 50 um, torques within 3 N m RMS), with no saturation. Broken frames are rejected and
+    counted as the float process does. A NaN travels as "not available" and reaches the controller as the
+    format's limit (fixed point has no NaN), which the input check refuses as out of range and names."""
+    fixed = ["--set", 'run.controller_scalar="fixed"']
+    H, transport = hil(tmp_path / "clean", "--cycles", "1000", *fixed)
+    assert sorted(i["writer"] for i in logs.run_info(tmp_path / "clean" / "algorithm_1.lcmlog")) == \
+        ["dp_hil", "vdc_ctrl_app"]
+    assert (tmp_path / "clean" / "ctrl_params_q3.bin").is_file()
+    sim = Sim(S.load(sets=['run.controller_scalar="fixed"']), 1, tmp_path / "in.lcmlog")
+    sim.run(1000)
+    sim.close()
+    P = logs.read(tmp_path / "in.lcmlog")
+    cyc = np.arange(1000)
+    ih, ip = _align(H["TRUTH"], cyc, "TRUTH"), _align(P["TRUTH"], cyc, "TRUTH")
+    assert np.abs(H["TRUTH"]["q"][ih] - P["TRUTH"]["q"][ip]).max() <= Q_LSB
+    assert np.abs(H["TRUTH"]["obj_p"][ih] - P["TRUTH"]["obj_p"][ip]).max() <= 50e-6
+    ch, cp = _align(H["COMMAND"], cyc, "COMMAND"), _align(P["COMMAND"], cyc, "COMMAND")
+    dtau = H["COMMAND"]["tau"][ch][:, :, :3] - P["COMMAND"]["tau"][cp][:, :, :3]
+    assert np.sqrt(np.mean(dtau ** 2)) <= 3.0 and np.count_nonzero(H["COMMAND"]["status"][ch]) == 0
+    assert H["DIAG"]["q_sat"].max() == 0 and transport["rejected"] == 0
+    faults = ["drop@100", "corrupt@200", "stale@300", "nan@450"]
+    H, transport = hil(tmp_path / "faults", "--cycles", "500", *fixed, *sum((["--fault", f] for f in faults), []))
+    assert np.array_equal(np.unique(H["TRUTH"]["cycle"]), np.arange(500))
+    assert H["LINK"]["rx_bad_frame"][-1] >= 3 and H["LINK"]["rx_ok"][-1] == 500
+    cm = H["COMMAND"]
+    i = list(cm["cycle"]).index(450)
+    assert cm["status"][i] == -21 and cm["bad_index"][i] == 1 and cm["status"][list(cm["cycle"]).index(451)] == 0
+    assert transport["sent_as_not_available"] == 1

@@ -198,3 +198,23 @@ def test_plant_restart(tmp_path):
     assert lk["cycle"][i] == 0 and lk["restarts"][-1] == 1 and lk["rx_ok"][-1] == 1200
     assert np.array_equal(L["TRUTH"]["cycle"], np.arange(1200))
     assert np.count_nonzero(L["COMMAND"]["status"]) == 0
+
+
+def test_the_fixed_point_controller_process_over_lcm_equals_its_in_process_run(tmp_path):
+    """The controller process on the fixed-point build (vdc_ctrl_app_q3: Q31.32, docs/fixed-point.md) over LCM,
+    run.controller_scalar = "fixed", 1000 cycles. Tolerance zero, as for the float process: the in-process loop
+    hands the fixed-point controller what the wire carries (STATE's floats, then Q31.32) and the plant what COMMAND
+    carries (the torques as floats), so every torque and every state is the same bit for bit."""
+    fixed = 'run.controller_scalar="fixed"'
+    H = hil(tmp_path / "hil", "--cycles", "1000", "--set", fixed)
+    assert (tmp_path / "hil" / "ctrl_params_q3.bin").is_file()
+    sim = Sim(S.load(sets=[fixed]), 1, tmp_path / "in.lcmlog")
+    sim.run(1000)
+    sim.close()
+    P = logs.read(tmp_path / "in.lcmlog")
+    for ch, fields in (("COMMAND", ("tau", "status", "flags")), ("STATE", ("q", "qd", "wrench", "f_contact")),
+                       ("TRUTH", ("q", "qd", "obj_p", "f_contact")), ("DIAG", ("f_int", "psi", "x_obj", "q_sat"))):
+        assert np.array_equal(H[ch]["cycle"][:1000], np.arange(1000)), ch
+        for f in fields:
+            assert np.array_equal(H[ch][f][:1000], P[ch][f]), (ch, f)
+    assert np.count_nonzero(H["COMMAND"]["status"]) == 0 and H["DIAG"]["q_sat"].max() == 0

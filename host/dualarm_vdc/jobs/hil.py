@@ -30,8 +30,8 @@ from .hil_setup import LCM_URL, LCM_URL_IN, NETNS_ENV, RunSetup, finish, in_netn
 from ..links import faults as F
 from ..core.paths import ROOT, native as build_dir
 
-def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path) -> list[str]:
-    cmd = [str(build_dir() / "vdc_ctrl_app"), "--params", str(params), "--transport", args.transport,
+def controller_argv(args, params: pathlib.Path, dt: float, out: pathlib.Path, app: str = "vdc_ctrl_app") -> list[str]:
+    cmd = [str(build_dir() / app), "--params", str(params), "--transport", args.transport,
            "--timeout-ms", str(args.timeout_ms), "--timeout-stop", args.timeout_stop, "--dt", str(dt), "--prefix", args.prefix]
     if args.transport == "lcm":
         cmd += ["--lcm-url", args.lcm_url, "--lcm-url-out", args.lcm_url_in, "--lcm-rx", args.ctrl_lcm_rx]
@@ -119,7 +119,7 @@ def run_cpp(args, sc) -> int:
             own_controller = False
     (out / "controller.log").write_text("")
     if own_controller:
-        cmd += ["--", *controller_argv(args, out / "ctrl_params.bin", dt, out)]
+        cmd += ["--", *controller_argv(args, r.ctrl_params, dt, out, r.app)]
     r = subprocess.run(cmd)
     if not report.exists():
         print(f"error: dp_hil stopped before it wrote {report} (exit code {r.returncode})", file=sys.stderr)

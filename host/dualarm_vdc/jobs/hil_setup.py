@@ -77,6 +77,15 @@ class RunSetup:
         self.cp = S.ctrl_params(self.vdc, sc, self.alg)
         self.params = self.out / "ctrl_params.bin"
         write_params(self.params, self.vdc, self.cp)
+        # the controller process: the float build's (vdc_ctrl_app, these parameters), or with run.controller_scalar
+        # = "fixed" the fixed-point build's (vdc_ctrl_app_q3, its parameters written by the double planar3 build and
+        # converted: docs/fixed-point.md); the plant host reads the float file either way
+        self.app, self.ctrl_params = "vdc_ctrl_app", self.params
+        if sc["run"]["controller_scalar"] == "fixed":
+            from ..core import qreal
+            d3 = load_vdc("d3")
+            self.app, self.ctrl_params = "vdc_ctrl_app_q3", self.out / "ctrl_params_q3.bin"
+            write_params(self.ctrl_params, d3, qreal.to_q(d3, S.ctrl_params(d3, sc, self.alg), "vdc_ctrl_params_t"))
 
 
 def netns_argv(argv: list[str]) -> list[str]:
