@@ -65,11 +65,13 @@ def test_multiply_and_divide_are_the_exactly_rounded_result(q3):
             assert lib.vdc_qreal_div(a, b) == sat(exact), (a, b)
     assert lib.vdc_qreal_div(5 * ONE, 0) == MAX and lib.vdc_qreal_div(-5 * ONE, 0) == -MAX
     # the operators' division by a whole constant gives the general division's result
+    assert lib.vdc_qreal_div_small_c(-MAX - 1, 1) == lib.vdc_qreal_div(-MAX - 1, ONE) == -MAX   # -2^63: saturated
     for a in a_s[:1500] + [3, -3, 5, -5, 1, -1, MAX, -MAX]:
         for n in (1, 2, 3, 4, 6, 7, 12, 1000, 65535, 65536):
             assert lib.vdc_qreal_div_small_c(a, n) == round_away(Fraction(a, n)) == lib.vdc_qreal_div(a, n * ONE), (a, n)
-    # every result beyond the format was counted, and nothing else (the two divisions by 0 with them)
-    assert lib.vdc_qreal_saturations() - before == expect_sat + 2
+    # every result beyond the format was counted, and nothing else (the two divisions by 0 and the two of -2^63
+    # by 1 with them)
+    assert lib.vdc_qreal_saturations() - before == expect_sat + 4
     assert expect_sat > 100   # operands up to 2^62 do overflow: the saturating path was taken
 
 

@@ -141,6 +141,10 @@ inline int64_t vdc_qreal_div_small(int64_t a, uint32_t n)
         }
     }
     q += (r >= (uint64_t)n - r) ? 1u : 0u;   /* 2 r >= n: away from zero */
+    if (q > (uint64_t)INT64_MAX) {            /* only a = -2^63 over 1: beyond the format, as vdc_qreal_div */
+        ++vdc_qreal_sat;
+        return (a < 0) ? -INT64_MAX : INT64_MAX;
+    }
     return (a < 0) ? -(int64_t)q : (int64_t)q;
 }
 
