@@ -5,19 +5,21 @@
  * A value x is the integer r = round(x 2^32): from -2^31 to 2^31 - 2^-32 in steps of 2^-32 (2.3e-10). The
  * measured ranges (docs/fixed-point.md) need at most 15 integer bits and the parameters' ranges and the law's
  * sentinels up to 1e9 (30 bits); the smallest steps that matter (the filter's covariance, the adaptation's
- * increments) are above 2^-32. One format thus serves every field, as IQmath's GLOBAL_Q does, and the law's
- * one source needs no format written at each operation.
+ * increments) need a resolution finer than a 32-bit word leaves beside those, and 2^-32 is 2^10 finer than the
+ * finest 32-bit format of the table. One format thus serves every field, as IQmath's GLOBAL_Q does, and the
+ * law's one source needs no format written at each operation.
  *
  * In C++ (the fixed-point build compiles the law's C sources as C++) vdc_real is the class below, with the
  * arithmetic operators of the law: the source reads as in the float and double builds. In C it is a struct
  * holding the raw integer, so that C code cannot do arithmetic on it unawares; both have one int64_t's layout.
  *
- * The operations (vdc_qreal.cpp; tests/python/test_qreal.py checks each against exact rational arithmetic):
+ * The operations (vdc_qreal.cpp; tests/python/test_fixed_point.py checks each against exact integer and
+ * rational arithmetic):
  *   +, -, unary -:  exact, saturated;
  *   *:              rounded to nearest (ties up), saturated: error <= 1/2 LSB;
- *   /:              rounded to nearest, saturated, from a Newton reciprocal and an exact correction (no
- *                   division instruction): error <= 1/2 LSB; x / 0 saturates with x's sign;
- *   vdc_sqrt:       error <= 1 LSB; x < 0 gives 0 (counted);
+ *   /:              rounded to nearest (ties away from zero), saturated, from a Newton reciprocal and exact
+ *                   corrections (no division instruction): error <= 1/2 LSB; x / 0 saturates with x's sign;
+ *   vdc_sqrt:       rounded to nearest: error <= 1/2 LSB; x < 0 gives 0 (counted);
  *   vdc_exp:        relative error <= 2^-30 plus 1 LSB; beyond the format saturates;
  *   vdc_sin/cos:    error <= 4 LSB of Q1.30 (4e-9): the quarter-wave table of vdc_q.c on the phase in turns;
  *   comparisons:    exact.
