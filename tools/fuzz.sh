@@ -18,8 +18,8 @@ LIB=(firmware/src/*.c $POSIX/app.c $POSIX/app_posix.c $POSIX/app_msgs.c $POSIX/p
      build/can/dualarm_vdc.c build/can/dualarm_vdc_fd.c build/lcm/c/*.c)
 echo "{" > "$out/report.json.tmp"
 first=1
-# the fixed-point build (docs/fixed-point.md): the law's sources and the target as C++20, each through a
-# wrapper that keeps C linkage, with vdc_qreal.cpp; the planar3 preset
+# fuzz_ctrl_step_fixed: fuzz_ctrl_step.c on the fixed-point build (docs/fixed-point.md), the law's sources and the
+# target as C++20, each through a wrapper that keeps C linkage, with vdc_qreal.cpp; the planar3 preset
 cxx_wrap() {   # cxx_wrap SOURCE: the wrapper's path
   local w="$out/q/$(basename "$1" .c).cpp"
   printf '/* %s as C++ */\nextern "C" {\n#include "%s"\n}\n' "$1" "$PWD/$1" > "$w"
@@ -34,7 +34,7 @@ for t in "${targets[@]}"; do
     done
     "${CLANGXX:-clang++}" -std=c++20 -DVDC_REAL_Q -DVDC_PRESET_PLANAR3 -g -O1 -fsanitize=fuzzer,address,undefined \
       -fno-sanitize-recover=all -fno-omit-frame-pointer -Ifirmware/include -Ifirmware/src \
-      "$(cxx_wrap "tests/fuzz/$t.c")" "${qsrc[@]}" firmware/src/vdc_qreal.cpp -o "$out/$t"
+      "$(cxx_wrap tests/fuzz/fuzz_ctrl_step.c)" "${qsrc[@]}" firmware/src/vdc_qreal.cpp -o "$out/$t"
   else
     "$CC" "${FLAGS[@]}" "tests/fuzz/$t.c" "${LIB[@]}" -lm -o "$out/$t"
   fi

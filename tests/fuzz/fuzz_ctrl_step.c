@@ -1,8 +1,13 @@
-/* The control cycle with arbitrary measurements (and dt): every float of
- * vdc_meas_t from the input bytes, NaN, Inf and huge values included, cycle
- * after cycle. Property: no crash, outputs finite and inside the torque
- * limits, a status that names the problem. */
-#include "fuzz_common.h"
+/* The control cycle with arbitrary measurements (and dt): every scalar of
+ * vdc_meas_t from the input bytes, cycle after cycle: NaN, Inf and huge values
+ * in the float build; every raw integer, the format's extremes included, in the
+ * fixed-point build (fuzz_ctrl_step_fixed: this file as C++, tools/fuzz.sh).
+ * Property: no crash, outputs finite and inside the torque limits, a status
+ * that names the problem, a saturation count that only grows. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "vdc/vdc.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
@@ -11,6 +16,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     static int init;
     const size_t per = sizeof(vdc_meas_t) + sizeof(vdc_real);
     size_t off = 0;
+    uint32_t sat = 0u;
     if (!init) {
         vdc_paper_defaults(&p);
         if (vdc_ctrl_init(&p, &c, NULL) != VDC_OK) abort();
@@ -36,6 +42,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
         }
         if (st != VDC_OK && (st == VDC_ERR_INPUT_NONFINITE || st == VDC_ERR_INPUT_RANGE) && o.bad_index < 0) abort();
+        if (d.q_sat < sat) abort();
+        sat = d.q_sat;
     }
     return 0;
 }

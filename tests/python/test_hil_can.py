@@ -122,6 +122,24 @@ def test_bus_load_below_70_percent():
         assert frames * 1000 * 135 / 1e6 < 0.70
 
 
+def agrees_within_quantisation(H, tmp_path, sets, n=1000):
+    """H (a CAN run's log, n cycles) against the in-process run of the same scenario (sets): the true joints within
+    one q LSB, the object within 50 um, the torques within 3 N m RMS (the bounds and their reasons:
+    test_can_lockstep_agrees_with_the_in_process_run_within_quantisation). The COMMAND rows it compared."""
+    sim = Sim(S.load(sets=sets), 1, tmp_path / "in.lcmlog")
+    sim.run(n)
+    sim.close()
+    P = logs.read(tmp_path / "in.lcmlog")
+    cyc = np.arange(n)
+    ih, ip = _align(H["TRUTH"], cyc, "TRUTH"), _align(P["TRUTH"], cyc, "TRUTH")
+    assert np.abs(H["TRUTH"]["q"][ih] - P["TRUTH"]["q"][ip]).max() <= Q_LSB
+    assert np.abs(H["TRUTH"]["obj_p"][ih] - P["TRUTH"]["obj_p"][ip]).max() <= 50e-6
+    ch, cp = _align(H["COMMAND"], cyc, "COMMAND"), _align(P["COMMAND"], cyc, "COMMAND")
+    dtau = H["COMMAND"]["tau"][ch][:, :, :3] - P["COMMAND"]["tau"][cp][:, :, :3]
+    assert np.sqrt(np.mean(dtau ** 2)) <= 3.0
+    return ch
+
+
 @pytest.fixture(scope="module")
 def can_dir(tmp_path_factory):
     return tmp_path_factory.mktemp("can")
@@ -150,17 +168,7 @@ def test_can_lockstep_agrees_with_the_in_process_run_within_quantisation(can_run
     and the stiff closed chain turns the small state differences into wrench
     differences of a few newtons; bound 3 N m."""
     H, transport = can_run
-    sim = Sim(S.load(), 1, tmp_path / "in.lcmlog")
-    sim.run(1000)
-    sim.close()
-    P = logs.read(tmp_path / "in.lcmlog")
-    cyc = np.arange(1000)
-    ih, ip = _align(H["TRUTH"], cyc, "TRUTH"), _align(P["TRUTH"], cyc, "TRUTH")
-    assert np.abs(H["TRUTH"]["q"][ih] - P["TRUTH"]["q"][ip]).max() <= Q_LSB
-    assert np.abs(H["TRUTH"]["obj_p"][ih] - P["TRUTH"]["obj_p"][ip]).max() <= 50e-6
-    ch, cp = _align(H["COMMAND"], cyc, "COMMAND"), _align(P["COMMAND"], cyc, "COMMAND")
-    dtau = H["COMMAND"]["tau"][ch][:, :, :3] - P["COMMAND"]["tau"][cp][:, :, :3]
-    assert np.sqrt(np.mean(dtau ** 2)) <= 3.0
+    agrees_within_quantisation(H, tmp_path, [])
     # what the controller saw is the truth quantised: within half an LSB of the plant's own reading
     assert np.abs(H["STATE"]["q"][:, :, :3] - np.round(H["STATE"]["q"][:, :, :3] / Q_LSB) * Q_LSB).max() < 1e-9
     assert transport["rejected"] == 0 and transport["saturated_on_encode"] == 0
@@ -219,17 +227,8 @@ def test_the_fixed_point_controller_process_closes_the_loop_over_can(tmp_path):
     assert sorted(i["writer"] for i in logs.run_info(tmp_path / "clean" / "algorithm_1.lcmlog")) == \
         ["dp_hil", "vdc_ctrl_app"]
     assert (tmp_path / "clean" / "ctrl_params_q3.bin").is_file()
-    sim = Sim(S.load(sets=['run.controller_scalar="fixed"']), 1, tmp_path / "in.lcmlog")
-    sim.run(1000)
-    sim.close()
-    P = logs.read(tmp_path / "in.lcmlog")
-    cyc = np.arange(1000)
-    ih, ip = _align(H["TRUTH"], cyc, "TRUTH"), _align(P["TRUTH"], cyc, "TRUTH")
-    assert np.abs(H["TRUTH"]["q"][ih] - P["TRUTH"]["q"][ip]).max() <= Q_LSB
-    assert np.abs(H["TRUTH"]["obj_p"][ih] - P["TRUTH"]["obj_p"][ip]).max() <= 50e-6
-    ch, cp = _align(H["COMMAND"], cyc, "COMMAND"), _align(P["COMMAND"], cyc, "COMMAND")
-    dtau = H["COMMAND"]["tau"][ch][:, :, :3] - P["COMMAND"]["tau"][cp][:, :, :3]
-    assert np.sqrt(np.mean(dtau ** 2)) <= 3.0 and np.count_nonzero(H["COMMAND"]["status"][ch]) == 0
+    ch = agrees_within_quantisation(H, tmp_path, ['run.controller_scalar="fixed"'])
+    assert np.count_nonzero(H["COMMAND"]["status"][ch]) == 0
     assert H["DIAG"]["q_sat"].max() == 0 and transport["rejected"] == 0
     faults = ["drop@100", "corrupt@200", "stale@300", "nan@450"]
     H, transport = hil(tmp_path / "faults", "--cycles", "500", *fixed, *sum((["--fault", f] for f in faults), []))
