@@ -2,6 +2,7 @@
 (build/host/vdc_ctrl_app), the plant host (dualarm_vdc.jobs.hil), multicast inside
 a private network namespace. Agreement with the in-process loop, faults, the
 parameter file, and the log's readability by LCM's own tools."""
+import json
 import os
 import pathlib
 import subprocess
@@ -90,7 +91,11 @@ def test_lcm_faults(tmp_path):
     assert len(by_cycle(st, 197)) == 2            # the stale copy of 197 sent at 200
     for k in (250, 300, 320):
         assert len(by_cycle(st, k)) == 1          # the broken copy is undecodable; the re-sent one decodes
-    assert len(st["cycle"]) == 800 + 3
+    # 800 + duplicate + stale's old copy + drop's resend; the broken ones' resends are the 3 above. A resend beyond
+    # those 4 (the plant host's 20 ms timer, when a slow run, a sanitizer build or a loaded machine answers late)
+    # is logged too: one more message each
+    t = json.loads((tmp_path / "transport.json").read_text())
+    assert t["state_resends"] >= 4 and len(st["cycle"]) == 800 + 3 + (t["state_resends"] - 4)
 
     def link_at(cycle):
         i = [j for j, c in enumerate(lk["cycle"]) if c == cycle][-1]
