@@ -48,7 +48,7 @@ void vdc_persist_capture(const vdc_ctrl_params_t *p, const vdc_ctrl_t *c, uint32
     s->magic = VDC_PERSIST_MAGIC;
     s->version = VDC_PERSIST_VERSION;
     s->size = (uint32_t)sizeof *s;
-    s->scalar = (uint32_t)sizeof(vdc_real);
+    s->scalar = VDC_SCALAR_CODE;
     s->config = vdc_persist_config_id(p);
     s->seq = seq;
     s->t_us = c->t_us;
@@ -82,7 +82,7 @@ vdc_status_t vdc_persist_check(const vdc_ctrl_params_t *p, const vdc_persist_slo
         return VDC_ERR_NULL;
     }
     if (s->magic != VDC_PERSIST_MAGIC || s->version != VDC_PERSIST_VERSION || s->size != (uint32_t)sizeof *s ||
-        s->scalar != (uint32_t)sizeof(vdc_real)) {
+        s->scalar != VDC_SCALAR_CODE) {
         return VDC_ERR_PERSIST_HEADER;
     }
     if (seal(s) != s->crc) {

@@ -241,3 +241,22 @@ def test_the_fixed_point_controller_process_reads_its_own_parameters_only(tmp_pa
     r = subprocess.run([str(app), "--params", str(fix), "--transport", "can", "--can-link", str(tmp_path / "none")],
                        capture_output=True, text=True, timeout=10)
     assert r.returncode == 1 and "cannot link" in r.stderr and "param" not in r.stderr, r.stderr
+
+
+def test_a_stored_state_is_restored_by_its_own_scalar_only(q3):
+    """The A/B store's slot (vdc_persist.h) carries the scalar code: the fixed-point build takes its own slot and
+    refuses a double build's of the same size, whose 8-byte words would read as other numbers."""
+    d3 = load("d3")
+    sc = S.load(sets=['run.controller_scalar="fixed"'])
+    pd_ = S.ctrl_params(d3, sc, 1)
+    pq = q3.ffi.from_buffer("vdc_ctrl_params_t *", bytearray(qreal.to_q(d3, pd_, "vdc_ctrl_params_t")))
+    cd, cq = d3.new("vdc_ctrl_t"), q3.new("vdc_ctrl_t")
+    assert d3.lib.vdc_ctrl_init(pd_, cd, d3.ffi.NULL) == 0 and q3.lib.vdc_ctrl_init(pq, cq, q3.ffi.NULL) == 0
+    sd, sq = d3.new("vdc_persist_slot_t"), q3.new("vdc_persist_slot_t")
+    assert d3.ffi.sizeof("vdc_persist_slot_t") == q3.ffi.sizeof("vdc_persist_slot_t")
+    d3.lib.vdc_persist_capture(pd_, cd, 1, sd)
+    q3.lib.vdc_persist_capture(pq, cq, 1, sq)
+    assert (sd.scalar, sq.scalar) == (8, 0x108)
+    assert q3.lib.vdc_persist_check(pq, sq) == 0
+    foreign = q3.ffi.from_buffer("vdc_persist_slot_t *", bytearray(d3.ffi.buffer(sd)))
+    assert q3.lib.vdc_persist_check(pq, foreign) == q3.lib.VDC_ERR_PERSIST_HEADER

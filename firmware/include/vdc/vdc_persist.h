@@ -23,7 +23,7 @@ typedef struct {
     uint32_t magic;                                      /**< VDC_PERSIST_MAGIC */
     uint32_t version;                                    /**< VDC_PERSIST_VERSION */
     uint32_t size;                                       /**< sizeof(vdc_persist_slot_t) of the build that wrote it */
-    uint32_t scalar;                                     /**< sizeof(vdc_real) */
+    uint32_t scalar;                                     /**< VDC_SCALAR_CODE: sizeof(vdc_real), 0x108 for Q31.32 */
     uint32_t config;                                     /**< vdc_persist_config_id of the configuration */
     uint32_t seq;                                        /**< write number; the newest valid slot wins */
     uint64_t t_us;                                       /**< controller time of the capture [us] */
