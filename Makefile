@@ -207,12 +207,13 @@ HIL_BENCH_ARGS ?=
 hil-bench: build ## the plant host measured (runs/hil-bench/bench.json)
 	@$(DV) hil-bench --seconds $(or $(SOAK_SECONDS),60) $(HIL_BENCH_ARGS)
 
-# Processor-in-the-loop: the Cortex-M4F and M7 images close the loop in QEMU against the
+# Processor-in-the-loop: the Cortex-M4F, M7 and STM32F405 images and the M3 fixed-point image close the loop in QEMU against the
 # CAN plant host, over two UARTs (runs/pil/<target>/timing.json); PIL_CYCLES (10000) per target.
-pil: build ## processor-in-the-loop on M4F, M7 and STM32F405 in QEMU (runs/pil)
+pil: build ## processor-in-the-loop on M4F, M7, STM32F405 and (fixed point) M3 in QEMU (runs/pil)
 	@$(DV) pil --target cortex-m4 --cycles $(or $(PIL_CYCLES),10000)
 	@$(DV) pil --target cortex-m7 --cycles $(or $(PIL_CYCLES),10000)
 	@$(DV) pil --target stm32f405 --cycles $(or $(PIL_CYCLES),10000)
+	@$(DV) pil --target cortex-m3 --cycles $(or $(PIL_CYCLES),10000)
 	@$(MAKE) -s -C firmware/targets/stm32f405 OUT=$(CURDIR)/$(BUILD)/fw/stm32f405 board && \
 	  cat $(BUILD)/fw/stm32f405/board.memory
 

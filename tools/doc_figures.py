@@ -359,7 +359,7 @@ def sweep_scale(summaries: dict) -> str:
 
 
 PIL_NAMES = {"cortex-m4": "Cortex-M4F (`mps2-an386`)", "cortex-m7": "Cortex-M7 (`mps2-an500`)",
-             "stm32f405": "STM32F405 (`netduinoplus2`)"}
+             "stm32f405": "STM32F405 (`netduinoplus2`)", "cortex-m3": "Cortex-M3, fixed point (`mps2-an385`)"}
 
 
 def pil(runs: dict) -> str:
@@ -367,7 +367,7 @@ def pil(runs: dict) -> str:
     lines = ["| target | cycles | commands differing from the host | metrics differing | control law, instructions "
              "mean / p99 / max (cycle) | link, mean / p99 / max | link's work on re-sent states | stack | cycles per "
              "s of wall time |", "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for t in ("cortex-m4", "cortex-m7", "stm32f405"):
+    for t in ("cortex-m4", "cortex-m7", "stm32f405", "cortex-m3"):
         if t not in runs:
             continue
         r = runs[t]

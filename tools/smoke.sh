@@ -53,7 +53,7 @@ step hil-lcm-realtime runs/hil-lcm/transport.json make hil-lcm ARGS="--cycles 50
 step hil-can-realtime runs/hil-can/transport.json make hil-can ARGS="--cycles 500 --realtime --no-figures"
 step firmware build/fw/cortex-m4/replay.elf make firmware
 step timing build/timing/cortex-m4.json make timing
-step pil runs/pil/cortex-m7/timing.json make pil PIL_CYCLES=300
+step pil runs/pil/cortex-m3/timing.json make pil PIL_CYCLES=300
 step bench runs/bench/bench.json make bench
 # robustness: every case must pass except the 3 s real-time soak, whose verdict depends on this machine's
 # timing in those 3 s (a burst of late answers can still make the loop diverge); it must run

@@ -129,6 +129,36 @@ int64_t vdc_qreal_from_double(double x) { return vdc_qreal(x).raw; }
 #endif
 int64_t vdc_qreal_sub_c(int64_t a, int64_t b) { return vdc_qreal_sub(a, b); }
 
+uint32_t vdc_qreal_to_float_bits(int64_t r)
+{
+    // |r| 2^-32 = m 2^(p - 32) with m's top bit at p (0 ... 63): every value is a normal float (2^-32 ... 2^31)
+    const uint64_t m = magnitude(r);
+    uint32_t p, sh, exp_biased;
+    uint64_t frac;
+    if (m == 0u) {
+        return 0u;
+    }
+    p = 63u - clz64(m);
+    if (p <= 23u) {
+        frac = m << (23u - p);       // exact: the 24-bit significand holds every bit
+    } else {
+        // round the significand to 24 bits, to nearest with ties to even (as a float conversion rounds)
+        const uint64_t rest_mask = ((uint64_t)1u << (p - 23u)) - 1u;
+        const uint64_t half = (uint64_t)1u << (p - 24u);
+        sh = p - 23u;
+        frac = m >> sh;
+        if ((m & rest_mask) > half || ((m & rest_mask) == half && (frac & 1u) != 0u)) {
+            ++frac;
+            if (frac == ((uint64_t)1u << 24)) { // rounded up to the next power of two
+                frac >>= 1;
+                ++p;
+            }
+        }
+    }
+    exp_biased = p - 32u + 127u;
+    return ((r < 0) ? 0x80000000u : 0u) | (exp_biased << 23) | (uint32_t)(frac & 0x7FFFFFu);
+}
+
 int64_t vdc_qreal_div_small_c(int64_t a, uint32_t n) { return vdc_qreal_div_small(a, n); }
 
 int64_t vdc_qreal_div(int64_t a, int64_t b)

@@ -17,7 +17,7 @@ static void fuzz_app_init(void)
     static vdc_ctrl_params_t p;
     if (g_ready) return;
     vdc_paper_defaults(&p);
-    if (app_init_params(&g_app, &p, 0.001) != 0) abort();
+    if (app_init_params(&g_app, &p, APP_SECONDS(0.001)) != 0) abort();
     g_ready = 1;
 }
 

@@ -125,7 +125,7 @@ def test_the_pil_and_bench_tables_are_the_kept_runs():
     """docs/targets.md's PIL table and docs/guide.md's timings are what the kept make pil and make bench
     outputs give (docs/results/pil/*.json, docs/results/bench.json)."""
     assert {p.stem for p in (ROOT / "docs" / "results" / "pil").glob("*.json")} == {"cortex-m4", "cortex-m7",
-                                                                                   "stm32f405"}
+                                                                                   "stm32f405", "cortex-m3"}
     df = load_tool("doc_figures")
     assert "<!-- generated: pil" in (ROOT / "docs" / "targets.md").read_text()
     assert "<!-- generated: bench" in (ROOT / "docs" / "guide.md").read_text()

@@ -115,6 +115,39 @@ def test_square_root_is_exactly_rounded_and_exp_within_its_bound(q3):
     assert worst > 0.0
 
 
+def float32_nearest_even(x: Fraction) -> int:
+    """The IEEE single-precision bits nearest to x (ties to even), from exact arithmetic: the float below and
+    above x by the float grid of x's binade, then the nearer, the even one on a tie."""
+    import struct
+    if x == 0:
+        return 0
+    sign, m = (0x80000000 if x < 0 else 0), abs(x)
+    e = math.floor(math.log2(m.numerator) - math.log2(m.denominator))
+    while Fraction(2) ** e > m:
+        e -= 1
+    while Fraction(2) ** (e + 1) <= m:
+        e += 1
+    q = m / Fraction(2) ** (e - 23)                # the significand in units of the last place: [2^23, 2^24)
+    lo = math.floor(q)
+    frac = q - lo
+    n = lo + (frac > Fraction(1, 2) or (frac == Fraction(1, 2) and lo % 2 == 1))
+    f = struct.unpack("<I", struct.pack("<f", float(Fraction(n) * Fraction(2) ** (e - 23))))[0]
+    return sign | f
+
+
+def test_conversion_to_float_is_rounded_to_nearest_even_with_integer_operations(q3):
+    """What the messages carry (COMMAND's torques, DIAG): the float build's bits of the fixed-point value,
+    by integer operations only (the image on the M3 computes no floating point). Exact values, ties (a 24-bit
+    significand plus a half), and values beside them."""
+    lib = q3.lib
+    vals = operands(4000, 0, 63) + [0, 1, -1, ONE, -ONE, MAX, -MAX, -MAX - 1, (1 << 24) - 1, (1 << 24) + 1]
+    for k in (25, 30, 40, 55, 62):
+        tie = (1 << k) + (1 << (k - 24))             # halfway between two floats: 2^k and its next float
+        vals += [tie, tie + 1, tie - 1, -tie, tie + (1 << (k - 23)), (1 << (k + 1)) - (1 << (k - 25))]
+    for r in vals:
+        assert lib.vdc_qreal_to_float_bits(r) == float32_nearest_even(Fraction(r, ONE)), r
+
+
 def test_sine_and_cosine_within_their_bound(q3):
     lib, s, c = q3.lib, q3.ffi.new("int64_t *"), q3.ffi.new("int64_t *")
     worst = 0

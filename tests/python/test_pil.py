@@ -44,6 +44,50 @@ def test_short_pil_run_agrees_with_the_host_and_stays_in_budget(tmp_path):
     assert doc["counter"] == "systick" and doc["instructions_per_tick"] == 40
 
 
+def test_fixed_point_image_on_the_m3_agrees_bit_for_bit_with_the_host_fixed_point_build(tmp_path):
+    """The Cortex-M3 with no FPU (mps2-an385) runs the fixed-point build (Q31.32): its parameters as the fixed-point
+    controller takes them (scalar code 264), its state decoded from the frames' integers and its torques encoded
+    by integer operations, every command the host's fixed-point controller process's bit for bit, and no
+    floating-point operation in the image."""
+    doc = pil.run("cortex-m3", 300, tmp_path, figures=False)
+    check_run(doc, tmp_path, 300)
+    assert doc["scalar"] == "fixed" and doc["board"] == "mps2-an385"
+    assert doc["float_in_image"]["soft_float_call_sites"] == 0 and doc["float_in_image"]["vfp_instructions"] == 0
+    sent = (tmp_path / "ctrl_params_q3.bin").read_bytes()
+    assert int.from_bytes(sent[12:16], "little") == 0x108           # the fixed-point controller's file
+    assert (tmp_path / "host" / "ctrl_params_q3.bin").read_bytes() == sent   # the host's process ran on the same
+    # the law's cost is the fixed-point cycle's, far above the float images' (docs/fixed-point.md)
+    assert doc["instructions_per_cycle"]["mean"] > 3 * 9200
+
+
+@pytest.mark.parametrize("case", ["double", "range"])
+def test_the_fixed_point_image_refuses_a_double_file_and_an_out_of_range_value(tmp_path, case):
+    """A double planar3 build's file has the fixed-point file's size: the scalar code tells them apart. A value
+    outside the table's range is refused by the image's own check, in fixed point, and named by the host."""
+    from dualarm_vdc.core import params, qreal
+    sc = S.load()
+    d3 = load("d3")
+    cp = S.ctrl_params(d3, sc, 1)
+    f = tmp_path / "p.bin"
+    if case == "double":
+        write_params(f, d3, cp)
+    else:
+        cp.outer.H = 0.0
+        write_params(f, d3, qreal.to_q(d3, cp, "vdc_ctrl_params_t"))
+    image, key = pil.provisioned("cortex-m3", tmp_path)
+    q = pil.Qemu("cortex-m3", image, tmp_path)
+    try:
+        q.wait_for("PIL ready")
+        ack = pil.send_params(q, f.read_bytes(), key)
+    finally:
+        q.stop()
+    if case == "double":
+        assert ack["code"] == 2 and "of scalar 8;" in ack["message"] and "of scalar 264" in ack["message"], ack
+    else:
+        k = [e["name"] for e in params.table()].index("outer.H")
+        assert ack["code"] == 3 and f"parameter #{k}" in ack["message"], ack
+
+
 def test_stm32f405_image_in_qemu_agrees_with_the_host(tmp_path):
     doc = pil.run("stm32f405", 300, tmp_path, figures=False)
     check_run(doc, tmp_path, 300)

@@ -60,6 +60,9 @@ int64_t vdc_qreal_sqrt(int64_t x);
 int64_t vdc_qreal_exp(int64_t x);
 /** sin and cos of a raw angle [rad]. */
 void vdc_qreal_sincos(int64_t a, int64_t *s, int64_t *c);
+/** The IEEE-754 single-precision bits of a raw value, rounded to nearest (ties to even), with integer operations
+ *  only (the image's messages carry floats; the host converts the same way, so both send the same bits). */
+uint32_t vdc_qreal_to_float_bits(int64_t r);
 #if VDC_QREAL_HOST
 /** The host's conversion of a double (vdc_qreal's explicit constructor), callable from C. */
 int64_t vdc_qreal_from_double(double x);
@@ -198,7 +201,6 @@ public:
     explicit vdc_qreal(double x) : raw(from_double(x)) {}
     explicit vdc_qreal(float x) : raw(from_double((double)x)) {}
     explicit operator double() const { return (double)raw * (1.0 / 4294967296.0); }
-    explicit operator float() const { return (float)((double)raw * (1.0 / 4294967296.0)); }
     static int64_t from_double(double x)
     {
         const double s = x * 4294967296.0;
@@ -214,6 +216,15 @@ public:
         return (int64_t)((s < 0.0) ? (s - 0.5) : (s + 0.5));
     }
 #endif
+    /** to float, rounded to nearest (ties to even) by integer operations (vdc_qreal_to_float_bits): on the host
+     *  as on a core with no FPU, where a float is a 32-bit word moved, never computed */
+    explicit operator float() const
+    {
+        const uint32_t b = vdc_qreal_to_float_bits(raw);
+        float f;
+        __builtin_memcpy(&f, &b, sizeof f);
+        return f;
+    }
     /** to an integer type: truncated toward zero, as C converts a float */
     template <typename T, typename vdc_qreal_enable<vdc_qreal_int<T>::value>::type = 0>
     explicit constexpr operator T() const

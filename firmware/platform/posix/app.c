@@ -24,7 +24,7 @@ static void forget_outputs(app_t *a)
     a->held.cycle = -1;
 }
 
-int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
+int app_init_params(app_t *a, const vdc_ctrl_params_t *p, app_seconds_t dt)
 {
     vdc_real bound = 0;
     vdc_status_t st;
@@ -36,12 +36,20 @@ int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt)
     if (st != VDC_OK) {
         return -1; /* the reason: init_status, c.param_error / param_lo / param_hi, init_bound */
     }
+#ifdef VDC_REAL_Q
+    if (!(dt > VDC_R(0.0) && dt <= a->p.dt_max)) {
+#else
     if (!(dt > 0.0 && dt <= (double)a->p.dt_max)) {
+#endif
         a->init_status = (int32_t)VDC_ERR_DT;
         return -1;
     }
     a->dt = (vdc_real)dt;
+#ifdef VDC_REAL_Q
+    a->dt_us = (int64_t)(dt * 1000000 + VDC_R(0.5));
+#else
     a->dt_us = (int64_t)(dt * 1e6 + 0.5);
+#endif
     a->link.mode = APP_WAITING;
     a->link.last_cycle = -1;
     a->link.takeover_cycle = -1;
@@ -218,11 +226,19 @@ int app_run_pending(app_t *a, app_cmd_t *out)
     return app_on_state(a, &a->pending, out);
 }
 
-void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out)
+/* a torque step that zeroes any torque at once (APP_TIMEOUT_ZERO): beyond every torque limit, inside the
+ * fixed-point format */
+#ifdef VDC_REAL_Q
+#define APP_STEP_ALL VDC_R(1e9)
+#else
+#define APP_STEP_ALL ((vdc_real)1e30)
+#endif
+
+void app_on_timeout(app_t *a, app_seconds_t elapsed_s, app_cmd_t *out)
 {
     int k, i;
     const vdc_real step = (a->timeout_stop == APP_TIMEOUT_HOLD) ? (vdc_real)0
-                          : (a->timeout_stop == APP_TIMEOUT_ZERO) ? (vdc_real)1e30
+                          : (a->timeout_stop == APP_TIMEOUT_ZERO) ? APP_STEP_ALL
                                                                   : a->p.safe_ramp_rate * (vdc_real)elapsed_s;
     if (a->link.mode != APP_SAFE) {
         a->link.timeouts++;
@@ -254,11 +270,17 @@ int app_check_timeout(app_t *a, int64_t now_us, int64_t last_valid_us, int64_t *
                       app_cmd_t *out)
 {
     const int64_t period = (int64_t)timeout_ms * 1000;
-    double elapsed;
+    app_seconds_t elapsed;
+    int64_t elapsed_us;
     if (a->link.mode == APP_WAITING || now_us - last_valid_us < period || now_us - *last_timeout_us < period) {
         return 0;
     }
-    elapsed = (double)(now_us - (*last_timeout_us > last_valid_us ? *last_timeout_us : last_valid_us)) * 1e-6;
+    elapsed_us = now_us - (*last_timeout_us > last_valid_us ? *last_timeout_us : last_valid_us);
+#ifdef VDC_REAL_Q
+    elapsed = (vdc_real)elapsed_us / 1000000; /* beyond 2^31 us (36 min) saturated: any ramp is done by then */
+#else
+    elapsed = (double)elapsed_us * 1e-6;
+#endif
     app_on_timeout(a, elapsed, out);
     *last_timeout_us = now_us;
     return 1;

@@ -28,6 +28,17 @@
  *  none of it runs; the next state that comes alone does, through the law's gap handling. */
 #define APP_BURST_MAX 4
 
+/** A duration in seconds at the core's interface (the control period): a double in the float and double builds;
+ *  in the fixed-point build the law's own scalar, so that an image on a core with no FPU computes no floating
+ *  point. APP_SECONDS(x): the constant x [s] in it. */
+#ifdef VDC_REAL_Q
+typedef vdc_real app_seconds_t;
+#define APP_SECONDS(x) VDC_R(x)
+#else
+typedef double app_seconds_t;
+#define APP_SECONDS(x) (x)
+#endif
+
 typedef enum { APP_RUNNING = 0, APP_SAFE = 1, APP_WAITING = 2 } app_mode_t;
 
 /** What the watchdog sends while no state comes (--timeout-stop). */
@@ -108,7 +119,7 @@ typedef struct {
 int app_init(app_t *a, const char *params_path, double dt);
 /** Initialise from parameters in memory (tests, fuzzing, a board). 0, or -1 with the reason in
  *  init_status (and c.param_error / param_lo / param_hi, init_bound). Prints nothing. */
-int app_init_params(app_t *a, const vdc_ctrl_params_t *p, double dt);
+int app_init_params(app_t *a, const vdc_ctrl_params_t *p, app_seconds_t dt);
 /**
  * One received state. Returns 1 if the control law ran and *out is the new
  * command; 2 if the state repeats the last accepted cycle (a resend: *out is
@@ -130,7 +141,7 @@ void app_arrived(app_t *a);
  *  more than APP_BURST_MAX cycles runs nothing (counted in bursts, its states in rx_superseded). */
 int app_run_pending(app_t *a, app_cmd_t *out);
 /** No valid state for the timeout: advance the safe ramp by elapsed_s, produce the safe command. */
-void app_on_timeout(app_t *a, double elapsed_s, app_cmd_t *out);
+void app_on_timeout(app_t *a, app_seconds_t elapsed_s, app_cmd_t *out);
 /**
  * The input-stream watchdog of both links: when no valid state has come for
  * timeout_ms (and again every timeout_ms after that), produce the safe

@@ -2,6 +2,9 @@
 
 #include <string.h>
 
+/* STATE's floats into the law's scalar: a conversion from float, which a fixed-point image on a core with no FPU
+ * does not have (it takes its state from CAN frames' integers, can_rx.c) */
+#if !defined(VDC_REAL_Q) || VDC_QREAL_HOST
 void app_state_from_msg(const dualarm_plant_state_t *msg, app_state_t *s)
 {
     int k, i;
@@ -27,6 +30,7 @@ void app_state_from_msg(const dualarm_plant_state_t *msg, app_state_t *s)
         }
     }
 }
+#endif
 
 void app_cmd_to_msg(const app_cmd_t *c, dualarm_command_t *msg)
 {

@@ -18,7 +18,7 @@ int app_init(app_t *a, const char *params_path, double dt)
     if (params_file_read(params_path, &p, sizeof(p), VDC_SCALAR_CODE) != 0) {
         return -1;
     }
-    if (app_init_params(a, &p, dt) == 0) {
+    if (app_init_params(a, &p, (app_seconds_t)dt) == 0) {
         return 0;
     }
     if (a->init_status == (int32_t)VDC_ERR_DT && a->c.initialised != 0u) {

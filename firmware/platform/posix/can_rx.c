@@ -13,6 +13,44 @@ float can_sna17(int32_t raw, float value) { return raw == -65536 ? NAN : value; 
 /* round to nearest before the generated encoders, which truncate */
 float can_round(float v, float scale) { return v + (v >= 0.0f ? 0.5f : -0.5f) * scale; }
 
+#ifdef VDC_REAL_Q
+/* raw 2^-shift as Q31.32 (q: 2^-14, qd: 2^-12), exact; the SNA (the most negative raw value) as CAN_SNA_Q */
+static vdc_real q_pow2(int32_t raw, int32_t sna, int shift)
+{
+    return vdc_qreal::from_raw(raw == sna ? CAN_SNA_Q : (int64_t)((uint64_t)(int64_t)raw << (32 - shift)));
+}
+/* raw / n as Q31.32 (0.02 = 1/50, 0.005 = 1/200, 0.01 = 1/100), rounded to nearest; the SNA as CAN_SNA_Q */
+static vdc_real q_frac(int32_t raw, int32_t sna, uint32_t n)
+{
+    return raw == sna ? vdc_qreal::from_raw(CAN_SNA_Q)
+                      : vdc_qreal::from_raw(vdc_qreal_div_small_c((int64_t)((uint64_t)(int64_t)raw << 32), n));
+}
+#define DEC17_POW2(raw, shift) q_pow2((int32_t)(raw), -65536, (shift))
+#define DEC16_FRAC(raw, n) q_frac((int32_t)(raw), INT16_MIN, (n))
+#define CAN_KNOWN(v) ((v).raw != CAN_SNA_Q)
+
+int16_t can_tau_raw_q(vdc_real tau)
+{
+    /* |tau| 100 2^-32 rounded half away from zero; 327.67 N m and beyond (and the NaN stand-in) saturate */
+    const int64_t r = tau.raw;
+    const uint64_t lim = (uint64_t)32767 << 32; /* 327.67 N m in hundredths, Q31.32 */
+    uint64_t m;
+    int64_t n;
+    if (r == CAN_SNA_Q) return 0;
+    m = (r < 0) ? (0u - (uint64_t)r) : (uint64_t)r;
+    if (m >= ((uint64_t)1 << 56)) { /* 2^24 N m and beyond (m x 100 would overflow): saturated */
+        n = 32767;
+    } else {
+        m = m * 100u;
+        n = (m >= lim) ? 32767 : (int64_t)((m + ((uint64_t)1 << 31)) >> 32);
+        if (n > 32767) n = 32767; /* 327.675 N m and up round onto 32768 */
+    }
+    return (int16_t)((r < 0) ? -n : n);
+}
+#else
+#define CAN_KNOWN(v) isfinite(v)
+#endif
+
 void can_rx_reset(can_rx_t *r)
 {
     memset(r, 0, sizeof(*r));
@@ -85,32 +123,60 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
         struct dualarm_vdc_sync_a_t m;
         dualarm_vdc_sync_a_unpack(&m, d, 8); /* SYNC_A and SYNC_B share the layout */
         s->cycle = m.cycle;
+#ifdef VDC_REAL_Q
+        s->contact = DEC16_FRAC(m.contact_force, 50u);
+#else
         s->contact = can_sna16(m.contact_force, dualarm_vdc_sync_a_contact_force_decode(m.contact_force));
+#endif
         s->applied_age = (int)m.applied_age;
     } else if (slot == 1) {
         struct dualarm_vdc_jq_a_t m;
         dualarm_vdc_jq_a_unpack(&m, d, 8);
+#ifdef VDC_REAL_Q
+        s->q[0] = DEC17_POW2(m.q1, 14);
+        s->q[1] = DEC17_POW2(m.q2, 14);
+        s->q[2] = DEC17_POW2(m.q3, 14);
+#else
         s->q[0] = can_sna17(m.q1, dualarm_vdc_jq_a_q1_decode(m.q1));
         s->q[1] = can_sna17(m.q2, dualarm_vdc_jq_a_q2_decode(m.q2));
         s->q[2] = can_sna17(m.q3, dualarm_vdc_jq_a_q3_decode(m.q3));
+#endif
     } else if (slot == 2) {
         struct dualarm_vdc_jqd_a_t m;
         dualarm_vdc_jqd_a_unpack(&m, d, 8);
+#ifdef VDC_REAL_Q
+        s->qd[0] = DEC17_POW2(m.qd1, 12);
+        s->qd[1] = DEC17_POW2(m.qd2, 12);
+        s->qd[2] = DEC17_POW2(m.qd3, 12);
+#else
         s->qd[0] = can_sna17(m.qd1, dualarm_vdc_jqd_a_qd1_decode(m.qd1));
         s->qd[1] = can_sna17(m.qd2, dualarm_vdc_jqd_a_qd2_decode(m.qd2));
         s->qd[2] = can_sna17(m.qd3, dualarm_vdc_jqd_a_qd3_decode(m.qd3));
+#endif
     } else if (slot == 3) {
         struct dualarm_vdc_wrist_a_t m;
         dualarm_vdc_wrist_a_unpack(&m, d, 8);
+#ifdef VDC_REAL_Q
+        s->w[0] = DEC16_FRAC(m.fx, 50u);
+        s->w[1] = DEC16_FRAC(m.fy, 50u);
+        s->w[2] = DEC16_FRAC(m.mz, 200u);
+#else
         s->w[0] = can_sna16(m.fx, dualarm_vdc_wrist_a_fx_decode(m.fx));
         s->w[1] = can_sna16(m.fy, dualarm_vdc_wrist_a_fy_decode(m.fy));
         s->w[2] = can_sna16(m.mz, dualarm_vdc_wrist_a_mz_decode(m.mz));
+#endif
     } else {
         struct dualarm_vdc_tau_a_t m;
         dualarm_vdc_tau_a_unpack(&m, d, 8); /* TAU_A and TAU_B share the layout */
+#ifdef VDC_REAL_Q
+        s->tau[0] = DEC16_FRAC(m.tau1, 100u);
+        s->tau[1] = DEC16_FRAC(m.tau2, 100u);
+        s->tau[2] = DEC16_FRAC(m.tau3, 100u);
+#else
         s->tau[0] = can_sna16(m.tau1, dualarm_vdc_tau_a_tau1_decode(m.tau1));
         s->tau[1] = can_sna16(m.tau2, dualarm_vdc_tau_a_tau2_decode(m.tau2));
         s->tau[2] = can_sna16(m.tau3, dualarm_vdc_tau_a_tau3_decode(m.tau3));
+#endif
     }
     s->have |= 1u << slot;
     if (!complete(&r->set[0]) || !complete(&r->set[1])) return 0;
@@ -139,7 +205,7 @@ int can_rx_frame(can_rx_t *r, app_link_t *link, int b, uint32_t id, const uint8_
     st->tau_known = ((r->set[0].have & r->set[1].have & 0x10u) != 0u) ? 1 : 0;
     for (b = 0; b < 2 && st->tau_known != 0; ++b) {
         for (j = 0; j < 3; ++j) {
-            if (!isfinite(r->set[b].tau[j])) {
+            if (!CAN_KNOWN(r->set[b].tau[j])) {
                 st->tau_known = 0;
             }
             st->tau_applied[b][j] = (vdc_real)r->set[b].tau[j];
@@ -197,9 +263,15 @@ int can_tx_command(const app_cmd_t *c, uint32_t id[3], int bus[3], uint8_t data[
         struct dualarm_vdc_cmd_a_t m;
         id[n] = b == 0 ? 0x110u : 0x210u;
         bus[n] = b;
+#ifdef VDC_REAL_Q
+        m.tau1 = can_tau_raw_q(c->tau[b][0]);
+        m.tau2 = can_tau_raw_q(c->tau[b][1]);
+        m.tau3 = can_tau_raw_q(c->tau[b][2]);
+#else
         m.tau1 = dualarm_vdc_cmd_a_tau1_encode(can_tau_ready(c->tau[b][0]));
         m.tau2 = dualarm_vdc_cmd_a_tau2_encode(can_tau_ready(c->tau[b][1]));
         m.tau3 = dualarm_vdc_cmd_a_tau3_encode(can_tau_ready(c->tau[b][2]));
+#endif
         m.mode = (uint8_t)can_cmd_mode(c->status);
         m.alive = (uint8_t)alive;
         m.crc = 0;

@@ -11,14 +11,26 @@
 
 #include "app.h"
 
+/** A decoded signal. In the float and double builds a float from cantools' decoders, an SNA as NaN. In the
+ *  fixed-point build the law's Q31.32 scalar, decoded from the raw integer with integer operations only: the
+ *  DBC's scales are powers of two (q, qd: a shift, exact) or 1/n (forces, torques: raw / n, rounded to
+ *  nearest, vdc_qreal.h), and an SNA is CAN_SNA_Q (INT64_MAX, the fixed-point build's stand-in for NaN, which
+ *  every input range of the law refuses). */
+#ifdef VDC_REAL_Q
+typedef vdc_real can_val_t;
+#define CAN_SNA_Q INT64_MAX
+#else
+typedef float can_val_t;
+#endif
+
 typedef struct {
     uint32_t have;          /* bit 0 SYNC, 1 JQ, 2 JQD, 3 WRIST, 4 TAU (in the set only when AppliedAge is not 0) */
     int alive;
     uint32_t cycle;
     int applied_age;        /* SYNC's AppliedAge (0..15) */
-    float contact;
-    float q[3], qd[3], w[3];
-    float tau[3];           /* TAU: the torques the plant holds [N m] */
+    can_val_t contact;
+    can_val_t q[3], qd[3], w[3];
+    can_val_t tau[3];       /* TAU: the torques the plant holds [N m] */
 } can_bus_set_t;
 
 typedef struct {
@@ -58,6 +70,12 @@ float can_round(float v, float scale);
 /** A torque ready for the generated encoders (which truncate): NaN as 0, saturated inside +-327.67 N m (never onto
  *  the SNA value), moved half a quantum away from zero (rounding to the nearest 0.01 N m). */
 float can_tau_ready(vdc_real tau);
+#ifdef VDC_REAL_Q
+/** The fixed-point build's torque signal: the raw value (0.01 N m a count) of tau rounded to nearest (ties away
+ *  from zero), saturated at +-32767 (never the SNA value), CAN_SNA_Q as 0: the float build's can_tau_ready and
+ *  encoder, in integer operations. */
+int16_t can_tau_raw_q(vdc_real tau);
+#endif
 /** The command frames' mode: 0 ok, 1 timeout (safe state), 2 input refused, 3 another fault. */
 int can_cmd_mode(int32_t status);
 /** STATUS frame fields from a command: cycle and flags truncated to 16 bits, status and bad_index saturated. */

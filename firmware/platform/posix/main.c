@@ -133,7 +133,7 @@ static int params_over_can(link_params_t *pp, app_t *app, app_t *check, vdc_ctrl
                 errno == EFBIG ? "longer than a device key (64 bytes)" : strerror(errno));
         return -1;
     }
-    param_app_init(&pp->app, app, check, set, dt);
+    param_app_init(&pp->app, app, check, set, (app_seconds_t)dt);
     param_rx_init(&pp->rx, key, (uint32_t)n, 0u, param_app_safe, param_app_apply, &pp->app);
     memset(key, 0, sizeof key);
     if (pp->rx.key_len == 0u) {

@@ -5,7 +5,7 @@
 
 #include "params_file.h"
 
-void param_app_init(param_app_t *pa, app_t *app, app_t *check, vdc_ctrl_params_t *params, double dt)
+void param_app_init(param_app_t *pa, app_t *app, app_t *check, vdc_ctrl_params_t *params, app_seconds_t dt)
 {
     pa->app = app;
     pa->check = check;

@@ -21,7 +21,7 @@
 #include "param_rx.h"
 
 #define PAPP_STOP_FLAGS (VDC_FLAG_CONTROLLED_STOP | VDC_FLAG_SAFE_STATE | VDC_FLAG_SAFETY)
-#define PAPP_QD_REST ((vdc_real)0.01) /**< [rad/s] a joint at rest */
+#define PAPP_QD_REST VDC_R(0.01)      /**< [rad/s] a joint at rest */
 #define PAPP_REST_CYCLES 200u         /**< consecutive states at rest before maintenance is safe */
 #define PAPP_REPLY_FRAMES 21          /**< PARAM_ACK and the PARAM_MSG frames of a reason of up to 159 characters */
 
@@ -29,12 +29,12 @@ typedef struct {
     app_t *app;                 /**< the running controller */
     app_t *check;               /**< a set is initialised here first */
     vdc_ctrl_params_t *params;  /**< the running set (app is initialised from it) */
-    double dt;                  /**< [s] the control period a set runs at */
+    app_seconds_t dt;           /**< [s] the control period a set runs at */
     uint32_t rest_cycles;       /**< consecutive states with every joint at rest (saturates at PAPP_REST_CYCLES) */
     int running;                /**< 1: a set runs */
 } param_app_t;
 
-void param_app_init(param_app_t *pa, app_t *app, app_t *check, vdc_ctrl_params_t *params, double dt);
+void param_app_init(param_app_t *pa, app_t *app, app_t *check, vdc_ctrl_params_t *params, app_seconds_t dt);
 /** One state the law takes: counts the states at rest. */
 void param_app_note_rest(param_app_t *pa, const app_state_t *s);
 /** 1 when the last command was a stop and the arms have been at rest for PAPP_REST_CYCLES states. */

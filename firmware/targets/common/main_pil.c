@@ -459,7 +459,7 @@ int main(void)
         for (i = 0; i < PRX_KEY_MAX; ++i) {
             key[i] = DEVICE_KEY.key[i];
         }
-        param_app_init(&PA, &APP, &APP_CHECK, &PARAMS, 0.001);
+        param_app_init(&PA, &APP, &APP_CHECK, &PARAMS, APP_SECONDS(0.001));
         param_rx_init(&PRX, key, n <= PRX_KEY_MAX ? n : 0u, 0u, param_app_safe, apply_set, &PA);
         param_rx_set_store(&PRX, keep_set);
         memset(key, 0, sizeof key);

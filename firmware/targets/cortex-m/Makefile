@@ -136,5 +136,25 @@ $(OUT)/replay_prof.elf: $(PROFOBJ) $(APPSRC) $(REPLAY_MAIN_PROF) $(DATA) $(BOARD
 	$(CC) $(CFLAGS) -DVDC_PROFILE $(APPSRC) $(REPLAY_MAIN_PROF) $(DATA) $(PROFOBJ) $(LDFLAGS) -lm -o $@
 $(OUT)/qbench.elf: $(OUT)/lib/vdc_q.o $(QBSRC) $(ROOT)/firmware/include/vdc/vdc_q_inline.h $(BOARD).ld $(COMMON)/platform.h Makefile
 	$(CC) $(CFLAGS) $(QBSRC) $(OUT)/lib/vdc_q.o $(LDFLAGS) -o $@
+ifeq ($(SCALAR),fixed)
+# the fixed-point PIL image: the sources that compute with vdc_real (the core, its messages, the CAN decode and
+# encode, the parameter path) compiled as C++ with C linkage, the rest (UARTs, flash, CRC, SHA-256, the
+# generated codecs) as C; no floating-point operation is left (timing.float_in_image on pil.elf)
+PIL_CXX := $(COMMON)/main_pil.c $(POSIX)/app.c $(POSIX)/app_msgs.c $(POSIX)/can_rx.c $(POSIX)/params_file.c \
+           $(POSIX)/param_rx.c $(POSIX)/param_app.c
+PIL_C := $(filter-out $(PIL_CXX),$(PILSRC))
+PIL_CXX_OBJ := $(patsubst %.c,$(OUT)/pil_cxx/%.o,$(notdir $(PIL_CXX)))
+$(OUT)/pil_cxx:
+	mkdir -p $@
+define pil_cxx_rule
+$(OUT)/pil_cxx/$(notdir $(1:.c=.o)): $(1) $(LCM_CORE_COPY) Makefile | $(OUT)/pil_cxx
+	$$(call cxx_c,$(1),$$@,$(PILFLAGS) -Wno-missing-field-initializers)
+endef
+$(foreach f,$(PIL_CXX),$(eval $(call pil_cxx_rule,$(f))))
+-include $(PIL_CXX_OBJ:.o=.d)
+$(OUT)/pil.elf: $(LIBOBJ) $(PIL_CXX_OBJ) $(PIL_C) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h $(COMMON)/flash_store.h flash_nor_ram.h uart_cmsdk.h Makefile
+	$(CC) $(CFLAGS) $(PILFLAGS) $(PIL_C) $(PIL_CXX_OBJ) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory
+else
 $(OUT)/pil.elf: $(LIBOBJ) $(PILSRC) $(LCM_CORE_COPY) $(BOARD).ld $(COMMON)/platform.h $(COMMON)/pil_link.h $(COMMON)/flash_store.h flash_nor_ram.h uart_cmsdk.h Makefile
 	$(CC) $(CFLAGS) $(PILFLAGS) $(PILSRC) $(LIBOBJ) $(LDFLAGS) -Wl,-Map=$(OUT)/pil.map -Wl,--print-memory-usage -lm -o $@ > $(OUT)/pil.memory
+endif

@@ -42,7 +42,7 @@ KEY_MIN = 16
 ID_PARAM_DATA, ID_PARAM_END, ID_PARAM_ACK, ID_PARAM_MSG, ID_PARAM_MAINT = 0x7E0, 0x7E1, 0x7E2, 0x7E3, 0x7E4
 CHUNK = 6
 # the record store (flash_store.h): per target, its address and the size of each of its two sectors
-STORE = {"cortex-m4": (0x003D0000, 0x10000), "cortex-m7": (0x003D0000, 0x10000), "stm32f405": (0x080C0000, 0x20000)}
+STORE = {"cortex-m4": (0x003D0000, 0x10000), "cortex-m3": (0x003D0000, 0x10000), "cortex-m7": (0x003D0000, 0x10000), "stm32f405": (0x080C0000, 0x20000)}
 FS_MAGIC, FS_DONE, FS_HEAD = 0x46434456, 0x454E4F44, 16
 # PARAM_ACK's Code (param_rx.h: prx_code_t)
 CODES = {0: "accepted", 1: "chunks missing", 2: "file refused", 3: "configuration refused",

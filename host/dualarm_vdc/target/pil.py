@@ -42,6 +42,7 @@ import types
 import numpy as np
 
 from . import board
+from .timing import float_in_image
 from ..core import logs, version
 from ..core.params import name_parameter
 from ..model import scenario as S
@@ -51,7 +52,11 @@ from ..core.paths import ROOT
 
 TARGETS = {"cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4", "dir": "cortex-m"},
            "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7", "dir": "cortex-m"},
-           "stm32f405": {"board": "netduinoplus2", "cpu": None, "dir": "stm32f405"}}
+           "stm32f405": {"board": "netduinoplus2", "cpu": None, "dir": "stm32f405"},
+           # the Cortex-M3 with no FPU: the fixed-point build (Q31.32, the planar3 preset, docs/fixed-point.md),
+           # against the host's fixed-point controller process (vdc_ctrl_app_q3)
+           "cortex-m3": {"board": "mps2-an385", "cpu": "cortex-m3", "dir": "cortex-m", "scalar": "fixed",
+                         "make": ["SCALAR=fixed", "PRESET=planar3"], "out": "cortex-m3-fixed-pil"}}
 PREFIX = "DUALARM_"
 # metrics that are the image's own by nature, not the law's: the POSIX controller's wall time per cycle
 # against the image's virtual nanoseconds (instructions); every other metric must be equal
@@ -64,13 +69,13 @@ class PilError(RuntimeError):
 
 
 def build(target: str, tick: bool = False) -> pathlib.Path:
-    out = ROOT / "build" / "fw" / target
     t = TARGETS[target]
+    out = ROOT / "build" / "fw" / t.get("out", target)
     if tick and t["dir"] != "stm32f405":
         raise PilError("--tick: the cycle tick (TIM2) is the STM32F405 port's")
     goal = "pil-tick" if tick else "pil"
     r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / t["dir"]),
-                        f"BOARD={t['board']}", f"OUT={out}", goal], capture_output=True, text=True)
+                        f"BOARD={t['board']}", f"OUT={out}", *t.get("make", []), goal], capture_output=True, text=True)
     if r.returncode != 0:
         raise PilError(f"building the {target} PIL image failed:\n{r.stdout}{r.stderr}")
     return out / ("pil_tick.elf" if tick else "pil.elf")
@@ -294,13 +299,36 @@ def diag_log(out: pathlib.Path, log: pathlib.Path, C: dict) -> dict:
 INJECT_PER_CYCLE = 16
 
 
-def params_file(path: pathlib.Path, sets=()) -> bytes:
-    """The parameter file of the scenario's first algorithm (with `sets`: KEY=VALUE overrides) for the float
-    image, written at path; its bytes."""
+def scalar_sets(target: str, sets=()) -> list[str]:
+    """The scenario's overrides for a target: a fixed-point image's run compares with the host's fixed-point
+    controller (run.controller_scalar = fixed), unless the overrides choose already."""
+    sets = list(sets)
+    if TARGETS[target].get("scalar") == "fixed" and not any(s.startswith("run.controller_scalar=") for s in sets):
+        sets.append("run.controller_scalar=fixed")
+    return sets
+
+
+def params_file(path: pathlib.Path, sets=(), scalar: str = "float") -> bytes:
+    """The parameter file of the scenario's first algorithm (with `sets`: KEY=VALUE overrides) for the image of
+    `scalar`, written at path; its bytes. fixed: written by the double planar3 build, range-checked by it
+    (vdc_ctrl_init: the parameter table's ranges) and converted to Q31.32 (core/qreal.py, scalar code 0x108), as the
+    host's fixed-point controller process takes it."""
     sc = S.load(sets=list(sets))
-    vdc = load("f")
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_params(path, vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
+    if scalar == "fixed":
+        from ..core import qreal
+        d3 = load("d3")
+        cp = S.ctrl_params(d3, sc, sc["run"]["algorithms"][0])
+        c = d3.new("vdc_ctrl_t")
+        st = d3.lib.vdc_ctrl_init(cp, c, d3.ffi.new("vdc_real *"))
+        if st != 0:
+            name = d3.ffi.string(c.param_error).decode() if c.param_error != d3.ffi.NULL else None
+            raise PilError(f"the parameters are refused by the double planar3 build: {d3.status_str(st)}"
+                           + (f": {name} must lie in [{c.param_lo:g}, {c.param_hi:g}]" if name else ""))
+        write_params(path, d3, qreal.to_q(d3, cp, "vdc_ctrl_params_t"))
+    else:
+        vdc = load("f")
+        write_params(path, vdc, S.ctrl_params(vdc, sc, sc["run"]["algorithms"][0]))
     return path.read_bytes()
 
 
@@ -319,7 +347,10 @@ def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(),
     (what at_boot returned), ack, key, data, console, store (the dumped bytes, or None), wall_s (the closed loop's
     wall time)}."""
     out.mkdir(parents=True, exist_ok=True)
-    data = params_file(out / "ctrl_params.bin", sets)
+    sets = scalar_sets(target, sets)
+    scalar = TARGETS[target].get("scalar", "float")
+    # the file the image takes: the float controller's (the plant host's too), or the fixed-point one's
+    data = params_file(out / ("ctrl_params_q3.bin" if scalar == "fixed" else "ctrl_params.bin"), sets, scalar)
     alg = S.load(sets=list(sets))["run"]["algorithms"][0]
     (out / "pil_diag.bin").unlink(missing_ok=True)
     image, key = provisioned(target, out, tick, key=key)
@@ -365,7 +396,7 @@ def closed_loop(target: str, cycles: int, out: pathlib.Path, sets=(), faults=(),
     A = logs.read(log, channels=["COMMAND"])["COMMAND"]
     counts = diag_log(out, log, A)
     answers = [int(ln.split()[1]) for ln in q.lines if len(ln.split()) == 5 and ln.split()[0] == "T"]
-    return {"log": log, "commands": A, "diag": counts, "answers": answers, "boot": boot, "ack": ack, "key": key,
+    return {"log": log, "image": image, "commands": A, "diag": counts, "answers": answers, "boot": boot, "ack": ack, "key": key,
             "data": data, "console": list(q.lines), "store": store, "wall_s": wall}
 
 
@@ -414,8 +445,9 @@ def image_counts(lines, per_tick: int) -> dict:
 
 
 def against_host(out: pathlib.Path, cycles: int, sets, alg: int, A: dict) -> dict:
-    """The host's float build on the same cycles (out/host), every command and metric compared with the
-    image's (A: the image run's COMMAND channel)."""
+    """The host's build of the image's scalar on the same cycles (out/host: the float controller process, or with
+    run.controller_scalar = fixed the fixed-point one), every command and metric compared with the image's (A:
+    the image run's COMMAND channel)."""
     ref = out / "host"
     hil_can(ref, cycles, sets, None)
     B = logs.read(ref / f"algorithm_{alg}.lcmlog", channels=["COMMAND"])["COMMAND"]
@@ -459,6 +491,7 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
         resend_ms: float = 20.0) -> dict:
     """`dualarm-vdc pil`: the closed loop on the image, its cycle cost from the image's counter, every command
     compared with the host's float build, and the budget; out/timing.json."""
+    sets = scalar_sets(target, sets)
     sc = S.load(sets=list(sets))
     alg = sc["run"]["algorithms"][0]
     r = closed_loop(target, cycles, out, sets, resend_ms=resend_ms, tick=tick)
@@ -473,6 +506,8 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
                                                realtime=False, fault=[]))
     doc = {
         "target": target, "board": TARGETS[target]["board"], "cycles": int(len(c["cycles"])),
+        "scalar": TARGETS[target].get("scalar", "float"),
+        "float_in_image": float_in_image(r["image"]),
         "mode": head.get("MODE"), "counter": head.get("COUNTER"), "instructions_per_tick": per_tick,
         "clock": head.get("CLOCK"), "sysclk_hz": int(head["SYSCLK_HZ"]) if "SYSCLK_HZ" in head else None,
         **against_host(out, cycles, sets, alg, r["commands"]),
@@ -495,7 +530,8 @@ def run(target: str, cycles: int, out: pathlib.Path, sets=(), tick: bool = False
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--target", choices=sorted(TARGETS), default="cortex-m4",
-                    help="the image: Cortex-M4F (mps2-an386), Cortex-M7 (mps2-an500) or the STM32F405 port (netduinoplus2)")
+                    help="the image: Cortex-M4F (mps2-an386), Cortex-M7 (mps2-an500), the STM32F405 port (netduinoplus2) "
+                         "or the fixed-point build on the Cortex-M3 with no FPU (mps2-an385)")
     ap.add_argument("--cycles", type=int, default=10000, help="closed-loop cycles")
     ap.add_argument("--out", default=None, help="output directory (default: runs/pil/TARGET)")
     ap.add_argument("--tick", action="store_true", help="STM32F405: the law at TIM2's 1 kHz tick (real-time mode)")
@@ -520,7 +556,12 @@ def main(argv=None) -> int:
     if doc["metrics_differing_from_host"]:
         print(f"pil: {a.target}: metrics differ from the host's: {', '.join(doc['metrics_differing_from_host'])}",
               file=sys.stderr)
-    ok = doc["commands_differing_from_host"] == 0 and not doc["over_budget"] and not doc["metrics_differing_from_host"]
+    fl = doc["float_in_image"]
+    has_float = doc["scalar"] == "fixed" and (fl["soft_float_call_sites"] or fl["vfp_instructions"])
+    if has_float:
+        print(f"pil: {a.target}: the fixed-point image holds floating point: {fl}", file=sys.stderr)
+    ok = (doc["commands_differing_from_host"] == 0 and not doc["over_budget"] and not doc["metrics_differing_from_host"]
+          and not has_float)
     return 0 if ok else 1
 
 

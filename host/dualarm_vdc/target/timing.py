@@ -376,11 +376,12 @@ FLOAT_CALL = re.compile(r"\bbl\s+[0-9a-f]+\s+<(__aeabi_[fd]\w*|__(?:add|sub|mul|
 VFP_OP = re.compile(r"^\s*[0-9a-f]+:\s+(?:[0-9a-f]{4}\s?){1,2}\s+(v[a-z]+|fmrx|fmxr|fldmia\w*|fstmia\w*)(?:\.\S+)?\s")
 
 
-def float_in_image(img: str) -> dict:
+def float_in_image(img) -> dict:
     """What of floating point the linked image holds, from its disassembly (arm-none-eabi-objdump -d): the call
     sites of libgcc's software floating point (__aeabi_f*, __aeabi_d*, __addsf3, ...) and the VFP instructions.
-    A core with no FPU runs no VFP instruction; a fixed-point image has neither."""
-    elf = ROOT / "build" / "fw" / img / "replay.elf"
+    A core with no FPU runs no VFP instruction; a fixed-point image has neither. img: an image's name (its
+    build/fw/IMG/replay.elf) or the path of an ELF file."""
+    elf = img if isinstance(img, pathlib.Path) else ROOT / "build" / "fw" / img / "replay.elf"
     dis = subprocess.run(["arm-none-eabi-objdump", "-d", str(elf)], capture_output=True, text=True, check=True).stdout
     calls: dict[str, int] = {}
     vfp = 0
