@@ -399,6 +399,9 @@ static vdc_status_t init_blocks(const vdc_ctrl_params_t *p, vdc_ctrl_t *c, vdc_r
     if (p->algorithm == 3u) {
         c->outer_p.adapt_psi = 0u;
     }
+#if VDC_ALG5
+    c->outer_p.env_adapt = (p->algorithm == 5u) ? 1u : 0u; /* algorithm 5: algorithm 1, scheduled on K^ */
+#endif
     st = vdc_outer_init(&c->outer_p, &c->outer, alpha_bound);
     if (st != VDC_OK) {
         return st;
@@ -855,7 +858,13 @@ static vdc_status_t stage_outer(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
     vdc_work_t *w = &c->w;
     const vdc_setpoint_t *sp = w->sp;
     int i;
-    const vdc_status_t st = vdc_outer_step(&c->outer_p, &c->outer, w->f_used, sp->f_env_d, w->dt);
+    vdc_status_t st;
+#if VDC_ALG5
+    if (c->outer_p.env_adapt != 0u) {
+        vdc_outer_observe(&c->outer_p, &c->outer, w->f_used, sp->f_env_d, vdc_v3_dot(w->x_obj, p->contact_n), w->dt);
+    }
+#endif
+    st = vdc_outer_step(&c->outer_p, &c->outer, w->f_used, sp->f_env_d, w->dt);
     if (st != VDC_OK) {
         return st;
     }

@@ -2,6 +2,14 @@
 #include "vdc/vdc_params.h"
 #include "vdc_linalg.h"
 
+#if VDC_ALG5
+/* algorithm 5's estimate: the covariance's start and ceiling (K_env in N/mm: up to 100 N/mm is 1e4 of variance;
+ * F_0 in N), and the samples it takes before its K^ is used */
+#define VDC_ENV_P0_K VDC_R(1.0e4)
+#define VDC_ENV_P0_F VDC_R(1.0e2)
+#define VDC_ENV_WARMUP 50u
+#endif
+
 vdc_real vdc_outer_alpha_bound(const vdc_outer_params_t *p)
 {
     const vdc_real c = VDC_R(2.0) * p->dt_nominal * vdc_sqrt(p->K * p->H); /* 2 dt sqrt(K_o H_o) = dt D_o,min */
@@ -23,7 +31,75 @@ void vdc_outer_reset(const vdc_outer_params_t *p, vdc_outer_state_t *s)
     s->Fd_prev = VDC_R(0.0);
     s->have_prev = 0u;
     s->clamped = 0u;
+#if VDC_ALG5
+    /* until the estimate has learnt, the design point: the paper's gains */
+    s->k_hat = (p->env_stiffness_max > VDC_R(0.0)) ? p->env_stiffness_max : p->env_k_max;
+    s->alpha_hat = p->alpha;
+    s->d0_hat = p->d0;
+    s->fd_lim = VDC_R(0.0);
+    s->th[0] = s->k_hat / VDC_R(1000.0);
+    s->th[1] = VDC_R(0.0);
+    s->P[0] = VDC_ENV_P0_K;
+    s->P[1] = VDC_R(0.0);
+    s->P[2] = VDC_ENV_P0_F;
+    s->x0 = VDC_R(0.0);
+    s->in_contact = 0u;
+    s->learnt = 0u;
+#endif
 }
+
+#if VDC_ALG5
+void vdc_outer_observe(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real F, vdc_real F_d, vdc_real x_n,
+                       vdc_real dt)
+{
+    const vdc_real k_ref = p->env_stiffness_max;
+    vdc_real k;
+    /* the demand through its rate limit */
+    if (p->env_fd_rate > VDC_R(0.0)) {
+        const vdc_real step = p->env_fd_rate * dt;
+        s->fd_lim += vdc_clamp(F_d - s->fd_lim, -step, step);
+    } else {
+        s->fd_lim = F_d;
+    }
+    /* the estimate: F = K (x_n - x0) + F_0, the regressor phi = [1000 (x_n - x0) (mm), 1] (so that both
+     * parameters are of order 1 to 100 and the covariance stays well scaled in float) */
+    if (F > p->env_f_min && F_d > VDC_R(0.0)) {
+        vdc_real phi0, g0, g1, Pp0, Pp1, den, err, lam;
+        if (s->in_contact == 0u) {
+            s->x0 = x_n; /* a new contact: its own surface; the stiffness learnt before stays */
+            s->th[1] = F;
+            s->in_contact = 1u;
+        }
+        lam = VDC_R(1.0) - dt / p->env_forget;
+        lam = vdc_clamp(lam, VDC_R(0.5), VDC_R(1.0));
+        phi0 = VDC_R(1000.0) * (x_n - s->x0);
+        Pp0 = s->P[0] * phi0 + s->P[1];
+        Pp1 = s->P[1] * phi0 + s->P[2];
+        den = lam + phi0 * Pp0 + Pp1;
+        g0 = Pp0 / den;
+        g1 = Pp1 / den;
+        err = F - (s->th[0] * phi0 + s->th[1]);
+        s->th[0] += g0 * err;
+        s->th[1] += g1 * err;
+        s->P[0] = vdc_clamp((s->P[0] - g0 * Pp0) / lam, VDC_R(0.0), VDC_ENV_P0_K); /* bounded: no wind-up at rest */
+        s->P[2] = vdc_clamp((s->P[2] - g1 * Pp1) / lam, VDC_R(0.0), VDC_ENV_P0_F);
+        s->P[1] = vdc_clamp((s->P[1] - g0 * Pp1) / lam, -vdc_sqrt(s->P[0] * s->P[2]), vdc_sqrt(s->P[0] * s->P[2]));
+        if (s->learnt < UINT32_MAX) {
+            s->learnt++;
+        }
+        if (s->learnt > VDC_ENV_WARMUP) {
+            s->k_hat = vdc_clamp(VDC_R(1000.0) * s->th[0], p->env_k_min, p->env_k_max);
+        }
+    } else if (F_d <= VDC_R(0.0) && F < p->free_threshold) {
+        s->in_contact = 0u; /* free motion: the next contact starts its own x0 */
+    }
+    k = s->k_hat;
+    /* (66) at K^ relative to (66) at K_ref: alpha keeps the paper's margin */
+    s->alpha_hat = (k_ref > VDC_R(0.0)) ? p->alpha * ((p->K + k) * k_ref) / ((p->K + k_ref) * k) : p->alpha;
+    /* the contact mode's damping at K^ no lower than at K_ref */
+    s->d0_hat = (k_ref > VDC_R(0.0) && k > k_ref) ? p->d0 * vdc_sqrt((p->K + k) / (p->K + k_ref)) : p->d0;
+}
+#endif
 
 vdc_status_t vdc_outer_init(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real *bound)
 {
@@ -70,6 +146,11 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     if (!vdc_isfinite(F) || !vdc_isfinite(F_d)) {
         return VDC_ERR_INPUT_NONFINITE;
     }
+#if VDC_ALG5
+    if (p->env_adapt != 0u) {
+        F_d = s->fd_lim; /* algorithm 5: the rate-limited demand (vdc_outer_observe) */
+    }
+#endif
     free_motion = (p->release_rate > VDC_R(0.0) && F_d <= VDC_R(0.0) && F < p->free_threshold) ? 1u : 0u;
     if (s->have_prev == 0u) {
         s->F_prev = F;
@@ -86,7 +167,19 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
             const vdc_real k = VDC_R(1.0) - p->release_rate * dt;
             psi *= (k > VDC_R(0.0)) ? k : VDC_R(0.0);
         } else {
-            psi += p->alpha * (s->Fd_prev - s->F_prev) / p->K; /* (31), error of the previous sample */
+#if VDC_ALG5
+            if (p->env_adapt != 0u) {
+                /* (31) with the scheduled alpha; without contact at most env_approach */
+                vdc_real dpsi = s->alpha_hat * (s->Fd_prev - s->F_prev) / p->K;
+                if (p->env_approach > VDC_R(0.0) && s->F_prev < p->free_threshold) {
+                    dpsi = vdc_clamp(dpsi, -p->env_approach * dt, p->env_approach * dt);
+                }
+                psi += dpsi;
+            } else
+#endif
+            {
+                psi += p->alpha * (s->Fd_prev - s->F_prev) / p->K; /* (31), error of the previous sample */
+            }
         }
         if (psi > p->psi_max || psi < -p->psi_max) {
             psi = vdc_clamp(psi, -p->psi_max, p->psi_max);
@@ -99,7 +192,12 @@ vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     {
         vdc_real d = VDC_R(1.0); /* in free motion (release on) d = 1, so e follows psi back quickly */
         if (p->dyn_damping != 0u && free_motion == 0u) {
-            d = p->d0 - (p->d0 - VDC_R(1.0)) * vdc_exp(-p->beta * vdc_fabs(F - s->F_prev)); /* (32) */
+#if VDC_ALG5
+            const vdc_real d0 = (p->env_adapt != 0u) ? s->d0_hat : p->d0; /* algorithm 5: scheduled */
+#else
+            const vdc_real d0 = p->d0;
+#endif
+            d = d0 - (d0 - VDC_R(1.0)) * vdc_exp(-p->beta * vdc_fabs(F - s->F_prev)); /* (32) */
         }
 #if VDC_LAW_FILTERS
         if (p->d_tau > VDC_R(0.0)) {

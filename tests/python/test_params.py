@@ -124,10 +124,15 @@ def test_every_entry_is_refused_just_outside_by_name_and_by_its_block(i):
 
 
 def test_the_preset_build_has_the_same_table():
-    """The planar3 build's table differs only in the maxima of the preset (and its float rounding)."""
+    """The planar3 build's table differs only in the maxima of the preset (and its float rounding), and in
+    algorithm 5, which the preset leaves out (vdc_config.h: VDC_ALG5): its rows and the switch's largest value."""
     a, b = params.table("d"), params.table("f3")
+    alg5 = [e["name"] for e in a if e["name"].startswith("outer.env_") and e["name"] != "outer.env_stiffness_max"]
+    assert len(alg5) == 6
+    a = [e for e in a if e["name"] not in alg5]
     assert [e["name"] for e in a] == [e["name"] for e in b]
-    preset = {"arm.n_dof": 3, "arm.m": 3, "joint.n_dof": 3, "inner.m": 3, "ifc.m": 3, "kf.n_ch": 7}
+    preset = {"arm.n_dof": 3, "arm.m": 3, "joint.n_dof": 3, "inner.m": 3, "ifc.m": 3, "kf.n_ch": 7, "algorithm": 4}
+    assert [e["hi"] for e in a if e["name"] == "algorithm"] == [5]
     for x, y in zip(a, b):
         assert (x["flags"], x["status"], x["cond"], x["type"]) == (y["flags"], y["status"], y["cond"], y["type"])
         assert np.float32(x["lo"]) == np.float32(y["lo"])

@@ -199,7 +199,7 @@ def test_scenario_overrides_and_errors():
     with pytest.raises(S.ScenarioError, match="expected float"):
         S.load(sets=["environment.stiffness=soft"])
     with pytest.raises(S.ScenarioError, match="algorithms"):
-        S.load(sets=["run.algorithms=[5]"])
+        S.load(sets=["run.algorithms=[6]"])
     with pytest.raises(SimError, match="alpha bound"):
         Sim(S.load(sets=["controller.alpha=0.03"]), 1)
     with pytest.raises(SimError, match="DP_ERR_ENV"):

@@ -69,6 +69,7 @@ typedef float vdc_real;
 #define VDC_SPATIAL 0        /**< no spatial path: planar arms only, the planar VDC form */
 #define VDC_LAW_FILTERS 0    /**< no low-pass on the law's velocities (qd_tau) or on d(t) (outer.d_tau): the paper's law */
 #define VDC_SHAPING 0        /**< no steady-state start of the filter (kf.dt_steady) and no blend of the force schedule's steps (f_env_schedule.ramp): the paper's */
+#define VDC_ALG5 0           /**< no algorithm 5 (the environment-scheduled outer loop, docs/algorithm5.md): the paper's four */
 #else
 #define VDC_PRESET_NAME "spatial7"
 #define VDC_MAX_DOF 7        /**< joints per arm */
@@ -78,7 +79,11 @@ typedef float vdc_real;
 #define VDC_SPATIAL 1        /**< the generic 3-D kinematics, force separation and spatial VDC form */
 #define VDC_LAW_FILTERS 1    /**< the low-passes of qd_tau and outer.d_tau (ours, docs/spatial.md) */
 #define VDC_SHAPING 1        /**< the filter's steady-state start (kf.dt_steady) and the blended force schedule (f_env_schedule.ramp) (ours, docs/spatial.md) */
+#define VDC_ALG5 1           /**< algorithm 5: algorithm 1 with the outer loop scheduled on an online estimate of the
+                                  environment's stiffness (ours, docs/algorithm5.md) */
 #endif
+/** The largest algorithm switch: the paper's 1..4, and 5 where the preset has it. */
+#define VDC_ALG_MAX (VDC_ALG5 ? 5 : 4)
 /* The cycle's loop bounds. The planar3 preset fixes them at build time: its arms have 3 joints and 3 task
  * rows, which every block's init requires (VDC_ERR_PRESET otherwise), so a loop over them has a constant trip
  * count the compiler can plan for. Elsewhere they are the configuration's. */

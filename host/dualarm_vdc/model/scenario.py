@@ -151,8 +151,9 @@ def check(sc: dict) -> None:
     for k, v in sc["model_error"].items():
         if not (isinstance(v, (int, float)) and 0.1 <= v <= 10.0):
             raise ScenarioError(f"model_error.{k} must be a factor in [0.1, 10], got {v!r}")
-    if not r["algorithms"] or any(a not in (1, 2, 3, 4) for a in r["algorithms"]):
-        raise ScenarioError(f"run.algorithms must be a list of 1..4, got {r['algorithms']}")
+    if not r["algorithms"] or any(a not in (1, 2, 3, 4, 5) for a in r["algorithms"]):
+        raise ScenarioError(f"run.algorithms must be a list of 1..4 (the paper's) and 5 (ours: "
+                            f"docs/algorithm5.md), got {r['algorithms']}")
     if r["controller_scalar"] not in SCALARS:
         raise ScenarioError("run.controller_scalar must be 'float', 'double' or 'fixed' (Q31.32, the planar3 "
                             "preset: docs/fixed-point.md)")
@@ -329,6 +330,15 @@ def write_gains(vdc, p, c: dict, dt: float, m: int) -> None:
     o.env_stiffness_max = c["env_stiffness_max"]
     o.release_rate, o.free_threshold = c["psi_release_rate"], c["free_threshold"]
     o.d_tau = c["d_tau"]
+    # algorithm 5's parameters (the presets that have it, vdc_config.h: VDC_ALG5; docs/algorithm5.md); a scenario
+    # without them keeps the library's defaults
+    if hasattr(o, "env_forget"):
+        for key in ALG5_KEYS:
+            if key in c:
+                setattr(o, key, c[key])
+
+
+ALG5_KEYS = ("env_forget", "env_f_min", "env_k_min", "env_k_max", "env_approach", "env_fd_rate")
 
 
 def write_safety(vdc, p, sf: dict, sn: dict, obj_mass: float) -> None:
