@@ -468,7 +468,49 @@ def alg4_ratios(st: dict) -> str:
 
 ENV_TABLES = (("contact_force_steady_error_N", 1, "Steady error [N], algorithm 1"),
               ("contact_force_steady_error_N", 3, "Steady error [N], algorithm 3"),
-              ("contact_force_overshoot_N", 1, "Overshoot [N], algorithm 1"))
+              ("contact_force_overshoot_N", 1, "Overshoot [N], algorithm 1"),
+              ("contact_force_steady_error_N", 5, "Steady error [N], algorithm 5"),
+              ("contact_force_overshoot_N", 5, "Overshoot [N], algorithm 5"))
+# algorithm 5's goals in each cell of the map (docs/algorithm5.md): stable by the batch criterion, no contact loss
+# while a force is demanded, the steady error within STEADY on every plateau, the overshoot within OVERSHOOT,
+# and free-motion tracking within FREE of algorithm 1's in the same cell
+ALG5_GOALS = {"steady_N": 0.5, "overshoot_N": 5.0, "free_ratio": 1.10}
+
+
+def alg5_goals(d) -> str:
+    """Algorithm 5's goals per cell of the environment map: a table of the goals each cell misses (U unstable, L
+    contact lost, S a plateau's steady error, O overshoot, F free-motion tracking; ok: every goal met)."""
+    import json as _json
+    T = _tables()
+    kc, yc = T.col("environment.stiffness"), T.col("environment.surface_y")
+    a1 = d[d["algorithm"] == 1].set_index([kc, yc])
+    a5 = d[d["algorithm"] == 5].set_index([kc, yc])
+    ks, ys = sorted(d[kc].unique()), sorted(d[yc].unique())
+    g = ALG5_GOALS
+    lines = ["| surface y \\ K_env | " + " | ".join(f"{k:,.0f}" for k in ks) + " |",
+             "| --- | " + " | ".join("---" for _ in ks) + " |"]
+    met = 0
+    for y in ys:
+        cells = []
+        for k in ks:
+            r, r1 = a5.loc[(k, y)], a1.loc[(k, y)]
+            pl = r["contact_force_plateaus"]
+            pl = _json.loads(pl) if isinstance(pl, str) else list(pl)
+            miss = ("U" if not bool(r["stable"]) else "") + ("L" if r["contact_losses"] > 0 else "") + \
+                ("S" if max(p["mean_abs_error_N"] for p in pl) > g["steady_N"] else "") + \
+                ("O" if r["contact_force_overshoot_N"] > g["overshoot_N"] else "") + \
+                ("F" if r["object_position_rmse_m_free"] > g["free_ratio"] * r1["object_position_rmse_m_free"] else "")
+            met += not miss
+            cells.append(miss or "ok")
+        lines.append(f"| {y:g} | " + " | ".join(cells) + " |")
+    stable = {a: int(x["stable"].astype(bool).sum()) for a, x in d.groupby("algorithm")}
+    head = (f"Algorithm 5's goals (steady error <= {g['steady_N']:g} N on every plateau, overshoot <= "
+            f"{g['overshoot_N']:g} N, stable, no contact loss, free-motion tracking within "
+            f"{g['free_ratio'] - 1:.0%} of algorithm 1's): met in {met} of {len(ks) * len(ys)} cells. Stable runs: "
+            + ", ".join(f"algorithm {a} {n} of {int((d['algorithm'] == a).sum())}" for a, n in stable.items())
+            + ". A cell's letters are the goals it misses: U unstable, L contact lost, S a plateau's steady error, "
+            "O overshoot, F free-motion tracking.")
+    return head + "\n\n" + "\n".join(lines) + "\n"
 
 
 def env_map(st: dict) -> str:
@@ -480,7 +522,7 @@ def env_map(st: dict) -> str:
         out += [f"{label}:", "", T.grid_md(d[d["algorithm"] == alg], "environment.stiffness",
                                            "environment.surface_y", metric).rstrip("\n")
                 .replace("| environment.surface_y \\ environment.stiffness |", "| surface y \\ K_env |"), ""]
-    for alg in (1, 3):
+    for alg in sorted(d["algorithm"].unique()):
         g = d[(d["algorithm"] == alg) & (d["contact_losses"] > 0)]
         cells = ", ".join(f"{r[T.col('environment.stiffness')]:,.0f} N/m at {r[T.col('environment.surface_y')]:g} m "
                           f"({int(r['contact_losses'])})" for _, r in g.sort_values(
@@ -489,6 +531,8 @@ def env_map(st: dict) -> str:
                    + (f": {cells}." if cells else "."))
     unstable = {a: int((~g["stable"].astype(bool)).sum()) for a, g in d.groupby("algorithm")}
     out += ["", "Unstable runs (*): " + ", ".join(f"algorithm {a} {n}" for a, n in unstable.items()) + "."]
+    if (d["algorithm"] == 5).any():
+        out += ["", alg5_goals(d).rstrip("\n")]
     return "\n".join(out) + "\n"
 
 

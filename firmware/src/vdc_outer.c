@@ -96,8 +96,13 @@ void vdc_outer_observe(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_re
     k = s->k_hat;
     /* (66) at K^ relative to (66) at K_ref: alpha keeps the paper's margin */
     s->alpha_hat = (k_ref > VDC_R(0.0)) ? p->alpha * ((p->K + k) * k_ref) / ((p->K + k_ref) * k) : p->alpha;
-    /* the contact mode's damping at K^ no lower than at K_ref */
-    s->d0_hat = (k_ref > VDC_R(0.0) && k > k_ref) ? p->d0 * vdc_sqrt((p->K + k) / (p->K + k_ref)) : p->d0;
+    /* the contact mode's damping ratio at K^ that of K_ref (d0 >= 1: at least the paper's d(t) floor) */
+    if (k_ref > VDC_R(0.0)) {
+        const vdc_real d0 = p->d0 * vdc_sqrt((p->K + k) / (p->K + k_ref));
+        s->d0_hat = (d0 > VDC_R(1.0)) ? d0 : VDC_R(1.0);
+    } else {
+        s->d0_hat = p->d0;
+    }
 }
 #endif
 

@@ -165,12 +165,12 @@ void vdc_paper_defaults(vdc_ctrl_params_t *p)
 #if VDC_ALG5
     /* algorithm 5 (ours, docs/algorithm5.md): the estimate's forgetting, its contact threshold and clamps, the
      * approach's speed and the demand's rate limit */
-    p->outer.env_forget = VDC_R(0.5);
+    p->outer.env_forget = VDC_R(5.0);
     p->outer.env_f_min = VDC_R(2.0);
     p->outer.env_k_min = VDC_R(500.0);
     p->outer.env_k_max = VDC_R(300000.0);
     p->outer.env_approach = VDC_R(0.05);
-    p->outer.env_fd_rate = VDC_R(100.0);
+    p->outer.env_fd_rate = VDC_R(0.0);
 #endif
     p->outer.adapt_psi = 1u;
     p->outer.dyn_damping = 1u;

@@ -47,13 +47,11 @@ def test_the_estimate_finds_the_stiffness_of_a_spring(v, k_env):
         v.lib.vdc_outer_observe(p, s, f, 8.0, x, DT)
     assert s.learnt == 3000 and s.in_contact == 1
     assert abs(s.k_hat - k_env) < 0.05 * k_env, (s.k_hat, k_env)
-    # the schedules at the estimate: (66)'s margin kept, the damping raised only above the design stiffness
+    # the schedules at the estimate: (66)'s margin kept, the contact mode's damping ratio that of the design point
     k_ref = p.env_stiffness_max
     assert s.alpha_hat == pytest.approx(p.alpha * (p.K + s.k_hat) * k_ref / ((p.K + k_ref) * s.k_hat), rel=1e-12)
-    if s.k_hat > k_ref:
-        assert s.d0_hat == pytest.approx(p.d0 * math.sqrt((p.K + s.k_hat) / (p.K + k_ref)), rel=1e-12)
-    else:
-        assert s.d0_hat == p.d0
+    assert s.d0_hat == pytest.approx(max(1.0, p.d0 * math.sqrt((p.K + s.k_hat) / (p.K + k_ref))), rel=1e-12)
+    assert (s.d0_hat > p.d0) == (s.k_hat > k_ref)      # raised above the design stiffness, lowered below it
     assert s.alpha_hat < v.lib.vdc_outer_alpha_bound(p) * (p.K + s.k_hat) * k_ref / ((p.K + k_ref) * s.k_hat)
 
 
@@ -119,3 +117,18 @@ def test_the_paper_preset_leaves_algorithm_5_out():
     c = f3.new("vdc_ctrl_t")
     assert f3.lib.vdc_ctrl_init(cp, c, f3.ffi.NULL) == f3.lib.VDC_ERR_ALGORITHM
     assert f3.ffi.string(f3.lib.vdc_status_str(f3.lib.VDC_ERR_ALGORITHM)).decode().endswith("1..4")
+
+
+PAPER_METRICS = ("contact_force_rmse_N", "contact_force_ripple_N", "contact_force_steady_error_N",
+                 "contact_force_plateau_std_N", "contact_force_overshoot_N", "contact_losses",
+                 "internal_force_max_error_N", "internal_force_rms_error_contact_N", "object_position_rmse_m_free",
+                 "object_y_deviation_contact_m", "max_abs_joint_torque_Nm")
+
+
+def test_on_the_papers_scenario_algorithm_5_is_as_good_as_algorithm_1_within_5_percent():
+    """Every metric of docs/findings.md's table of the paper's scenario (each an error or a cost: smaller is
+    better, in magnitude): algorithm 5's within 5 % of algorithm 1's, or better."""
+    sc = S.load()
+    m1, m5 = batch.run(sc, 1)["metrics"], batch.run(sc, 5)["metrics"]
+    worse = {k: (m1[k], m5[k]) for k in PAPER_METRICS if abs(m5[k]) > 1.05 * abs(m1[k]) + 1e-12}
+    assert not worse, worse

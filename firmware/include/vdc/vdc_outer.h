@@ -28,11 +28,11 @@
  *     contact began; K^ clamped to [env_k_min, env_k_max], K_ref = env_stiffness_max until it has learnt;
  *   - alpha^ = alpha (K_o + K^) K_ref / ((K_o + K_ref) K^): (66) at K^ with the paper's margin at K_ref
  *     (the bound's other factors cancel in the ratio);
- *   - d0^ = d0 sqrt((K_o + K^) / (K_o + K_ref)) for K^ > K_ref: the contact mode's damping ratio at K^ at
- *     least the one at K_ref;
+ *   - d0^ = max(1, d0 sqrt((K_o + K^) / (K_o + K_ref))): the contact mode's damping ratio at K^ the one at
+ *     K_ref;
  *   - psi moves at most env_approach [m/s] while there is no contact (F < free_threshold): the approach's
  *     speed into an unknown surface is bounded;
- *   - F_d reaches (30)-(31) through a rate limit of env_fd_rate [N/s]: a step of the demand is a ramp.
+ *   - F_d reaches (30)-(31) through a rate limit of env_fd_rate [N/s] (0: none): a step of the demand a ramp.
  */
 #ifndef VDC_OUTER_H
 #define VDC_OUTER_H
