@@ -31,6 +31,10 @@ from ..model.sim import Sim
 
 REPLAY_N = 2500
 PANDA_N = 2500   # the dual-Panda replay: 2.5 s, free motion and the first contact
+# algorithm 5's replay: its own closed loop against the stiff end of the environment map, through the contact and
+# the first plateaus (its stiffness estimate learns from 2 s on, its schedules act from then)
+ALG5_N = 3500
+ALG5_SETS = ["environment.stiffness=150000.0"]
 TARGETS = {
     "cortex-m4": {"board": "mps2-an386", "cpu": "cortex-m4", "mhz": 168, "cpi": (1.0, 1.6)},
     "cortex-m7": {"board": "mps2-an500", "cpu": "cortex-m7", "mhz": 480, "cpi": (0.6, 1.2)},
@@ -73,11 +77,11 @@ def spatial_params(vdc, sc):
     return p
 
 
-def record_inputs(sc, n: int) -> np.ndarray:
-    """(n, 41) float32: q[2][7], qd[2][7], wrench[2][6], f_contact of each cycle."""
+def record_inputs(sc, n: int, algorithm: int = 1, name: str = "replay_source") -> np.ndarray:
+    """(n, 41) float32: q[2][7], qd[2][7], wrench[2][6], f_contact of each cycle of the closed loop of `algorithm`."""
     OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / "replay_source.lcmlog"
-    sim = Sim(sc, 1, path, variant="f")
+    path = OUT / f"{name}.lcmlog"
+    sim = Sim(sc, algorithm, path, variant="f")
     sim.run(n)
     sim.close()
     st = logs.read(path, channels=["STATE"])["STATE"]
@@ -198,6 +202,13 @@ def firmware(n=REPLAY_N) -> dict:
     write_replay_c(measp, [bytes(vdc.ffi.buffer(pp))], scp["run"]["dt"], OUT / "panda" / "replay_data.c", size,
                    ntau=7, labels=["panda"])
     ref["panda"] = host_outputs(vdc, pp, measp, ntau=7)
+    # algorithm 5 (the default build has it, docs/algorithm5.md) on the inputs of its own closed loop
+    sc5 = S.load(sets=ALG5_SETS)
+    p5 = S.ctrl_params(vdc, sc5, 5)
+    meas5 = record_inputs(sc5, ALG5_N, algorithm=5, name="replay_source_alg5")
+    write_replay_c(meas5, [bytes(vdc.ffi.buffer(p5))], sc5["run"]["dt"], OUT / "alg5" / "replay_data.c", size,
+                   labels=["alg5"])
+    ref["alg5"] = host_outputs(vdc, p5, meas5)
     np.savez(OUT / "host_reference.npz", **{f"{f}_status": v[0] for f, v in ref.items()},
              **{f"{f}_tau": v[1] for f, v in ref.items()})
     for name, t in TARGETS.items():
@@ -215,6 +226,12 @@ def firmware(n=REPLAY_N) -> dict:
                             str(outp / "replay.elf")], capture_output=True, text=True)
         if r.returncode != 0:
             raise SystemExit(f"building the {name}-panda image failed:\n{r.stdout}{r.stderr}")
+        out5 = ROOT / "build" / "fw" / (name + "-alg5")
+        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
+                            f"BOARD={t['board']}", f"OUT={out5}", f"DATA={OUT / 'alg5' / 'replay_data.c'}",
+                            str(out5 / "replay.elf")], capture_output=True, text=True)
+        if r.returncode != 0:
+            raise SystemExit(f"building the {name}-alg5 image failed:\n{r.stdout}{r.stderr}")
         out3 = ROOT / "build" / "fw" / (name + "-planar3")
         r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
                             f"BOARD={t['board']}", f"OUT={out3}", f"DATA={OUT / 'planar3' / 'replay_data.c'}",
@@ -240,7 +257,7 @@ def firmware(n=REPLAY_N) -> dict:
 
 def qemu(name: str, image: str, trace: pathlib.Path | None = None) -> str:
     """The image's console; trace: QEMU's execution trace (-d exec,nochain: one line per block run) into it."""
-    t = M3 if name.startswith("cortex-m3") else TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "")]
+    t = M3 if name.startswith("cortex-m3") else TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "").replace("-alg5", "")]
     cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
            "-serial", "none", "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off",
            "-kernel", str(ROOT / "build" / "fw" / name / image)]
@@ -549,6 +566,23 @@ def dual_panda_doc(name: str, t: dict, per_tick: int, ref_np) -> dict:
     }
 
 
+def alg5_doc(name: str, t: dict, per_tick: int, ref_np) -> dict:
+    """Algorithm 5 (docs/algorithm5.md) in the planar form, the default build, on its own closed loop's inputs."""
+    d = parse(qemu(name + "-alg5", "replay.elf"))["forms"]["alg5"]
+    ins = np.array(d["ticks"]) * per_tick
+    tau = np.array(d["tau"], dtype=np.uint32).reshape(-1, 2, 3)
+    return {
+        "instructions_per_cycle_mean": round(float(ins.mean()), 1),
+        "instructions_per_cycle_max": int(ins.max()),
+        "cycles": int(len(tau)),
+        "bit_identical_cycles_vs_host": int(np.all(tau == ref_np["alg5_tau"], axis=(1, 2)).sum()),
+        "status_matches_host": bool(np.array_equal(np.array(d["status"]), ref_np["alg5_status"])),
+        "note": f"algorithm 5 with {', '.join(ALG5_SETS)}: the first {ALG5_N} cycles of its closed loop (free motion, "
+                "the contact, the estimate learning and the schedules acting) replayed through the default build; "
+                "compared with the host's float build",
+    }
+
+
 def timing(ref=None) -> dict:
     """Every target's replay images in QEMU: OUT/<target>.json each, and all of them returned."""
     if ref is None:
@@ -596,6 +630,7 @@ def timing(ref=None) -> dict:
         doc["host_preset_builds_agree"] = bool(np.array_equal(ref_np["planar3_tau"], ref_np["planar_tau"]) and
                                                np.array_equal(ref_np["planar3_status"], ref_np["planar_status"]))
         doc["dual_panda"] = dual_panda_doc(name, t, per_tick, ref_np)
+        doc["algorithm_5"] = alg5_doc(name, t, per_tick, ref_np)
         (OUT / f"{name}.json").write_text(json.dumps(version.stamp(doc), indent=2) + "\n")
         results[name] = doc
     m3 = m3_doc(ref_np)
@@ -632,6 +667,10 @@ def check(results) -> int:
             lim = budget[name].get("dual_panda", {}).get("instructions_per_cycle_mean")
             if lim is not None and dp["instructions_per_cycle_mean"] > lim:
                 bad.append(f"{name} dual_panda: {dp['instructions_per_cycle_mean']} instructions per cycle > budget {lim}")
+        a5 = doc.get("algorithm_5")
+        if a5 is not None and (a5["bit_identical_cycles_vs_host"] != a5["cycles"] or not a5["status_matches_host"]):
+            bad.append(f"{name} algorithm_5: {a5['cycles'] - a5['bit_identical_cycles_vs_host']} cycles differ from "
+                       "the host")
         if not doc["host_preset_builds_agree"]:
             bad.append(f"{name}: the host's planar3 build disagrees with its default build")
         for pname, d in doc["presets"].items():
@@ -658,6 +697,10 @@ def check(results) -> int:
             print(f"{name:9s} dual Panda (2 x 7, spatial): {dp['instructions_per_cycle_mean']:.1f} instructions/cycle mean, "
                   f"max {dp['instructions_per_cycle_max']}, {dp['bit_identical_cycles_vs_host']}/{dp['cycles']} cycles "
                   f"bit-identical with the host")
+        if "algorithm_5" in doc:
+            a5 = doc["algorithm_5"]
+            print(f"{name:9s} algorithm 5 (planar): {a5['instructions_per_cycle_mean']:.1f} instructions/cycle mean, "
+                  f"{a5['bit_identical_cycles_vs_host']}/{a5['cycles']} cycles bit-identical with the host")
         for pname, d in doc["presets"].items():
             print(f"{name:9s} preset {pname:8s}: flash {d['flash_bytes']} B (linked), RAM {d['ram_bytes']} B, stack "
                   f"{d['stack_bytes']} B, {d['instructions_per_cycle_mean']} instructions/cycle (planar form), "
