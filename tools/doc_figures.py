@@ -559,6 +559,33 @@ def monte_carlo(st: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def monte_carlo_alg5(st: dict) -> str:
+    """The Monte Carlo of algorithms 1 and 5 on the same samples (host/sweeps/monte_carlo_alg5.toml): stable
+    counts, the unstable samples with their model errors, and the metrics' medians / 95th percentiles."""
+    d = st["monte_carlo_alg5"]
+    keys = [c for c in d.columns if c.startswith("set.")]
+    stable = {int(a): (int(g["stable"].astype(bool).sum()), len(g)) for a, g in d.groupby("algorithm")}
+    un = d[~d["stable"].astype(bool)].sort_values(keys + ["algorithm"])
+    samples = un.groupby(keys)["algorithm"].apply(lambda x: sorted(int(v) for v in x))
+    err = [k for k in keys if k.startswith("set.model_error.")]
+
+    def sample(i, algs) -> str:
+        v = dict(zip(keys, i))
+        return (f"run.seed {int(v['set.run.seed'])} (" + ", ".join(f"{k[len('set.model_error.'):]} {v[k]:.2f}"
+                                                                 for k in err)
+                + "): algorithm " + " and ".join(str(a) for a in algs))
+    out = [f"{len(d)} runs: {d.groupby(keys).ngroups} samples, each with algorithms "
+           + " and ".join(str(a) for a in sorted(stable)) + ". Stable by the batch criterion: "
+           + ", ".join(f"algorithm {a} {n} of {k}" for a, (n, k) in sorted(stable.items())) + ". Unstable: "
+           + ("; ".join(sample(i, algs) for i, algs in samples.items()) or "none") + ".", "",
+           "| metric (median / 95th percentile) | " + " | ".join(f"alg. {a}" for a in sorted(stable)) + " |",
+           "| --- |" + " --- |" * len(stable)]
+    for m, label in MC_ROWS:
+        out.append(f"| {label} | " + " | ".join(
+            f"{g[m].median():.3g} / {g[m].quantile(0.95):.3g}" for _, g in sorted(d.groupby("algorithm"))) + " |")
+    return "\n".join(out) + "\n"
+
+
 def monte_carlo_fixed(st: dict) -> str:
     """The Monte Carlo of algorithm 1 on the float and the fixed-point build (host/sweeps/monte_carlo_fixed.toml):
     stable counts, the samples whose verdicts differ, saturations, and the metrics' medians per build."""
@@ -649,7 +676,7 @@ RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", 
           "findings-paper": ("metrics", findings_paper), "alpha-boundary": ("studies", alpha_boundary),
           "alpha-gains": ("studies", alpha_gains), "alg4-ratios": ("studies", alg4_ratios),
           "env-map": ("studies", env_map), "monte-carlo": ("studies", monte_carlo),
-          "monte-carlo-fixed": ("studies", monte_carlo_fixed),
+          "monte-carlo-fixed": ("studies", monte_carlo_fixed), "monte-carlo-alg5": ("studies", monte_carlo_alg5),
           "bench": ("bench_kept", bench), "franka": ("franka", franka), "q-formats": ("ranges", q_formats)}
 
 

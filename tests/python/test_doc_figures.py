@@ -179,3 +179,11 @@ def test_the_fixed_point_monte_carlo_is_the_kept_sweep():
     assert counts == {"float": 250, "fixed": 250, "double": 250} and set(d["algorithm"]) == {1}
     assert load_tool("doc_figures").main(["--check", "--blocks", "monte-carlo-fixed",
                                           str(ROOT / "docs" / "fixed-point.md")]) == 0
+
+
+def test_algorithm_5s_monte_carlo_is_the_kept_sweep():
+    """docs/algorithm5.md's Monte Carlo table is what the kept sweep result gives
+    (docs/results/sweeps/monte_carlo_alg5.parquet, make sweep of host/sweeps/monte_carlo_alg5.toml)."""
+    doc = ROOT / "docs" / "algorithm5.md"
+    assert "<!-- generated: monte-carlo-alg5" in doc.read_text()
+    assert load_tool("doc_figures").main(["--check", "--blocks", "monte-carlo-alg5", str(doc)]) == 0
