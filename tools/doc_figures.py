@@ -586,6 +586,24 @@ def monte_carlo_alg5(st: dict) -> str:
     return "\n".join(out) + "\n"
 
 
+def dual_panda_alg5(doc: dict) -> str:
+    """The dual-Panda scenario with algorithms 1 and 5, the table at multiples of its stiffness
+    (tools/dual_panda_alg5.py; kept as docs/results/dual_panda_alg5.json)."""
+    rows = doc["runs"]
+    algs = sorted({r["algorithm"] for r in rows})
+    cols = (("contact_force_steady_error_N", "steady error [N]", ".3g"), ("contact_force_overshoot_N", "overshoot [N]", ".3g"),
+            ("contact_losses", "contact losses", "d"), ("contact_force_ripple_N", "ripple [N]", ".3g"),
+            ("internal_force_max_error_N", "internal force, max error [N]", ".3g"))
+    out = ["| table stiffness | " + " | ".join(f"{label}, alg. {a}" for _, label, _ in cols for a in algs) + " |",
+           "| --- |" + " --- |" * (len(cols) * len(algs))]
+    for f in sorted({r["factor"] for r in rows}):
+        by = {r["algorithm"]: r for r in rows if r["factor"] == f}
+        k = by[algs[0]]["stiffness_N_per_m"]
+        out.append(f"| x{f:g} ({k:,.0f} N/m) | " + " | ".join(format(by[a][key], fmt) for key, _, fmt in cols for a in algs)
+                   + " |")
+    return "\n".join(out) + "\n"
+
+
 def monte_carlo_fixed(st: dict) -> str:
     """The Monte Carlo of algorithm 1 on the float and the fixed-point build (host/sweeps/monte_carlo_fixed.toml):
     stable counts, the samples whose verdicts differ, saturations, and the metrics' medians per build."""
@@ -677,6 +695,7 @@ RENDER = {"paper-metrics": ("metrics", paper_metrics), "cycle-cost": ("timing", 
           "alpha-gains": ("studies", alpha_gains), "alg4-ratios": ("studies", alg4_ratios),
           "env-map": ("studies", env_map), "monte-carlo": ("studies", monte_carlo),
           "monte-carlo-fixed": ("studies", monte_carlo_fixed), "monte-carlo-alg5": ("studies", monte_carlo_alg5),
+          "dual-panda-alg5": ("dual_panda_alg5", dual_panda_alg5),
           "bench": ("bench_kept", bench), "franka": ("franka", franka), "q-formats": ("ranges", q_formats)}
 
 
@@ -745,6 +764,7 @@ def main(argv=None) -> int:
                 none=lambda: {},
                 bench_kept=lambda: json.loads(pathlib.Path(a.bench_kept).read_text()),
                 studies=lambda: _studies(pathlib.Path(a.sweeps)),
+                dual_panda_alg5=lambda: json.loads((ROOT / "docs" / "results" / "dual_panda_alg5.json").read_text()),
                 pil=lambda: {f.stem: json.loads(f.read_text()) for f in pathlib.Path(a.pil).glob("*.json")},
                 sweeps=lambda: {f.stem: json.loads(f.read_text()) for f in pathlib.Path(a.sweeps).glob("*.json")},
                 dual_panda=lambda: {k: json.loads((pathlib.Path(a.dual_panda) / f"{k}.json").read_text())

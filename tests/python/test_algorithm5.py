@@ -132,3 +132,22 @@ def test_on_the_papers_scenario_algorithm_5_is_as_good_as_algorithm_1_within_5_p
     m1, m5 = batch.run(sc, 1)["metrics"], batch.run(sc, 5)["metrics"]
     worse = {k: (m1[k], m5[k]) for k in PAPER_METRICS if abs(m5[k]) > 1.05 * abs(m1[k]) + 1e-12}
     assert not worse, worse
+
+
+def test_the_dual_panda_study_runs_and_reports_every_run(tmp_path):
+    """tools/dual_panda_alg5.py (docs/algorithm5.md's 3-D table): a short run of each algorithm at the table's
+    own stiffness, each with the metrics of the table, from the ground truth of every cycle."""
+    import json
+    import pathlib
+    import subprocess
+    import sys
+    root = pathlib.Path(__file__).resolve().parents[2]
+    out = tmp_path / "dp.json"
+    r = subprocess.run([sys.executable, str(root / "tools" / "dual_panda_alg5.py"), "--factors", "1",
+                        "--cycles", "2500", "--out", str(out)], capture_output=True, text=True, cwd=root)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert [(x["factor"], x["algorithm"]) for x in doc["runs"]] == [(1.0, 1), (1.0, 5)]
+    for x in doc["runs"]:
+        assert x["controller_faults"] == 0 and x["contact_losses"] == 0
+        assert x["stiffness_N_per_m"] == 8000.0

@@ -187,3 +187,9 @@ def test_algorithm_5s_monte_carlo_is_the_kept_sweep():
     doc = ROOT / "docs" / "algorithm5.md"
     assert "<!-- generated: monte-carlo-alg5" in doc.read_text()
     assert load_tool("doc_figures").main(["--check", "--blocks", "monte-carlo-alg5", str(doc)]) == 0
+
+
+def test_algorithm_5s_dual_panda_table_is_the_kept_run():
+    doc = ROOT / "docs" / "algorithm5.md"
+    assert "<!-- generated: dual-panda-alg5" in doc.read_text()
+    assert load_tool("doc_figures").main(["--check", "--blocks", "dual-panda-alg5", str(doc)]) == 0
