@@ -83,6 +83,9 @@ static vdc_status_t check_ranges(const vdc_ctrl_params_t *p, vdc_ctrl_t *c)
         if (p->algorithm == 3u) {
             o.adapt_psi = 0u;
         }
+#if VDC_ALG5
+        o.env_adapt = (p->algorithm == 5u) ? 1u : 0u;
+#endif
         st = vdc_param_check(VDC_PB_OUTER, &o, &d, &e);
     }
     if (st == VDC_OK) {

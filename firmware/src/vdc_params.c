@@ -115,6 +115,11 @@ static int applies(const vdc_param_t *e, const void *base)
     if (e->cond == (uint8_t)VDC_PC_SAFETY) {
         return ((const vdc_ctrl_params_t *)base)->safety.enabled != 0u;
     }
+#if VDC_ALG5
+    if (e->cond == (uint8_t)VDC_PC_ENV) {
+        return ((const vdc_outer_params_t *)base)->env_adapt != 0u;
+    }
+#endif
     return 1;
 }
 

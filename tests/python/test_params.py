@@ -57,8 +57,8 @@ def element(p, e, arm):
     return V.ffi.cast(V.ffi.getctype(ty, "*"), base + off), base, row * e["row_stride"], size
 
 
-def config():
-    p = S.ctrl_params(V, SC, 1)
+def config(algorithm: int = 1):
+    p = S.ctrl_params(V, SC, algorithm)
     assert p.safety.enabled == 1
     return p
 
@@ -103,7 +103,10 @@ BLOCK_INIT = {
 def test_every_entry_is_refused_just_outside_by_name_and_by_its_block(i):
     e = T[i]
     arm = 1 if e["block"] in ("arm", "link", "joint") or e["rows"] == "arm" else 0
-    p = config()
+    alg5 = e["cond"] == params.CONDS[3]        # checked with algorithm 5 only (its outer block's env_adapt)
+    p = config(5 if alg5 else 1)
+    if alg5:
+        p.outer.env_adapt = 1                  # as vdc_ctrl_init sets it, for the block's own init below
     assert V.lib.vdc_ctrl_init(p, V.new("vdc_ctrl_t"), V.ffi.NULL) == 0
     ptr, base, row_off, _ = element(p, e, arm)
     bad, good = outside(e, base, row_off)

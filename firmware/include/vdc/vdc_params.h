@@ -54,7 +54,8 @@ enum {
 typedef enum {
     VDC_PC_ALWAYS = 0,
     VDC_PC_ADAPT = 1,  /**< only when the outer block adapts psi (adapt_psi != 0) */
-    VDC_PC_SAFETY = 2  /**< only when the safety monitor is on (safety.enabled != 0) */
+    VDC_PC_SAFETY = 2, /**< only when the safety monitor is on (safety.enabled != 0) */
+    VDC_PC_ENV = 3     /**< only with algorithm 5 (the outer block's env_adapt != 0; presets with VDC_ALG5) */
 } vdc_param_cond_t;
 
 /** One entry of the table. */

@@ -23,7 +23,7 @@ BLOCKS = {0: ("arm", "vdc_arm_params_t", "per arm"), 1: ("link", "vdc_link_param
           6: ("kf", "vdc_kf_params_t", ""), 7: ("ctrl", "vdc_ctrl_params_t", "")}
 DIMS = {0: None, 1: "1", 3: "3", 4: "4", 6: "6", 16: "arm", 17: "n", 18: "m", 19: "n_p", 20: "n_ch"}
 TYPES = {0: "real", 1: "u8", 2: "u32"}
-CONDS = {0: "", 1: "when psi adapts (algorithms 1, 2, 4)", 2: "when the safety monitor is on"}
+CONDS = {0: "", 1: "when psi adapts (algorithms 1, 2, 4, 5)", 2: "when the safety monitor is on", 3: "with algorithm 5"}
 
 
 def _s(ffi, p) -> str | None:
