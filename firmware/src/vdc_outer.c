@@ -64,7 +64,14 @@ void vdc_outer_observe(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_re
     /* the estimate: F = K (x_n - x0) + F_0, the regressor phi = [1000 (x_n - x0) (mm), 1] (so that both
      * parameters are of order 1 to 100 and the covariance stays well scaled in float) */
     if (F > p->env_f_min && F_d > VDC_R(0.0)) {
-        vdc_real phi0, g0, g1, Pp0, Pp1, den, err, lam;
+        vdc_real phi0;
+        vdc_real g0;
+        vdc_real g1;
+        vdc_real Pp0;
+        vdc_real Pp1;
+        vdc_real den;
+        vdc_real err;
+        vdc_real lam;
         if (s->in_contact == 0u) {
             s->x0 = x_n; /* a new contact: its own surface; the stiffness learnt before stays */
             s->th[1] = F;
@@ -92,6 +99,8 @@ void vdc_outer_observe(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_re
         }
     } else if (F_d <= VDC_R(0.0) && F < p->free_threshold) {
         s->in_contact = 0u; /* free motion: the next contact starts its own x0 */
+    } else {
+        /* a force below env_f_min, or a contact with no demand: the estimate holds */
     }
     k = s->k_hat;
     /* (66) at K^ relative to (66) at K_ref: alpha keeps the paper's margin */
@@ -134,8 +143,9 @@ vdc_status_t vdc_outer_init(const vdc_outer_params_t *p, vdc_outer_state_t *s, v
     return VDC_OK;
 }
 
-vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real F, vdc_real F_d, vdc_real dt)
+vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real F, vdc_real F_d_in, vdc_real dt)
 {
+    vdc_real F_d = F_d_in; /* the demand (30)-(31) act on: algorithm 5's rate-limited one */
     vdc_real edd, ed, e;
     uint32_t clamped = 0u;
     uint32_t free_motion;

@@ -15,11 +15,7 @@ const char *vdc_status_str(vdc_status_t s)
     case VDC_ERR_NOT_PLANAR: return "planar VDC form selected for an arm that is not planar";
     case VDC_ERR_TASK_ROWS: return "task-row selection invalid (repeated, above 5, or more rows than joints)";
     case VDC_ERR_ALPHA_BOUND: return "outer-loop alpha outside (0, bound of Eq. (66))";
-#if VDC_ALG5
-    case VDC_ERR_ALGORITHM: return "algorithm switch not in 1..5";
-#else
-    case VDC_ERR_ALGORITHM: return "algorithm switch not in 1..4";
-#endif
+    case VDC_ERR_ALGORITHM: return "algorithm switch not in " VDC_ALG_RANGE_TEXT;
     case VDC_ERR_SCHEDULE: return "reference schedule not increasing, or a segment duration <= 0";
     case VDC_ERR_DT: return "dt not finite or not in (0, dt_max]";
     case VDC_ERR_PRESET: return "the configuration needs what this build's preset left out (the spatial VDC form, or more joints, task rows or channels)";

@@ -82,8 +82,14 @@ typedef float vdc_real;
 #define VDC_ALG5 1           /**< algorithm 5: algorithm 1 with the outer loop scheduled on an online estimate of the
                                   environment's stiffness (ours, docs/algorithm5.md) */
 #endif
-/** The largest algorithm switch: the paper's 1..4, and 5 where the preset has it. */
-#define VDC_ALG_MAX (VDC_ALG5 ? 5 : 4)
+/** The largest algorithm switch: the paper's 1..4, and 5 where the preset has it; its range as text. */
+#if VDC_ALG5
+#define VDC_ALG_MAX 5
+#define VDC_ALG_RANGE_TEXT "1..5"
+#else
+#define VDC_ALG_MAX 4
+#define VDC_ALG_RANGE_TEXT "1..4"
+#endif
 /* The cycle's loop bounds. The planar3 preset fixes them at build time: its arms have 3 joints and 3 task
  * rows, which every block's init requires (VDC_ERR_PRESET otherwise), so a loop over them has a constant trip
  * count the compiler can plan for. Elsewhere they are the configuration's. */

@@ -95,7 +95,7 @@ vdc_real vdc_outer_alpha_bound(const vdc_outer_params_t *p);
 /** Validates, including alpha against (66); on VDC_ERR_ALPHA_BOUND, *bound (if not NULL) holds the bound. */
 vdc_status_t vdc_outer_init(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real *bound);
 void vdc_outer_reset(const vdc_outer_params_t *p, vdc_outer_state_t *s);
-vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real F, vdc_real F_d, vdc_real dt);
+vdc_status_t vdc_outer_step(const vdc_outer_params_t *p, vdc_outer_state_t *s, vdc_real F, vdc_real F_d_in, vdc_real dt);
 #if VDC_ALG5
 /** Algorithm 5: the environment's estimate and the schedules from it (above), before vdc_outer_step of the same
  *  cycle. x_n: the object's measured position along n [m]. The inputs are checked finite by the cycle. */
