@@ -154,7 +154,7 @@ def test_algorithm_switches(vd, algorithm):
 
 def test_init_rejects_bad_configuration(vd):
     cases = {
-        "VDC_ERR_ALGORITHM": lambda v, p: setattr(p, "algorithm", 5),
+        "VDC_ERR_ALGORITHM": lambda v, p: setattr(p, "algorithm", 6),
         "VDC_ERR_ALPHA_BOUND": lambda v, p: setattr(p.outer, "alpha", 0.05),
         "VDC_ERR_GAIN_NEGATIVE": lambda v, p: v.arr(p.link[0].KD, (7, 6)).__setitem__((0, 0), -1.0),
         "VDC_ERR_PARAM_NONFINITE": lambda v, p: setattr(p.inner, "H", [[np.nan] * 6, [1.0] * 6]),

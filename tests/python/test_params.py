@@ -131,7 +131,9 @@ def test_the_preset_build_has_the_same_table():
     algorithm 5, which the preset leaves out (vdc_config.h: VDC_ALG5): its rows and the switch's largest value."""
     a, b = params.table("d"), params.table("f3")
     alg5 = [e["name"] for e in a if e["name"].startswith("outer.env_") and e["name"] != "outer.env_stiffness_max"]
-    assert len(alg5) == 6
+    # last in the table: every other entry has the same index in both builds (an image names a refused entry by
+    # its index, and the host resolves it with its own table)
+    assert len(alg5) == 6 and [e["name"] for e in a[-6:]] == alg5
     a = [e for e in a if e["name"] not in alg5]
     assert [e["name"] for e in a] == [e["name"] for e in b]
     preset = {"arm.n_dof": 3, "arm.m": 3, "joint.n_dof": 3, "inner.m": 3, "ifc.m": 3, "kf.n_ch": 7, "algorithm": 4}
