@@ -220,25 +220,9 @@ def firmware(n=REPLAY_N) -> dict:
                                 if suffix else "all"], capture_output=True, text=True)
             if r.returncode != 0:
                 raise SystemExit(f"building the {name}{suffix} image failed:\n{r.stdout}{r.stderr}")
-        outp = ROOT / "build" / "fw" / (name + "-panda")
-        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
-                            f"BOARD={t['board']}", f"OUT={outp}", f"DATA={OUT / 'panda' / 'replay_data.c'}",
-                            str(outp / "replay.elf")], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"building the {name}-panda image failed:\n{r.stdout}{r.stderr}")
-        out5 = ROOT / "build" / "fw" / (name + "-alg5")
-        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
-                            f"BOARD={t['board']}", f"OUT={out5}", f"DATA={OUT / 'alg5' / 'replay_data.c'}",
-                            str(out5 / "replay.elf")], capture_output=True, text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"building the {name}-alg5 image failed:\n{r.stdout}{r.stderr}")
-        out3 = ROOT / "build" / "fw" / (name + "-planar3")
-        r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"),
-                            f"BOARD={t['board']}", f"OUT={out3}", f"DATA={OUT / 'planar3' / 'replay_data.c'}",
-                            f"PRESET={PRESETS['planar3']['make']}", str(out3 / "replay.elf")],
-                           capture_output=True, text=True)
-        if r.returncode != 0:
-            raise SystemExit(f"building the {name}-planar3 image failed:\n{r.stdout}{r.stderr}")
+        build_replay_image(name, t, "panda")
+        build_replay_image(name, t, "alg5")
+        build_replay_image(name, t, "planar3", f"PRESET={PRESETS['planar3']['make']}")
     m3 = [(img, OUT / ("planar3-q" if M3_SCALAR[form] == "fixed" else "planar3") / "replay_data.c", "all",
            M3_SCALAR[form]) for form, img in M3_FORMS.items()]
     for n in OPS_CYCLES:   # the planar3 data's first n cycles, for the count of the law's float calls
@@ -255,9 +239,22 @@ def firmware(n=REPLAY_N) -> dict:
     return ref
 
 
+def build_replay_image(name: str, t: dict, variant: str, *make_args: str) -> None:
+    """The replay image NAME-VARIANT of a target (build/fw/NAME-VARIANT/replay.elf) on its own replay data
+    (OUT/VARIANT/replay_data.c), with make_args for its build."""
+    out = ROOT / "build" / "fw" / f"{name}-{variant}"
+    r = subprocess.run(["make", "-s", "-C", str(ROOT / "firmware" / "targets" / "cortex-m"), f"BOARD={t['board']}",
+                        f"OUT={out}", f"DATA={OUT / variant / 'replay_data.c'}", *make_args, str(out / "replay.elf")],
+                       capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"building the {name}-{variant} image failed:\n{r.stdout}{r.stderr}")
+
+
 def qemu(name: str, image: str, trace: pathlib.Path | None = None) -> str:
-    """The image's console; trace: QEMU's execution trace (-d exec,nochain: one line per block run) into it."""
-    t = M3 if name.startswith("cortex-m3") else TARGETS[name.replace("-fma", "").replace("-planar3", "").replace("-panda", "").replace("-alg5", "")]
+    """The image's console; trace: QEMU's execution trace (-d exec,nochain: one line per block run) into it.
+    name: a target's image (TARGET or TARGET-VARIANT), or one of the Cortex-M3's."""
+    t = M3 if name.startswith("cortex-m3") else next(
+        v for k, v in TARGETS.items() if name == k or name.startswith(k + "-"))
     cmd = ["qemu-system-arm", "-M", t["board"], "-cpu", t["cpu"], "-nographic", "-monitor", "none",
            "-serial", "none", "-semihosting-config", "enable=on,target=native", "-icount", "shift=0,align=off",
            "-kernel", str(ROOT / "build" / "fw" / name / image)]
